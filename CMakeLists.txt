@@ -1,0 +1,43 @@
+cmake_minimum_required(VERSION 3.25)
+project(handeyed VERSION 0.1.0 LANGUAGES CXX)
+
+# handeyed: hand-eye calibration for robot-mounted line structured-light sensors.
+# Layout: calib/ (pure math and vision), drivers/, proto/, daemon/, systemd/, tools/ (CLIs), tests/.
+
+set(CMAKE_CXX_STANDARD 23)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+option(HANDEYE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(HANDEYE_WERROR "Treat warnings as errors" ON)
+option(HANDEYE_BENCHMARKS "Build the Google Benchmark programs" ON)
+
+# Project-wide warnings apply to our own targets only (not to third-party headers, which are SYSTEM).
+add_library(handeye_warnings INTERFACE)
+target_compile_options(handeye_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor)
+if(HANDEYE_WERROR)
+  target_compile_options(handeye_warnings INTERFACE -Werror)
+endif()
+
+if(HANDEYE_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Ceres 2.1 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+
+enable_testing()
+
+add_subdirectory(calib)
+add_subdirectory(tools)
+add_subdirectory(tests)

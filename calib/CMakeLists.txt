@@ -1,0 +1,14 @@
+# calib: the math and the vision. Pure: no sockets, no threads, no devices, no files.
+add_library(handeye_calib
+  epson_pose.cpp
+  linear_solve.cpp
+  ml_refine.cpp
+  points_csv.cpp
+  report_text.cpp
+  result_format.cpp
+  solve.cpp
+)
+target_include_directories(handeye_calib PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(handeye_calib
+  PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json
+  PRIVATE Ceres::ceres handeye_warnings)

@@ -1,0 +1,112 @@
+#include "calib/points_csv.hpp"
+
+#include <fmt/format.h>
+
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <map>
+#include <string>
+
+namespace handeye {
+namespace {
+
+constexpr std::array<std::string_view, 10> kColumns = {"id", "X", "Y", "Z", "U", "V", "W", "x", "y", "z"};
+constexpr std::string_view kTargetColumn = "target";
+constexpr std::string_view kHeader = "id,X,Y,Z,U,V,W,x,y,z[,target]";
+
+std::string_view trim(std::string_view s) {
+  const auto first = s.find_first_not_of(" \t\r");
+  if (first == std::string_view::npos) return {};
+  return s.substr(first, s.find_last_not_of(" \t\r") - first + 1);
+}
+
+std::vector<std::string_view> split(std::string_view line) {
+  std::vector<std::string_view> fields;
+  size_t start = 0;
+  while (true) {
+    const size_t comma = line.find(',', start);
+    fields.push_back(trim(line.substr(start, comma - start)));
+    if (comma == std::string_view::npos) return fields;
+    start = comma + 1;
+  }
+}
+
+template <typename T>
+bool parse_number(std::string_view field, T& value) {
+  if (field.starts_with('+')) field.remove_prefix(1);  // from_chars takes no leading '+'
+  const auto [end, ec] = std::from_chars(field.data(), field.data() + field.size(), value);
+  return !field.empty() && ec == std::errc() && end == field.data() + field.size();
+}
+
+class Parser {
+ public:
+  explicit Parser(std::string_view source) : source_(source) {}
+
+  Result<std::vector<Observation>> run(std::string_view text) {
+    bool header_seen = false;
+    for (size_t pos = 0; pos < text.size(); ++line_) {
+      const size_t eol = text.find('\n', pos);
+      const std::string_view line = trim(text.substr(pos, eol - pos));
+      pos = eol == std::string_view::npos ? text.size() : eol + 1;
+      if (line.empty() || line.starts_with('#')) continue;
+      Result<void> ok = header_seen ? row(line) : header(line);
+      if (!ok) return std::unexpected(ok.error());
+      header_seen = true;
+    }
+    if (!header_seen) return fail(fmt::format("{}: no header line (empty file); expected '{}'", source_, kHeader));
+    if (out_.empty()) return fail(fmt::format("{}: no captures after the header", source_));
+    return std::move(out_);
+  }
+
+ private:
+  std::unexpected<Error> error(std::string_view what) const {
+    return fail(fmt::format("{}:{}: {}", source_, line_, what));
+  }
+
+  Result<void> header(std::string_view line) {
+    const std::vector<std::string_view> names = split(line);
+    const bool base_ok = names.size() >= kColumns.size() && std::equal(kColumns.begin(), kColumns.end(), names.begin());
+    has_target_ = names.size() == kColumns.size() + 1 && names.back() == kTargetColumn;
+    if (!base_ok || (names.size() != kColumns.size() && !has_target_))
+      return error(fmt::format("header is '{}'; expected '{}'", line, kHeader));
+    columns_ = names.size();
+    return {};
+  }
+
+  Result<void> row(std::string_view line) {
+    const std::vector<std::string_view> f = split(line);
+    if (f.size() != columns_)
+      return error(fmt::format("{} fields, expected {} ('{}')", f.size(), columns_, kHeader));
+    Observation o;
+    o.id = std::string(f[0]);
+    if (o.id.empty()) return error("field 'id' is empty");
+    if (auto [it, inserted] = first_line_.try_emplace(o.id, line_); !inserted)
+      return error(fmt::format("field 'id': '{}' already used on line {}", o.id, it->second));
+    double v[9];
+    for (size_t j = 1; j < kColumns.size(); ++j)
+      if (!parse_number(f[j], v[j - 1]) || !std::isfinite(v[j - 1]))
+        return error(fmt::format("field '{}': expected a number, got '{}'", kColumns[j], f[j]));
+    o.pose = EpsonPose{v[0], v[1], v[2], v[3], v[4], v[5]};
+    o.p_sensor = Eigen::Vector3d(v[6], v[7], v[8]);
+    if (has_target_ && (!parse_number(f.back(), o.target) || o.target < 0))
+      return error(fmt::format("field 'target': expected a whole number >= 0, got '{}'", f.back()));
+    out_.push_back(std::move(o));
+    return {};
+  }
+
+  std::string_view source_;
+  size_t line_ = 1;
+  size_t columns_ = 0;
+  bool has_target_ = false;
+  std::map<std::string, size_t> first_line_;
+  std::vector<Observation> out_;
+};
+
+}  // namespace
+
+Result<std::vector<Observation>> parse_points_csv(std::string_view text, std::string_view source) {
+  return Parser(source).run(text);
+}
+
+}  // namespace handeye

@@ -1,0 +1,77 @@
+#include "calib/result_format.hpp"
+
+#include <fmt/format.h>
+
+namespace handeye {
+namespace {
+
+nlohmann::json vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+nlohmann::json observability_json(const Observability& o) {
+  return {{"singular_values", std::vector<double>(o.singular_values.data(),
+                                                  o.singular_values.data() + o.singular_values.size())},
+          {"condition_number", o.condition_number},
+          {"lever_arm_mm", o.lever_arm_mm},
+          {"point_sensor_min", vec(o.p_sensor_min)},
+          {"point_sensor_max", vec(o.p_sensor_max)},
+          {"rotation_spread_deg", vec(o.rotation_spread_deg)}};
+}
+
+}  // namespace
+
+nlohmann::json result_json(const SolveReport& r) {
+  nlohmann::json j;
+  j["format"] = kResultFormat;
+  j["method"] = to_string(r.method);
+  nlohmann::json T = nlohmann::json::array();
+  for (int row = 0; row < 4; ++row)
+    T.push_back({r.T_flange_sensor(row, 0), r.T_flange_sensor(row, 1), r.T_flange_sensor(row, 2),
+                 r.T_flange_sensor(row, 3)});
+  j["T_flange_sensor"] = T;
+  const EpsonPose& t = r.tool;
+  j["tool_xyzuvw"] = {t.x_mm, t.y_mm, t.z_mm, t.u_deg, t.v_deg, t.w_deg};
+  const Eigen::Quaterniond q = r.quaternion();
+  j["quaternion_xyzw"] = {q.x(), q.y(), q.z(), q.w()};
+  j["fixed_points_base"] = nlohmann::json::array();
+  for (const Eigen::Vector3d& p : r.fixed_points_base) j["fixed_points_base"].push_back(vec(p));
+  j["K_mm"] = r.K_mm;
+  j["rms_mm"] = r.rms_mm;
+  j["std"] = {{"translation_mm", vec(r.std_translation_mm)}, {"rotation_deg", vec(r.std_rotation_deg)}};
+  j["captures"] = nlohmann::json::array();
+  for (const CaptureResidual& c : r.captures)
+    j["captures"].push_back({{"id", c.id},
+                             {"used", c.used},
+                             {"point_sensor", vec(c.p_sensor)},
+                             {"residual_mm", vec(c.residual_mm)},
+                             {"target", c.target},
+                             {"outlier", c.outlier}});
+  j["warnings"] = r.warnings;
+  // Extras beyond the contract.
+  j["orthonormality_error"] = r.orthonormality_error;
+  j["termination"] = r.termination;
+  j["outlier_threshold_mm"] = r.outlier_threshold_mm;
+  j["loss_scale_mm"] = r.loss_scale_mm;
+  j["observability"] = observability_json(r.observability);
+  return j;
+}
+
+std::string ros_yaml(const SolveReport& r, std::string_view parent_frame, std::string_view child_frame) {
+  const Eigen::Vector3d t = r.T_flange_sensor_rigid.translation() / 1000.0;
+  const Eigen::Quaterniond q = r.quaternion();
+  return fmt::format(
+      "# hand-eye result ({}), T_{}_{}: maps {} points into the {} frame\n"
+      "parent_frame: {}\nchild_frame: {}\n"
+      "transformation:\n"
+      "  translation:  # metres\n    x: {:.9f}\n    y: {:.9f}\n    z: {:.9f}\n"
+      "  rotation:  # unit quaternion, elements named\n    x: {:.9f}\n    y: {:.9f}\n    z: {:.9f}\n    w: {:.9f}\n",
+      to_string(r.method), parent_frame, child_frame, child_frame, parent_frame, parent_frame, child_frame, t.x(),
+      t.y(), t.z(), q.x(), q.y(), q.z(), q.w());
+}
+
+std::string tlset_line(const SolveReport& r, int tool_number) {
+  const EpsonPose& t = r.tool;
+  return fmt::format("TLSet {}, XY({:.4f}, {:.4f}, {:.4f}, {:.4f}, {:.4f}, {:.4f})", tool_number, t.x_mm, t.y_mm,
+                     t.z_mm, t.u_deg, t.v_deg, t.w_deg);
+}
+
+}  // namespace handeye

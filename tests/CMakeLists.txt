@@ -1,0 +1,20 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Synthetic scenes with known truth, shared by the tests and the benchmarks.
+add_library(handeye_test_support support/synthetic.cpp)
+target_link_libraries(handeye_test_support PUBLIC handeye_calib PRIVATE handeye_warnings)
+
+set(HANDEYE_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
+
+function(handeye_test name)
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE handeye_test_support handeye_calib GTest::gtest_main handeye_warnings ${ARGN})
+  target_compile_definitions(${name} PRIVATE HANDEYE_TEST_DATA="${HANDEYE_TEST_DATA}"
+                                             HANDEYE_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+handeye_test(epson_pose_test)
+handeye_test(points_csv_test)
+handeye_test(solve_test)

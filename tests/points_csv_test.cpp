@@ -1,0 +1,95 @@
+// The points CSV parser: the paper's Table 2 as shipped, and every kind of bad input with its location.
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "calib/points_csv.hpp"
+
+namespace handeye {
+namespace {
+
+constexpr const char* kHeader = "id,X,Y,Z,U,V,W,x,y,z\n";
+
+std::string error_of(std::string_view text) {
+  auto r = parse_points_csv(text, "pts.csv");
+  EXPECT_FALSE(r.has_value());
+  return r ? std::string() : r.error().message;
+}
+
+TEST(PointsCsv, ReadsTable2) {
+  std::ifstream in(std::string(HANDEYE_TEST_DATA) + "/paper_table2.csv");
+  std::stringstream text;
+  text << in.rdbuf();
+  auto r = parse_points_csv(text.str(), "paper_table2.csv");
+  ASSERT_TRUE(r) << r.error().message;
+  ASSERT_EQ(r->size(), 18u);
+  const Observation& first = r->front();
+  EXPECT_EQ(first.id, "1");
+  EXPECT_DOUBLE_EQ(first.pose.x_mm, -32.253);
+  EXPECT_DOUBLE_EQ(first.pose.w_deg, 171.804);
+  EXPECT_DOUBLE_EQ(first.p_sensor.z(), 85.4521);
+  EXPECT_EQ(first.target, 0);
+  EXPECT_DOUBLE_EQ(r->back().pose.v_deg, 8.266);
+  EXPECT_DOUBLE_EQ((*r)[5].pose.w_deg, -179.790);
+}
+
+TEST(PointsCsv, CommentsBlankLinesCrlfSpacesAndTargetColumn) {
+  auto r = parse_points_csv(
+      "# made by hand\r\n\r\nid, X,Y,Z,U,V,W,x,y,z,target\r\n a ,1,2,3,4,5,6,7,8,9,1\r\n# mid\nb,+1,2e1,3,4,5,6,7,8,-9.5,0",
+      "t.csv");
+  ASSERT_TRUE(r) << r.error().message;
+  ASSERT_EQ(r->size(), 2u);
+  EXPECT_EQ((*r)[0].id, "a");
+  EXPECT_EQ((*r)[0].target, 1);
+  EXPECT_DOUBLE_EQ((*r)[1].pose.y_mm, 20.0);
+  EXPECT_DOUBLE_EQ((*r)[1].pose.x_mm, 1.0);
+  EXPECT_DOUBLE_EQ((*r)[1].p_sensor.z(), -9.5);
+}
+
+TEST(PointsCsv, EmptyFile) {
+  EXPECT_EQ(error_of(""), "pts.csv: no header line (empty file); expected 'id,X,Y,Z,U,V,W,x,y,z[,target]'");
+  EXPECT_NE(error_of("# only a comment\n\n").find("no header line"), std::string::npos);
+}
+
+TEST(PointsCsv, HeaderOnly) { EXPECT_EQ(error_of(kHeader), "pts.csv: no captures after the header"); }
+
+TEST(PointsCsv, WrongHeader) {
+  EXPECT_EQ(error_of("# c\nid,X,Y,Z,U,V,W,x,z,y\n1,1,2,3,4,5,6,7,8,9\n"),
+            "pts.csv:2: header is 'id,X,Y,Z,U,V,W,x,z,y'; expected 'id,X,Y,Z,U,V,W,x,y,z[,target]'");
+  EXPECT_NE(error_of("id,X,Y,Z,U,V,W,x,y,z,weight\n1,1,2,3,4,5,6,7,8,9,1\n").find("pts.csv:1: header"),
+            std::string::npos);
+  EXPECT_NE(error_of("1,1,2,3,4,5,6,7,8,9\n").find("pts.csv:1: header"), std::string::npos);
+}
+
+TEST(PointsCsv, MissingColumn) {
+  EXPECT_EQ(error_of(std::string(kHeader) + "1,1,2,3,4,5,6,7,8,9\n2,1,2,3,4,5,6,7,8\n"),
+            "pts.csv:3: 9 fields, expected 10 ('id,X,Y,Z,U,V,W,x,y,z[,target]')");
+}
+
+TEST(PointsCsv, NotANumber) {
+  EXPECT_EQ(error_of(std::string(kHeader) + "1,1,2,3,4.5.1,5,6,7,8,9\n"),
+            "pts.csv:2: field 'U': expected a number, got '4.5.1'");
+  EXPECT_EQ(error_of(std::string(kHeader) + "1,1,2,3,4,5,6,7,,9\n"), "pts.csv:2: field 'y': expected a number, got ''");
+  EXPECT_EQ(error_of(std::string(kHeader) + "1,1,2,3,4,5,6,nan,8,9\n"),
+            "pts.csv:2: field 'x': expected a number, got 'nan'");
+  EXPECT_EQ(error_of(std::string(kHeader) + "1,1,2,3,4,5,6,7,8,9mm\n"),
+            "pts.csv:2: field 'z': expected a number, got '9mm'");
+}
+
+TEST(PointsCsv, BadTarget) {
+  EXPECT_EQ(error_of("id,X,Y,Z,U,V,W,x,y,z,target\n1,1,2,3,4,5,6,7,8,9,-1\n"),
+            "pts.csv:2: field 'target': expected a whole number >= 0, got '-1'");
+  EXPECT_NE(error_of("id,X,Y,Z,U,V,W,x,y,z,target\n1,1,2,3,4,5,6,7,8,9,0.5\n").find("field 'target'"),
+            std::string::npos);
+}
+
+TEST(PointsCsv, DuplicateAndEmptyId) {
+  EXPECT_EQ(error_of(std::string(kHeader) + "7,1,2,3,4,5,6,7,8,9\n# c\n7,1,2,3,4,5,6,7,8,9\n"),
+            "pts.csv:4: field 'id': '7' already used on line 2");
+  EXPECT_EQ(error_of(std::string(kHeader) + ",1,2,3,4,5,6,7,8,9\n"), "pts.csv:2: field 'id' is empty");
+}
+
+}  // namespace
+}  // namespace handeye

@@ -1,0 +1,11 @@
+#pragma once
+// Each subcommand of `handeye` registers itself on the app; main() only collects them.
+
+#include <CLI/CLI.hpp>
+
+namespace handeye::cli {
+
+// Adds `handeye solve`. The subcommand's callback stores its exit code in *exit_code.
+void add_solve_command(CLI::App& app, int* exit_code);
+
+}  // namespace handeye::cli

@@ -1,0 +1,12 @@
+// handeye: the offline tool. `handeye solve` today; render, sim and report join it as they land.
+
+#include "tools/handeye/commands.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"handeye: hand-eye calibration of a robot-mounted line structured-light sensor (offline tool)"};
+  app.require_subcommand(1);
+  int exit_code = 0;
+  handeye::cli::add_solve_command(app, &exit_code);
+  CLI11_PARSE(app, argc, argv);
+  return exit_code;
+}
