@@ -18,3 +18,13 @@ endfunction()
 handeye_test(epson_pose_test)
 handeye_test(points_csv_test)
 handeye_test(solve_test)
+handeye_test(cli_test)
+add_dependencies(cli_test handeye)
+
+if(HANDEYE_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_executable(solve_bench bench/solve_bench.cpp)
+  target_link_libraries(solve_bench PRIVATE handeye_test_support handeye_calib benchmark::benchmark handeye_warnings)
+  # A short run keeps the benchmark building and working; the figures come from a full run (see README).
+  add_test(NAME solve_bench_smoke COMMAND solve_bench --benchmark_min_time=0.01)
+endif()
