@@ -9,7 +9,9 @@ namespace {
 
 constexpr double kRadPerDeg = std::numbers::pi / 180.0;
 
-double deg(double rad) { return wrap_deg(rad / kRadPerDeg); }
+double deg(double rad) {
+  return wrap_deg(rad / kRadPerDeg);
+}
 
 }  // namespace
 
@@ -22,10 +24,10 @@ Eigen::Isometry3d EpsonPose::to_isometry() const {
   using Eigen::AngleAxisd;
   using Eigen::Vector3d;
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = (AngleAxisd(u_deg * kRadPerDeg, Vector3d::UnitZ()) *
-                AngleAxisd(v_deg * kRadPerDeg, Vector3d::UnitY()) *
-                AngleAxisd(w_deg * kRadPerDeg, Vector3d::UnitX()))
-                   .toRotationMatrix();
+  T.linear() =
+      (AngleAxisd(u_deg * kRadPerDeg, Vector3d::UnitZ()) * AngleAxisd(v_deg * kRadPerDeg, Vector3d::UnitY()) *
+       AngleAxisd(w_deg * kRadPerDeg, Vector3d::UnitX()))
+          .toRotationMatrix();
   T.translation() = Vector3d(x_mm, y_mm, z_mm);
   return T;
 }
@@ -39,10 +41,10 @@ EpsonPose EpsonPose::from_isometry(const Eigen::Isometry3d& T) {
   const double cv = std::hypot(R(0, 0), R(1, 0));
   const double u = cv < 1e-12 ? 0.0 : std::atan2(R(1, 0), R(0, 0));
   const double v = std::atan2(-R(2, 0), R(0, 0) * std::cos(u) + R(1, 0) * std::sin(u));
-  const Eigen::Matrix3d Rx = (Eigen::AngleAxisd(-v, Eigen::Vector3d::UnitY()) *
-                              Eigen::AngleAxisd(-u, Eigen::Vector3d::UnitZ()))
-                                 .toRotationMatrix() *
-                             R;
+  const Eigen::Matrix3d Rx =
+      (Eigen::AngleAxisd(-v, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(-u, Eigen::Vector3d::UnitZ()))
+          .toRotationMatrix() *
+      R;
   const double w = std::atan2(Rx(2, 1), Rx(1, 1));
   const Eigen::Vector3d p = T.translation();
   return EpsonPose{p.x(), p.y(), p.z(), deg(u), deg(v), deg(w)};

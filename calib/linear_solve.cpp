@@ -1,9 +1,9 @@
 // The two linear estimators: `paper` (Wu et al. 2023 eq. 14, kept for comparison) and `linear`
 // (9 unknowns, the initialiser of `ml`).
 
+#include <fmt/format.h>
 #include <Eigen/QR>
 #include <Eigen/SVD>
-#include <fmt/format.h>
 
 #include "calib/solve_detail.hpp"
 
@@ -18,7 +18,8 @@ Result<Eigen::VectorXd> solve_full_rank(Eigen::MatrixXd A, const Eigen::VectorXd
   Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(A);
   qr.setThreshold(1e-10);
   if (qr.rank() < A.cols()) {
-    return fail(fmt::format("{} has rank {} of {}: the captures do not determine X", what, qr.rank(), A.cols()));
+    return fail(
+        fmt::format("{} has rank {} of {}: the captures do not determine X", what, qr.rank(), A.cols()));
   }
   return Eigen::VectorXd(scale.asDiagonal() * qr.solve(b));
 }
@@ -42,7 +43,8 @@ std::vector<Eigen::Vector3d> mean_points_base(const std::vector<Capture>& captur
   return sum;
 }
 
-double repeatability_K(const std::vector<Capture>& captures, int targets, const Eigen::Matrix4d& T_flange_sensor) {
+double repeatability_K(const std::vector<Capture>& captures, int targets,
+                       const Eigen::Matrix4d& T_flange_sensor) {
   const std::vector<Eigen::Vector3d> mean = mean_points_base(captures, targets, T_flange_sensor);
   double sum_sq = 0.0;
   for (const Capture& c : captures) sum_sq += (point_base(c, T_flange_sensor) - mean[c.target]).squaredNorm();

@@ -83,8 +83,9 @@ RefineResult refine_ml(const std::vector<Capture>& captures, const RigidSolution
   result.solution.T_flange_sensor.translation() = t;
   result.solution.fixed_points_base = q;
   result.converged = summary.termination_type == ceres::CONVERGENCE;
-  result.termination = fmt::format("{}, {} iterations", ceres::TerminationTypeToString(summary.termination_type),
-                                   summary.iterations.size() - 1);
+  result.termination =
+      fmt::format("{}, {} iterations", ceres::TerminationTypeToString(summary.termination_type),
+                  summary.iterations.size() - 1);
   return result;
 }
 

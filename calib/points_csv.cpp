@@ -54,7 +54,8 @@ class Parser {
       if (!ok) return std::unexpected(ok.error());
       header_seen = true;
     }
-    if (!header_seen) return fail(fmt::format("{}: no header line (empty file); expected '{}'", source_, kHeader));
+    if (!header_seen)
+      return fail(fmt::format("{}: no header line (empty file); expected '{}'", source_, kHeader));
     if (out_.empty()) return fail(fmt::format("{}: no captures after the header", source_));
     return std::move(out_);
   }
@@ -66,7 +67,8 @@ class Parser {
 
   Result<void> header(std::string_view line) {
     const std::vector<std::string_view> names = split(line);
-    const bool base_ok = names.size() >= kColumns.size() && std::equal(kColumns.begin(), kColumns.end(), names.begin());
+    const bool base_ok =
+        names.size() >= kColumns.size() && std::equal(kColumns.begin(), kColumns.end(), names.begin());
     has_target_ = names.size() == kColumns.size() + 1 && names.back() == kTargetColumn;
     if (!base_ok || (names.size() != kColumns.size() && !has_target_))
       return error(fmt::format("header is '{}'; expected '{}'", line, kHeader));

@@ -5,7 +5,9 @@
 namespace handeye {
 namespace {
 
-nlohmann::json vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+nlohmann::json vec(const Eigen::Vector3d& v) {
+  return {v.x(), v.y(), v.z()};
+}
 
 nlohmann::json observability_json(const Observability& o) {
   return {{"singular_values", std::vector<double>(o.singular_values.data(),
@@ -63,15 +65,16 @@ std::string ros_yaml(const SolveReport& r, std::string_view parent_frame, std::s
       "parent_frame: {}\nchild_frame: {}\n"
       "transformation:\n"
       "  translation:  # metres\n    x: {:.9f}\n    y: {:.9f}\n    z: {:.9f}\n"
-      "  rotation:  # unit quaternion, elements named\n    x: {:.9f}\n    y: {:.9f}\n    z: {:.9f}\n    w: {:.9f}\n",
-      to_string(r.method), parent_frame, child_frame, child_frame, parent_frame, parent_frame, child_frame, t.x(),
-      t.y(), t.z(), q.x(), q.y(), q.z(), q.w());
+      "  rotation:  # unit quaternion, elements named\n    x: {:.9f}\n    y: {:.9f}\n    z: {:.9f}\n    w: "
+      "{:.9f}\n",
+      to_string(r.method), parent_frame, child_frame, child_frame, parent_frame, parent_frame, child_frame,
+      t.x(), t.y(), t.z(), q.x(), q.y(), q.z(), q.w());
 }
 
 std::string tlset_line(const SolveReport& r, int tool_number) {
   const EpsonPose& t = r.tool;
-  return fmt::format("TLSet {}, XY({:.4f}, {:.4f}, {:.4f}, {:.4f}, {:.4f}, {:.4f})", tool_number, t.x_mm, t.y_mm,
-                     t.z_mm, t.u_deg, t.v_deg, t.w_deg);
+  return fmt::format("TLSet {}, XY({:.4f}, {:.4f}, {:.4f}, {:.4f}, {:.4f}, {:.4f})", tool_number, t.x_mm,
+                     t.y_mm, t.z_mm, t.u_deg, t.v_deg, t.w_deg);
 }
 
 }  // namespace handeye

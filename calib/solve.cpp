@@ -3,11 +3,12 @@
 
 #include "calib/solve.hpp"
 
+#include <fmt/format.h>
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
-#include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <set>
@@ -26,6 +27,27 @@ constexpr double kChi3P999 = 4.0331;    // its 99.9 % quantile, sqrt(16.266)
 constexpr double kMinScaleMm = 1e-3;    // floor of data-derived scales: 1 um, below any sensor's resolution
 constexpr double kPaperY = 0.0001;      // the y the paper substitutes for the laser-plane y = 0
 constexpr int kMinCaptures = 4;
+
+template <typename E>
+using NameTable = std::array<std::pair<E, std::string_view>, 3>;
+constexpr NameTable<SolveMethod> kMethodNames = {
+    {{SolveMethod::ml, "ml"}, {SolveMethod::linear, "linear"}, {SolveMethod::paper, "paper"}}};
+constexpr NameTable<LossKind> kLossNames = {
+    {{LossKind::squared, "squared"}, {LossKind::huber, "huber"}, {LossKind::cauchy, "cauchy"}}};
+
+template <typename E>
+std::string_view name_of(const NameTable<E>& table, E value) {
+  for (const auto& [v, name] : table)
+    if (v == value) return name;
+  return "?";
+}
+
+template <typename E>
+std::optional<E> value_of(const NameTable<E>& table, std::string_view text) {
+  for (const auto& [v, name] : table)
+    if (name == text) return v;
+  return std::nullopt;
+}
 
 // The captures in input order, which of them the solve uses, and how many targets there are.
 struct Prepared {
@@ -54,7 +76,8 @@ Result<Prepared> prepare(const std::vector<Observation>& observations, const Sol
   for (const Observation& o : observations) {
     if (!ids.insert(o.id).second) return fail(fmt::format("capture id '{}' appears twice", o.id));
     if (!finite(o)) return fail(fmt::format("capture '{}' has a value that is not a finite number", o.id));
-    if (o.target < 0) return fail(fmt::format("capture '{}' has target {} (targets count from 0)", o.id, o.target));
+    if (o.target < 0)
+      return fail(fmt::format("capture '{}' has target {} (targets count from 0)", o.id, o.target));
     max_target = std::max(max_target, o.target);
   }
   const std::set<std::string> excluded(options.exclude.begin(), options.exclude.end());
@@ -75,9 +98,10 @@ Result<Prepared> prepare(const std::vector<Observation>& observations, const Sol
     return fail(fmt::format("{} captures used; the solve needs at least {}", n_used, kMinCaptures));
   for (int k = 0; k < prep.targets; ++k)
     if (used_per_target[k] < 2)
-      return fail(fmt::format("target {} has {} used captures; each target needs at least 2 (targets are "
-                              "numbered 0..m-1 without gaps)",
-                              k, used_per_target[k]));
+      return fail(
+          fmt::format("target {} has {} used captures; each target needs at least 2 (targets are "
+                      "numbered 0..m-1 without gaps)",
+                      k, used_per_target[k]));
   return prep;
 }
 
@@ -124,7 +148,8 @@ std::string describe_direction(const Eigen::VectorXd& v) {
   const Eigen::Vector3d rot = v.head<3>(), trans = v.segment<3>(3);
   if (trans.norm() >= rot.norm()) {
     const Eigen::Vector3d d = trans.normalized();
-    return fmt::format("translation of X along the flange direction ({:.2f}, {:.2f}, {:.2f})", d.x(), d.y(), d.z());
+    return fmt::format("translation of X along the flange direction ({:.2f}, {:.2f}, {:.2f})", d.x(), d.y(),
+                       d.z());
   }
   const Eigen::Vector3d d = rot.normalized();
   return fmt::format("rotation of X about the flange axis ({:.2f}, {:.2f}, {:.2f})", d.x(), d.y(), d.z());
@@ -150,7 +175,8 @@ Conditioning conditioning(const std::vector<Capture>& used, int targets, const E
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(J, Eigen::ComputeThinV);
   o.singular_values = svd.singularValues();
   const double smallest = o.singular_values(o.singular_values.size() - 1);
-  o.condition_number = smallest > 0 ? o.singular_values(0) / smallest : std::numeric_limits<double>::infinity();
+  o.condition_number =
+      smallest > 0 ? o.singular_values(0) / smallest : std::numeric_limits<double>::infinity();
   o.rotation_spread_deg = rotation_spread_deg(used);
   out.weakest = describe_direction(svd.matrixV().col(svd.matrixV().cols() - 1));
   return out;
@@ -202,20 +228,23 @@ struct Estimate {
 void add_observability_warnings(const SolveOptions& options, const Conditioning& c, SolveReport& report) {
   const Observability& o = c.observability;
   if (o.condition_number > options.warn_condition)
-    report.warnings.push_back(fmt::format("X is weakly determined: condition number {:.0f} (above {:.0f}); the "
-                                          "weakest direction is {}",
-                                          o.condition_number, options.warn_condition, c.weakest));
+    report.warnings.push_back(
+        fmt::format("X is weakly determined: condition number {:.0f} (above {:.0f}); the "
+                    "weakest direction is {}",
+                    o.condition_number, options.warn_condition, c.weakest));
   const Eigen::Vector3d range = o.p_sensor_max - o.p_sensor_min;
   for (int axis : {0, 2}) {
     if (range(axis) < options.warn_point_range_mm)
-      report.warnings.push_back(fmt::format("the fixed point spans only {:.1f} mm along {}_L (below {:.0f} mm): "
-                                            "spread it over the laser plane to determine the rotation",
-                                            range(axis), axis == 0 ? 'x' : 'z', options.warn_point_range_mm));
+      report.warnings.push_back(
+          fmt::format("the fixed point spans only {:.1f} mm along {}_L (below {:.0f} mm): "
+                      "spread it over the laser plane to determine the rotation",
+                      range(axis), axis == 0 ? 'x' : 'z', options.warn_point_range_mm));
   }
   if (o.rotation_spread_deg(1) < options.warn_rotation_spread_deg)
-    report.warnings.push_back(fmt::format("the flange rotations are mostly about one axis (second principal "
-                                          "spread {:.2f} deg, below {:.1f}): add tilts about another axis",
-                                          o.rotation_spread_deg(1), options.warn_rotation_spread_deg));
+    report.warnings.push_back(
+        fmt::format("the flange rotations are mostly about one axis (second principal "
+                    "spread {:.2f} deg, below {:.1f}): add tilts about another axis",
+                    o.rotation_spread_deg(1), options.warn_rotation_spread_deg));
 }
 
 void add_std_warnings(const SolveOptions& options, SolveReport& report) {
@@ -233,9 +262,10 @@ void flag_outliers(const Prepared& prep, const std::vector<Eigen::Vector3d>& r, 
     CaptureResidual& c = report.captures[i];
     c.outlier = c.used && r[i].norm() > report.outlier_threshold_mm;
     if (c.outlier)
-      report.warnings.push_back(fmt::format("capture '{}' has residual {:.3f} mm, above the outlier threshold "
-                                            "{:.3f} mm: check it, or exclude it by id",
-                                            c.id, r[i].norm(), report.outlier_threshold_mm));
+      report.warnings.push_back(
+          fmt::format("capture '{}' has residual {:.3f} mm, above the outlier threshold "
+                      "{:.3f} mm: check it, or exclude it by id",
+                      c.id, r[i].norm(), report.outlier_threshold_mm));
   }
 }
 
@@ -252,9 +282,10 @@ Result<Estimate> estimate(const Prepared& prep, const std::vector<Observation>& 
     e.rigid.translation() = paper.T_flange_sensor.block<3, 1>(0, 3);
     e.fixed_points_base = detail::mean_points_base(used, prep.targets, paper.T_flange_sensor);
     if (paper.rank < 12)
-      report.warnings.push_back(fmt::format("paper: its system (eq. 14) has rank {} of 12; r2 is not determined "
-                                            "and the minimum-norm solution is given",
-                                            paper.rank));
+      report.warnings.push_back(
+          fmt::format("paper: its system (eq. 14) has rank {} of 12; r2 is not determined "
+                      "and the minimum-norm solution is given",
+                      paper.rank));
     const bool y_replaced = std::any_of(observations.begin(), observations.end(),
                                         [](const Observation& o) { return o.p_sensor.y() != kPaperY; });
     if (y_replaced) report.warnings.push_back("paper: y set to 0.0001 for every capture, as published");
@@ -268,64 +299,47 @@ Result<Estimate> estimate(const Prepared& prep, const std::vector<Observation>& 
 
   const std::vector<Eigen::Vector3d> r0 = residuals(prep, e.T_flange_sensor, e.fixed_points_base);
   const int parameters = 6 + 3 * prep.targets;
-  report.loss_scale_mm = options.loss_scale_mm > 0
-                             ? options.loss_scale_mm
-                             : std::max(kChi3P99 * robust_sigma(used_norms(prep, r0), parameters), kMinScaleMm);
+  report.loss_scale_mm =
+      options.loss_scale_mm > 0
+          ? options.loss_scale_mm
+          : std::max(kChi3P99 * robust_sigma(used_norms(prep, r0), parameters), kMinScaleMm);
   const detail::RefineResult ml =
       detail::refine_ml(used, *linear, options.loss, report.loss_scale_mm, options.max_iterations);
   report.termination = ml.termination;
-  if (!ml.converged) report.warnings.push_back("ml: the nonlinear solve did not converge (" + ml.termination + ")");
-  return Estimate{ml.solution.T_flange_sensor.matrix(), ml.solution.T_flange_sensor, ml.solution.fixed_points_base};
+  if (!ml.converged)
+    report.warnings.push_back("ml: the nonlinear solve did not converge (" + ml.termination + ")");
+  return Estimate{ml.solution.T_flange_sensor.matrix(), ml.solution.T_flange_sensor,
+                  ml.solution.fixed_points_base};
 }
 
 }  // namespace
 
 std::string_view to_string(SolveMethod method) {
-  switch (method) {
-    case SolveMethod::ml:
-      return "ml";
-    case SolveMethod::linear:
-      return "linear";
-    case SolveMethod::paper:
-      return "paper";
-  }
-  return "?";
+  return name_of(kMethodNames, method);
 }
-
 std::string_view to_string(LossKind loss) {
-  switch (loss) {
-    case LossKind::squared:
-      return "squared";
-    case LossKind::huber:
-      return "huber";
-    case LossKind::cauchy:
-      return "cauchy";
-  }
-  return "?";
+  return name_of(kLossNames, loss);
 }
-
 std::optional<SolveMethod> parse_solve_method(std::string_view text) {
-  for (SolveMethod m : {SolveMethod::ml, SolveMethod::linear, SolveMethod::paper})
-    if (text == to_string(m)) return m;
-  return std::nullopt;
+  return value_of(kMethodNames, text);
 }
-
 std::optional<LossKind> parse_loss_kind(std::string_view text) {
-  for (LossKind l : {LossKind::squared, LossKind::huber, LossKind::cauchy})
-    if (text == to_string(l)) return l;
-  return std::nullopt;
+  return value_of(kLossNames, text);
 }
 
 Result<void> SolveOptions::validate() const {
   if (!(loss_scale_mm >= 0.0)) return fail("loss_scale_mm must be >= 0 (0 picks it from the data)");
-  if (!(outlier_threshold_mm >= 0.0)) return fail("outlier_threshold_mm must be >= 0 (0 picks it from the data)");
+  if (!(outlier_threshold_mm >= 0.0))
+    return fail("outlier_threshold_mm must be >= 0 (0 picks it from the data)");
   if (max_iterations < 1) return fail("max_iterations must be >= 1");
-  if (!(min_singular_ratio > 0.0 && min_singular_ratio < 1.0)) return fail("min_singular_ratio must be in (0, 1)");
+  if (!(min_singular_ratio > 0.0 && min_singular_ratio < 1.0))
+    return fail("min_singular_ratio must be in (0, 1)");
   return {};
 }
 
 int SolveReport::used_count() const {
-  return static_cast<int>(std::count_if(captures.begin(), captures.end(), [](const auto& c) { return c.used; }));
+  return static_cast<int>(
+      std::count_if(captures.begin(), captures.end(), [](const auto& c) { return c.used; }));
 }
 
 double repeatability_K(const std::vector<Observation>& observations, const Eigen::Matrix4d& T_flange_sensor) {
@@ -352,9 +366,10 @@ Result<SolveReport> solve(const std::vector<Observation>& observations, const So
   const Conditioning cond = conditioning(used, prep->targets, e->rigid);
   const Eigen::VectorXd& sv = cond.observability.singular_values;
   if (sv(sv.size() - 1) < options.min_singular_ratio * sv(0))
-    return fail(fmt::format("the captures do not determine X: {} is free (singular value ratio {:.1e}); the "
-                            "poses need rotations about two axes and the fixed point spread over the laser plane",
-                            cond.weakest, sv(sv.size() - 1) / sv(0)));
+    return fail(
+        fmt::format("the captures do not determine X: {} is free (singular value ratio {:.1e}); the "
+                    "poses need rotations about two axes and the fixed point spread over the laser plane",
+                    cond.weakest, sv(sv.size() - 1) / sv(0)));
 
   report.T_flange_sensor = e->T_flange_sensor;
   report.T_flange_sensor_rigid = e->rigid;
@@ -387,9 +402,10 @@ Result<SolveReport> solve(const std::vector<Observation>& observations, const So
     add_std_warnings(options, report);
   }
   if (report.orthonormality_error > 1e-6)
-    report.warnings.push_back(fmt::format("the matrix is not a rotation (|R^T R - I| = {:.3f}); tool and "
-                                          "quaternion are its nearest rotation",
-                                          report.orthonormality_error));
+    report.warnings.push_back(
+        fmt::format("the matrix is not a rotation (|R^T R - I| = {:.3f}); tool and "
+                    "quaternion are its nearest rotation",
+                    report.orthonormality_error));
   return report;
 }
 

@@ -77,22 +77,22 @@ struct SolveOptions {
 struct CaptureResidual {
   std::string id;
   int target = 0;
-  bool used = true;                // false when excluded by id
-  bool outlier = false;            // used, and residual norm above the outlier threshold
-  Eigen::Vector3d p_sensor;        // the input point, sensor frame, mm
-  Eigen::Vector3d residual_mm;     // T_base_flange * X * p_sensor - q_target, base frame
+  bool used = true;             // false when excluded by id
+  bool outlier = false;         // used, and residual norm above the outlier threshold
+  Eigen::Vector3d p_sensor;     // the input point, sensor frame, mm
+  Eigen::Vector3d residual_mm;  // T_base_flange * X * p_sensor - q_target, base frame
 };
 
 // How well the data determine X. The Jacobian is that of the residuals with respect to
 // (phi * L, t, q_1..q_m) at the solution, with the rotation scaled by the lever arm L (RMS distance of the
 // points from the sensor origin), so that every column is in mm per mm and singular values compare.
 struct Observability {
-  Eigen::VectorXd singular_values;          // descending
-  double condition_number = 0.0;            // largest / smallest singular value
-  double lever_arm_mm = 0.0;                // L
-  Eigen::Vector3d p_sensor_min;             // per-axis range of the used points in the sensor frame
+  Eigen::VectorXd singular_values;  // descending
+  double condition_number = 0.0;    // largest / smallest singular value
+  double lever_arm_mm = 0.0;        // L
+  Eigen::Vector3d p_sensor_min;     // per-axis range of the used points in the sensor frame
   Eigen::Vector3d p_sensor_max;
-  Eigen::Vector3d rotation_spread_deg;      // principal standard deviations of the flange orientations
+  Eigen::Vector3d rotation_spread_deg;  // principal standard deviations of the flange orientations
 };
 
 struct SolveReport {
@@ -102,25 +102,25 @@ struct SolveReport {
   // a rotation; tool, quaternion and the standard deviations then refer to its projection onto SE(3).
   Eigen::Matrix4d T_flange_sensor = Eigen::Matrix4d::Identity();
   Eigen::Isometry3d T_flange_sensor_rigid = Eigen::Isometry3d::Identity();
-  EpsonPose tool;                           // T_flange_sensor_rigid as an Epson tool (TLSet)
-  double orthonormality_error = 0.0;        // |R^T R - I| (Frobenius) of T_flange_sensor's 3x3 block
+  EpsonPose tool;                     // T_flange_sensor_rigid as an Epson tool (TLSet)
+  double orthonormality_error = 0.0;  // |R^T R - I| (Frobenius) of T_flange_sensor's 3x3 block
 
   std::vector<Eigen::Vector3d> fixed_points_base;  // q_k, base frame, mm
-  double K_mm = 0.0;                        // eq. 16, pooled over targets, used captures only
-  double rms_mm = 0.0;                      // RMS residual norm of the used captures
+  double K_mm = 0.0;                               // eq. 16, pooled over targets, used captures only
+  double rms_mm = 0.0;                             // RMS residual norm of the used captures
 
   // Standard deviations of X from the covariance (tangent convention above), scaled by the residual
   // variance. NaN when not estimated (linear, paper).
   Eigen::Vector3d std_rotation_deg = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
   Eigen::Vector3d std_translation_mm = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
-  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Constant(
-      std::numeric_limits<double>::quiet_NaN());  // (rad, mm)
+  Eigen::Matrix<double, 6, 6> covariance =
+      Eigen::Matrix<double, 6, 6>::Constant(std::numeric_limits<double>::quiet_NaN());  // (rad, mm)
 
-  std::vector<CaptureResidual> captures;    // in input order
+  std::vector<CaptureResidual> captures;  // in input order
   Observability observability;
-  double loss_scale_mm = 0.0;               // as used (ml)
-  double outlier_threshold_mm = 0.0;        // as used
-  std::string termination;                  // how the nonlinear solve ended (ml), e.g. "CONVERGENCE, 3 it"
+  double loss_scale_mm = 0.0;         // as used (ml)
+  double outlier_threshold_mm = 0.0;  // as used
+  std::string termination;            // how the nonlinear solve ended (ml), e.g. "CONVERGENCE, 3 it"
   std::vector<std::string> warnings;
 
   Eigen::Quaterniond quaternion() const { return Eigen::Quaterniond(T_flange_sensor_rigid.linear()); }

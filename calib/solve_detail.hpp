@@ -52,7 +52,8 @@ std::vector<Eigen::Vector3d> mean_points_base(const std::vector<Capture>& captur
                                               const Eigen::Matrix4d& T_flange_sensor);
 
 // Eq. 16 pooled over targets (see handeye::repeatability_K).
-double repeatability_K(const std::vector<Capture>& captures, int targets, const Eigen::Matrix4d& T_flange_sensor);
+double repeatability_K(const std::vector<Capture>& captures, int targets,
+                       const Eigen::Matrix4d& T_flange_sensor);
 
 // Jacobian of the stacked residuals (3 per capture) with respect to (phi, t, q_1..q_m) at phi = 0,
 // with the phi columns divided by lever_arm_mm (pass 1 for the plain Jacobian, phi in rad).

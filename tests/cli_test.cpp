@@ -84,7 +84,8 @@ TEST_F(HandeyeCli, SolvesTable2AndWritesTheResultFormat) {
     for (int col = 0; col < 4; ++col) T(row, col) = j["T_flange_sensor"][row][col];
   const auto t = j["tool_xyzuvw"].get<std::vector<double>>();
   ASSERT_EQ(t.size(), 6u);
-  const Eigen::Matrix4d from_tool = handeye::EpsonPose{t[0], t[1], t[2], t[3], t[4], t[5]}.to_isometry().matrix();
+  const Eigen::Matrix4d from_tool =
+      handeye::EpsonPose{t[0], t[1], t[2], t[3], t[4], t[5]}.to_isometry().matrix();
   EXPECT_LT((from_tool - T).cwiseAbs().maxCoeff(), 1e-9);
   const auto q = j["quaternion_xyzw"].get<std::vector<double>>();
   ASSERT_EQ(q.size(), 4u);
@@ -101,7 +102,8 @@ TEST_F(HandeyeCli, SolvesTable2AndWritesTheResultFormat) {
 }
 
 TEST_F(HandeyeCli, PaperMethodAndExclusionAndTlset) {
-  const CliRun r = handeye("solve " + table2_ + " --method paper --exclude 9,10 --tlset 3 -q --json " + path("p.json"));
+  const CliRun r =
+      handeye("solve " + table2_ + " --method paper --exclude 9,10 --tlset 3 -q --json " + path("p.json"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(r.output.rfind("TLSet 3, XY(", 0), 0u) << r.output;  // quiet: the TLSet line only
   const nlohmann::json j = read_json("p.json");
@@ -113,10 +115,12 @@ TEST_F(HandeyeCli, PaperMethodAndExclusionAndTlset) {
 }
 
 TEST_F(HandeyeCli, BadInputFailsWithLocationAndExitCode) {
-  const std::string bad = write("bad.csv", "id,X,Y,Z,U,V,W,x,y,z\n1,1,2,3,4,5,6,7,8,9\n2,1,2,oops,4,5,6,7,8,9\n");
+  const std::string bad =
+      write("bad.csv", "id,X,Y,Z,U,V,W,x,y,z\n1,1,2,3,4,5,6,7,8,9\n2,1,2,oops,4,5,6,7,8,9\n");
   CliRun r = handeye("solve " + bad);
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.output.find(bad + ":3: field 'Z': expected a number, got 'oops'"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(bad + ":3: field 'Z': expected a number, got 'oops'"), std::string::npos)
+      << r.output;
 
   r = handeye("solve " + path("missing.csv"));
   EXPECT_EQ(r.exit_code, 1);

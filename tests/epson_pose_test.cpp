@@ -10,7 +10,9 @@
 namespace handeye {
 namespace {
 
-Eigen::Matrix3d R_of(double u, double v, double w) { return EpsonPose{0, 0, 0, u, v, w}.to_isometry().linear(); }
+Eigen::Matrix3d R_of(double u, double v, double w) {
+  return EpsonPose{0, 0, 0, u, v, w}.to_isometry().linear();
+}
 
 void expect_matrix_near(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b, double tol = 1e-12) {
   EXPECT_LT((a - b).cwiseAbs().maxCoeff(), tol) << "\n" << a << "\nvs\n" << b;
@@ -48,7 +50,7 @@ TEST(EpsonPose, WorkedCaseFromTable2Row1) {
   const Eigen::Matrix3d R = R_of(89.621, 2.382, 171.804);
   Eigen::Matrix3d expected;
   expected << 0.006609, 0.989804, 0.142285,  //
-      0.999114, -0.000622, -0.042079,          //
+      0.999114, -0.000622, -0.042079,        //
       -0.041562, 0.142437, -0.988931;
   expect_matrix_near(R, expected, 1e-6);
 }

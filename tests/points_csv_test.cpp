@@ -37,7 +37,8 @@ TEST(PointsCsv, ReadsTable2) {
 
 TEST(PointsCsv, CommentsBlankLinesCrlfSpacesAndTargetColumn) {
   auto r = parse_points_csv(
-      "# made by hand\r\n\r\nid, X,Y,Z,U,V,W,x,y,z,target\r\n a ,1,2,3,4,5,6,7,8,9,1\r\n# mid\nb,+1,2e1,3,4,5,6,7,8,-9.5,0",
+      "# made by hand\r\n\r\nid, X,Y,Z,U,V,W,x,y,z,target\r\n a ,1,2,3,4,5,6,7,8,9,1\r\n# "
+      "mid\nb,+1,2e1,3,4,5,6,7,8,-9.5,0",
       "t.csv");
   ASSERT_TRUE(r) << r.error().message;
   ASSERT_EQ(r->size(), 2u);
@@ -53,7 +54,9 @@ TEST(PointsCsv, EmptyFile) {
   EXPECT_NE(error_of("# only a comment\n\n").find("no header line"), std::string::npos);
 }
 
-TEST(PointsCsv, HeaderOnly) { EXPECT_EQ(error_of(kHeader), "pts.csv: no captures after the header"); }
+TEST(PointsCsv, HeaderOnly) {
+  EXPECT_EQ(error_of(kHeader), "pts.csv: no captures after the header");
+}
 
 TEST(PointsCsv, WrongHeader) {
   EXPECT_EQ(error_of("# c\nid,X,Y,Z,U,V,W,x,z,y\n1,1,2,3,4,5,6,7,8,9\n"),
@@ -71,7 +74,8 @@ TEST(PointsCsv, MissingColumn) {
 TEST(PointsCsv, NotANumber) {
   EXPECT_EQ(error_of(std::string(kHeader) + "1,1,2,3,4.5.1,5,6,7,8,9\n"),
             "pts.csv:2: field 'U': expected a number, got '4.5.1'");
-  EXPECT_EQ(error_of(std::string(kHeader) + "1,1,2,3,4,5,6,7,,9\n"), "pts.csv:2: field 'y': expected a number, got ''");
+  EXPECT_EQ(error_of(std::string(kHeader) + "1,1,2,3,4,5,6,7,,9\n"),
+            "pts.csv:2: field 'y': expected a number, got ''");
   EXPECT_EQ(error_of(std::string(kHeader) + "1,1,2,3,4,5,6,nan,8,9\n"),
             "pts.csv:2: field 'x': expected a number, got 'nan'");
   EXPECT_EQ(error_of(std::string(kHeader) + "1,1,2,3,4,5,6,7,8,9mm\n"),

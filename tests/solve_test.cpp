@@ -45,7 +45,8 @@ std::string solve_error(const std::vector<Observation>& obs, const SolveOptions&
 
 Eigen::Matrix4d perturbed(const Eigen::Matrix4d& T, const Eigen::Vector<double, 6>& d) {
   Eigen::Isometry3d X(T);
-  X.linear() = Eigen::AngleAxisd(d.head<3>().norm(), d.head<3>().normalized()).toRotationMatrix() * X.linear();
+  X.linear() =
+      Eigen::AngleAxisd(d.head<3>().norm(), d.head<3>().normalized()).toRotationMatrix() * X.linear();
   X.translation() += d.tail<3>();
   return X.matrix();
 }
@@ -66,7 +67,8 @@ TEST(Solve, ExactDataGivesXExactly) {
     SCOPED_TRACE(std::string(to_string(m)));
     const SolveReport r = solve_ok(scene.observations, with_method(m));
     EXPECT_LT((r.T_flange_sensor_rigid.translation() - scene.T_flange_sensor.translation()).norm(), 1e-6);
-    EXPECT_LT(rotation_difference(r.T_flange_sensor_rigid.linear(), scene.T_flange_sensor.linear()).norm(), 1e-9);
+    EXPECT_LT(rotation_difference(r.T_flange_sensor_rigid.linear(), scene.T_flange_sensor.linear()).norm(),
+              1e-9);
     EXPECT_LT((r.fixed_points_base[0] - scene.fixed_points_base[0]).norm(), 1e-6);
     EXPECT_LT(r.K_mm, 1e-6);
     for (const auto& c : r.captures) {
@@ -250,8 +252,9 @@ TEST(SolveNoise, ExcludedCaptureIsReportedButNotUsed) {
   EXPECT_EQ(with_exclusion.used_count(), 17);
   EXPECT_LT((with_exclusion.T_flange_sensor - without.T_flange_sensor).cwiseAbs().maxCoeff(), 1e-9);
   // Its residual is the one the result predicts for it.
-  const Eigen::Vector3d expected = obs[4].pose.to_isometry() * (with_exclusion.T_flange_sensor_rigid * obs[4].p_sensor) -
-                                   with_exclusion.fixed_points_base[0];
+  const Eigen::Vector3d expected =
+      obs[4].pose.to_isometry() * (with_exclusion.T_flange_sensor_rigid * obs[4].p_sensor) -
+      with_exclusion.fixed_points_base[0];
   EXPECT_LT((with_exclusion.captures[4].residual_mm - expected).norm(), 1e-9);
 }
 
@@ -291,7 +294,8 @@ TEST(SolveNoise, RealisticNoiseMeetsTheDesignAccuracy) {
     so.noise_seed = 200 + s;
     const auto scene = make_scene(so);
     const SolveReport r = solve_ok(scene.observations);
-    sum_rot += rotation_difference(r.T_flange_sensor_rigid.linear(), scene.T_flange_sensor.linear()).squaredNorm();
+    sum_rot +=
+        rotation_difference(r.T_flange_sensor_rigid.linear(), scene.T_flange_sensor.linear()).squaredNorm();
     sum_trans += (r.T_flange_sensor_rigid.translation() - scene.T_flange_sensor.translation()).squaredNorm();
   }
   const double rms_rot_deg = std::sqrt(sum_rot / trials) * kDeg, rms_trans = std::sqrt(sum_trans / trials);
@@ -339,7 +343,8 @@ TEST(SolveNoise, CovarianceMatchesTheErrorStatistics) {
   }
   const Eigen::Vector<double, 6> ratio = (sum_sq_err.array() / sum_var.array()).sqrt();
   // 300 draws estimate a standard deviation to about 4 % (1 sigma); allow 15 %.
-  for (int i = 0; i < 6; ++i) EXPECT_NEAR(ratio(i), 1.0, 0.15) << "component " << i << "\n" << ratio.transpose();
+  for (int i = 0; i < 6; ++i)
+    EXPECT_NEAR(ratio(i), 1.0, 0.15) << "component " << i << "\n" << ratio.transpose();
 }
 
 // --- the analytic Jacobian against finite differences ------------------------------------------------
@@ -360,7 +365,8 @@ TEST(SolveDetail, JacobianMatchesFiniteDifferences) {
     Xd.translation() += d.segment<3>(3);
     Eigen::VectorXd r(3 * caps.size());
     for (size_t i = 0; i < caps.size(); ++i)
-      r.segment<3>(3 * i) = detail::point_base(caps[i], Xd.matrix()) - (q[caps[i].target] + d.segment<3>(6 + 3 * caps[i].target));
+      r.segment<3>(3 * i) = detail::point_base(caps[i], Xd.matrix()) -
+                            (q[caps[i].target] + d.segment<3>(6 + 3 * caps[i].target));
     return r;
   };
   const Eigen::MatrixXd J = detail::jacobian(caps, 2, X, 1.0);

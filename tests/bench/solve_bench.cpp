@@ -25,9 +25,15 @@ void solve_with(benchmark::State& state, handeye::SolveMethod method) {
   state.SetItemsProcessed(state.iterations() * state.range(0));
 }
 
-void BM_SolveMl(benchmark::State& state) { solve_with(state, handeye::SolveMethod::ml); }
-void BM_SolveLinear(benchmark::State& state) { solve_with(state, handeye::SolveMethod::linear); }
-void BM_SolvePaper(benchmark::State& state) { solve_with(state, handeye::SolveMethod::paper); }
+void BM_SolveMl(benchmark::State& state) {
+  solve_with(state, handeye::SolveMethod::ml);
+}
+void BM_SolveLinear(benchmark::State& state) {
+  solve_with(state, handeye::SolveMethod::linear);
+}
+void BM_SolvePaper(benchmark::State& state) {
+  solve_with(state, handeye::SolveMethod::paper);
+}
 
 BENCHMARK(BM_SolveMl)->Arg(18)->Arg(1000)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_SolveLinear)->Arg(18)->Arg(1000)->Unit(benchmark::kMicrosecond);

@@ -40,7 +40,8 @@ Scene make_scene(const SceneOptions& o) {
 
   Scene s;
   s.T_flange_sensor = reference_T_flange_sensor();
-  for (int k = 0; k < o.targets; ++k) s.fixed_points_base.emplace_back(-7.0 + 60.0 * k, 361.0 - 25.0 * k, 89.5);
+  for (int k = 0; k < o.targets; ++k)
+    s.fixed_points_base.emplace_back(-7.0 + 60.0 * k, 361.0 - 25.0 * k, 89.5);
 
   for (int i = 0; i < o.captures; ++i) {
     const int target = i % o.targets;

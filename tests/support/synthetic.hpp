@@ -16,12 +16,12 @@ struct SceneOptions {
   double x_half_range_mm = 20.0;  // fixed point x_L drawn from [-h, h]
   double z_min_mm = 55.0;         // and z_L from [z_min, z_max]
   double z_max_mm = 105.0;
-  double tilt_deg = 25.0;         // sensor axis tilted from the target normal by up to this
-  double spin_deg = 180.0;        // and turned about the normal by up to +- this
-  double robot_noise_mm = 0.0;    // noise of the reported flange pose (per axis)
+  double tilt_deg = 25.0;       // sensor axis tilted from the target normal by up to this
+  double spin_deg = 180.0;      // and turned about the normal by up to +- this
+  double robot_noise_mm = 0.0;  // noise of the reported flange pose (per axis)
   double robot_noise_deg = 0.0;
-  double sensor_noise_mm = 0.0;   // noise of the measured point (per axis)
-  bool sensor_noise_3d = false;   // false: x_L and z_L only (y_L stays 0); true: isotropic in 3-D
+  double sensor_noise_mm = 0.0;  // noise of the measured point (per axis)
+  bool sensor_noise_3d = false;  // false: x_L and z_L only (y_L stays 0); true: isotropic in 3-D
   std::uint64_t geometry_seed = 1;
   std::uint64_t noise_seed = 2;
 };

@@ -3,7 +3,8 @@
 #include "tools/handeye/commands.hpp"
 
 int main(int argc, char** argv) {
-  CLI::App app{"handeye: hand-eye calibration of a robot-mounted line structured-light sensor (offline tool)"};
+  CLI::App app{
+      "handeye: hand-eye calibration of a robot-mounted line structured-light sensor (offline tool)"};
   app.require_subcommand(1);
   int exit_code = 0;
   handeye::cli::add_solve_command(app, &exit_code);

@@ -29,9 +29,10 @@ struct SolveArgs {
 
 Result<std::vector<Observation>> load(const std::string& input) {
   if (std::filesystem::is_directory(input))
-    return fail(fmt::format("{}: dataset directories need the image pipeline, which this build does not have "
-                            "yet; give a points CSV",
-                            input));
+    return fail(
+        fmt::format("{}: dataset directories need the image pipeline, which this build does not have "
+                    "yet; give a points CSV",
+                    input));
   auto text = read_text_file(input);
   if (!text) return std::unexpected(text.error());
   return parse_points_csv(*text, input);
@@ -75,7 +76,8 @@ int run(const SolveArgs& args) {
 
 void add_solve_command(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<SolveArgs>();
-  CLI::App* cmd = app.add_subcommand("solve", "Solve the hand-eye transform X = T_flange_sensor from captures");
+  CLI::App* cmd =
+      app.add_subcommand("solve", "Solve the hand-eye transform X = T_flange_sensor from captures");
   cmd->add_option("input", args->input, "Points CSV (id,X,Y,Z,U,V,W,x,y,z[,target])")->required();
   cmd->add_option("--method", args->method, "ml (default), linear, or paper (the published method)")
       ->check(CLI::IsMember({"ml", "linear", "paper"}));
@@ -88,7 +90,8 @@ void add_solve_command(CLI::App& app, int* exit_code) {
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--exclude", args->exclude, "Capture ids to leave out, comma-separated")->delimiter(',');
   cmd->add_option("--json", args->json_path, "Write the result JSON (handeye-result/1) to this file");
-  cmd->add_option("--yaml", args->yaml_path, "Write X as ROS-style YAML (translation + quaternion) to this file");
+  cmd->add_option("--yaml", args->yaml_path,
+                  "Write X as ROS-style YAML (translation + quaternion) to this file");
   cmd->add_option("--tlset", args->tlset_tool, "Print the SPEL+ TLSet line for this tool number")
       ->check(CLI::Range(1, 15));
   cmd->add_flag("-q,--quiet", args->quiet, "Do not print the summary");
