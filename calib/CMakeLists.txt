@@ -6,9 +6,13 @@ add_library(handeye_calib
   points_csv.cpp
   report_text.cpp
   result_format.cpp
+  sensor_model.cpp
   solve.cpp
+  stripe.cpp
 )
 target_include_directories(handeye_calib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(handeye_calib
-  PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json
+  PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json ${OpenCV_LIBS}
   PRIVATE Ceres::ceres handeye_warnings)
+# The stripe pass streams every pixel of every frame; let the compiler vectorise it fully.
+set_source_files_properties(stripe.cpp PROPERTIES COMPILE_OPTIONS "-O3")

@@ -1,0 +1,46 @@
+#pragma once
+// The line structured-light sensor: a pinhole camera with Brown distortion (k1 k2 p1 p2 k3) and the laser
+// plane y_L = 0 of the sensor frame L, placed by T_camera_laser (maps L points into the camera frame C).
+//
+// sensor.yaml (OpenCV FileStorage YAML) keys: image_width, image_height, camera_matrix (3x3),
+// distortion_coefficients (1x5), T_camera_laser (4x4). Parsed from text here; the file is the caller's.
+
+#include <Eigen/Geometry>
+#include <array>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "calib/error.hpp"
+
+namespace handeye {
+
+struct SensorModel {
+  int image_width = 0;
+  int image_height = 0;
+  Eigen::Matrix3d camera_matrix = Eigen::Matrix3d::Identity();  // fx 0 cx; 0 fy cy; 0 0 1 (px)
+  std::array<double, 5> distortion{};                           // k1 k2 p1 p2 k3
+  Eigen::Isometry3d T_camera_laser = Eigen::Isometry3d::Identity();
+
+  static Result<SensorModel> parse_yaml(const std::string& text, std::string_view source);
+  std::string to_yaml() const;
+
+  // Distorted pixels to undistorted normalised image coordinates (x/z, y/z in the camera frame).
+  std::vector<Eigen::Vector2d> normalize(const std::vector<Eigen::Vector2d>& pixels) const;
+  // Undistorted normalised coordinates back to distorted pixels.
+  std::vector<Eigen::Vector2d> distort(const std::vector<Eigen::Vector2d>& normalized) const;
+
+  // A camera-frame point to its pixel (with distortion); nullopt behind the camera.
+  std::optional<Eigen::Vector2d> project(const Eigen::Vector3d& p_camera) const;
+
+  // The point where the ray through a normalised coordinate meets a plane n . p = d (camera frame);
+  // nullopt when the ray is parallel to the plane or the point lies behind the camera.
+  static std::optional<Eigen::Vector3d> intersect(const Eigen::Vector2d& normalized, const Eigen::Vector3d& n,
+                                                  double d);
+
+  // The laser plane in the camera frame, as (n, d) with n . p = d.
+  std::pair<Eigen::Vector3d, double> laser_plane_camera() const;
+};
+
+}  // namespace handeye
