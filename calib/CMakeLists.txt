@@ -1,12 +1,17 @@
 # calib: the math and the vision. Pure: no sockets, no threads, no devices, no files.
 add_library(handeye_calib
+  capture.cpp
+  conic.cpp
   epson_pose.cpp
   linear_solve.cpp
   ml_refine.cpp
   points_csv.cpp
+  pose_plan.cpp
   report_text.cpp
+  scene_render.cpp
   result_format.cpp
   sensor_model.cpp
+  sim_world.cpp
   solve.cpp
   stripe.cpp
 )

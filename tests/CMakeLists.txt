@@ -19,6 +19,7 @@ handeye_test(epson_pose_test)
 handeye_test(points_csv_test)
 handeye_test(solve_test)
 handeye_test(stripe_test)
+handeye_test(capture_test)
 handeye_test(cli_test)
 add_dependencies(cli_test handeye)
 

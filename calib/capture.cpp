@@ -1,0 +1,295 @@
+#include "calib/capture.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <opencv2/imgproc.hpp>
+#include <optional>
+
+#include "calib/conic.hpp"
+
+namespace handeye {
+namespace {
+
+double median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+float bilinear(const cv::Mat& f32, double x, double y) {
+  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+  if (x0 < 0 || y0 < 0 || x0 + 1 >= f32.cols || y0 + 1 >= f32.rows) return std::numeric_limits<float>::quiet_NaN();
+  const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
+  const float* r0 = f32.ptr<float>(y0) + x0;
+  const float* r1 = f32.ptr<float>(y0 + 1) + x0;
+  return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
+}
+
+// The circle as a dark blob of the laser-off image: Otsu threshold, then an opening that cuts the guide
+// lines off (tried at growing sizes, as the lines' width in pixels is not known), then the largest blob
+// that fills its fitted ellipse and keeps clear of the image border.
+std::optional<cv::RotatedRect> find_circle_blob(const cv::Mat& gray8) {
+  cv::Mat dark;
+  cv::threshold(gray8, dark, 0, 255, cv::THRESH_BINARY_INV | cv::THRESH_OTSU);
+  const double min_area = 1e-3 * gray8.total();
+  for (int size : {9, 17, 33, 65}) {
+    cv::Mat opened;
+    cv::morphologyEx(dark, opened, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_ELLIPSE, {size, size}));
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(opened, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    std::optional<cv::RotatedRect> best;
+    double best_area = 0.0;
+    for (const auto& c : contours) {
+      const double area = cv::contourArea(c);
+      if (area < min_area || c.size() < 20) continue;
+      const cv::Rect box = cv::boundingRect(c);
+      if (box.x <= 1 || box.y <= 1 || box.br().x >= gray8.cols - 1 || box.br().y >= gray8.rows - 1) continue;
+      const cv::RotatedRect e = cv::fitEllipse(c);
+      const double ellipse_area = std::numbers::pi * e.size.width * e.size.height / 4.0;
+      if (std::abs(area - ellipse_area) > 0.03 * ellipse_area) continue;  // not elliptical: lines still on
+      if (area > best_area) best = e, best_area = area;
+    }
+    if (best) return best;
+  }
+  return std::nullopt;
+}
+
+struct EdgePoints {
+  std::vector<Eigen::Vector2d> pixels;
+  double contrast = 0.0;
+};
+
+// Sub-pixel edge points: along the outward normal of the blob's ellipse, the crossing of the level half
+// way between the inside (black) and the outside (white) of that ray's own profile. A ray whose outside
+// is not uniformly bright (it meets a guide line or the plate's edge) is left out.
+EdgePoints edge_points(const cv::Mat& f32, const cv::RotatedRect& blob, int rays) {
+  constexpr double kHalf = 10.0, kStep = 0.25;  // profile from -kHalf to +kHalf px about the blob's edge
+  const int n = static_cast<int>(2 * kHalf / kStep) + 1;
+  const double a = blob.size.width / 2.0, b = blob.size.height / 2.0, t = blob.angle * std::numbers::pi / 180.0;
+  const Eigen::Vector2d centre(blob.center.x, blob.center.y);
+  const Eigen::Matrix2d R = Eigen::Rotation2Dd(t).toRotationMatrix();
+  struct Profile {
+    Eigen::Vector2d origin, normal;
+    std::vector<float> v;
+  };
+  std::vector<Profile> profiles;
+  std::vector<double> contrasts;
+  for (int k = 0; k < rays; ++k) {
+    const double th = 2.0 * std::numbers::pi * k / rays;
+    const Eigen::Vector2d local(a * std::cos(th), b * std::sin(th));
+    const Eigen::Vector2d normal = (R * Eigen::Vector2d(local.x() / (a * a), local.y() / (b * b))).normalized();
+    Profile p{centre + R * local, normal, std::vector<float>(n)};
+    bool inside_image = true;
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector2d q = p.origin + (-kHalf + i * kStep) * normal;
+      p.v[i] = bilinear(f32, q.x(), q.y());
+      inside_image &= !std::isnan(p.v[i]);
+    }
+    if (!inside_image) continue;
+    contrasts.push_back(p.v[n - 1] - p.v[0]);
+    profiles.push_back(std::move(p));
+  }
+  EdgePoints out;
+  if (profiles.empty()) return out;
+  out.contrast = median(contrasts);
+  const int flat = static_cast<int>(3.0 / kStep);  // the outer 3 px of each side set its level
+  for (const Profile& p : profiles) {
+    double inside = 0.0, outside = 0.0;
+    for (int i = 0; i < flat; ++i) inside += p.v[i], outside += p.v[n - 1 - i];
+    inside /= flat;
+    outside /= flat;
+    if (outside - inside < 0.6 * out.contrast) continue;
+    // The outside must stay bright out to the end: a guide line or clutter nearby spoils the edge.
+    bool clean = true;
+    for (int i = n / 2 + static_cast<int>(2.0 / kStep); i < n; ++i)
+      clean &= std::abs(p.v[i] - outside) < 0.2 * out.contrast;
+    if (!clean) continue;
+    const double level = 0.5 * (inside + outside);
+    for (int i = 1; i < n; ++i) {
+      if (p.v[i - 1] < level && p.v[i] >= level) {
+        const double s = -kHalf + kStep * (i - 1 + (level - p.v[i - 1]) / (p.v[i] - p.v[i - 1]));
+        out.pixels.push_back(p.origin + s * p.normal);
+        break;
+      }
+    }
+  }
+  return out;
+}
+
+struct ConicFit {
+  Eigen::Matrix3d C;  // normalised image coordinates
+  int used = 0;
+  double rms_px = 0.0;
+};
+
+// Robust conic fit in undistorted normalised coordinates: refit without points beyond 3 robust sigma.
+std::optional<ConicFit> fit_conic(const std::vector<Eigen::Vector2d>& normalised, double focal_px) {
+  std::vector<Eigen::Vector2d> pts = normalised;
+  std::optional<Eigen::Matrix3d> C;
+  for (int round = 0; round < 4; ++round) {
+    C = fit_ellipse(pts);
+    if (!C) return std::nullopt;
+    std::vector<double> d;
+    for (const auto& p : pts) d.push_back(sampson_distance(*C, p));
+    const double limit = std::max(3.0 * 1.4826 * median(d), 0.02 / focal_px);
+    std::vector<Eigen::Vector2d> kept;
+    for (size_t i = 0; i < pts.size(); ++i)
+      if (d[i] <= limit) kept.push_back(pts[i]);
+    if (kept.size() == pts.size()) break;
+    pts = std::move(kept);
+  }
+  double sum = 0.0;
+  for (const auto& p : pts) sum += std::pow(sampson_distance(*C, p) * focal_px, 2);
+  return ConicFit{*C, static_cast<int>(pts.size()), std::sqrt(sum / static_cast<double>(pts.size()))};
+}
+
+struct StripeLine {
+  Eigen::Vector3d point_laser;      // on the line, sensor frame
+  Eigen::Vector3d direction_laser;  // unit, y = 0
+  int points = 0;
+};
+
+// Robust total-least-squares line through the stripe points in the laser plane (x_L, z_L).
+std::optional<StripeLine> fit_line(const std::vector<Eigen::Vector2d>& xz) {
+  if (xz.size() < 2) return std::nullopt;
+  std::vector<double> w(xz.size(), 1.0);
+  Eigen::Vector2d mean, dir;
+  for (int round = 0; round < 6; ++round) {
+    double total = 0.0;
+    mean.setZero();
+    for (size_t i = 0; i < xz.size(); ++i) mean += w[i] * xz[i], total += w[i];
+    mean /= total;
+    Eigen::Matrix2d S = Eigen::Matrix2d::Zero();
+    for (size_t i = 0; i < xz.size(); ++i) S += w[i] * (xz[i] - mean) * (xz[i] - mean).transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(S);
+    dir = eig.eigenvectors().col(1);
+    const Eigen::Vector2d normal(-dir.y(), dir.x());
+    std::vector<double> r;
+    for (const auto& p : xz) r.push_back(std::abs(normal.dot(p - mean)));
+    const double scale = std::max(2.5 * 1.4826 * median(r), 1e-4);  // Huber weights at 2.5 robust sigma
+    for (size_t i = 0; i < xz.size(); ++i) w[i] = r[i] <= scale ? 1.0 : scale / r[i];
+  }
+  int inliers = 0;
+  for (double wi : w) inliers += wi == 1.0;
+  return StripeLine{Eigen::Vector3d(mean.x(), 0.0, mean.y()), Eigen::Vector3d(dir.x(), 0.0, dir.y()), inliers};
+}
+
+}  // namespace
+
+Result<void> CaptureOptions::validate() const {
+  if (auto s = stripe.validate(); !s) return s;
+  if (!(max_alignment_mm > 0.0)) return fail("capture max_alignment_mm must be > 0");
+  if (!(max_edge_rms_px > 0.0)) return fail("capture max_edge_rms_px must be > 0");
+  if (min_stripe_points < 2) return fail("capture min_stripe_points must be >= 2");
+  if (edge_rays < 36) return fail("capture edge_rays must be >= 36");
+  return {};
+}
+
+CapturePipeline::CapturePipeline(const SensorModel& sensor, const TargetSpec& target, const CaptureOptions& options)
+    : sensor_(sensor), target_(target), options_(options), stripe_(options.stripe) {
+  // Which way the laser line runs in the image: the image of a stretch of x_L in the middle of the range.
+  const Eigen::Vector3d a = sensor.T_camera_laser * Eigen::Vector3d(-10, 0, 80);
+  const Eigen::Vector3d b = sensor.T_camera_laser * Eigen::Vector3d(10, 0, 80);
+  const Eigen::Vector2d d = b.head<2>() / b.z() - a.head<2>() / a.z();
+  stripe_vertical_ = std::abs(d.y()) > std::abs(d.x());
+}
+
+CaptureMeasurement CapturePipeline::measure(const cv::Mat& laser_on, const cv::Mat& laser_off) const {
+  CaptureMeasurement m;
+  for (const cv::Mat* img : {&laser_on, &laser_off}) {
+    if (img->empty() || img->channels() != 1 || (img->depth() != CV_8U && img->depth() != CV_16U) ||
+        img->cols != sensor_.image_width || img->rows != sensor_.image_height) {
+      m.reason = fmt::format("images must be single-channel 8- or 16-bit, {}x{} as in the sensor model",
+                             sensor_.image_width, sensor_.image_height);
+      return m;
+    }
+  }
+  const double fx = sensor_.camera_matrix(0, 0);
+
+  // 1. The circle and its conic.
+  cv::Mat off8, off32;
+  laser_off.convertTo(off8, CV_8U, laser_off.depth() == CV_8U ? 1.0 : 1.0 / 257.0);
+  laser_off.convertTo(off32, CV_32F);
+  const auto blob = find_circle_blob(off8);
+  if (!blob) {
+    m.reason = "no circle found in the laser-off image";
+    return m;
+  }
+  const EdgePoints edges = edge_points(off32, *blob, options_.edge_rays);
+  const auto conic = fit_conic(sensor_.normalize(edges.pixels), fx);
+  if (!conic || conic->used < options_.edge_rays / 4) {
+    m.reason = fmt::format("the circle's edge was found on only {} of {} rays", conic ? conic->used : 0,
+                           options_.edge_rays);
+    return m;
+  }
+  m.edge_points = conic->used;
+  m.edge_rms_px = conic->rms_px;
+  const Eigen::Vector2d ellipse_centre = conic_centre(conic->C);
+  m.ellipse_centre_px = sensor_.distort({ellipse_centre}).front();
+
+  // 2. The stripe on the plate: points on the laser plane, away from the circle's edge and near the circle.
+  const cv::Mat on = stripe_vertical_ ? cv::Mat(laser_on.t()) : laser_on;
+  const StripeProfile profile = stripe_.extract(on);
+  std::vector<Eigen::Vector2d> stripe_px;
+  for (size_t c = 0; c < profile.row.size(); ++c) {
+    if (std::isnan(profile.row[c])) continue;
+    const Eigen::Vector2d p(static_cast<double>(c), profile.row[c]);
+    stripe_px.push_back(stripe_vertical_ ? Eigen::Vector2d(p.y(), p.x()) : p);
+  }
+  const auto [laser_n, laser_d] = sensor_.laser_plane_camera();
+  const Eigen::Isometry3d T_laser_camera = sensor_.T_camera_laser.inverse();
+  const double reach = 2.5 * std::max(blob->size.width, blob->size.height) / 2.0 / fx;  // normalised units
+  std::vector<Eigen::Vector2d> xz;
+  const std::vector<Eigen::Vector2d> stripe_n = sensor_.normalize(stripe_px);
+  for (const Eigen::Vector2d& q : stripe_n) {
+    if ((q - ellipse_centre).norm() > reach || sampson_distance(conic->C, q) * fx < 4.0) continue;
+    const auto p = SensorModel::intersect(q, laser_n, laser_d);
+    if (!p) continue;
+    const Eigen::Vector3d p_laser = T_laser_camera * *p;
+    xz.emplace_back(p_laser.x(), p_laser.z());
+  }
+  const auto line = fit_line(xz);
+  m.stripe_points = line ? line->points : 0;
+  if (!line || line->points < options_.min_stripe_points) {
+    m.reason = fmt::format("the laser stripe was found at only {} points on the plate (need {})", m.stripe_points,
+                           options_.min_stripe_points);
+    return m;
+  }
+
+  // 3. The plate: its normal from the conic, the section that contains the stripe line, made exactly
+  // perpendicular to it; the image of the centre is the pole of the plate's vanishing line.
+  const Eigen::Vector3d d_cam = sensor_.T_camera_laser.linear() * line->direction_laser;
+  const Eigen::Vector3d p0_cam = sensor_.T_camera_laser * line->point_laser;
+  const auto normals = circle_plane_normals(conic->C);
+  Eigen::Vector3d n = std::abs(normals[0].dot(d_cam)) < std::abs(normals[1].dot(d_cam)) ? normals[0] : normals[1];
+  n = (n - n.dot(d_cam) * d_cam).normalized();
+  const Eigen::Vector2d centre = pole(conic->C, n);
+  m.centre_px = sensor_.distort({centre}).front();
+
+  // 4. The centre in 3-D, on the plate; and the naive answer for comparison.
+  const auto p_cam = SensorModel::intersect(centre, n, n.dot(p0_cam));
+  if (!p_cam) {
+    m.reason = "the centre's ray does not meet the plate in front of the camera";
+    return m;
+  }
+  m.p_sensor = T_laser_camera * *p_cam;
+  if (const auto naive = SensorModel::intersect(ellipse_centre, laser_n, laser_d)) m.ellipse_p_sensor = T_laser_camera * *naive;
+  m.alignment_mm = std::abs(m.p_sensor.y());
+  const Eigen::Vector3d foot = line->point_laser + (m.p_sensor - line->point_laser).dot(line->direction_laser) *
+                                                       line->direction_laser;
+  if (const auto foot_px = sensor_.project(sensor_.T_camera_laser * foot)) m.alignment_px = (*foot_px - m.centre_px).norm();
+
+  if (m.edge_rms_px > options_.max_edge_rms_px)
+    m.reason = fmt::format("the circle's edge fits its conic to {:.2f} px RMS (limit {:.2f})", m.edge_rms_px,
+                           options_.max_edge_rms_px);
+  else if (m.alignment_mm > options_.max_alignment_mm)
+    m.reason = fmt::format("the laser misses the centre by {:.2f} mm ({:.1f} px; limit {:.2f} mm)", m.alignment_mm,
+                           m.alignment_px, options_.max_alignment_mm);
+  m.accepted = m.reason.empty();
+  return m;
+}
+
+}  // namespace handeye

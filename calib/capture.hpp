@@ -1,0 +1,70 @@
+#pragma once
+// One capture (a laser-on and a laser-off image at one robot pose) to the circle centre in the sensor frame.
+//
+// Under perspective the centre of the fitted ellipse is not the image of the circle's centre (DESIGN.md
+// section 4: 20 to 30 px in our geometry). The pipeline therefore:
+//   1. finds the black circle in the laser-off image and its edge to sub-pixel accuracy along rays
+//      (rays that meet a guide line are left out), and fits the conic in undistorted coordinates;
+//   2. extracts the stripe from the laser-on image, maps it onto the laser plane and fits the 3-D line
+//      where the laser meets the plate;
+//   3. takes the plate's normal from the conic (of its two circular sections, the one that contains the
+//      stripe line), and the image of the true centre as the pole of the plate's vanishing line;
+//   4. intersects the ray through that point with the plate (the plane through the stripe line), so the
+//      centre is measured in 3-D even when the laser misses it: y_L is then the miss, not an error.
+
+#include <Eigen/Core>
+#include <limits>
+#include <opencv2/core.hpp>
+#include <string>
+
+#include "calib/error.hpp"
+#include "calib/sensor_model.hpp"
+#include "calib/stripe.hpp"
+#include "calib/target.hpp"
+
+namespace handeye {
+
+struct CaptureOptions {
+  StripeOptions stripe;
+  double max_alignment_mm = 1.0;  // largest accepted distance of the centre from the laser plane (|y_L|)
+  double max_edge_rms_px = 0.5;   // largest accepted RMS distance of the edge points from the conic
+  int min_stripe_points = 40;     // stripe points on the plate needed for its line
+  int edge_rays = 720;            // rays cast across the circle's edge
+
+  Result<void> validate() const;
+};
+
+struct CaptureMeasurement {
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+  bool accepted = false;
+  std::string reason;                                              // why not accepted; empty when accepted
+  Eigen::Vector3d p_sensor = Eigen::Vector3d::Constant(kNaN);      // the circle centre, sensor frame, mm
+  Eigen::Vector2d centre_px = Eigen::Vector2d::Constant(kNaN);     // image of the true centre
+  Eigen::Vector2d ellipse_centre_px = Eigen::Vector2d::Constant(kNaN);  // centre of the ellipse (not it)
+  Eigen::Vector3d ellipse_p_sensor = Eigen::Vector3d::Constant(kNaN);   // the naive answer: the ellipse
+                                                                        // centre's ray on the laser plane
+  double alignment_mm = kNaN;   // distance of the centre from the laser plane, |y_L|
+  double alignment_px = kNaN;   // distance in the image from the centre to the stripe line
+  double edge_rms_px = kNaN;    // RMS distance of the edge points used from the conic
+  int edge_points = 0;          // edge points used
+  int stripe_points = 0;        // stripe points on the plate used for its line
+};
+
+class CapturePipeline {
+ public:
+  CapturePipeline(const SensorModel& sensor, const TargetSpec& target, const CaptureOptions& options);
+
+  // Images: single channel, 8 or 16 bit, of the sensor's size. Bad input gives a measurement that is not
+  // accepted, with the reason.
+  CaptureMeasurement measure(const cv::Mat& laser_on, const cv::Mat& laser_off) const;
+
+ private:
+  SensorModel sensor_;
+  TargetSpec target_;
+  CaptureOptions options_;
+  StripeExtractor stripe_;
+  bool stripe_vertical_ = false;  // the laser line runs down the image: extract on the transposed image
+};
+
+}  // namespace handeye

@@ -1,0 +1,86 @@
+#include "calib/pose_plan.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <numbers>
+
+namespace handeye {
+namespace {
+
+constexpr double kRad = std::numbers::pi / 180.0;
+
+// The radical inverse of i in the given base: a low-discrepancy sequence in [0, 1), so that any number of
+// poses covers the ranges evenly and the plan is the same every time.
+double halton(int i, int base) {
+  double f = 1.0, r = 0.0;
+  for (int n = i + 1; n > 0; n /= base) {
+    f /= base;
+    r += f * (n % base);
+  }
+  return r;
+}
+
+bool circle_in_view(const SensorModel& sensor, const Eigen::Isometry3d& T_camera_target, const TargetSpec& target) {
+  const double margin = 0.03 * sensor.image_width;
+  for (int k = 0; k < 36; ++k) {
+    const double a = k * 10.0 * kRad, r = 1.15 * target.radius_mm();
+    const auto px = sensor.project(T_camera_target * Eigen::Vector3d(r * std::cos(a), r * std::sin(a), 0.0));
+    if (!px || px->x() < margin || px->y() < margin || px->x() > sensor.image_width - margin ||
+        px->y() > sensor.image_height - margin)
+      return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+Result<void> PosePlanOptions::validate() const {
+  if (poses < 4 || poses > 1000) return fail("pose plan: poses must be in [4, 1000]");
+  if (!(x_half_range_mm >= 0.0)) return fail("pose plan: x_half_range_mm must be >= 0");
+  if (!(z_min_mm > 0.0 && z_max_mm >= z_min_mm)) return fail("pose plan: need 0 < z_min_mm <= z_max_mm");
+  if (!(max_tilt_deg >= 0.0 && max_tilt_deg <= 45.0)) return fail("pose plan: max_tilt_deg must be in [0, 45]");
+  if (!(std::abs(guide_offset_deg) < 90.0)) return fail("pose plan: guide_offset_deg must be in (-90, 90)");
+  return {};
+}
+
+Eigen::Isometry3d pose_for(const Eigen::Isometry3d& T_base_target, const Eigen::Isometry3d& T_flange_sensor,
+                           const Eigen::Vector3d& p_sensor, double phi, double alpha, double beta) {
+  // Sensor axes in the target frame: x_L along the line, z_L down the normal (into the plate).
+  const Eigen::Vector3d x(std::cos(phi), std::sin(phi), 0.0), z(0.0, 0.0, -1.0);
+  Eigen::Matrix3d R;
+  R << x, z.cross(x), z;
+  R = R * Eigen::AngleAxisd(alpha, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(beta, Eigen::Vector3d::UnitY());
+  Eigen::Isometry3d T_target_sensor = Eigen::Isometry3d::Identity();
+  T_target_sensor.linear() = R;
+  T_target_sensor.translation() = -R * p_sensor;  // the centre (target origin) lands at p_sensor
+  return T_base_target * T_target_sensor * T_flange_sensor.inverse();
+}
+
+std::vector<PlannedPose> plan_poses(const Eigen::Isometry3d& T_base_target, const Eigen::Isometry3d& T_flange_sensor,
+                                    const TargetSpec& target, const PosePlanOptions& o, const SensorModel* sensor) {
+  std::vector<PlannedPose> plan;
+  for (int i = 0; i < o.poses; ++i) {
+    const int line = i % std::max(1, target.guide_lines);
+    const double phi = (line * 180.0 / std::max(1, target.guide_lines) + o.guide_offset_deg) * kRad;
+    Eigen::Vector3d p(o.x_half_range_mm * (2.0 * halton(i, 2) - 1.0), 0.0,
+                      o.z_min_mm + (o.z_max_mm - o.z_min_mm) * halton(i, 3));
+    double alpha = o.max_tilt_deg * (2.0 * halton(i, 5) - 1.0) * kRad;
+    double beta = o.max_tilt_deg * (2.0 * halton(i, 7) - 1.0) * kRad;
+    const Eigen::Vector3d middle(0.0, 0.0, 0.5 * (o.z_min_mm + o.z_max_mm));
+    Eigen::Isometry3d T = pose_for(T_base_target, T_flange_sensor, p, phi, alpha, beta);
+    for (int shrink = 0; sensor && shrink < 12; ++shrink) {
+      const Eigen::Isometry3d T_camera_target =
+          sensor->T_camera_laser * (T * T_flange_sensor).inverse() * T_base_target;
+      if (circle_in_view(*sensor, T_camera_target, target)) break;
+      p = middle + 0.85 * (p - middle);
+      alpha *= 0.85;
+      beta *= 0.85;
+      T = pose_for(T_base_target, T_flange_sensor, p, phi, alpha, beta);
+    }
+    plan.push_back({EpsonPose::from_isometry(T), p, phi / kRad});
+  }
+  return plan;
+}
+
+}  // namespace handeye

@@ -1,0 +1,126 @@
+#include "calib/scene_render.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+namespace handeye {
+namespace {
+
+constexpr int kSupersample = 6;  // samples per axis in a pixel that straddles an edge
+
+// Everything render() needs per sample, with the target pose and the laser plane in the camera frame.
+struct SceneGeometry {
+  Eigen::Matrix3d R_target_camera;
+  Eigen::Vector3d t_target_camera;
+  Eigen::Vector3d plane_normal;  // target plane in the camera frame: normal . p = plane_d
+  double plane_d;
+  Eigen::Vector3d laser_normal;  // laser plane in the camera frame: laser_normal . p = laser_d
+  double laser_d;
+  std::vector<Eigen::Vector2d> guide_normals;  // unit normals of the guide lines in the target plane
+};
+
+struct Sample {
+  double albedo;
+  double laser;  // relative irradiance of the light sheet, 0..1
+};
+
+double albedo_at(const Eigen::Vector2d& g, const SceneGeometry& geo, const TargetSpec& t, const Illumination& l) {
+  const double half = t.plate_size_mm / 2.0;
+  if (std::abs(g.x()) > half || std::abs(g.y()) > half) return l.background;
+  if (g.squaredNorm() < t.radius_mm() * t.radius_mm()) return l.black;
+  for (const Eigen::Vector2d& n : geo.guide_normals)
+    if (std::abs(n.dot(g)) < t.guide_line_width_mm / 2.0) return l.black;
+  return l.white;
+}
+
+// The sample seen along a normalised ray; a ray that misses the plate sees background.
+Sample sample(const Eigen::Vector2d& ray2, const SceneGeometry& geo, const TargetSpec& t, const Illumination& l) {
+  auto p = SensorModel::intersect(ray2, geo.plane_normal, geo.plane_d);
+  if (!p) return {l.background, 0.0};
+  const Eigen::Vector3d g = geo.R_target_camera * *p + geo.t_target_camera;
+  const double d = geo.laser_normal.dot(*p) - geo.laser_d;
+  const double s = l.stripe_sigma_mm;
+  return {albedo_at(g.head<2>(), geo, t, l), std::exp(-0.5 * d * d / (s * s))};
+}
+
+SceneGeometry geometry(const Eigen::Isometry3d& T_camera_target, const SensorModel& sensor, const TargetSpec& t) {
+  SceneGeometry geo;
+  const Eigen::Isometry3d T_target_camera = T_camera_target.inverse();
+  geo.R_target_camera = T_target_camera.linear();
+  geo.t_target_camera = T_target_camera.translation();
+  geo.plane_normal = T_camera_target.linear().col(2);
+  geo.plane_d = geo.plane_normal.dot(T_camera_target.translation());
+  std::tie(geo.laser_normal, geo.laser_d) = sensor.laser_plane_camera();
+  for (int k = 0; k < t.guide_lines; ++k) {
+    const double a = k * std::numbers::pi / t.guide_lines;
+    geo.guide_normals.emplace_back(-std::sin(a), std::cos(a));
+  }
+  return geo;
+}
+
+}  // namespace
+
+SceneRenderer::SceneRenderer(const SensorModel& sensor) : sensor_(sensor) {
+  const int w = sensor.image_width, h = sensor.image_height;
+  std::vector<Eigen::Vector2d> corners;
+  corners.reserve(static_cast<size_t>(w + 1) * (h + 1));
+  for (int j = 0; j <= h; ++j)
+    for (int i = 0; i <= w; ++i) corners.emplace_back(i - 0.5, j - 0.5);  // pixel centres are integers
+  const std::vector<Eigen::Vector2d> rays = sensor.normalize(corners);
+  corner_rays_.reserve(rays.size());
+  for (const Eigen::Vector2d& r : rays) corner_rays_.push_back(r.cast<float>());
+}
+
+cv::Mat SceneRenderer::render(const Eigen::Isometry3d& T_camera_target, const TargetSpec& target,
+                              const Illumination& light, bool laser_on, std::uint64_t noise_seed, int depth) const {
+  const int w = sensor_.image_width, h = sensor_.image_height;
+  const SceneGeometry geo = geometry(T_camera_target, sensor_, target);
+  auto corner = [&](int i, int j) { return corner_rays_[static_cast<size_t>(j) * (w + 1) + i].cast<double>(); };
+
+  // Albedo at every pixel corner; a pixel whose corners agree has that albedo throughout (features are
+  // wider than a pixel), the others are supersampled.
+  std::vector<float> corner_albedo(static_cast<size_t>(w + 1) * (h + 1));
+  for (int j = 0; j <= h; ++j)
+    for (int i = 0; i <= w; ++i)
+      corner_albedo[static_cast<size_t>(j) * (w + 1) + i] = static_cast<float>(sample(corner(i, j), geo, target, light).albedo);
+
+  const double full = depth == 8 ? 255.0 : 65535.0, scale = depth == 8 ? 1.0 : 257.0;
+  std::mt19937_64 rng(noise_seed);
+  std::normal_distribution<double> noise(0.0, light.noise * scale);
+  cv::Mat image(h, w, depth == 8 ? CV_8UC1 : CV_16UC1);
+  const double laser = laser_on ? light.laser : 0.0;
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      const Eigen::Vector2d c00 = corner(u, v), c10 = corner(u + 1, v), c01 = corner(u, v + 1), c11 = corner(u + 1, v + 1);
+      const float a00 = corner_albedo[static_cast<size_t>(v) * (w + 1) + u];
+      const bool uniform = a00 == corner_albedo[static_cast<size_t>(v) * (w + 1) + u + 1] &&
+                           a00 == corner_albedo[static_cast<size_t>(v + 1) * (w + 1) + u] &&
+                           a00 == corner_albedo[static_cast<size_t>(v + 1) * (w + 1) + u + 1];
+      double level = 0.0;
+      if (uniform) {
+        const Sample s = sample(0.25 * (c00 + c10 + c01 + c11), geo, target, light);
+        level = a00 * (light.ambient + laser * s.laser);
+      } else {
+        for (int sj = 0; sj < kSupersample; ++sj) {
+          const double fy = (sj + 0.5) / kSupersample;
+          for (int si = 0; si < kSupersample; ++si) {
+            const double fx = (si + 0.5) / kSupersample;
+            const Eigen::Vector2d ray = (1 - fy) * ((1 - fx) * c00 + fx * c10) + fy * ((1 - fx) * c01 + fx * c11);
+            const Sample s = sample(ray, geo, target, light);
+            level += s.albedo * (light.ambient + laser * s.laser);
+          }
+        }
+        level /= kSupersample * kSupersample;
+      }
+      const double value = std::clamp(level * scale + noise(rng), 0.0, full);
+      if (depth == 8)
+        image.at<uint8_t>(v, u) = static_cast<uint8_t>(std::lround(value));
+      else
+        image.at<uint16_t>(v, u) = static_cast<uint16_t>(std::lround(value));
+    }
+  }
+  return image;
+}
+
+}  // namespace handeye

@@ -1,0 +1,46 @@
+#pragma once
+// Renders what the sensor's camera sees of the target: the laser-off image (plate, circle, guide lines
+// under ambient light) and the laser-on image (the same plus the laser stripe). Used by the tests, the
+// simulated camera and `handeye render`.
+//
+// Geometry is exact: each sample is the intersection of a pixel ray (through the lens distortion) with
+// the target plane. Pixels that straddle an albedo edge are supersampled (anti-aliasing); the stripe is a
+// Gaussian sheet of light across the laser plane, smooth at pixel scale, sampled at pixel centres.
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "calib/sensor_model.hpp"
+#include "calib/target.hpp"
+
+namespace handeye {
+
+struct Illumination {
+  double white = 0.9;             // albedo of the plate
+  double black = 0.04;            // albedo of the circle and guide lines
+  double background = 0.02;       // albedo beyond the plate
+  double ambient = 60.0;          // levels (8-bit scale) of albedo 1 under ambient light
+  double laser = 420.0;           // levels of albedo 1 at the stripe centre (clipped at full scale)
+  double stripe_sigma_mm = 0.12;  // Gaussian sigma of the light sheet across the laser plane
+  double noise = 1.5;             // Gaussian noise, levels (8-bit scale)
+};
+
+class SceneRenderer {
+ public:
+  // Precomputes the ray of every pixel corner through the lens model (about a second for 1280x1024).
+  explicit SceneRenderer(const SensorModel& sensor);
+
+  // T_camera_target maps target points into the camera frame. depth 8 or 16 (16-bit: levels x 257).
+  cv::Mat render(const Eigen::Isometry3d& T_camera_target, const TargetSpec& target, const Illumination& light,
+                 bool laser_on, std::uint64_t noise_seed, int depth = 8) const;
+
+  const SensorModel& sensor() const { return sensor_; }
+
+ private:
+  SensorModel sensor_;
+  std::vector<Eigen::Vector2f> corner_rays_;  // normalised coordinates, (width + 1) x (height + 1)
+};
+
+}  // namespace handeye
