@@ -2,6 +2,7 @@
 add_library(handeye_calib
   capture.cpp
   conic.cpp
+  dataset.cpp
   epson_pose.cpp
   linear_solve.cpp
   ml_refine.cpp

@@ -1,5 +1,6 @@
 #include "calib/sim_world.hpp"
 
+#include <cmath>
 #include <numbers>
 
 namespace handeye {
@@ -29,6 +30,28 @@ SimWorld default_sim_world() {
   w.T_base_target.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   w.T_base_target.translation() = Eigen::Vector3d(-7.0, 361.0, 89.5);
   return w;
+}
+
+SimCapture render_capture(const SimWorld& w, const SceneRenderer& renderer, const Eigen::Isometry3d& T_base_flange,
+                          std::uint64_t noise_seed, int depth) {
+  const Eigen::Isometry3d T_sensor_target = (T_base_flange * w.T_flange_sensor).inverse() * w.T_base_target;
+  const Eigen::Isometry3d T_camera_target = w.sensor.T_camera_laser * T_sensor_target;
+  SimCapture c;
+  c.laser_on = renderer.render(T_camera_target, w.target, w.light, true, noise_seed, depth);
+  c.laser_off = renderer.render(T_camera_target, w.target, w.light, false, noise_seed + 1, depth);
+  c.p_sensor = T_sensor_target.translation();
+  c.centre_px = w.sensor.project(T_camera_target.translation()).value_or(Eigen::Vector2d::Constant(NAN));
+  return c;
+}
+
+Eigen::Isometry3d reported_pose(const Eigen::Isometry3d& T_true, double noise_mm, double noise_deg,
+                                std::mt19937_64& rng) {
+  std::normal_distribution<double> mm(0.0, noise_mm), rad(0.0, noise_deg * std::numbers::pi / 180.0);
+  const Eigen::Vector3d dt(mm(rng), mm(rng), mm(rng)), dr(rad(rng), rad(rng), rad(rng));
+  Eigen::Isometry3d T = T_true;
+  if (dr.norm() > 0) T.linear() = T.linear() * Eigen::AngleAxisd(dr.norm(), dr.normalized()).toRotationMatrix();
+  T.translation() += dt;
+  return T;
 }
 
 }  // namespace handeye

@@ -3,6 +3,9 @@
 // the tests use it; its truth (X, the target pose) is what results are checked against.
 
 #include <Eigen/Geometry>
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <random>
 
 #include "calib/scene_render.hpp"
 #include "calib/sensor_model.hpp"
@@ -23,5 +26,19 @@ struct SimWorld {
 // 1280x1024 camera (f = 1250 px, mild barrel distortion) 56 mm beside the laser plane, looking at the
 // middle of the measuring range (z_L = 80 mm) 35 degrees off the plane; X about 330 mm below the flange.
 SimWorld default_sim_world();
+
+// What the camera sees with the flange at T_base_flange (exactly), and the truth of that capture.
+struct SimCapture {
+  cv::Mat laser_on, laser_off;
+  Eigen::Vector3d p_sensor;   // the circle centre in the sensor frame
+  Eigen::Vector2d centre_px;  // its image
+};
+SimCapture render_capture(const SimWorld& world, const SceneRenderer& renderer, const Eigen::Isometry3d& T_base_flange,
+                          std::uint64_t noise_seed, int depth = 8);
+
+// The pose a robot of the given repeatability reports when it stands at T_true: Gaussian translation
+// noise (mm, per axis) and a Gaussian rotation vector (deg, per axis) in the flange frame.
+Eigen::Isometry3d reported_pose(const Eigen::Isometry3d& T_true, double noise_mm, double noise_deg,
+                                std::mt19937_64& rng);
 
 }  // namespace handeye

@@ -13,12 +13,6 @@
 namespace handeye {
 namespace {
 
-struct Rendered {
-  cv::Mat on, off;
-  Eigen::Vector3d p_sensor_true;
-  Eigen::Vector2d centre_px_true;
-};
-
 class CaptureTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -30,17 +24,8 @@ class CaptureTest : public ::testing::Test {
     delete world_;
   }
 
-  // Renders the world with the flange at T_base_flange (exact; no robot noise).
-  static Rendered render(const Eigen::Isometry3d& T_base_flange, std::uint64_t seed, const Illumination& light) {
-    const SimWorld& w = *world_;
-    const Eigen::Isometry3d T_sensor_target = (T_base_flange * w.T_flange_sensor).inverse() * w.T_base_target;
-    const Eigen::Isometry3d T_camera_target = w.sensor.T_camera_laser * T_sensor_target;
-    Rendered r;
-    r.on = renderer_->render(T_camera_target, w.target, light, true, seed);
-    r.off = renderer_->render(T_camera_target, w.target, light, false, seed + 1);
-    r.p_sensor_true = T_sensor_target.translation();
-    r.centre_px_true = *w.sensor.project(T_camera_target.translation());
-    return r;
+  static SimCapture render(const Eigen::Isometry3d& T_base_flange, std::uint64_t seed) {
+    return render_capture(*world_, *renderer_, T_base_flange, seed);
   }
 
   static std::vector<PlannedPose> plan(int n = 18) {
@@ -60,14 +45,14 @@ TEST_F(CaptureTest, RecoversTheTrueCentre) {
   const CapturePipeline pipeline(world_->sensor, world_->target, {});
   const auto poses = plan(6);
   for (size_t i = 0; i < poses.size(); ++i) {
-    const Rendered r = render(poses[i].flange.to_isometry(), 100 + 2 * i, world_->light);
-    const CaptureMeasurement m = pipeline.measure(r.on, r.off);
+    const SimCapture r = render(poses[i].flange.to_isometry(), 100 + 2 * i);
+    const CaptureMeasurement m = pipeline.measure(r.laser_on, r.laser_off);
     ASSERT_TRUE(m.accepted) << i << ": " << m.reason;
-    const double err = (m.p_sensor - r.p_sensor_true).norm();
-    const double naive = (m.ellipse_p_sensor - r.p_sensor_true).norm();
+    const double err = (m.p_sensor - r.p_sensor).norm();
+    const double naive = (m.ellipse_p_sensor - r.p_sensor).norm();
     std::printf("pose %zu: p_true (%.3f %.3f %.3f) err %.4f mm  centre px err %.3f  ellipse offset %.1f px  naive err %.3f mm  edge rms %.3f px  edges %d stripe %d\n",
-                i, r.p_sensor_true.x(), r.p_sensor_true.y(), r.p_sensor_true.z(), err,
-                (m.centre_px - r.centre_px_true).norm(), (m.ellipse_centre_px - r.centre_px_true).norm(), naive,
+                i, r.p_sensor.x(), r.p_sensor.y(), r.p_sensor.z(), err,
+                (m.centre_px - r.centre_px).norm(), (m.ellipse_centre_px - r.centre_px).norm(), naive,
                 m.edge_rms_px, m.edge_points, m.stripe_points);
     EXPECT_LT(err, 0.05);
   }

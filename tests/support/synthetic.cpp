@@ -1,5 +1,7 @@
 #include "tests/support/synthetic.hpp"
 
+#include "calib/sim_world.hpp"
+
 #include <fmt/format.h>
 
 #include <numbers>
@@ -21,12 +23,7 @@ Eigen::Vector3d normal3(std::mt19937_64& rng, double sigma) {
 
 }  // namespace
 
-Eigen::Isometry3d reference_T_flange_sensor() {
-  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  X.linear() = rot(Eigen::Vector3d(0.3, -0.2, 0.9), 6.0 * kRad);
-  X.translation() = Eigen::Vector3d(15.4, -30.7, 330.2);
-  return X;
-}
+Eigen::Isometry3d reference_T_flange_sensor() { return default_sim_world().T_flange_sensor; }
 
 Eigen::Vector3d rotation_difference(const Eigen::Matrix3d& R_a, const Eigen::Matrix3d& R_b) {
   const Eigen::AngleAxisd d(R_a * R_b.transpose());
@@ -59,10 +56,7 @@ Scene make_scene(const SceneOptions& o) {
     const Eigen::Isometry3d T_base_flange = T_base_sensor * s.T_flange_sensor.inverse();
 
     // What the robot reports and what the sensor measures.
-    Eigen::Isometry3d reported = T_base_flange;
-    const Eigen::Vector3d dtheta = normal3(noise, o.robot_noise_deg * kRad);
-    if (dtheta.norm() > 0) reported.linear() = reported.linear() * rot(dtheta, dtheta.norm());
-    reported.translation() += normal3(noise, o.robot_noise_mm);
+    const Eigen::Isometry3d reported = reported_pose(T_base_flange, o.robot_noise_mm, o.robot_noise_deg, noise);
     Eigen::Vector3d measured = p_sensor + normal3(noise, o.sensor_noise_mm);
     if (!o.sensor_noise_3d) measured.y() = 0.0;
 

@@ -32,7 +32,7 @@ struct Scene {
   std::vector<Observation> observations;  // ids "0001".., poses as reported, points as measured
 };
 
-// A fixed, realistic X (a sensor ~330 mm below the flange, turned a few degrees).
+// A fixed, realistic X: that of the default simulated world (~330 mm below the flange, turned 6 deg).
 Eigen::Isometry3d reference_T_flange_sensor();
 
 Scene make_scene(const SceneOptions& options);

@@ -8,4 +8,7 @@ namespace handeye::cli {
 // Adds `handeye solve`. The subcommand's callback stores its exit code in *exit_code.
 void add_solve_command(CLI::App& app, int* exit_code);
 
+// Adds `handeye render`.
+void add_render_command(CLI::App& app, int* exit_code);
+
 }  // namespace handeye::cli

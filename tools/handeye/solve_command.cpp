@@ -1,4 +1,5 @@
-// handeye solve INPUT: solve X from a points CSV and write the result forms that were asked for.
+// handeye solve INPUT: solve X from a points CSV, or from a dataset directory through the image pipeline,
+// and write the result forms that were asked for.
 
 #include <fmt/format.h>
 
@@ -8,6 +9,7 @@
 #include "calib/points_csv.hpp"
 #include "calib/result_format.hpp"
 #include "calib/solve.hpp"
+#include "tools/common/dataset_io.hpp"
 #include "tools/common/files.hpp"
 #include "tools/handeye/commands.hpp"
 
@@ -38,34 +40,37 @@ Result<std::vector<Observation>> load(const std::string& input) {
   return parse_points_csv(*text, input);
 }
 
-Result<void> write_outputs(const SolveArgs& args, const SolveReport& report) {
+Result<void> write_outputs(const SolveArgs& args, const Input& in, const SolveReport& report) {
   if (!args.json_path.empty()) {
-    if (auto ok = write_file_atomic(args.json_path, result_json(report).dump(2) + "\n"); !ok) return ok;
+    nlohmann::json j = result_json(report);
+    if (!in.captures.empty()) j["measurements"] = measurements_json(in);
+    if (auto ok = write_file_atomic(args.json_path, j.dump(2) + "\n"); !ok) return ok;
   }
   if (!args.yaml_path.empty()) return write_file_atomic(args.yaml_path, ros_yaml(report));
   return {};
 }
 
 int run(const SolveArgs& args) {
-  auto observations = load(args.input);
-  if (!observations) {
-    fmt::print(stderr, "handeye solve: error: {}\n", observations.error().message);
+  auto in = load(args.input, args.quiet);
+  if (!in) {
+    fmt::print(stderr, "handeye solve: error: {}\n", in.error().message);
     return 1;
   }
+  if (!args.quiet && !in->captures.empty()) fmt::print("{}\n", measurement_table(*in));
   SolveOptions options;
   options.method = *parse_solve_method(args.method);  // CLI11 checked membership
   options.loss = *parse_loss_kind(args.loss);
   options.loss_scale_mm = args.loss_scale_mm;
   options.outlier_threshold_mm = args.outlier_threshold_mm;
   options.exclude = args.exclude;
-  auto report = solve(*observations, options);
+  auto report = solve(in->observations, options);
   if (!report) {
     fmt::print(stderr, "handeye solve: error: {}: {}\n", args.input, report.error().message);
     return 1;
   }
   if (!args.quiet) fmt::print("{}", report->full());
   if (args.tlset_tool > 0) fmt::print("{}\n", tlset_line(*report, args.tlset_tool));
-  if (auto ok = write_outputs(args, *report); !ok) {
+  if (auto ok = write_outputs(args, *in, *report); !ok) {
     fmt::print(stderr, "handeye solve: error: {}\n", ok.error().message);
     return 1;
   }
@@ -78,7 +83,8 @@ void add_solve_command(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<SolveArgs>();
   CLI::App* cmd =
       app.add_subcommand("solve", "Solve the hand-eye transform X = T_flange_sensor from captures");
-  cmd->add_option("input", args->input, "Points CSV (id,X,Y,Z,U,V,W,x,y,z[,target])")->required();
+  cmd->add_option("input", args->input, "Points CSV (id,X,Y,Z,U,V,W,x,y,z[,target]) or dataset directory")
+      ->required();
   cmd->add_option("--method", args->method, "ml (default), linear, or paper (the published method)")
       ->check(CLI::IsMember({"ml", "linear", "paper"}));
   cmd->add_option("--loss", args->loss, "Robust loss of ml: huber (default), cauchy, squared")

@@ -1,0 +1,135 @@
+#include "calib/dataset.hpp"
+
+#include <fmt/format.h>
+
+#include <set>
+
+namespace handeye {
+namespace {
+
+using nlohmann::json;
+
+// Each accessor names the field it wanted and what it expected, for the operator.
+Result<const json*> member(const json& object, std::string_view key, std::string_view where) {
+  if (!object.is_object()) return fail(fmt::format("{}: expected an object", where));
+  const auto it = object.find(key);
+  if (it == object.end()) return fail(fmt::format("{}: field '{}' is missing", where, key));
+  return &*it;
+}
+
+Result<std::string> string_field(const json& object, std::string_view key, std::string_view where) {
+  auto m = member(object, key, where);
+  if (!m) return std::unexpected(m.error());
+  if (!(*m)->is_string() || (*m)->get<std::string>().empty())
+    return fail(fmt::format("{}: field '{}' must be a non-empty string", where, key));
+  return (*m)->get<std::string>();
+}
+
+Result<double> number_field(const json& object, std::string_view key, std::string_view where) {
+  auto m = member(object, key, where);
+  if (!m) return std::unexpected(m.error());
+  if (!(*m)->is_number()) return fail(fmt::format("{}: field '{}' must be a number", where, key));
+  return (*m)->get<double>();
+}
+
+Result<DatasetCapture> parse_capture(const json& c, const std::string& where) {
+  DatasetCapture out;
+  auto id = string_field(c, "id", where);
+  if (!id) return std::unexpected(id.error());
+  out.id = *id;
+  auto pose = member(c, "pose", where);
+  if (!pose) return std::unexpected(pose.error());
+  if (!(*pose)->is_array() || (*pose)->size() != 6)
+    return fail(fmt::format("{}: field 'pose' must be [X, Y, Z, U, V, W]", where));
+  double v[6];
+  for (int i = 0; i < 6; ++i) {
+    if (!(**pose)[i].is_number()) return fail(fmt::format("{}: field 'pose' element {} is not a number", where, i));
+    v[i] = (**pose)[i].get<double>();
+  }
+  out.pose = EpsonPose{v[0], v[1], v[2], v[3], v[4], v[5]};
+  auto on = string_field(c, "laser_on", where);
+  if (!on) return std::unexpected(on.error());
+  auto off = string_field(c, "laser_off", where);
+  if (!off) return std::unexpected(off.error());
+  out.laser_on = *on;
+  out.laser_off = *off;
+  return out;
+}
+
+Result<TargetSpec> parse_target(const json& root, std::string_view source) {
+  const std::string where = fmt::format("{}: target", source);
+  auto t = member(root, "target", source);
+  if (!t) return std::unexpected(t.error());
+  auto kind = string_field(**t, "kind", where);
+  if (!kind) return std::unexpected(kind.error());
+  if (*kind != "circle") return fail(fmt::format("{}: kind is '{}', expected 'circle'", where, *kind));
+  TargetSpec spec;
+  auto d = number_field(**t, "diameter_mm", where);
+  if (!d) return std::unexpected(d.error());
+  if (!(*d > 0)) return fail(fmt::format("{}: diameter_mm must be > 0", where));
+  spec.diameter_mm = *d;
+  if ((*t)->contains("guide_lines")) {
+    auto g = number_field(**t, "guide_lines", where);
+    if (!g) return std::unexpected(g.error());
+    spec.guide_lines = static_cast<int>(*g);
+  }
+  return spec;
+}
+
+}  // namespace
+
+Result<Dataset> parse_dataset_json(std::string_view text, std::string_view source) {
+  json root;
+  try {
+    root = json::parse(text);
+  } catch (const json::parse_error& e) {
+    return fail(fmt::format("{}: not JSON: {}", source, e.what()));
+  }
+  auto format = string_field(root, "format", source);
+  if (!format) return std::unexpected(format.error());
+  if (*format != kDatasetFormat)
+    return fail(fmt::format("{}: format is '{}', expected '{}'", source, *format, kDatasetFormat));
+  if (auto robot = member(root, "robot", source); robot) {
+    auto convention = string_field(**robot, "convention", fmt::format("{}: robot", source));
+    if (!convention) return std::unexpected(convention.error());
+    if (*convention != "epson-xyzuvw")
+      return fail(fmt::format("{}: robot convention is '{}', expected 'epson-xyzuvw'", source, *convention));
+  }
+  Dataset ds;
+  auto sensor = string_field(root, "sensor", source);
+  if (!sensor) return std::unexpected(sensor.error());
+  ds.sensor = *sensor;
+  auto target = parse_target(root, source);
+  if (!target) return std::unexpected(target.error());
+  ds.target = *target;
+  auto captures = member(root, "captures", source);
+  if (!captures) return std::unexpected(captures.error());
+  if (!(*captures)->is_array()) return fail(fmt::format("{}: field 'captures' must be an array", source));
+  std::set<std::string> ids;
+  for (size_t i = 0; i < (*captures)->size(); ++i) {
+    auto c = parse_capture((**captures)[i], fmt::format("{}: captures[{}]", source, i));
+    if (!c) return std::unexpected(c.error());
+    if (!ids.insert(c->id).second) return fail(fmt::format("{}: captures[{}]: id '{}' appears twice", source, i, c->id));
+    ds.captures.push_back(std::move(*c));
+  }
+  return ds;
+}
+
+std::string dataset_json(const Dataset& ds) {
+  json captures = json::array();
+  for (const DatasetCapture& c : ds.captures) {
+    const EpsonPose& p = c.pose;
+    captures.push_back({{"id", c.id},
+                        {"pose", {p.x_mm, p.y_mm, p.z_mm, p.u_deg, p.v_deg, p.w_deg}},
+                        {"laser_on", c.laser_on},
+                        {"laser_off", c.laser_off}});
+  }
+  const json root = {{"format", kDatasetFormat},
+                     {"robot", {{"convention", "epson-xyzuvw"}}},
+                     {"sensor", ds.sensor},
+                     {"target", {{"kind", "circle"}, {"diameter_mm", ds.target.diameter_mm}, {"guide_lines", ds.target.guide_lines}}},
+                     {"captures", captures}};
+  return root.dump(2) + "\n";
+}
+
+}  // namespace handeye

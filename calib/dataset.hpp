@@ -1,0 +1,34 @@
+#pragma once
+// The dataset directory's index, dataset.json ("handeye-dataset/1", DESIGN.md section 5), as text in and
+// text out. Paths inside are relative to the dataset directory.
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "calib/epson_pose.hpp"
+#include "calib/error.hpp"
+#include "calib/target.hpp"
+
+namespace handeye {
+
+inline constexpr std::string_view kDatasetFormat = "handeye-dataset/1";
+
+struct DatasetCapture {
+  std::string id;
+  EpsonPose pose;  // T_base_flange as the controller reported it
+  std::string laser_on;
+  std::string laser_off;
+};
+
+struct Dataset {
+  std::string sensor = "sensor.yaml";
+  TargetSpec target;
+  std::vector<DatasetCapture> captures;
+};
+
+Result<Dataset> parse_dataset_json(std::string_view text, std::string_view source);
+std::string dataset_json(const Dataset& dataset);
+
+}  // namespace handeye

@@ -1,0 +1,66 @@
+#include "tools/common/dataset_io.hpp"
+
+#include <fmt/format.h>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include "tools/common/files.hpp"
+
+namespace handeye {
+
+Result<LoadedDataset> load_dataset(const std::filesystem::path& dir) {
+  if (!std::filesystem::is_directory(dir)) return fail(fmt::format("{}: not a directory", dir.string()));
+  const std::filesystem::path index_path = dir / "dataset.json";
+  auto text = read_text_file(index_path);
+  if (!text) return std::unexpected(text.error());
+  auto index = parse_dataset_json(*text, index_path.string());
+  if (!index) return std::unexpected(index.error());
+  const std::filesystem::path sensor_path = dir / index->sensor;
+  auto sensor_text = read_text_file(sensor_path);
+  if (!sensor_text) return std::unexpected(sensor_text.error());
+  auto sensor = SensorModel::parse_yaml(*sensor_text, sensor_path.string());
+  if (!sensor) return std::unexpected(sensor.error());
+  return LoadedDataset{dir, std::move(*index), std::move(*sensor)};
+}
+
+Result<cv::Mat> load_image(const std::filesystem::path& path) {
+  if (!std::filesystem::exists(path)) return fail(fmt::format("{}: no such image", path.string()));
+  cv::Mat image = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+  if (image.empty()) return fail(fmt::format("{}: not a readable image", path.string()));
+  if (image.channels() != 1 || (image.depth() != CV_8U && image.depth() != CV_16U))
+    return fail(fmt::format("{}: {} channel(s) of depth {}; expected 8- or 16-bit grayscale", path.string(),
+                            image.channels(), image.depth() == CV_8U ? 8 : image.depth() == CV_16U ? 16 : 0));
+  return image;
+}
+
+Result<void> write_image(const std::filesystem::path& path, const cv::Mat& image) {
+  std::vector<uchar> png;
+  if (!cv::imencode(".png", image, png)) return fail(fmt::format("{}: cannot encode PNG", path.string()));
+  return write_file_atomic(path, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+}
+
+Result<void> write_dataset_index(const std::filesystem::path& dir, const Dataset& index, const SensorModel& sensor) {
+  if (auto ok = write_file_atomic(dir / index.sensor, sensor.to_yaml()); !ok) return ok;
+  return write_file_atomic(dir / "dataset.json", dataset_json(index));
+}
+
+Result<DatasetMeasurement> measure_dataset(const LoadedDataset& ds, const CaptureOptions& options,
+                                           const std::function<void(int, int)>& progress) {
+  const CapturePipeline pipeline(ds.sensor, ds.index.target, options);
+  DatasetMeasurement out;
+  const int n = static_cast<int>(ds.index.captures.size());
+  for (int i = 0; i < n; ++i) {
+    const DatasetCapture& c = ds.index.captures[i];
+    auto on = load_image(ds.dir / c.laser_on);
+    if (!on) return std::unexpected(on.error());
+    auto off = load_image(ds.dir / c.laser_off);
+    if (!off) return std::unexpected(off.error());
+    CaptureMeasurement m = pipeline.measure(*on, *off);
+    if (m.accepted) out.observations.push_back({c.id, c.pose, m.p_sensor, 0});
+    out.captures.push_back(std::move(m));
+    if (progress) progress(i + 1, n);
+  }
+  return out;
+}
+
+}  // namespace handeye

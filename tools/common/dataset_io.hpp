@@ -1,0 +1,42 @@
+#pragma once
+// Dataset directories on disk (DESIGN.md section 5): dataset.json, sensor.yaml and images/. Reading,
+// writing (crash-safe, file by file), and running the image pipeline over every capture.
+
+#include <filesystem>
+#include <functional>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "calib/capture.hpp"
+#include "calib/dataset.hpp"
+#include "calib/error.hpp"
+#include "calib/observation.hpp"
+#include "calib/sensor_model.hpp"
+
+namespace handeye {
+
+struct LoadedDataset {
+  std::filesystem::path dir;
+  Dataset index;
+  SensorModel sensor;
+};
+
+Result<LoadedDataset> load_dataset(const std::filesystem::path& dir);
+
+// An 8- or 16-bit single-channel image; anything else is an error naming the file.
+Result<cv::Mat> load_image(const std::filesystem::path& path);
+Result<void> write_image(const std::filesystem::path& path, const cv::Mat& image);
+
+// Writes sensor.yaml and dataset.json (the images are the caller's, written before).
+Result<void> write_dataset_index(const std::filesystem::path& dir, const Dataset& index, const SensorModel& sensor);
+
+struct DatasetMeasurement {
+  std::vector<CaptureMeasurement> captures;  // in dataset order
+  std::vector<Observation> observations;     // the accepted captures, for the solver
+};
+
+// Runs the capture pipeline on every capture; progress(i, n) is called after each.
+Result<DatasetMeasurement> measure_dataset(const LoadedDataset& dataset, const CaptureOptions& options,
+                                           const std::function<void(int, int)>& progress = {});
+
+}  // namespace handeye

@@ -1,0 +1,117 @@
+// handeye render --out DIR: a dataset directory rendered from the default simulated world along a pose
+// plan, with the truth beside it (truth.json).
+
+#include <fmt/format.h>
+
+#include <filesystem>
+#include <random>
+
+#include "calib/pose_plan.hpp"
+#include "calib/scene_render.hpp"
+#include "calib/sim_world.hpp"
+#include "tools/common/dataset_io.hpp"
+#include "tools/common/files.hpp"
+#include "tools/handeye/commands.hpp"
+
+namespace handeye::cli {
+namespace {
+
+struct RenderArgs {
+  std::string out;
+  PosePlanOptions plan;
+  std::uint64_t seed = 1;
+  double robot_noise_mm = -1.0;  // negative: the world's own
+  double robot_noise_deg = -1.0;
+  double image_noise = -1.0;
+  int depth = 8;
+  double laser_miss_mm = 0.0;
+};
+
+nlohmann::json matrix_json(const Eigen::Matrix4d& T) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (int r = 0; r < 4; ++r) rows.push_back({T(r, 0), T(r, 1), T(r, 2), T(r, 3)});
+  return rows;
+}
+
+// Renders every planned capture, writing its images as it goes; returns the truth document.
+Result<nlohmann::json> render_all(const RenderArgs& args, const SimWorld& world, Dataset& index) {
+  // The plan uses a nominal X whose translation is off by laser_miss_mm across the laser plane, so that
+  // the laser misses the centre by about that much, as it does before calibration.
+  Eigen::Isometry3d nominal = world.T_flange_sensor;
+  nominal.translation() += world.T_flange_sensor.linear() * Eigen::Vector3d(0.0, args.laser_miss_mm, 0.0);
+  const auto plan = plan_poses(world.T_base_target, nominal, world.target, args.plan, &world.sensor);
+  const SceneRenderer renderer(world.sensor);
+  std::mt19937_64 rng(args.seed);
+  nlohmann::json truth_captures = nlohmann::json::array();
+  std::filesystem::create_directories(std::filesystem::path(args.out) / "images");
+  for (size_t i = 0; i < plan.size(); ++i) {
+    const std::string id = fmt::format("{:04d}", i + 1);
+    const Eigen::Isometry3d T_true = plan[i].flange.to_isometry();
+    const SimCapture c = render_capture(world, renderer, T_true, args.seed * 1000 + 2 * i, args.depth);
+    DatasetCapture dc{id, EpsonPose::from_isometry(reported_pose(T_true, world.robot_noise_mm, world.robot_noise_deg, rng)),
+                      "images/" + id + "-on.png", "images/" + id + "-off.png"};
+    if (auto ok = write_image(std::filesystem::path(args.out) / dc.laser_on, c.laser_on); !ok) return std::unexpected(ok.error());
+    if (auto ok = write_image(std::filesystem::path(args.out) / dc.laser_off, c.laser_off); !ok) return std::unexpected(ok.error());
+    const EpsonPose& p = plan[i].flange;
+    truth_captures.push_back({{"id", id},
+                              {"point_sensor", {c.p_sensor.x(), c.p_sensor.y(), c.p_sensor.z()}},
+                              {"centre_px", {c.centre_px.x(), c.centre_px.y()}},
+                              {"pose_true", {p.x_mm, p.y_mm, p.z_mm, p.u_deg, p.v_deg, p.w_deg}}});
+    index.captures.push_back(std::move(dc));
+    fmt::print(stderr, "\rhandeye render: capture {}/{}", i + 1, plan.size());
+  }
+  fmt::print(stderr, "\n");
+  const Eigen::Vector3d q = world.T_base_target.translation();
+  const EpsonPose tool = EpsonPose::from_isometry(world.T_flange_sensor);
+  return nlohmann::json{{"format", "handeye-truth/1"},
+                        {"T_flange_sensor", matrix_json(world.T_flange_sensor.matrix())},
+                        {"tool_xyzuvw", {tool.x_mm, tool.y_mm, tool.z_mm, tool.u_deg, tool.v_deg, tool.w_deg}},
+                        {"fixed_points_base", {{q.x(), q.y(), q.z()}}},
+                        {"robot_noise_mm", world.robot_noise_mm},
+                        {"robot_noise_deg", world.robot_noise_deg},
+                        {"captures", truth_captures}};
+}
+
+int run(const RenderArgs& args) {
+  if (auto ok = args.plan.validate(); !ok) {
+    fmt::print(stderr, "handeye render: error: {}\n", ok.error().message);
+    return 1;
+  }
+  SimWorld world = default_sim_world();
+  if (args.robot_noise_mm >= 0) world.robot_noise_mm = args.robot_noise_mm;
+  if (args.robot_noise_deg >= 0) world.robot_noise_deg = args.robot_noise_deg;
+  if (args.image_noise >= 0) world.light.noise = args.image_noise;
+  Dataset index;
+  index.target = world.target;
+  auto truth = render_all(args, world, index);
+  Result<void> ok = truth ? write_dataset_index(args.out, index, world.sensor) : std::unexpected(truth.error());
+  if (ok) ok = write_file_atomic(std::filesystem::path(args.out) / "truth.json", truth->dump(2) + "\n");
+  if (!ok) {
+    fmt::print(stderr, "handeye render: error: {}\n", ok.error().message);
+    return 1;
+  }
+  fmt::print("wrote {} captures to {} (dataset.json, sensor.yaml, images/, truth.json)\n", index.captures.size(), args.out);
+  return 0;
+}
+
+}  // namespace
+
+void add_render_command(CLI::App& app, int* exit_code) {
+  auto args = std::make_shared<RenderArgs>();
+  CLI::App* cmd = app.add_subcommand("render", "Render a dataset directory of the default simulated world, with its truth");
+  cmd->add_option("--out", args->out, "Dataset directory to write")->required();
+  cmd->add_option("--poses", args->plan.poses, "Number of captures")->check(CLI::Range(4, 1000));
+  cmd->add_option("--x-range", args->plan.x_half_range_mm, "Centre x_L within +-this, mm");
+  cmd->add_option("--z-min", args->plan.z_min_mm, "Centre z_L from, mm");
+  cmd->add_option("--z-max", args->plan.z_max_mm, "Centre z_L to, mm");
+  cmd->add_option("--tilt", args->plan.max_tilt_deg, "Largest tilt about the line and the laser-plane normal, deg");
+  cmd->add_option("--seed", args->seed, "Seed of the image and robot noise");
+  cmd->add_option("--robot-noise-mm", args->robot_noise_mm, "Reported pose noise per axis, mm (default 0.02)");
+  cmd->add_option("--robot-noise-deg", args->robot_noise_deg, "Reported pose noise per axis, deg (default 0.005)");
+  cmd->add_option("--image-noise", args->image_noise, "Image noise, 8-bit levels (default 1.5)");
+  cmd->add_option("--depth", args->depth, "Image depth, 8 or 16 bits")->check(CLI::IsMember({8, 16}));
+  cmd->add_option("--laser-miss", args->laser_miss_mm, "Plan with a nominal X off by this across the laser plane, mm");
+  cmd->callback([args, exit_code] { *exit_code = run(*args); });
+}
+
+}  // namespace handeye::cli
