@@ -1,7 +1,7 @@
 #include "calib/capture.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <fmt/format.h>
+#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
@@ -21,27 +21,48 @@ double median(std::vector<double> v) {
 
 float bilinear(const cv::Mat& f32, double x, double y) {
   const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
-  if (x0 < 0 || y0 < 0 || x0 + 1 >= f32.cols || y0 + 1 >= f32.rows) return std::numeric_limits<float>::quiet_NaN();
+  if (x0 < 0 || y0 < 0 || x0 + 1 >= f32.cols || y0 + 1 >= f32.rows)
+    return std::numeric_limits<float>::quiet_NaN();
   const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
   const float* r0 = f32.ptr<float>(y0) + x0;
   const float* r1 = f32.ptr<float>(y0 + 1) + x0;
   return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
 }
 
-// The circle as a dark blob of the laser-off image: Otsu threshold, then an opening that cuts the guide
-// lines off (tried at growing sizes, as the lines' width in pixels is not known), then the largest blob
-// that fills its fitted ellipse and keeps clear of the image border.
-std::optional<cv::RotatedRect> find_circle_blob(const cv::Mat& gray8) {
-  cv::Mat dark;
-  cv::threshold(gray8, dark, 0, 255, cv::THRESH_BINARY_INV | cv::THRESH_OTSU);
-  const double min_area = 1e-3 * gray8.total();
+// Dark where darker than half the local white level. The white level is the image's upper envelope over
+// about its own height (a max filter on a 1/8 image), so a shadow or vignetting across the plate does not
+// turn white into dark the way one global threshold would. The plate fills most of the view, so levels
+// above the 90th percentile are clutter (a reflection, a lamp) and are clipped before the envelope.
+cv::Mat dark_mask(const cv::Mat& gray8) {
+  cv::Mat small, white;
+  cv::resize(gray8, small, {}, 0.125, 0.125, cv::INTER_AREA);
+  std::vector<uchar> levels(small.begin<uchar>(), small.end<uchar>());
+  std::nth_element(levels.begin(), levels.begin() + levels.size() * 9 / 10, levels.end());
+  small = cv::min(small, levels[levels.size() * 9 / 10]);
+  const int k = std::max(3, small.rows | 1);
+  cv::dilate(small, white, cv::getStructuringElement(cv::MORPH_RECT, {k, k}));
+  cv::blur(white, white, {k, k});
+  cv::resize(white, white, gray8.size(), 0, 0, cv::INTER_LINEAR);
+  cv::Mat doubled, dark;
+  gray8.convertTo(doubled, CV_16U, 2.0);
+  white.convertTo(white, CV_16U);
+  cv::compare(doubled, white, dark, cv::CMP_LT);
+  return dark;
+}
+
+// Candidates for the circle: dark blobs, once an opening has cut the guide lines off (tried at growing
+// sizes, as the lines' width in pixels is not known), that fill their fitted ellipse and keep clear of
+// the image border.
+std::vector<cv::RotatedRect> circle_candidates(const cv::Mat& gray8) {
+  const cv::Mat dark = dark_mask(gray8);
+  const double min_area = 1e-3 * static_cast<double>(gray8.total());
+  std::vector<cv::RotatedRect> found;
   for (int size : {9, 17, 33, 65}) {
     cv::Mat opened;
-    cv::morphologyEx(dark, opened, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_ELLIPSE, {size, size}));
+    cv::morphologyEx(dark, opened, cv::MORPH_OPEN,
+                     cv::getStructuringElement(cv::MORPH_ELLIPSE, {size, size}));
     std::vector<std::vector<cv::Point>> contours;
     cv::findContours(opened, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
-    std::optional<cv::RotatedRect> best;
-    double best_area = 0.0;
     for (const auto& c : contours) {
       const double area = cv::contourArea(c);
       if (area < min_area || c.size() < 20) continue;
@@ -49,12 +70,30 @@ std::optional<cv::RotatedRect> find_circle_blob(const cv::Mat& gray8) {
       if (box.x <= 1 || box.y <= 1 || box.br().x >= gray8.cols - 1 || box.br().y >= gray8.rows - 1) continue;
       const cv::RotatedRect e = cv::fitEllipse(c);
       const double ellipse_area = std::numbers::pi * e.size.width * e.size.height / 4.0;
-      if (std::abs(area - ellipse_area) > 0.03 * ellipse_area) continue;  // not elliptical: lines still on
-      if (area > best_area) best = e, best_area = area;
+      if (std::abs(area - ellipse_area) <= 0.03 * ellipse_area) found.push_back(e);  // else lines still on
     }
-    if (best) return best;
+    if (!found.empty()) return found;
   }
-  return std::nullopt;
+  return found;
+}
+
+// The candidate the laser crosses most (the laser is aimed at the circle), the larger on a tie.
+std::optional<cv::RotatedRect> choose_circle(const std::vector<cv::RotatedRect>& candidates,
+                                             const std::vector<Eigen::Vector2d>& stripe_px) {
+  std::optional<cv::RotatedRect> best;
+  std::pair<int, double> best_score{-1, 0.0};
+  for (const cv::RotatedRect& e : candidates) {
+    const Eigen::Rotation2Dd R(-e.angle * std::numbers::pi / 180.0);
+    const double a = e.size.width / 2.0, b = e.size.height / 2.0;
+    int inside = 0;
+    for (const Eigen::Vector2d& p : stripe_px) {
+      const Eigen::Vector2d q = R * (p - Eigen::Vector2d(e.center.x, e.center.y));
+      inside += (q.x() * q.x()) / (a * a) + (q.y() * q.y()) / (b * b) < 1.0;
+    }
+    const std::pair<int, double> score{inside, a * b};
+    if (score > best_score) best = e, best_score = score;
+  }
+  return best;
 }
 
 struct EdgePoints {
@@ -68,7 +107,8 @@ struct EdgePoints {
 EdgePoints edge_points(const cv::Mat& f32, const cv::RotatedRect& blob, int rays) {
   constexpr double kHalf = 10.0, kStep = 0.25;  // profile from -kHalf to +kHalf px about the blob's edge
   const int n = static_cast<int>(2 * kHalf / kStep) + 1;
-  const double a = blob.size.width / 2.0, b = blob.size.height / 2.0, t = blob.angle * std::numbers::pi / 180.0;
+  const double a = blob.size.width / 2.0, b = blob.size.height / 2.0,
+               t = blob.angle * std::numbers::pi / 180.0;
   const Eigen::Vector2d centre(blob.center.x, blob.center.y);
   const Eigen::Matrix2d R = Eigen::Rotation2Dd(t).toRotationMatrix();
   struct Profile {
@@ -80,7 +120,8 @@ EdgePoints edge_points(const cv::Mat& f32, const cv::RotatedRect& blob, int rays
   for (int k = 0; k < rays; ++k) {
     const double th = 2.0 * std::numbers::pi * k / rays;
     const Eigen::Vector2d local(a * std::cos(th), b * std::sin(th));
-    const Eigen::Vector2d normal = (R * Eigen::Vector2d(local.x() / (a * a), local.y() / (b * b))).normalized();
+    const Eigen::Vector2d normal =
+        (R * Eigen::Vector2d(local.x() / (a * a), local.y() / (b * b))).normalized();
     Profile p{centre + R * local, normal, std::vector<float>(n)};
     bool inside_image = true;
     for (int i = 0; i < n; ++i) {
@@ -172,9 +213,14 @@ std::optional<StripeLine> fit_line(const std::vector<Eigen::Vector2d>& xz) {
     const double scale = std::max(2.5 * 1.4826 * median(r), 1e-4);  // Huber weights at 2.5 robust sigma
     for (size_t i = 0; i < xz.size(); ++i) w[i] = r[i] <= scale ? 1.0 : scale / r[i];
   }
+  // Inliers by an absolute tolerance: stripe points on a plate lie on its line to a few micrometres, while
+  // a scatter of noise ridges (no stripe) spreads over millimetres and must not pass for a line.
+  constexpr double kInlierMm = 0.05;
+  const Eigen::Vector2d normal(-dir.y(), dir.x());
   int inliers = 0;
-  for (double wi : w) inliers += wi == 1.0;
-  return StripeLine{Eigen::Vector3d(mean.x(), 0.0, mean.y()), Eigen::Vector3d(dir.x(), 0.0, dir.y()), inliers};
+  for (const auto& p : xz) inliers += std::abs(normal.dot(p - mean)) < kInlierMm;
+  return StripeLine{Eigen::Vector3d(mean.x(), 0.0, mean.y()), Eigen::Vector3d(dir.x(), 0.0, dir.y()),
+                    inliers};
 }
 
 }  // namespace
@@ -188,7 +234,8 @@ Result<void> CaptureOptions::validate() const {
   return {};
 }
 
-CapturePipeline::CapturePipeline(const SensorModel& sensor, const TargetSpec& target, const CaptureOptions& options)
+CapturePipeline::CapturePipeline(const SensorModel& sensor, const TargetSpec& target,
+                                 const CaptureOptions& options)
     : sensor_(sensor), target_(target), options_(options), stripe_(options.stripe) {
   // Which way the laser line runs in the image: the image of a stretch of x_L in the middle of the range.
   const Eigen::Vector3d a = sensor.T_camera_laser * Eigen::Vector3d(-10, 0, 80);
@@ -209,11 +256,21 @@ CaptureMeasurement CapturePipeline::measure(const cv::Mat& laser_on, const cv::M
   }
   const double fx = sensor_.camera_matrix(0, 0);
 
-  // 1. The circle and its conic.
+  // 1. The stripe, in pixels.
+  const cv::Mat on = stripe_vertical_ ? cv::Mat(laser_on.t()) : laser_on;
+  const StripeProfile profile = stripe_.extract(on);
+  std::vector<Eigen::Vector2d> stripe_px;
+  for (size_t c = 0; c < profile.row.size(); ++c) {
+    if (std::isnan(profile.row[c])) continue;
+    const Eigen::Vector2d p(static_cast<double>(c), profile.row[c]);
+    stripe_px.push_back(stripe_vertical_ ? Eigen::Vector2d(p.y(), p.x()) : p);
+  }
+
+  // 2. The circle and its conic.
   cv::Mat off8, off32;
   laser_off.convertTo(off8, CV_8U, laser_off.depth() == CV_8U ? 1.0 : 1.0 / 257.0);
   laser_off.convertTo(off32, CV_32F);
-  const auto blob = find_circle_blob(off8);
+  const auto blob = choose_circle(circle_candidates(off8), stripe_px);
   if (!blob) {
     m.reason = "no circle found in the laser-off image";
     return m;
@@ -230,15 +287,7 @@ CaptureMeasurement CapturePipeline::measure(const cv::Mat& laser_on, const cv::M
   const Eigen::Vector2d ellipse_centre = conic_centre(conic->C);
   m.ellipse_centre_px = sensor_.distort({ellipse_centre}).front();
 
-  // 2. The stripe on the plate: points on the laser plane, away from the circle's edge and near the circle.
-  const cv::Mat on = stripe_vertical_ ? cv::Mat(laser_on.t()) : laser_on;
-  const StripeProfile profile = stripe_.extract(on);
-  std::vector<Eigen::Vector2d> stripe_px;
-  for (size_t c = 0; c < profile.row.size(); ++c) {
-    if (std::isnan(profile.row[c])) continue;
-    const Eigen::Vector2d p(static_cast<double>(c), profile.row[c]);
-    stripe_px.push_back(stripe_vertical_ ? Eigen::Vector2d(p.y(), p.x()) : p);
-  }
+  // The stripe on the plate: points on the laser plane, away from the circle's edge and near the circle.
   const auto [laser_n, laser_d] = sensor_.laser_plane_camera();
   const Eigen::Isometry3d T_laser_camera = sensor_.T_camera_laser.inverse();
   const double reach = 2.5 * std::max(blob->size.width, blob->size.height) / 2.0 / fx;  // normalised units
@@ -254,8 +303,8 @@ CaptureMeasurement CapturePipeline::measure(const cv::Mat& laser_on, const cv::M
   const auto line = fit_line(xz);
   m.stripe_points = line ? line->points : 0;
   if (!line || line->points < options_.min_stripe_points) {
-    m.reason = fmt::format("the laser stripe was found at only {} points on the plate (need {})", m.stripe_points,
-                           options_.min_stripe_points);
+    m.reason = fmt::format("the laser stripe was found at only {} points on the plate (need {})",
+                           m.stripe_points, options_.min_stripe_points);
     return m;
   }
 
@@ -264,7 +313,8 @@ CaptureMeasurement CapturePipeline::measure(const cv::Mat& laser_on, const cv::M
   const Eigen::Vector3d d_cam = sensor_.T_camera_laser.linear() * line->direction_laser;
   const Eigen::Vector3d p0_cam = sensor_.T_camera_laser * line->point_laser;
   const auto normals = circle_plane_normals(conic->C);
-  Eigen::Vector3d n = std::abs(normals[0].dot(d_cam)) < std::abs(normals[1].dot(d_cam)) ? normals[0] : normals[1];
+  Eigen::Vector3d n =
+      std::abs(normals[0].dot(d_cam)) < std::abs(normals[1].dot(d_cam)) ? normals[0] : normals[1];
   n = (n - n.dot(d_cam) * d_cam).normalized();
   const Eigen::Vector2d centre = pole(conic->C, n);
   m.centre_px = sensor_.distort({centre}).front();
@@ -276,18 +326,20 @@ CaptureMeasurement CapturePipeline::measure(const cv::Mat& laser_on, const cv::M
     return m;
   }
   m.p_sensor = T_laser_camera * *p_cam;
-  if (const auto naive = SensorModel::intersect(ellipse_centre, laser_n, laser_d)) m.ellipse_p_sensor = T_laser_camera * *naive;
+  if (const auto naive = SensorModel::intersect(ellipse_centre, laser_n, laser_d))
+    m.ellipse_p_sensor = T_laser_camera * *naive;
   m.alignment_mm = std::abs(m.p_sensor.y());
-  const Eigen::Vector3d foot = line->point_laser + (m.p_sensor - line->point_laser).dot(line->direction_laser) *
-                                                       line->direction_laser;
-  if (const auto foot_px = sensor_.project(sensor_.T_camera_laser * foot)) m.alignment_px = (*foot_px - m.centre_px).norm();
+  const Eigen::Vector3d foot =
+      line->point_laser + (m.p_sensor - line->point_laser).dot(line->direction_laser) * line->direction_laser;
+  if (const auto foot_px = sensor_.project(sensor_.T_camera_laser * foot))
+    m.alignment_px = (*foot_px - m.centre_px).norm();
 
   if (m.edge_rms_px > options_.max_edge_rms_px)
     m.reason = fmt::format("the circle's edge fits its conic to {:.2f} px RMS (limit {:.2f})", m.edge_rms_px,
                            options_.max_edge_rms_px);
   else if (m.alignment_mm > options_.max_alignment_mm)
-    m.reason = fmt::format("the laser misses the centre by {:.2f} mm ({:.1f} px; limit {:.2f} mm)", m.alignment_mm,
-                           m.alignment_px, options_.max_alignment_mm);
+    m.reason = fmt::format("the laser misses the centre by {:.2f} mm ({:.1f} px; limit {:.2f} mm)",
+                           m.alignment_mm, m.alignment_px, options_.max_alignment_mm);
   m.accepted = m.reason.empty();
   return m;
 }

@@ -38,17 +38,17 @@ struct CaptureMeasurement {
   static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
   bool accepted = false;
-  std::string reason;                                              // why not accepted; empty when accepted
-  Eigen::Vector3d p_sensor = Eigen::Vector3d::Constant(kNaN);      // the circle centre, sensor frame, mm
-  Eigen::Vector2d centre_px = Eigen::Vector2d::Constant(kNaN);     // image of the true centre
+  std::string reason;                                           // why not accepted; empty when accepted
+  Eigen::Vector3d p_sensor = Eigen::Vector3d::Constant(kNaN);   // the circle centre, sensor frame, mm
+  Eigen::Vector2d centre_px = Eigen::Vector2d::Constant(kNaN);  // image of the true centre
   Eigen::Vector2d ellipse_centre_px = Eigen::Vector2d::Constant(kNaN);  // centre of the ellipse (not it)
   Eigen::Vector3d ellipse_p_sensor = Eigen::Vector3d::Constant(kNaN);   // the naive answer: the ellipse
                                                                         // centre's ray on the laser plane
-  double alignment_mm = kNaN;   // distance of the centre from the laser plane, |y_L|
-  double alignment_px = kNaN;   // distance in the image from the centre to the stripe line
-  double edge_rms_px = kNaN;    // RMS distance of the edge points used from the conic
-  int edge_points = 0;          // edge points used
-  int stripe_points = 0;        // stripe points on the plate used for its line
+  double alignment_mm = kNaN;  // distance of the centre from the laser plane, |y_L|
+  double alignment_px = kNaN;  // distance in the image from the centre to the stripe line
+  double edge_rms_px = kNaN;   // RMS distance of the edge points used from the conic
+  int edge_points = 0;         // edge points used
+  int stripe_points = 0;       // stripe points on the plate used for its line
 };
 
 class CapturePipeline {

@@ -43,7 +43,8 @@ Result<DatasetCapture> parse_capture(const json& c, const std::string& where) {
     return fail(fmt::format("{}: field 'pose' must be [X, Y, Z, U, V, W]", where));
   double v[6];
   for (int i = 0; i < 6; ++i) {
-    if (!(**pose)[i].is_number()) return fail(fmt::format("{}: field 'pose' element {} is not a number", where, i));
+    if (!(**pose)[i].is_number())
+      return fail(fmt::format("{}: field 'pose' element {} is not a number", where, i));
     v[i] = (**pose)[i].get<double>();
   }
   out.pose = EpsonPose{v[0], v[1], v[2], v[3], v[4], v[5]};
@@ -109,7 +110,8 @@ Result<Dataset> parse_dataset_json(std::string_view text, std::string_view sourc
   for (size_t i = 0; i < (*captures)->size(); ++i) {
     auto c = parse_capture((**captures)[i], fmt::format("{}: captures[{}]", source, i));
     if (!c) return std::unexpected(c.error());
-    if (!ids.insert(c->id).second) return fail(fmt::format("{}: captures[{}]: id '{}' appears twice", source, i, c->id));
+    if (!ids.insert(c->id).second)
+      return fail(fmt::format("{}: captures[{}]: id '{}' appears twice", source, i, c->id));
     ds.captures.push_back(std::move(*c));
   }
   return ds;
@@ -124,11 +126,13 @@ std::string dataset_json(const Dataset& ds) {
                         {"laser_on", c.laser_on},
                         {"laser_off", c.laser_off}});
   }
-  const json root = {{"format", kDatasetFormat},
-                     {"robot", {{"convention", "epson-xyzuvw"}}},
-                     {"sensor", ds.sensor},
-                     {"target", {{"kind", "circle"}, {"diameter_mm", ds.target.diameter_mm}, {"guide_lines", ds.target.guide_lines}}},
-                     {"captures", captures}};
+  const json root = {
+      {"format", kDatasetFormat},
+      {"robot", {{"convention", "epson-xyzuvw"}}},
+      {"sensor", ds.sensor},
+      {"target",
+       {{"kind", "circle"}, {"diameter_mm", ds.target.diameter_mm}, {"guide_lines", ds.target.guide_lines}}},
+      {"captures", captures}};
   return root.dump(2) + "\n";
 }
 

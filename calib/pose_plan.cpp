@@ -21,7 +21,8 @@ double halton(int i, int base) {
   return r;
 }
 
-bool circle_in_view(const SensorModel& sensor, const Eigen::Isometry3d& T_camera_target, const TargetSpec& target) {
+bool circle_in_view(const SensorModel& sensor, const Eigen::Isometry3d& T_camera_target,
+                    const TargetSpec& target) {
   const double margin = 0.03 * sensor.image_width;
   for (int k = 0; k < 36; ++k) {
     const double a = k * 10.0 * kRad, r = 1.15 * target.radius_mm();
@@ -39,7 +40,8 @@ Result<void> PosePlanOptions::validate() const {
   if (poses < 4 || poses > 1000) return fail("pose plan: poses must be in [4, 1000]");
   if (!(x_half_range_mm >= 0.0)) return fail("pose plan: x_half_range_mm must be >= 0");
   if (!(z_min_mm > 0.0 && z_max_mm >= z_min_mm)) return fail("pose plan: need 0 < z_min_mm <= z_max_mm");
-  if (!(max_tilt_deg >= 0.0 && max_tilt_deg <= 45.0)) return fail("pose plan: max_tilt_deg must be in [0, 45]");
+  if (!(max_tilt_deg >= 0.0 && max_tilt_deg <= 45.0))
+    return fail("pose plan: max_tilt_deg must be in [0, 45]");
   if (!(std::abs(guide_offset_deg) < 90.0)) return fail("pose plan: guide_offset_deg must be in (-90, 90)");
   return {};
 }
@@ -50,15 +52,17 @@ Eigen::Isometry3d pose_for(const Eigen::Isometry3d& T_base_target, const Eigen::
   const Eigen::Vector3d x(std::cos(phi), std::sin(phi), 0.0), z(0.0, 0.0, -1.0);
   Eigen::Matrix3d R;
   R << x, z.cross(x), z;
-  R = R * Eigen::AngleAxisd(alpha, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(beta, Eigen::Vector3d::UnitY());
+  R = R * Eigen::AngleAxisd(alpha, Eigen::Vector3d::UnitX()) *
+      Eigen::AngleAxisd(beta, Eigen::Vector3d::UnitY());
   Eigen::Isometry3d T_target_sensor = Eigen::Isometry3d::Identity();
   T_target_sensor.linear() = R;
   T_target_sensor.translation() = -R * p_sensor;  // the centre (target origin) lands at p_sensor
   return T_base_target * T_target_sensor * T_flange_sensor.inverse();
 }
 
-std::vector<PlannedPose> plan_poses(const Eigen::Isometry3d& T_base_target, const Eigen::Isometry3d& T_flange_sensor,
-                                    const TargetSpec& target, const PosePlanOptions& o, const SensorModel* sensor) {
+std::vector<PlannedPose> plan_poses(const Eigen::Isometry3d& T_base_target,
+                                    const Eigen::Isometry3d& T_flange_sensor, const TargetSpec& target,
+                                    const PosePlanOptions& o, const SensorModel* sensor) {
   std::vector<PlannedPose> plan;
   for (int i = 0; i < o.poses; ++i) {
     const int line = i % std::max(1, target.guide_lines);

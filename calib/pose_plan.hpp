@@ -23,23 +23,23 @@ struct PosePlanOptions {
   double x_half_range_mm = 20.0;  // x_L of the centre within [-h, h]
   double z_min_mm = 55.0;         // z_L of the centre within [z_min, z_max]
   double z_max_mm = 105.0;
-  double max_tilt_deg = 15.0;     // |alpha|, |beta| at most this
-  double guide_offset_deg = 10.0; // laser line this far from guide line k (0: on the line)
+  double max_tilt_deg = 15.0;      // |alpha|, |beta| at most this
+  double guide_offset_deg = 10.0;  // laser line this far from guide line k (0: on the line)
 
   Result<void> validate() const;
 };
 
 struct PlannedPose {
-  EpsonPose flange;              // T_base_flange to command
-  Eigen::Vector3d p_sensor;      // where the centre should appear (under the nominal X)
-  double line_angle_deg = 0.0;   // direction of the laser line in the target plane, from x_G
+  EpsonPose flange;             // T_base_flange to command
+  Eigen::Vector3d p_sensor;     // where the centre should appear (under the nominal X)
+  double line_angle_deg = 0.0;  // direction of the laser line in the target plane, from x_G
 };
 
 // T_flange_sensor is the nominal (mounting drawing) X. With a sensor model, poses whose circle would not
 // lie wholly in the image are pulled towards the middle of the range until it does.
-std::vector<PlannedPose> plan_poses(const Eigen::Isometry3d& T_base_target, const Eigen::Isometry3d& T_flange_sensor,
-                                    const TargetSpec& target, const PosePlanOptions& options,
-                                    const SensorModel* sensor = nullptr);
+std::vector<PlannedPose> plan_poses(const Eigen::Isometry3d& T_base_target,
+                                    const Eigen::Isometry3d& T_flange_sensor, const TargetSpec& target,
+                                    const PosePlanOptions& options, const SensorModel* sensor = nullptr);
 
 // The flange pose that puts the centre at p_L with the laser line at phi and tilts alpha, beta (rad).
 Eigen::Isometry3d pose_for(const Eigen::Isometry3d& T_base_target, const Eigen::Isometry3d& T_flange_sensor,

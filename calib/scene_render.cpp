@@ -25,7 +25,8 @@ struct Sample {
   double laser;  // relative irradiance of the light sheet, 0..1
 };
 
-double albedo_at(const Eigen::Vector2d& g, const SceneGeometry& geo, const TargetSpec& t, const Illumination& l) {
+double albedo_at(const Eigen::Vector2d& g, const SceneGeometry& geo, const TargetSpec& t,
+                 const Illumination& l) {
   const double half = t.plate_size_mm / 2.0;
   if (std::abs(g.x()) > half || std::abs(g.y()) > half) return l.background;
   if (g.squaredNorm() < t.radius_mm() * t.radius_mm()) return l.black;
@@ -35,7 +36,8 @@ double albedo_at(const Eigen::Vector2d& g, const SceneGeometry& geo, const Targe
 }
 
 // The sample seen along a normalised ray; a ray that misses the plate sees background.
-Sample sample(const Eigen::Vector2d& ray2, const SceneGeometry& geo, const TargetSpec& t, const Illumination& l) {
+Sample sample(const Eigen::Vector2d& ray2, const SceneGeometry& geo, const TargetSpec& t,
+              const Illumination& l) {
   auto p = SensorModel::intersect(ray2, geo.plane_normal, geo.plane_d);
   if (!p) return {l.background, 0.0};
   const Eigen::Vector3d g = geo.R_target_camera * *p + geo.t_target_camera;
@@ -44,7 +46,8 @@ Sample sample(const Eigen::Vector2d& ray2, const SceneGeometry& geo, const Targe
   return {albedo_at(g.head<2>(), geo, t, l), std::exp(-0.5 * d * d / (s * s))};
 }
 
-SceneGeometry geometry(const Eigen::Isometry3d& T_camera_target, const SensorModel& sensor, const TargetSpec& t) {
+SceneGeometry geometry(const Eigen::Isometry3d& T_camera_target, const SensorModel& sensor,
+                       const TargetSpec& t) {
   SceneGeometry geo;
   const Eigen::Isometry3d T_target_camera = T_camera_target.inverse();
   geo.R_target_camera = T_target_camera.linear();
@@ -73,17 +76,21 @@ SceneRenderer::SceneRenderer(const SensorModel& sensor) : sensor_(sensor) {
 }
 
 cv::Mat SceneRenderer::render(const Eigen::Isometry3d& T_camera_target, const TargetSpec& target,
-                              const Illumination& light, bool laser_on, std::uint64_t noise_seed, int depth) const {
+                              const Illumination& light, bool laser_on, std::uint64_t noise_seed,
+                              int depth) const {
   const int w = sensor_.image_width, h = sensor_.image_height;
   const SceneGeometry geo = geometry(T_camera_target, sensor_, target);
-  auto corner = [&](int i, int j) { return corner_rays_[static_cast<size_t>(j) * (w + 1) + i].cast<double>(); };
+  auto corner = [&](int i, int j) {
+    return corner_rays_[static_cast<size_t>(j) * (w + 1) + i].cast<double>();
+  };
 
   // Albedo at every pixel corner; a pixel whose corners agree has that albedo throughout (features are
   // wider than a pixel), the others are supersampled.
   std::vector<float> corner_albedo(static_cast<size_t>(w + 1) * (h + 1));
   for (int j = 0; j <= h; ++j)
     for (int i = 0; i <= w; ++i)
-      corner_albedo[static_cast<size_t>(j) * (w + 1) + i] = static_cast<float>(sample(corner(i, j), geo, target, light).albedo);
+      corner_albedo[static_cast<size_t>(j) * (w + 1) + i] =
+          static_cast<float>(sample(corner(i, j), geo, target, light).albedo);
 
   const double full = depth == 8 ? 255.0 : 65535.0, scale = depth == 8 ? 1.0 : 257.0;
   std::mt19937_64 rng(noise_seed);
@@ -92,7 +99,8 @@ cv::Mat SceneRenderer::render(const Eigen::Isometry3d& T_camera_target, const Ta
   const double laser = laser_on ? light.laser : 0.0;
   for (int v = 0; v < h; ++v) {
     for (int u = 0; u < w; ++u) {
-      const Eigen::Vector2d c00 = corner(u, v), c10 = corner(u + 1, v), c01 = corner(u, v + 1), c11 = corner(u + 1, v + 1);
+      const Eigen::Vector2d c00 = corner(u, v), c10 = corner(u + 1, v), c01 = corner(u, v + 1),
+                            c11 = corner(u + 1, v + 1);
       const float a00 = corner_albedo[static_cast<size_t>(v) * (w + 1) + u];
       const bool uniform = a00 == corner_albedo[static_cast<size_t>(v) * (w + 1) + u + 1] &&
                            a00 == corner_albedo[static_cast<size_t>(v + 1) * (w + 1) + u] &&
@@ -106,7 +114,8 @@ cv::Mat SceneRenderer::render(const Eigen::Isometry3d& T_camera_target, const Ta
           const double fy = (sj + 0.5) / kSupersample;
           for (int si = 0; si < kSupersample; ++si) {
             const double fx = (si + 0.5) / kSupersample;
-            const Eigen::Vector2d ray = (1 - fy) * ((1 - fx) * c00 + fx * c10) + fy * ((1 - fx) * c01 + fx * c11);
+            const Eigen::Vector2d ray =
+                (1 - fy) * ((1 - fx) * c00 + fx * c10) + fy * ((1 - fx) * c01 + fx * c11);
             const Sample s = sample(ray, geo, target, light);
             level += s.albedo * (light.ambient + laser * s.laser);
           }

@@ -33,8 +33,8 @@ class SceneRenderer {
   explicit SceneRenderer(const SensorModel& sensor);
 
   // T_camera_target maps target points into the camera frame. depth 8 or 16 (16-bit: levels x 257).
-  cv::Mat render(const Eigen::Isometry3d& T_camera_target, const TargetSpec& target, const Illumination& light,
-                 bool laser_on, std::uint64_t noise_seed, int depth = 8) const;
+  cv::Mat render(const Eigen::Isometry3d& T_camera_target, const TargetSpec& target,
+                 const Illumination& light, bool laser_on, std::uint64_t noise_seed, int depth = 8) const;
 
   const SensorModel& sensor() const { return sensor_; }
 

@@ -23,7 +23,8 @@ SimWorld default_sim_world() {
 
   w.T_flange_sensor = Eigen::Isometry3d::Identity();
   w.T_flange_sensor.linear() =
-      Eigen::AngleAxisd(6.0 * std::numbers::pi / 180.0, Eigen::Vector3d(0.3, -0.2, 0.9).normalized()).toRotationMatrix();
+      Eigen::AngleAxisd(6.0 * std::numbers::pi / 180.0, Eigen::Vector3d(0.3, -0.2, 0.9).normalized())
+          .toRotationMatrix();
   w.T_flange_sensor.translation() = Eigen::Vector3d(15.4, -30.7, 330.2);
 
   w.T_base_target = Eigen::Isometry3d::Identity();
@@ -32,8 +33,8 @@ SimWorld default_sim_world() {
   return w;
 }
 
-SimCapture render_capture(const SimWorld& w, const SceneRenderer& renderer, const Eigen::Isometry3d& T_base_flange,
-                          std::uint64_t noise_seed, int depth) {
+SimCapture render_capture(const SimWorld& w, const SceneRenderer& renderer,
+                          const Eigen::Isometry3d& T_base_flange, std::uint64_t noise_seed, int depth) {
   const Eigen::Isometry3d T_sensor_target = (T_base_flange * w.T_flange_sensor).inverse() * w.T_base_target;
   const Eigen::Isometry3d T_camera_target = w.sensor.T_camera_laser * T_sensor_target;
   SimCapture c;
@@ -49,7 +50,8 @@ Eigen::Isometry3d reported_pose(const Eigen::Isometry3d& T_true, double noise_mm
   std::normal_distribution<double> mm(0.0, noise_mm), rad(0.0, noise_deg * std::numbers::pi / 180.0);
   const Eigen::Vector3d dt(mm(rng), mm(rng), mm(rng)), dr(rad(rng), rad(rng), rad(rng));
   Eigen::Isometry3d T = T_true;
-  if (dr.norm() > 0) T.linear() = T.linear() * Eigen::AngleAxisd(dr.norm(), dr.normalized()).toRotationMatrix();
+  if (dr.norm() > 0)
+    T.linear() = T.linear() * Eigen::AngleAxisd(dr.norm(), dr.normalized()).toRotationMatrix();
   T.translation() += dt;
   return T;
 }

@@ -33,8 +33,8 @@ struct SimCapture {
   Eigen::Vector3d p_sensor;   // the circle centre in the sensor frame
   Eigen::Vector2d centre_px;  // its image
 };
-SimCapture render_capture(const SimWorld& world, const SceneRenderer& renderer, const Eigen::Isometry3d& T_base_flange,
-                          std::uint64_t noise_seed, int depth = 8);
+SimCapture render_capture(const SimWorld& world, const SceneRenderer& renderer,
+                          const Eigen::Isometry3d& T_base_flange, std::uint64_t noise_seed, int depth = 8);
 
 // The pose a robot of the given repeatability reports when it stands at T_true: Gaussian translation
 // noise (mm, per axis) and a Gaussian rotation vector (deg, per axis) in the flange frame.

@@ -23,7 +23,8 @@ using detail::Capture;
 constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 constexpr double kChi3Median = 1.5382;  // median of the chi distribution with 3 dof
 constexpr double kChi3P99 = 3.3682;     // its 99 % quantile, sqrt(11.345)
-constexpr double kChi3P999 = 4.0331;    // its 99.9 % quantile, sqrt(16.266)
+constexpr double kOutlierSigmas = 5.0;  // beyond the chi(3) 99.99 % quantile (4.4) with margin for sigma's
+                                        // own scatter when estimated from a few captures
 constexpr double kMinScaleMm = 1e-3;    // floor of data-derived scales: 1 um, below any sensor's resolution
 constexpr double kPaperY = 0.0001;      // the y the paper substitutes for the laser-plane y = 0
 constexpr int kMinCaptures = 4;
@@ -392,7 +393,7 @@ Result<SolveReport> solve(const std::vector<Observation>& observations, const So
   report.outlier_threshold_mm =
       options.outlier_threshold_mm > 0
           ? options.outlier_threshold_mm
-          : std::max(kChi3P999 * robust_sigma(norms, 6 + 3 * prep->targets), kMinScaleMm);
+          : std::max(kOutlierSigmas * robust_sigma(norms, 6 + 3 * prep->targets), kMinScaleMm);
   flag_outliers(*prep, r, report);
   add_observability_warnings(options, cond, report);
   if (options.method == SolveMethod::ml) {

@@ -48,7 +48,8 @@ struct SolveOptions {
   double loss_scale_mm = 0.0;
 
   // A used capture whose residual norm exceeds this is flagged as an outlier, mm. Flagged captures stay in
-  // the solve (exclude them by id). 0: from the data, 4.03 robust sigma (chi with 3 dof, 99.9 %).
+  // the solve (exclude them by id). 0: from the data, 5 robust sigma (beyond chi with 3 dof at 99.99 %, with
+  // room for the scatter of sigma itself over a few captures).
   double outlier_threshold_mm = 0.0;
 
   // Capture ids left out of the solve; they are still reported, with their residual under the result.

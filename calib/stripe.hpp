@@ -25,7 +25,7 @@ struct StripeOptions {
   // 0: ceil(2.5 sigma) + 1, enough for a stripe clipped over its central +-sigma.
   int ridge_offset_px = 0;
   // Minimum ridge contrast for a column to count, in 8-bit levels (x257 for 16-bit images).
-  double min_contrast = 6.0;
+  double min_contrast = 10.0;
 
   Result<void> validate() const;
 };

@@ -4,6 +4,7 @@
 
 #include <numbers>
 
+#include <opencv2/imgproc.hpp>
 #include "calib/capture.hpp"
 #include "calib/conic.hpp"
 #include "calib/pose_plan.hpp"
@@ -41,21 +42,108 @@ class CaptureTest : public ::testing::Test {
 SimWorld* CaptureTest::world_ = nullptr;
 SceneRenderer* CaptureTest::renderer_ = nullptr;
 
-TEST_F(CaptureTest, RecoversTheTrueCentre) {
+TEST_F(CaptureTest, TrueCentrePassesWhereTheEllipseCentreFails) {
+  // DESIGN.md section 4: the ellipse centre is 20-30 px from the image of the true centre, ~1.5 mm on the
+  // target; the pipeline must land within 0.03 mm (median) while the naive answer misses by over 1 mm.
   const CapturePipeline pipeline(world_->sensor, world_->target, {});
-  const auto poses = plan(6);
+  const auto poses = plan(8);
+  std::vector<double> errors;
   for (size_t i = 0; i < poses.size(); ++i) {
     const SimCapture r = render(poses[i].flange.to_isometry(), 100 + 2 * i);
     const CaptureMeasurement m = pipeline.measure(r.laser_on, r.laser_off);
     ASSERT_TRUE(m.accepted) << i << ": " << m.reason;
-    const double err = (m.p_sensor - r.p_sensor).norm();
-    const double naive = (m.ellipse_p_sensor - r.p_sensor).norm();
-    std::printf("pose %zu: p_true (%.3f %.3f %.3f) err %.4f mm  centre px err %.3f  ellipse offset %.1f px  naive err %.3f mm  edge rms %.3f px  edges %d stripe %d\n",
-                i, r.p_sensor.x(), r.p_sensor.y(), r.p_sensor.z(), err,
-                (m.centre_px - r.centre_px).norm(), (m.ellipse_centre_px - r.centre_px).norm(), naive,
-                m.edge_rms_px, m.edge_points, m.stripe_points);
-    EXPECT_LT(err, 0.05);
+    errors.push_back((m.p_sensor - r.p_sensor).norm());
+    const double offset_px = (m.ellipse_centre_px - r.centre_px).norm();
+    EXPECT_GT(offset_px, 12.0) << i;
+    EXPECT_LT(offset_px, 35.0) << i;
+    EXPECT_GT((m.ellipse_p_sensor - r.p_sensor).norm(), 1.0) << i;  // the ellipse centre would fail
+    EXPECT_LT((m.centre_px - r.centre_px).norm(), 0.1) << i;
+    EXPECT_LT(m.edge_rms_px, 0.2);
+    EXPECT_LT(m.alignment_mm, 0.01);  // planned with the true X: the laser crosses the centre
   }
+  std::nth_element(errors.begin(), errors.begin() + errors.size() / 2, errors.end());
+  EXPECT_LT(errors[errors.size() / 2], 0.03);
+  EXPECT_LT(*std::max_element(errors.begin(), errors.end()), 0.05);
+}
+
+TEST_F(CaptureTest, LaserMissIsMeasuredAsYL) {
+  // Plan with a nominal X 0.6 mm off across the laser plane: the laser misses the centre, and the
+  // pipeline reports where the centre really is, y_L included.
+  Eigen::Isometry3d nominal = world_->T_flange_sensor;
+  nominal.translation() += world_->T_flange_sensor.linear() * Eigen::Vector3d(0.0, 0.6, 0.0);
+  PosePlanOptions o;
+  o.poses = 3;
+  const auto poses = plan_poses(world_->T_base_target, nominal, world_->target, o, &world_->sensor);
+  const CapturePipeline pipeline(world_->sensor, world_->target, {});
+  for (size_t i = 0; i < poses.size(); ++i) {
+    const SimCapture r = render(poses[i].flange.to_isometry(), 300 + 2 * i);
+    ASSERT_GT(std::abs(r.p_sensor.y()), 0.5);
+    const CaptureMeasurement m = pipeline.measure(r.laser_on, r.laser_off);
+    ASSERT_TRUE(m.accepted) << m.reason;
+    EXPECT_LT((m.p_sensor - r.p_sensor).norm(), 0.05) << i;
+    EXPECT_NEAR(m.alignment_mm, std::abs(r.p_sensor.y()), 0.05);
+    EXPECT_GT(m.alignment_px, 3.0);
+  }
+}
+
+TEST_F(CaptureTest, MissBeyondTheLimitIsRejectedWithTheReason) {
+  Eigen::Isometry3d nominal = world_->T_flange_sensor;
+  nominal.translation() += world_->T_flange_sensor.linear() * Eigen::Vector3d(0.0, 2.0, 0.0);
+  PosePlanOptions o;
+  o.poses = 4;
+  const auto poses = plan_poses(world_->T_base_target, nominal, world_->target, o, &world_->sensor);
+  const SimCapture r = render(poses[0].flange.to_isometry(), 400);
+  const CaptureMeasurement m =
+      CapturePipeline(world_->sensor, world_->target, {}).measure(r.laser_on, r.laser_off);
+  EXPECT_FALSE(m.accepted);
+  EXPECT_NE(m.reason.find("the laser misses the centre by 2.0"), std::string::npos) << m.reason;
+}
+
+TEST_F(CaptureTest, SixteenBitImages) {
+  const auto poses = plan(4);
+  const SimCapture r = render_capture(*world_, *renderer_, poses[1].flange.to_isometry(), 500, 16);
+  ASSERT_EQ(r.laser_on.depth(), CV_16U);
+  const CaptureMeasurement m =
+      CapturePipeline(world_->sensor, world_->target, {}).measure(r.laser_on, r.laser_off);
+  ASSERT_TRUE(m.accepted) << m.reason;
+  EXPECT_LT((m.p_sensor - r.p_sensor).norm(), 0.03);
+}
+
+TEST_F(CaptureTest, ShadowAndBorderClutter) {
+  const auto poses = plan(4);
+  SimCapture r = render(poses[2].flange.to_isometry(), 600);
+  // A shadow over a quarter of the frame and dark and bright clutter along the border.
+  for (cv::Mat* img : {&r.laser_on, &r.laser_off}) {
+    cv::Mat quarter = (*img)(cv::Rect(0, 0, img->cols / 2, img->rows / 2));
+    quarter.convertTo(quarter, -1, 0.6);
+    cv::rectangle(*img, cv::Rect(0, img->rows - 60, 300, 60), cv::Scalar(5), cv::FILLED);
+    cv::circle(*img, {img->cols - 40, 60}, 35, cv::Scalar(0), cv::FILLED);
+    cv::rectangle(*img, cv::Rect(img->cols - 200, img->rows - 30, 200, 30), cv::Scalar(255), cv::FILLED);
+  }
+  const CaptureMeasurement m =
+      CapturePipeline(world_->sensor, world_->target, {}).measure(r.laser_on, r.laser_off);
+  ASSERT_TRUE(m.accepted) << m.reason;
+  EXPECT_LT((m.p_sensor - r.p_sensor).norm(), 0.05);
+}
+
+TEST_F(CaptureTest, ClearReasonsForBadCaptures) {
+  const CapturePipeline pipeline(world_->sensor, world_->target, {});
+  const auto poses = plan(4);
+  const SimCapture r = render(poses[0].flange.to_isometry(), 700);
+  // Laser never switched on: both images without stripe.
+  CaptureMeasurement m = pipeline.measure(r.laser_off, r.laser_off);
+  EXPECT_FALSE(m.accepted);
+  EXPECT_NE(m.reason.find("laser stripe"), std::string::npos) << m.reason;
+  // No target in view.
+  const cv::Mat grey(r.laser_on.size(), CV_8UC1, cv::Scalar(40));
+  m = pipeline.measure(grey, grey);
+  EXPECT_FALSE(m.accepted);
+  EXPECT_EQ(m.reason, "no circle found in the laser-off image");
+  // Wrong size or type.
+  m = pipeline.measure(cv::Mat(10, 10, CV_8UC1), r.laser_off);
+  EXPECT_NE(m.reason.find("1280x1024"), std::string::npos) << m.reason;
+  m = pipeline.measure(cv::Mat(r.laser_on.size(), CV_8UC3), r.laser_off);
+  EXPECT_NE(m.reason.find("single-channel"), std::string::npos) << m.reason;
 }
 
 }  // namespace

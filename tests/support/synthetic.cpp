@@ -23,7 +23,9 @@ Eigen::Vector3d normal3(std::mt19937_64& rng, double sigma) {
 
 }  // namespace
 
-Eigen::Isometry3d reference_T_flange_sensor() { return default_sim_world().T_flange_sensor; }
+Eigen::Isometry3d reference_T_flange_sensor() {
+  return default_sim_world().T_flange_sensor;
+}
 
 Eigen::Vector3d rotation_difference(const Eigen::Matrix3d& R_a, const Eigen::Matrix3d& R_b) {
   const Eigen::AngleAxisd d(R_a * R_b.transpose());
@@ -56,7 +58,8 @@ Scene make_scene(const SceneOptions& o) {
     const Eigen::Isometry3d T_base_flange = T_base_sensor * s.T_flange_sensor.inverse();
 
     // What the robot reports and what the sensor measures.
-    const Eigen::Isometry3d reported = reported_pose(T_base_flange, o.robot_noise_mm, o.robot_noise_deg, noise);
+    const Eigen::Isometry3d reported =
+        reported_pose(T_base_flange, o.robot_noise_mm, o.robot_noise_deg, noise);
     Eigen::Vector3d measured = p_sensor + normal3(noise, o.sensor_noise_mm);
     if (!o.sensor_noise_3d) measured.y() = 0.0;
 

@@ -29,7 +29,10 @@ Result<cv::Mat> load_image(const std::filesystem::path& path) {
   if (image.empty()) return fail(fmt::format("{}: not a readable image", path.string()));
   if (image.channels() != 1 || (image.depth() != CV_8U && image.depth() != CV_16U))
     return fail(fmt::format("{}: {} channel(s) of depth {}; expected 8- or 16-bit grayscale", path.string(),
-                            image.channels(), image.depth() == CV_8U ? 8 : image.depth() == CV_16U ? 16 : 0));
+                            image.channels(),
+                            image.depth() == CV_8U    ? 8
+                            : image.depth() == CV_16U ? 16
+                                                      : 0));
   return image;
 }
 
@@ -39,7 +42,8 @@ Result<void> write_image(const std::filesystem::path& path, const cv::Mat& image
   return write_file_atomic(path, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
 }
 
-Result<void> write_dataset_index(const std::filesystem::path& dir, const Dataset& index, const SensorModel& sensor) {
+Result<void> write_dataset_index(const std::filesystem::path& dir, const Dataset& index,
+                                 const SensorModel& sensor) {
   if (auto ok = write_file_atomic(dir / index.sensor, sensor.to_yaml()); !ok) return ok;
   return write_file_atomic(dir / "dataset.json", dataset_json(index));
 }

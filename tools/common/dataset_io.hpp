@@ -28,7 +28,8 @@ Result<cv::Mat> load_image(const std::filesystem::path& path);
 Result<void> write_image(const std::filesystem::path& path, const cv::Mat& image);
 
 // Writes sensor.yaml and dataset.json (the images are the caller's, written before).
-Result<void> write_dataset_index(const std::filesystem::path& dir, const Dataset& index, const SensorModel& sensor);
+Result<void> write_dataset_index(const std::filesystem::path& dir, const Dataset& index,
+                                 const SensorModel& sensor);
 
 struct DatasetMeasurement {
   std::vector<CaptureMeasurement> captures;  // in dataset order

@@ -3,6 +3,9 @@
 
 #include <fmt/format.h>
 
+#include <unistd.h>
+
+#include <cstdio>
 #include <filesystem>
 #include <random>
 
@@ -44,32 +47,37 @@ Result<nlohmann::json> render_all(const RenderArgs& args, const SimWorld& world,
   std::mt19937_64 rng(args.seed);
   nlohmann::json truth_captures = nlohmann::json::array();
   std::filesystem::create_directories(std::filesystem::path(args.out) / "images");
+  const bool show = ::isatty(::fileno(stderr));  // a progress line only where a person watches
   for (size_t i = 0; i < plan.size(); ++i) {
     const std::string id = fmt::format("{:04d}", i + 1);
     const Eigen::Isometry3d T_true = plan[i].flange.to_isometry();
     const SimCapture c = render_capture(world, renderer, T_true, args.seed * 1000 + 2 * i, args.depth);
-    DatasetCapture dc{id, EpsonPose::from_isometry(reported_pose(T_true, world.robot_noise_mm, world.robot_noise_deg, rng)),
-                      "images/" + id + "-on.png", "images/" + id + "-off.png"};
-    if (auto ok = write_image(std::filesystem::path(args.out) / dc.laser_on, c.laser_on); !ok) return std::unexpected(ok.error());
-    if (auto ok = write_image(std::filesystem::path(args.out) / dc.laser_off, c.laser_off); !ok) return std::unexpected(ok.error());
+    DatasetCapture dc{
+        id, EpsonPose::from_isometry(reported_pose(T_true, world.robot_noise_mm, world.robot_noise_deg, rng)),
+        "images/" + id + "-on.png", "images/" + id + "-off.png"};
+    if (auto ok = write_image(std::filesystem::path(args.out) / dc.laser_on, c.laser_on); !ok)
+      return std::unexpected(ok.error());
+    if (auto ok = write_image(std::filesystem::path(args.out) / dc.laser_off, c.laser_off); !ok)
+      return std::unexpected(ok.error());
     const EpsonPose& p = plan[i].flange;
     truth_captures.push_back({{"id", id},
                               {"point_sensor", {c.p_sensor.x(), c.p_sensor.y(), c.p_sensor.z()}},
                               {"centre_px", {c.centre_px.x(), c.centre_px.y()}},
                               {"pose_true", {p.x_mm, p.y_mm, p.z_mm, p.u_deg, p.v_deg, p.w_deg}}});
     index.captures.push_back(std::move(dc));
-    fmt::print(stderr, "\rhandeye render: capture {}/{}", i + 1, plan.size());
+    if (show) fmt::print(stderr, "\rhandeye render: capture {}/{}", i + 1, plan.size());
   }
-  fmt::print(stderr, "\n");
+  if (show) fmt::print(stderr, "\n");
   const Eigen::Vector3d q = world.T_base_target.translation();
   const EpsonPose tool = EpsonPose::from_isometry(world.T_flange_sensor);
-  return nlohmann::json{{"format", "handeye-truth/1"},
-                        {"T_flange_sensor", matrix_json(world.T_flange_sensor.matrix())},
-                        {"tool_xyzuvw", {tool.x_mm, tool.y_mm, tool.z_mm, tool.u_deg, tool.v_deg, tool.w_deg}},
-                        {"fixed_points_base", {{q.x(), q.y(), q.z()}}},
-                        {"robot_noise_mm", world.robot_noise_mm},
-                        {"robot_noise_deg", world.robot_noise_deg},
-                        {"captures", truth_captures}};
+  return nlohmann::json{
+      {"format", "handeye-truth/1"},
+      {"T_flange_sensor", matrix_json(world.T_flange_sensor.matrix())},
+      {"tool_xyzuvw", {tool.x_mm, tool.y_mm, tool.z_mm, tool.u_deg, tool.v_deg, tool.w_deg}},
+      {"fixed_points_base", {{q.x(), q.y(), q.z()}}},
+      {"robot_noise_mm", world.robot_noise_mm},
+      {"robot_noise_deg", world.robot_noise_deg},
+      {"captures", truth_captures}};
 }
 
 int run(const RenderArgs& args) {
@@ -84,13 +92,15 @@ int run(const RenderArgs& args) {
   Dataset index;
   index.target = world.target;
   auto truth = render_all(args, world, index);
-  Result<void> ok = truth ? write_dataset_index(args.out, index, world.sensor) : std::unexpected(truth.error());
+  Result<void> ok =
+      truth ? write_dataset_index(args.out, index, world.sensor) : std::unexpected(truth.error());
   if (ok) ok = write_file_atomic(std::filesystem::path(args.out) / "truth.json", truth->dump(2) + "\n");
   if (!ok) {
     fmt::print(stderr, "handeye render: error: {}\n", ok.error().message);
     return 1;
   }
-  fmt::print("wrote {} captures to {} (dataset.json, sensor.yaml, images/, truth.json)\n", index.captures.size(), args.out);
+  fmt::print("wrote {} captures to {} (dataset.json, sensor.yaml, images/, truth.json)\n",
+             index.captures.size(), args.out);
   return 0;
 }
 
@@ -98,19 +108,24 @@ int run(const RenderArgs& args) {
 
 void add_render_command(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<RenderArgs>();
-  CLI::App* cmd = app.add_subcommand("render", "Render a dataset directory of the default simulated world, with its truth");
+  CLI::App* cmd = app.add_subcommand(
+      "render", "Render a dataset directory of the default simulated world, with its truth");
   cmd->add_option("--out", args->out, "Dataset directory to write")->required();
   cmd->add_option("--poses", args->plan.poses, "Number of captures")->check(CLI::Range(4, 1000));
   cmd->add_option("--x-range", args->plan.x_half_range_mm, "Centre x_L within +-this, mm");
   cmd->add_option("--z-min", args->plan.z_min_mm, "Centre z_L from, mm");
   cmd->add_option("--z-max", args->plan.z_max_mm, "Centre z_L to, mm");
-  cmd->add_option("--tilt", args->plan.max_tilt_deg, "Largest tilt about the line and the laser-plane normal, deg");
+  cmd->add_option("--tilt", args->plan.max_tilt_deg,
+                  "Largest tilt about the line and the laser-plane normal, deg");
   cmd->add_option("--seed", args->seed, "Seed of the image and robot noise");
-  cmd->add_option("--robot-noise-mm", args->robot_noise_mm, "Reported pose noise per axis, mm (default 0.02)");
-  cmd->add_option("--robot-noise-deg", args->robot_noise_deg, "Reported pose noise per axis, deg (default 0.005)");
+  cmd->add_option("--robot-noise-mm", args->robot_noise_mm,
+                  "Reported pose noise per axis, mm (default 0.02)");
+  cmd->add_option("--robot-noise-deg", args->robot_noise_deg,
+                  "Reported pose noise per axis, deg (default 0.005)");
   cmd->add_option("--image-noise", args->image_noise, "Image noise, 8-bit levels (default 1.5)");
   cmd->add_option("--depth", args->depth, "Image depth, 8 or 16 bits")->check(CLI::IsMember({8, 16}));
-  cmd->add_option("--laser-miss", args->laser_miss_mm, "Plan with a nominal X off by this across the laser plane, mm");
+  cmd->add_option("--laser-miss", args->laser_miss_mm,
+                  "Plan with a nominal X off by this across the laser plane, mm");
   cmd->callback([args, exit_code] { *exit_code = run(*args); });
 }
 

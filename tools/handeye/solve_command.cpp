@@ -3,6 +3,9 @@
 
 #include <fmt/format.h>
 
+#include <unistd.h>
+
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 
@@ -29,15 +32,79 @@ struct SolveArgs {
   bool quiet = false;
 };
 
-Result<std::vector<Observation>> load(const std::string& input) {
-  if (std::filesystem::is_directory(input))
-    return fail(
-        fmt::format("{}: dataset directories need the image pipeline, which this build does not have "
-                    "yet; give a points CSV",
-                    input));
-  auto text = read_text_file(input);
-  if (!text) return std::unexpected(text.error());
-  return parse_points_csv(*text, input);
+// What the solve starts from: the observations, and for a dataset directory what the image pipeline said
+// of each capture.
+struct Input {
+  std::vector<Observation> observations;
+  std::vector<DatasetCapture> captures;
+  std::vector<CaptureMeasurement> measurements;
+};
+
+std::string measurement_table(const Input& in) {
+  std::string out =
+      "Captures through the image pipeline (centre in the sensor frame, mm; alignment: distance from the "
+      "laser "
+      "plane):\n";
+  out += fmt::format("  {:>6} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>6} {:>6}  {}\n", "id", "x_L", "y_L",
+                     "z_L", "align mm", "align px", "edge px", "edges", "stripe", "status");
+  for (size_t i = 0; i < in.captures.size(); ++i) {
+    const CaptureMeasurement& m = in.measurements[i];
+    out += fmt::format("  {:>6} {:9.4f} {:9.4f} {:9.4f} {:9.4f} {:8.2f} {:8.3f} {:6} {:6}  {}\n",
+                       in.captures[i].id, m.p_sensor.x(), m.p_sensor.y(), m.p_sensor.z(), m.alignment_mm,
+                       m.alignment_px, m.edge_rms_px, m.edge_points, m.stripe_points,
+                       m.accepted ? std::string("accepted") : "left out: " + m.reason);
+  }
+  return out;
+}
+
+template <typename Vector>
+nlohmann::json array_of(const Vector& v) {
+  nlohmann::json a = nlohmann::json::array();
+  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v(i));
+  return a;
+}
+
+nlohmann::json measurements_json(const Input& in) {
+  nlohmann::json out = nlohmann::json::array();
+  for (size_t i = 0; i < in.captures.size(); ++i) {
+    const CaptureMeasurement& m = in.measurements[i];
+    out.push_back({{"id", in.captures[i].id},
+                   {"accepted", m.accepted},
+                   {"reason", m.reason},
+                   {"point_sensor", array_of(m.p_sensor)},
+                   {"centre_px", array_of(m.centre_px)},
+                   {"ellipse_centre_px", array_of(m.ellipse_centre_px)},
+                   {"alignment_mm", m.alignment_mm},
+                   {"alignment_px", m.alignment_px},
+                   {"edge_rms_px", m.edge_rms_px},
+                   {"edge_points", m.edge_points},
+                   {"stripe_points", m.stripe_points}});
+  }
+  return out;
+}
+
+Result<Input> load(const std::string& input, bool quiet) {
+  Input in;
+  if (!std::filesystem::is_directory(input)) {
+    auto text = read_text_file(input);
+    if (!text) return std::unexpected(text.error());
+    auto obs = parse_points_csv(*text, input);
+    if (!obs) return std::unexpected(obs.error());
+    in.observations = std::move(*obs);
+    return in;
+  }
+  auto ds = load_dataset(input);
+  if (!ds) return std::unexpected(ds.error());
+  const bool show = !quiet && ::isatty(::fileno(stderr));  // a progress line only where a person watches
+  auto measured = measure_dataset(*ds, CaptureOptions{}, [show](int i, int n) {
+    if (show) fmt::print(stderr, "\rhandeye solve: image pipeline {}/{}", i, n);
+  });
+  if (show) fmt::print(stderr, "\n");
+  if (!measured) return std::unexpected(measured.error());
+  in.observations = std::move(measured->observations);
+  in.captures = ds->index.captures;
+  in.measurements = std::move(measured->captures);
+  return in;
 }
 
 Result<void> write_outputs(const SolveArgs& args, const Input& in, const SolveReport& report) {

@@ -1,0 +1,88 @@
+// End to end on disk: `handeye render` writes a dataset of the simulated world with robot noise, and
+// `handeye solve DIR` recovers each capture's centre and X against the renderer's truth.
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <Eigen/Geometry>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <numbers>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+int run(const std::string& args) {
+  const int status = std::system((std::string(HANDEYE_BIN_DIR) + "/handeye " + args).c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+nlohmann::json read_json(const fs::path& p) {
+  std::ifstream in(p);
+  return nlohmann::json::parse(in);
+}
+
+Eigen::Matrix4d matrix(const nlohmann::json& j) {
+  Eigen::Matrix4d T;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) T(r, c) = j[r][c];
+  return T;
+}
+
+class DatasetCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("handeye_ds_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_;
+};
+
+TEST_F(DatasetCli, RenderThenSolveRecoversTheTruth) {
+  ASSERT_EQ(run("render --out " + dir_.string() + " --poses 18 --seed 5 > /dev/null"), 0);
+  for (const char* f :
+       {"dataset.json", "sensor.yaml", "truth.json", "images/0001-on.png", "images/0018-off.png"})
+    EXPECT_TRUE(fs::exists(dir_ / f)) << f;
+  ASSERT_EQ(run("solve " + dir_.string() + " -q --json " + (dir_ / "result.json").string()), 0);
+
+  const nlohmann::json truth = read_json(dir_ / "truth.json"), result = read_json(dir_ / "result.json");
+  ASSERT_EQ(result["measurements"].size(), 18u);
+  std::vector<double> errors;
+  for (size_t i = 0; i < 18; ++i) {
+    const auto& m = result["measurements"][i];
+    ASSERT_TRUE(m["accepted"].get<bool>()) << m["reason"];
+    Eigen::Vector3d measured, expected;
+    for (int k = 0; k < 3; ++k)
+      measured(k) = m["point_sensor"][k], expected(k) = truth["captures"][i]["point_sensor"][k];
+    errors.push_back((measured - expected).norm());
+  }
+  std::nth_element(errors.begin(), errors.begin() + 9, errors.end());
+  EXPECT_LE(errors[9], 0.03) << "median centre error";
+
+  const Eigen::Matrix4d X = matrix(result["T_flange_sensor"]), X_true = matrix(truth["T_flange_sensor"]);
+  const double trans = (X.block<3, 1>(0, 3) - X_true.block<3, 1>(0, 3)).norm();
+  const double rot =
+      Eigen::AngleAxisd(Eigen::Matrix3d(X.topLeftCorner<3, 3>() * X_true.topLeftCorner<3, 3>().transpose()))
+          .angle() *
+      180.0 / std::numbers::pi;
+  RecordProperty("translation_error_mm", std::to_string(trans));
+  RecordProperty("rotation_error_deg", std::to_string(rot));
+  EXPECT_LT(trans, 0.2);
+  EXPECT_LT(rot, 0.15);
+}
+
+TEST_F(DatasetCli, BrokenDatasetNamesTheFile) {
+  ASSERT_EQ(run("render --out " + dir_.string() + " --poses 4 > /dev/null"), 0);
+  fs::remove(dir_ / "images" / "0003-on.png");
+  EXPECT_EQ(run("solve " + dir_.string() + " -q 2> " + (dir_ / "err.txt").string()), 1);
+  std::ifstream err(dir_ / "err.txt");
+  std::string text((std::istreambuf_iterator<char>(err)), {});
+  EXPECT_NE(text.find("0003-on.png: no such image"), std::string::npos) << text;
+}
+
+}  // namespace
