@@ -145,3 +145,18 @@ std::pair<Eigen::Vector3d, double> SensorModel::laser_plane_camera() const {
 }
 
 }  // namespace handeye
+
+namespace handeye {
+
+std::optional<Eigen::Vector3d> SensorModel::laser_point(const Eigen::Vector2d& pixel) const {
+  const auto [n, d] = laser_plane_camera();
+  const auto p = intersect(normalize({pixel}).front(), n, d);
+  if (!p) return std::nullopt;
+  return T_camera_laser.inverse() * *p;
+}
+
+std::optional<Eigen::Vector2d> SensorModel::pixel_of(const Eigen::Vector3d& p_laser) const {
+  return project(T_camera_laser * p_laser);
+}
+
+}  // namespace handeye

@@ -41,6 +41,10 @@ struct SensorModel {
 
   // The laser plane in the camera frame, as (n, d) with n . p = d.
   std::pair<Eigen::Vector3d, double> laser_plane_camera() const;
+
+  // A distorted pixel to the point (x_L, 0, z_L) of the laser plane it sees, sensor frame; and back.
+  std::optional<Eigen::Vector3d> laser_point(const Eigen::Vector2d& pixel) const;
+  std::optional<Eigen::Vector2d> pixel_of(const Eigen::Vector3d& p_laser) const;
 };
 
 }  // namespace handeye

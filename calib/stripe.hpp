@@ -25,7 +25,7 @@ struct StripeOptions {
   // 0: ceil(2.5 sigma) + 1, enough for a stripe clipped over its central +-sigma.
   int ridge_offset_px = 0;
   // Minimum ridge contrast for a column to count, in 8-bit levels (x257 for 16-bit images).
-  double min_contrast = 10.0;
+  double min_contrast = 6.0;
 
   Result<void> validate() const;
 };
@@ -43,15 +43,14 @@ class StripeExtractor {
   explicit StripeExtractor(const StripeOptions& options);
 
   // image: CV_8UC1 or CV_16UC1, continuous or not. The stripe must cross the columns (a caller with a
-  // vertical stripe passes the transposed image).
+  // vertical stripe passes the transposed image). Keeps no state between calls (its scratch arrays are
+  // per call), so one extractor may serve several threads.
   StripeProfile extract(const cv::Mat& image) const;
 
  private:
   static constexpr int kOrders = 5;  // Gaussian derivative orders 1..5 of the expansion in the offset
   template <typename Pixel>
   StripeProfile run(const cv::Mat& image) const;
-  template <typename Pixel>
-  void column_sums(const cv::Mat& image, int col, int row, float* A) const;  // the A_m of one column
 
   StripeOptions options_;
   int k_ = 0;                   // ridge offset

@@ -38,13 +38,16 @@ TEST(SensorModel, NormalizeInvertsDistortAndLaserPointsLieOnThePlane) {
   const auto back = s.distort(n);
   for (size_t i = 0; i < px.size(); ++i) EXPECT_LT((back[i] - px[i]).norm(), 1e-6) << i;
   // A laser-plane point projects to a pixel whose ray meets the laser plane at that point again.
-  const Eigen::Vector3d p_laser(7.0, 0.0, 83.0);
-  const auto pixel = s.project(s.T_camera_laser * p_laser);
-  ASSERT_TRUE(pixel);
-  const auto [normal, d] = s.laser_plane_camera();
-  const auto p = SensorModel::intersect(s.normalize({*pixel}).front(), normal, d);
-  ASSERT_TRUE(p);
-  EXPECT_LT((s.T_camera_laser.inverse() * *p - p_laser).norm(), 1e-6);
+  for (const Eigen::Vector3d& p_laser :
+       {Eigen::Vector3d(7.0, 0.0, 83.0), Eigen::Vector3d(-19.0, 0.0, 56.0)}) {
+    const auto pixel = s.pixel_of(p_laser);
+    ASSERT_TRUE(pixel);
+    const auto seen = s.laser_point(*pixel);
+    ASSERT_TRUE(seen);
+    EXPECT_LT((*seen - p_laser).norm(), 1e-6);
+  }
+  // The middle of the measuring range is seen near the middle of the image (the camera aims there).
+  EXPECT_LT((*s.pixel_of({0, 0, 80}) - Eigen::Vector2d(641.3, 509.8)).norm(), 1.0);
 }
 
 // A circle of radius r on a plane seen by a pinhole camera (normalised coordinates).
