@@ -40,5 +40,6 @@ find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 enable_testing()
 
 add_subdirectory(calib)
+add_subdirectory(drivers)
 add_subdirectory(tools)
 add_subdirectory(tests)

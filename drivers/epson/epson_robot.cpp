@@ -1,0 +1,216 @@
+#include "drivers/epson/epson_robot.hpp"
+
+#include <fmt/format.h>
+
+#include <charconv>
+#include <functional>
+#include <thread>
+#include <vector>
+
+namespace handeye {
+namespace {
+
+// Splits on any of the separators, dropping empty tokens: replies are parsed by tokens, not columns.
+std::vector<std::string_view> tokens(std::string_view s, std::string_view separators = " ,\t") {
+  std::vector<std::string_view> out;
+  size_t i = 0;
+  while (i < s.size()) {
+    const size_t start = s.find_first_not_of(separators, i);
+    if (start == std::string_view::npos) break;
+    const size_t end = s.find_first_of(separators, start);
+    out.push_back(s.substr(start, end - start));
+    i = end == std::string_view::npos ? s.size() : end;
+  }
+  return out;
+}
+
+template <typename T>
+bool number(std::string_view s, T& value) {
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
+  return ec == std::errc() && end == s.data() + s.size();
+}
+
+std::string pose_args(const EpsonPose& p) {
+  return fmt::format("{:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f}", p.x_mm, p.y_mm, p.z_mm, p.u_deg, p.v_deg,
+                     p.w_deg);
+}
+
+}  // namespace
+
+std::string epson_remote_error(int code) {
+  switch (code) {
+    case 10:
+      return "remote command does not begin with $";
+    case 11:
+      return "remote command is wrong, or Login is not executed";
+    case 12:
+      return "remote command format is wrong";
+    case 13:
+      return "Login password is wrong";
+    case 14:
+      return "number to acquire out of range or omitted";
+    case 15:
+      return "parameter does not exist or is out of range";
+    case 19:
+      return "request timed out";
+    case 20:
+      return "controller is not ready";
+    case 21:
+      return "cannot execute while Execute (or a task) is running";
+    case 99:
+      return "system or communication error";
+    default:
+      return "unknown error";
+  }
+}
+
+std::optional<RobotStatus> parse_epson_status(std::string_view fields) {
+  const auto t = tokens(fields, ",");
+  if (t.size() != 2 || (t[0].size() != 10 && t[0].size() != 11)) return std::nullopt;
+  const std::string_view f = t[0].substr(t[0].size() - 10);  // Teach .. Ready, with or without Test
+  for (char c : f)
+    if (c != '0' && c != '1') return std::nullopt;
+  RobotStatus s;
+  if (!number(t[1], s.code)) return std::nullopt;
+  s.safeguard = f[4] == '1';
+  s.estop = f[5] == '1';
+  s.error = f[6] == '1' || f[3] == '1';  // Error or SError
+  s.running = f[8] == '1';
+  s.ready = f[9] == '1';
+  return s;
+}
+
+EpsonRobot::EpsonRobot(EpsonConfig config)
+    : config_(std::move(config)),
+      remote_(config_.host, config_.remote_port),
+      server_(config_.host, config_.server_port) {}
+
+// A request that failed on a dropped connection (not a timeout: that one's reply may still come) is sent
+// once more on a new connection; every request here may be repeated safely.
+static Result<std::string> request_with_retry(LineClient& client, std::string_view line,
+                                              std::chrono::milliseconds timeout,
+                                              const std::function<Result<void>()>& reconnect) {
+  if (!client.is_open()) {
+    if (auto ok = reconnect(); !ok) return std::unexpected(ok.error());
+  }
+  auto reply = client.request(line, timeout);
+  if (reply || client.timed_out()) return reply;
+  if (auto ok = reconnect(); !ok) return std::unexpected(ok.error());
+  return client.request(line, timeout);
+}
+
+Result<void> EpsonRobot::open_remote() {
+  if (auto ok = remote_.connect(config_.timeout); !ok) return ok;
+  auto login = remote_.request("$Login," + config_.password, config_.timeout);
+  if (!login) return std::unexpected(login.error());
+  if (*login != "#Login,0") {
+    remote_.close();
+    int code = 0;
+    if (login->starts_with("!Login,")) number(std::string_view(*login).substr(7), code);
+    return fail(fmt::format("Epson $Login: error {} ({})", code, epson_remote_error(code)));
+  }
+  return {};
+}
+
+Result<std::string> EpsonRobot::remote(std::string_view command, std::string_view args) {
+  const std::string line = args.empty() ? fmt::format("${}", command) : fmt::format("${},{}", command, args);
+  auto reply = request_with_retry(remote_, line, config_.timeout, [this] { return open_remote(); });
+  if (!reply) return reply;
+  const std::string ok_prefix = fmt::format("#{}", command), err_prefix = fmt::format("!{},", command);
+  if (reply->starts_with(err_prefix)) {
+    int code = 0;
+    number(std::string_view(*reply).substr(err_prefix.size()), code);
+    return fail(fmt::format("Epson ${}: error {} ({})", command, code, epson_remote_error(code)));
+  }
+  if (!reply->starts_with(ok_prefix))
+    return fail(fmt::format("Epson ${}: unexpected reply '{}'", command, *reply));
+  std::string fields = reply->substr(ok_prefix.size());
+  if (!fields.empty() && fields.front() == ',') fields.erase(0, 1);
+  return fields;
+}
+
+Result<void> EpsonRobot::start_server() {
+  server_.close();
+  if (auto started = remote("Start", std::to_string(config_.program)); !started)
+    return std::unexpected(started.error());
+  // The program opens its port shortly after it starts: retry with a growing pause until it accepts.
+  const auto deadline = std::chrono::steady_clock::now() + config_.server_start_timeout;
+  std::chrono::milliseconds pause{20};
+  Error last{"not tried"};
+  while (std::chrono::steady_clock::now() < deadline) {
+    auto ok = server_.connect(config_.timeout);
+    if (ok) return {};
+    last = ok.error();
+    std::this_thread::sleep_for(pause);
+    pause = std::min(pause * 2, std::chrono::milliseconds(500));
+  }
+  return fail(fmt::format("Epson pose server did not accept within {} ms: {}",
+                          config_.server_start_timeout.count(), last.message));
+}
+
+Result<void> EpsonRobot::connect() {
+  remote_.close();
+  auto st = status();
+  if (!st) return std::unexpected(st.error());
+  if (st->estop) return fail("Epson controller is in emergency stop: release it, then connect again");
+  if (st->safeguard) return fail("Epson controller reports the safeguard open: close it, then connect again");
+  if (st->running) {  // an earlier session's pose server may still run: restart it cleanly
+    if (auto stopped = remote("Stop"); !stopped) return std::unexpected(stopped.error());
+  }
+  if (st->error) {
+    if (auto reset = remote("Reset"); !reset) return std::unexpected(reset.error());
+  }
+  if (auto motors = remote("SetMotorsOn", "1"); !motors) return std::unexpected(motors.error());
+  motors_on_ = true;
+  return start_server();
+}
+
+Result<RobotStatus> EpsonRobot::status() {
+  auto fields = remote("GetStatus");
+  if (!fields) return std::unexpected(fields.error());
+  auto s = parse_epson_status(*fields);
+  if (!s) return fail(fmt::format("Epson $GetStatus: cannot parse '{}'", *fields));
+  s->motors_on = motors_on_;  // $GetStatus has no motor flag: the last $SetMotorsOn that succeeded
+  return *s;
+}
+
+Result<std::string> EpsonRobot::server(std::string_view line, std::chrono::milliseconds timeout) {
+  auto reply =
+      request_with_retry(server_, line, timeout, [this] { return server_.connect(config_.timeout); });
+  if (!reply) return reply;
+  const auto t = tokens(*reply);
+  if (!t.empty() && t[0] == "ERR") {
+    return fail(fmt::format("Epson pose server: {} failed: {}", line.substr(0, line.find(' ')),
+                            reply->size() > 4 ? reply->substr(4) : std::string("no reason given")));
+  }
+  return reply;
+}
+
+Result<EpsonPose> EpsonRobot::flange_pose() {
+  auto reply = server("POSE", config_.timeout);
+  if (!reply) return std::unexpected(reply.error());
+  const auto t = tokens(*reply);
+  double v[6];
+  if (t.size() != 7 || t[0] != "POSE")
+    return fail(fmt::format("Epson pose server: bad POSE reply '{}'", *reply));
+  for (int i = 0; i < 6; ++i)
+    if (!number(t[i + 1], v[i]))
+      return fail(fmt::format("Epson pose server: bad number '{}' in POSE reply", t[i + 1]));
+  return EpsonPose{v[0], v[1], v[2], v[3], v[4], v[5]};
+}
+
+Result<void> EpsonRobot::move_to(const EpsonPose& T_base_flange, std::chrono::milliseconds timeout) {
+  auto reply = server("GO " + pose_args(T_base_flange), timeout);
+  if (!reply) return std::unexpected(reply.error());
+  if (*reply != "OK") return fail(fmt::format("Epson pose server: unexpected GO reply '{}'", *reply));
+  return {};
+}
+
+Result<void> EpsonRobot::stop() {
+  server_.close();                // the program ends with $Stop; its channel goes with it
+  auto stopped = remote("Stop");  // stops the program and the motion it commands
+  if (!stopped) return std::unexpected(stopped.error());
+  return {};
+}
+
+}  // namespace handeye

@@ -1,0 +1,60 @@
+#pragma once
+// Epson RC+ controllers over two TCP channels:
+//  - Remote Ethernet (supervision; default port 5000): $Login, $GetStatus, $Reset, $SetMotorsOn, $Start,
+//    $Stop. Replies #Cmd,... or !Cmd,code; CRLF; one client at a time.
+//  - the pose server, drivers/epson/handeye_server.prg, a SPEL+ program started with $Start that serves
+//    POSE (Tool 0 RealPos) and GO (joint move) over its own port (OpenNet #201 As Server).
+// See drivers/epson/INSTALL.md for the controller set-up.
+
+#include <chrono>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "drivers/net/line_client.hpp"
+#include "drivers/robot.hpp"
+
+namespace handeye {
+
+struct EpsonConfig {
+  std::string host = "127.0.0.1";           // numeric address of the controller
+  std::uint16_t remote_port = 5000;         // Remote Ethernet
+  std::uint16_t server_port = 2001;         // the pose server's port (RC+ TCP/IP port #201)
+  std::string password;                     // Remote Ethernet password, may be empty
+  int program = 0;                          // $Start's program number (function main of the project)
+  std::chrono::milliseconds timeout{2000};  // every request on either channel
+  std::chrono::milliseconds server_start_timeout{5000};  // $Start until the pose server accepts
+};
+
+// The message for a Remote Ethernet error code (EPSON RC+ User's Guide, "Remote Control").
+std::string epson_remote_error(int code);
+
+class EpsonRobot : public Robot {
+ public:
+  explicit EpsonRobot(EpsonConfig config);
+
+  Result<void> connect() override;
+  Result<RobotStatus> status() override;
+  Result<EpsonPose> flange_pose() override;
+  Result<void> move_to(const EpsonPose& T_base_flange, std::chrono::milliseconds timeout) override;
+  Result<void> stop() override;
+
+ private:
+  // One Remote Ethernet command: "$Cmd[,args]" -> the fields after "#Cmd," or the mapped error.
+  Result<std::string> remote(std::string_view command, std::string_view args = {});
+  // One pose-server request; reconnects once if the connection had dropped.
+  Result<std::string> server(std::string_view line, std::chrono::milliseconds timeout);
+  Result<void> start_server();
+  Result<void> open_remote();  // connect and $Login
+
+  EpsonConfig config_;
+  LineClient remote_;
+  LineClient server_;
+  bool motors_on_ = false;
+};
+
+// Parses "#GetStatus,aaaaaaaaaaa,bbbb" fields (10 or 11 flags: [Test,] Teach, Auto, Warning, SError,
+// Safeguard, EStop, Error, Paused, Running, Ready).
+std::optional<RobotStatus> parse_epson_status(std::string_view fields);
+
+}  // namespace handeye

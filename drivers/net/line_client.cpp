@@ -1,0 +1,66 @@
+#include "drivers/net/line_client.hpp"
+
+#include <fmt/format.h>
+
+namespace handeye {
+
+LineClient::LineClient(std::string host, std::uint16_t port, std::string terminator)
+    : host_(std::move(host)),
+      port_(port),
+      terminator_(std::move(terminator)),
+      name_(fmt::format("{}:{}", host_, port_)) {}
+
+Result<void> LineClient::wait(const asio::error_code& ec, std::chrono::milliseconds timeout,
+                              std::string_view what) {
+  io_.restart();
+  io_.run_for(timeout);
+  timed_out_ = !io_.stopped();
+  if (timed_out_) {  // still pending: give up on it
+    close();
+    io_.run();  // let the cancelled handler run
+    return fail(fmt::format("{}: {} timed out after {} ms", name_, what, timeout.count()));
+  }
+  if (ec) {
+    close();
+    return fail(fmt::format("{}: {} failed: {}", name_, what, ec.message()));
+  }
+  return {};
+}
+
+Result<void> LineClient::connect(std::chrono::milliseconds timeout) {
+  close();
+  asio::error_code ec;
+  const asio::ip::address address = asio::ip::make_address(host_, ec);
+  if (ec) return fail(fmt::format("{}: '{}' is not a numeric IP address", name_, host_));
+  ec = asio::error::would_block;
+  socket_.async_connect({address, port_}, [&](const asio::error_code& e) { ec = e; });
+  return wait(ec, timeout, "connect");
+}
+
+Result<std::string> LineClient::request(std::string_view line, std::chrono::milliseconds timeout) {
+  if (!socket_.is_open()) return fail(fmt::format("{}: not connected", name_));
+  const std::string out = std::string(line) + terminator_;
+  asio::error_code ec = asio::error::would_block;
+  asio::async_write(socket_, asio::buffer(out), [&](const asio::error_code& e, size_t) { ec = e; });
+  if (auto ok = wait(ec, timeout, "send"); !ok) return std::unexpected(ok.error());
+  ec = asio::error::would_block;
+  size_t n = 0;
+  asio::async_read_until(socket_, input_, terminator_, [&](const asio::error_code& e, size_t got) {
+    ec = e;
+    n = got;
+  });
+  if (auto ok = wait(ec, timeout, fmt::format("reply to '{}'", line)); !ok)
+    return std::unexpected(ok.error());
+  std::string reply(asio::buffers_begin(input_.data()),
+                    asio::buffers_begin(input_.data()) + n - terminator_.size());
+  input_.consume(n);
+  return reply;
+}
+
+void LineClient::close() {
+  asio::error_code ignored;
+  socket_.close(ignored);
+  input_.consume(input_.size());
+}
+
+}  // namespace handeye

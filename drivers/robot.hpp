@@ -1,0 +1,38 @@
+#pragma once
+// The robot, as the daemon needs it. A new robot driver implements every member:
+//   connect()      reach the controller, bring it to a state that accepts motion (or say why not);
+//   status()       what the controller reports: motors, e-stop, safeguard, error, ready;
+//   flange_pose()  T_base_flange of Tool 0 (the flange), Epson convention, mm and degrees;
+//   move_to()      a joint-interpolated move to a flange pose, returning when the robot is there;
+//   stop()         stop motion now.
+// Every call has a timeout; a failure comes back as an Error with the controller's reason.
+
+#include <chrono>
+#include <string>
+
+#include "calib/epson_pose.hpp"
+#include "calib/error.hpp"
+
+namespace handeye {
+
+struct RobotStatus {
+  bool ready = false;    // accepts commands (no task error, controller started)
+  bool running = false;  // a program (the pose server) is running
+  bool motors_on = false;
+  bool estop = false;
+  bool safeguard = false;  // safety door open
+  bool error = false;
+  int code = 0;  // the controller's error or warning code, 0 when none
+};
+
+class Robot {
+ public:
+  virtual ~Robot() = default;
+  virtual Result<void> connect() = 0;
+  virtual Result<RobotStatus> status() = 0;
+  virtual Result<EpsonPose> flange_pose() = 0;
+  virtual Result<void> move_to(const EpsonPose& T_base_flange, std::chrono::milliseconds timeout) = 0;
+  virtual Result<void> stop() = 0;
+};
+
+}  // namespace handeye

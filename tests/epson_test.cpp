@@ -1,0 +1,173 @@
+// The Epson driver (the production client) against the simulated controller on 127.0.0.1, with faults.
+
+#include <gtest/gtest.h>
+
+#include <thread>
+
+#include "drivers/epson/epson_robot.hpp"
+#include "drivers/sim/epson_sim.hpp"
+
+namespace handeye {
+namespace {
+
+using namespace std::chrono_literals;
+
+EpsonSimOptions sim_options(double speed_mm_s = 500.0, std::string password = "") {
+  EpsonSimOptions o;
+  o.speed_mm_s = speed_mm_s;
+  o.speed_deg_s = 1000.0;
+  o.password = std::move(password);
+  return o;
+}
+
+EpsonConfig config_for(const EpsonSim& sim, std::string password = "") {
+  EpsonConfig c;
+  c.remote_port = sim.remote_port();
+  c.server_port = sim.server_port();
+  c.password = std::move(password);
+  c.timeout = 500ms;
+  return c;
+}
+
+TEST(EpsonStatus, ParsesTenAndElevenFlags) {
+  auto s = parse_epson_status("00100000001,0000");  // RC+ 7: Test first; Auto and Ready
+  ASSERT_TRUE(s);
+  EXPECT_TRUE(s->ready);
+  EXPECT_FALSE(s->estop);
+  s = parse_epson_status("0100111010,0517");  // RC+ 5: Teach first; Auto, Safeguard, EStop, Error, Running
+  ASSERT_TRUE(s);
+  EXPECT_TRUE(s->safeguard && s->estop && s->error && s->running);
+  EXPECT_FALSE(s->ready);
+  EXPECT_EQ(s->code, 517);
+  EXPECT_FALSE(parse_epson_status("0010000000x,0000"));
+  EXPECT_FALSE(parse_epson_status("00100000001"));
+  EXPECT_FALSE(parse_epson_status("001,0000"));
+}
+
+TEST(Epson, ConnectsReadsThePoseAndMoves) {
+  EpsonSim sim(sim_options(2000.0, "pw"));
+  EpsonRobot robot(config_for(sim, "pw"));
+  ASSERT_TRUE(robot.connect());
+  auto st = robot.status();
+  ASSERT_TRUE(st) << st.error().message;
+  EXPECT_TRUE(st->running);
+  EXPECT_TRUE(st->motors_on);
+  auto pose = robot.flange_pose();
+  ASSERT_TRUE(pose) << pose.error().message;
+  EXPECT_NEAR(pose->y_mm, 400.0, 1e-3);
+  const EpsonPose target{12.5, 380.25, 470.0, 10.0, -5.0, 175.0};
+  auto moved = robot.move_to(target, 5s);
+  ASSERT_TRUE(moved) << moved.error().message;
+  EXPECT_EQ(sim.moves(), 1);
+  EXPECT_NEAR(sim.pose().x_mm, 12.5, 1e-9);
+  pose = robot.flange_pose();
+  ASSERT_TRUE(pose);
+  EXPECT_NEAR(pose->z_mm, 470.0, 1e-3);
+  EXPECT_NEAR(pose->w_deg, 175.0, 1e-3);
+  ASSERT_TRUE(robot.stop());
+  st = robot.status();
+  ASSERT_TRUE(st);
+  EXPECT_FALSE(st->running);
+}
+
+TEST(Epson, WrongPasswordIsNamed) {
+  EpsonSim sim(sim_options(500.0, "secret"));
+  EpsonRobot robot(config_for(sim, "guess"));
+  auto r = robot.connect();
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("error 13 (Login password is wrong)"), std::string::npos)
+      << r.error().message;
+}
+
+TEST(Epson, EmergencyStopRefusesConnectAndMotion) {
+  EpsonSim sim(sim_options());
+  {
+    EpsonRobot robot(config_for(sim));
+    ASSERT_TRUE(robot.connect());
+    sim.set_estop(true);
+    auto moved = robot.move_to({0, 400, 480, 0, 0, 180}, 2s);
+    ASSERT_FALSE(moved);
+    EXPECT_NE(moved.error().message.find("emergency stop"), std::string::npos) << moved.error().message;
+  }  // Remote Ethernet takes one client: the first one leaves
+  std::this_thread::sleep_for(50ms);
+  EpsonRobot again(config_for(sim));
+  auto r = again.connect();
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("emergency stop"), std::string::npos);
+}
+
+TEST(Epson, ControllerErrorIsResetOnConnect) {
+  EpsonSim sim(sim_options());
+  sim.set_error(4103);
+  EpsonRobot robot(config_for(sim));
+  auto r = robot.connect();
+  ASSERT_TRUE(r) << r.error().message;
+  auto st = robot.status();
+  ASSERT_TRUE(st);
+  EXPECT_FALSE(st->error);
+}
+
+TEST(Epson, SlowReplyTimesOutThenRecovers) {
+  EpsonSim sim(sim_options());
+  EpsonRobot robot(config_for(sim));
+  ASSERT_TRUE(robot.connect());
+  sim.set_reply_delay(800ms);  // beyond the 500 ms timeout
+  auto pose = robot.flange_pose();
+  ASSERT_FALSE(pose);
+  EXPECT_NE(pose.error().message.find("timed out after 500 ms"), std::string::npos) << pose.error().message;
+  sim.set_reply_delay(0ms);
+  std::this_thread::sleep_for(900ms);  // the late reply goes to the closed connection, not the next request
+  pose = robot.flange_pose();
+  ASSERT_TRUE(pose) << pose.error().message;
+  EXPECT_NEAR(pose->z_mm, 500.0, 1e-3);
+}
+
+TEST(Epson, DroppedConnectionsAreReopened) {
+  EpsonSim sim(sim_options());
+  EpsonRobot robot(config_for(sim));
+  ASSERT_TRUE(robot.connect());
+  sim.drop_connections();
+  std::this_thread::sleep_for(50ms);
+  auto pose = robot.flange_pose();
+  ASSERT_TRUE(pose) << pose.error().message;
+  auto st = robot.status();
+  ASSERT_TRUE(st) << st.error().message;
+}
+
+TEST(Epson, MoveErrorCarriesTheControllersReason) {
+  EpsonSim sim(sim_options());
+  EpsonRobot robot(config_for(sim));
+  ASSERT_TRUE(robot.connect());
+  sim.fail_next_move("target out of range");
+  auto moved = robot.move_to({0, 900, 480, 0, 0, 180}, 2s);
+  ASSERT_FALSE(moved);
+  EXPECT_NE(moved.error().message.find("GO failed: 4003"), std::string::npos);
+  EXPECT_NE(moved.error().message.find("target out of range"), std::string::npos) << moved.error().message;
+  EXPECT_TRUE(robot.move_to({0, 410, 480, 0, 0, 180}, 2s));  // the next one goes
+}
+
+TEST(Epson, MoveTakesTimeAndTimesOut) {
+  EpsonSim sim(sim_options(100.0));
+  EpsonRobot robot(config_for(sim));
+  ASSERT_TRUE(robot.connect());
+  auto moved = robot.move_to({0, 400, 450, 0, 0, 180}, 100ms);  // 50 mm at 100 mm/s: 500 ms
+  ASSERT_FALSE(moved);
+  EXPECT_NE(moved.error().message.find("timed out"), std::string::npos);
+}
+
+TEST(Epson, NoControllerIsAClearError) {
+  EpsonConfig c;
+  c.remote_port = 1;  // nothing listens there
+  c.timeout = 300ms;
+  EpsonRobot robot(c);
+  auto r = robot.connect();
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("127.0.0.1:1"), std::string::npos) << r.error().message;
+  c.host = "controller.local";
+  auto named = EpsonRobot(c).connect();
+  ASSERT_FALSE(named);
+  EXPECT_NE(named.error().message.find("not a numeric IP address"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace handeye
