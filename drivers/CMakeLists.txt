@@ -1,12 +1,18 @@
 # drivers: one small interface per device class (robot.hpp, ...), real drivers, and simulators that speak
 # the real wire protocols on loopback.
 find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
+pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)
 
 add_library(handeye_drivers
   net/line_client.cpp
   epson/epson_robot.cpp
   sim/epson_sim.cpp
+  laser/modbus_laser.cpp
+  laser/gpio_laser.cpp
+  sim/laser_sim.cpp
 )
 target_include_directories(handeye_drivers PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(handeye_drivers PUBLIC ASIO_STANDALONE ASIO_NO_DEPRECATED)
-target_link_libraries(handeye_drivers PUBLIC handeye_calib fmt::fmt Threads::Threads PRIVATE handeye_warnings)
+target_link_libraries(handeye_drivers PUBLIC handeye_calib fmt::fmt Threads::Threads PRIVATE PkgConfig::MODBUS PkgConfig::GPIOD handeye_warnings)

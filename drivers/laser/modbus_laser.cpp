@@ -1,0 +1,70 @@
+#include "drivers/laser/modbus_laser.hpp"
+
+#include <fmt/format.h>
+#include <modbus.h>
+
+#include <cerrno>
+
+namespace handeye {
+
+ModbusLaser::ModbusLaser(ModbusLaserConfig config) : config_(std::move(config)) {
+  name_ = config_.transport == ModbusLaserConfig::Transport::tcp
+              ? fmt::format("Modbus TCP {}:{} unit {}", config_.host, config_.port, config_.unit_id)
+              : fmt::format("Modbus RTU {} unit {}", config_.device, config_.unit_id);
+}
+
+ModbusLaser::~ModbusLaser() {
+  if (ctx_) {
+    modbus_close(ctx_);
+    modbus_free(ctx_);
+  }
+}
+
+std::unexpected<Error> ModbusLaser::failed(std::string_view what) {
+  const std::string reason = modbus_strerror(errno);
+  if (ctx_) {
+    modbus_close(ctx_);
+    modbus_free(ctx_);
+    ctx_ = nullptr;
+  }
+  return fail(fmt::format("laser ({}): {}: {}", name_, what, reason));
+}
+
+Result<void> ModbusLaser::ensure_connected() {
+  if (ctx_) return {};
+  ctx_ = config_.transport == ModbusLaserConfig::Transport::tcp
+             ? modbus_new_tcp(config_.host.c_str(), config_.port)
+             : modbus_new_rtu(config_.device.c_str(), config_.baud, 'N', 8, 1);
+  if (!ctx_) return failed("cannot create the Modbus context");
+  const auto us = std::chrono::duration_cast<std::chrono::microseconds>(config_.timeout).count();
+  modbus_set_response_timeout(ctx_, static_cast<uint32_t>(us / 1000000), static_cast<uint32_t>(us % 1000000));
+  if (modbus_set_slave(ctx_, config_.unit_id) != 0) return failed("bad unit id");
+  if (modbus_connect(ctx_) != 0) return failed("cannot connect");
+  return {};
+}
+
+Result<void> ModbusLaser::set(bool on) {
+  if (auto ok = ensure_connected(); !ok) return ok;
+  const int rc =
+      config_.kind == ModbusLaserConfig::Register::coil
+          ? modbus_write_bit(ctx_, config_.address, on ? 1 : 0)
+          : modbus_write_register(ctx_, config_.address, on ? config_.on_value : config_.off_value);
+  if (rc != 1) return failed(fmt::format("switching {} (address {})", on ? "on" : "off", config_.address));
+  return {};
+}
+
+Result<bool> ModbusLaser::state() {
+  if (auto ok = ensure_connected(); !ok) return std::unexpected(ok.error());
+  if (config_.kind == ModbusLaserConfig::Register::coil) {
+    uint8_t bit = 0;
+    if (modbus_read_bits(ctx_, config_.address, 1, &bit) != 1)
+      return failed(fmt::format("reading coil {}", config_.address));
+    return bit != 0;
+  }
+  uint16_t value = 0;
+  if (modbus_read_registers(ctx_, config_.address, 1, &value) != 1)
+    return failed(fmt::format("reading register {}", config_.address));
+  return value == config_.on_value;
+}
+
+}  // namespace handeye
