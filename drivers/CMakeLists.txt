@@ -4,6 +4,7 @@ find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
 pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)
+pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
 
 add_library(handeye_drivers
   net/line_client.cpp
@@ -12,7 +13,9 @@ add_library(handeye_drivers
   laser/modbus_laser.cpp
   laser/gpio_laser.cpp
   sim/laser_sim.cpp
+  camera/aravis_camera.cpp
+  sim/camera_sim.cpp
 )
 target_include_directories(handeye_drivers PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(handeye_drivers PUBLIC ASIO_STANDALONE ASIO_NO_DEPRECATED)
-target_link_libraries(handeye_drivers PUBLIC handeye_calib fmt::fmt Threads::Threads PRIVATE PkgConfig::MODBUS PkgConfig::GPIOD handeye_warnings)
+target_link_libraries(handeye_drivers PUBLIC handeye_calib fmt::fmt Threads::Threads PRIVATE PkgConfig::MODBUS PkgConfig::GPIOD PkgConfig::ARAVIS handeye_warnings)

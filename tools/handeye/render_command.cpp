@@ -117,6 +117,8 @@ void add_render_command(CLI::App& app, int* exit_code) {
   cmd->add_option("--z-max", args->plan.z_max_mm, "Centre z_L to, mm");
   cmd->add_option("--tilt", args->plan.max_tilt_deg,
                   "Largest tilt about the line and the laser-plane normal, deg");
+  cmd->add_option("--guide-offset", args->plan.guide_offset_deg,
+                  "Laser line this far from a guide line, deg (0: along it)");
   cmd->add_option("--seed", args->seed, "Seed of the image and robot noise");
   cmd->add_option("--robot-noise-mm", args->robot_noise_mm,
                   "Reported pose noise per axis, mm (default 0.02)");

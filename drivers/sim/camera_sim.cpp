@@ -1,0 +1,54 @@
+#include "drivers/sim/camera_sim.hpp"
+
+#include <arv.h>
+#include <fmt/format.h>
+
+#include <cstring>
+#include <mutex>
+
+namespace handeye {
+
+struct CameraSim::Impl {
+  ArvGvFakeCamera* fake = nullptr;
+  std::mutex mutex;
+  cv::Mat frame;
+
+  ~Impl() {
+    if (fake) g_object_unref(fake);
+  }
+
+  static void fill(ArvBuffer* buffer, void* self, guint32, guint32, ArvPixelFormat) {
+    auto* impl = static_cast<Impl*>(self);
+    size_t ignored = 0;
+    auto* data = static_cast<unsigned char*>(const_cast<void*>(arv_buffer_get_data(buffer, &ignored)));
+    const size_t payload = arv_fake_camera_get_payload(arv_gv_fake_camera_get_fake_camera(impl->fake));
+    std::lock_guard lock(impl->mutex);
+    if (impl->frame.empty() || impl->frame.total() != payload) {
+      std::memset(data, 0, payload);  // nothing to show yet, or a region the frame does not fit
+      return;
+    }
+    std::memcpy(data, impl->frame.data, payload);
+  }
+};
+
+CameraSim::CameraSim(std::unique_ptr<Impl> impl, std::string address)
+    : impl_(std::move(impl)), address_(std::move(address)) {}
+
+CameraSim::~CameraSim() = default;
+
+Result<std::unique_ptr<CameraSim>> CameraSim::start(const std::string& address, const std::string& serial) {
+  auto impl = std::make_unique<Impl>();
+  impl->fake = arv_gv_fake_camera_new(address.c_str(), serial.c_str());
+  if (!impl->fake || !arv_gv_fake_camera_is_running(impl->fake))
+    return fail(fmt::format("simulated camera: cannot serve GigE Vision on {} (UDP 3956 in use?)", address));
+  arv_fake_camera_set_fill_pattern(arv_gv_fake_camera_get_fake_camera(impl->fake), &Impl::fill, impl.get());
+  return std::unique_ptr<CameraSim>(new CameraSim(std::move(impl), address));
+}
+
+void CameraSim::set_frame(const cv::Mat& mono8) {
+  cv::Mat copy = mono8.clone();  // continuous, as the fill callback copies it whole
+  std::lock_guard lock(impl_->mutex);
+  impl_->frame = std::move(copy);
+}
+
+}  // namespace handeye

@@ -1,0 +1,33 @@
+#pragma once
+// The simulated camera: an in-process GigE Vision fake camera (Aravis) on 127.0.0.1 that serves the frame
+// it was last given, through the real GigE Vision stream path. The daemon reaches it with its real Aravis
+// driver. Frames are rendered beforehand and handed over with set_frame(): the fake camera's fill
+// callback runs under its control lock, so it only copies.
+
+#include <memory>
+#include <opencv2/core.hpp>
+#include <string>
+
+#include "calib/error.hpp"
+
+namespace handeye {
+
+class CameraSim {
+ public:
+  // GVCP listens on UDP 3956 of the address: one fake camera per address (127.0.0.1, 127.0.0.2, ...).
+  static Result<std::unique_ptr<CameraSim>> start(const std::string& address, const std::string& serial);
+  ~CameraSim();
+  CameraSim(const CameraSim&) = delete;
+  CameraSim& operator=(const CameraSim&) = delete;
+
+  void set_frame(const cv::Mat& mono8);  // the next frames served; thread-safe
+  const std::string& address() const { return address_; }
+
+ private:
+  struct Impl;
+  explicit CameraSim(std::unique_ptr<Impl> impl, std::string address);
+  std::unique_ptr<Impl> impl_;
+  std::string address_;
+};
+
+}  // namespace handeye
