@@ -8,16 +8,16 @@ target_link_libraries(handeye_test_support PUBLIC handeye_calib PRIVATE handeye_
 set(HANDEYE_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
 
 function(handeye_test name)
-  cmake_parse_arguments(T "" "LOCK" "LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "LOCK;LABEL" "LIBS" ${ARGN})
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE handeye_test_support handeye_calib GTest::gtest_main handeye_warnings ${T_LIBS})
   target_compile_definitions(${name} PRIVATE HANDEYE_TEST_DATA="${HANDEYE_TEST_DATA}"
                                              HANDEYE_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+  set(properties LABELS "${T_LABEL}")
   if(T_LOCK)
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES RESOURCE_LOCK ${T_LOCK})
-  else()
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+    list(APPEND properties RESOURCE_LOCK ${T_LOCK})
   endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${properties})
 endfunction()
 
 handeye_test(epson_pose_test)
@@ -30,7 +30,8 @@ handeye_test(epson_test LIBS handeye_drivers)
 handeye_test(laser_test LIBS handeye_drivers)
 # One GigE Vision fake camera per address: the camera tests take 127.0.0.1's GVCP port in turn.
 handeye_test(camera_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
-handeye_test(dataset_cli_test)
+# Renders and solves whole datasets: seconds here, minutes under the sanitizers (which skip label slow).
+handeye_test(dataset_cli_test LABEL slow)
 add_dependencies(dataset_cli_test handeye)
 handeye_test(cli_test)
 add_dependencies(cli_test handeye)
