@@ -35,6 +35,15 @@ class CaptureTest : public ::testing::Test {
     return plan_poses(world_->T_base_target, world_->T_flange_sensor, world_->target, o, &world_->sensor);
   }
 
+  // A plan made with a nominal X off by `miss_mm` across the laser plane, as before calibration.
+  static std::vector<PlannedPose> plan_missing_by(double miss_mm, int n) {
+    Eigen::Isometry3d nominal = world_->T_flange_sensor;
+    nominal.translation() += world_->T_flange_sensor.linear() * Eigen::Vector3d(0.0, miss_mm, 0.0);
+    PosePlanOptions o;
+    o.poses = n;
+    return plan_poses(world_->T_base_target, nominal, world_->target, o, &world_->sensor);
+  }
+
   static SimWorld* world_;
   static SceneRenderer* renderer_;
 };
@@ -69,11 +78,7 @@ TEST_F(CaptureTest, TrueCentrePassesWhereTheEllipseCentreFails) {
 TEST_F(CaptureTest, LaserMissIsMeasuredAsYL) {
   // Plan with a nominal X 0.6 mm off across the laser plane: the laser misses the centre, and the
   // pipeline reports where the centre really is, y_L included.
-  Eigen::Isometry3d nominal = world_->T_flange_sensor;
-  nominal.translation() += world_->T_flange_sensor.linear() * Eigen::Vector3d(0.0, 0.6, 0.0);
-  PosePlanOptions o;
-  o.poses = 3;
-  const auto poses = plan_poses(world_->T_base_target, nominal, world_->target, o, &world_->sensor);
+  const auto poses = plan_missing_by(0.6, 3);
   const CapturePipeline pipeline(world_->sensor, world_->target, {});
   for (size_t i = 0; i < poses.size(); ++i) {
     const SimCapture r = render(poses[i].flange.to_isometry(), 300 + 2 * i);
@@ -87,11 +92,7 @@ TEST_F(CaptureTest, LaserMissIsMeasuredAsYL) {
 }
 
 TEST_F(CaptureTest, MissBeyondTheLimitIsRejectedWithTheReason) {
-  Eigen::Isometry3d nominal = world_->T_flange_sensor;
-  nominal.translation() += world_->T_flange_sensor.linear() * Eigen::Vector3d(0.0, 2.0, 0.0);
-  PosePlanOptions o;
-  o.poses = 4;
-  const auto poses = plan_poses(world_->T_base_target, nominal, world_->target, o, &world_->sensor);
+  const auto poses = plan_missing_by(2.0, 4);
   const SimCapture r = render(poses[0].flange.to_isometry(), 400);
   const CaptureMeasurement m =
       CapturePipeline(world_->sensor, world_->target, {}).measure(r.laser_on, r.laser_off);
