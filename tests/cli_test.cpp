@@ -132,7 +132,8 @@ TEST_F(HandeyeCli, BadInputFailsWithLocationAndExitCode) {
 
   r = handeye("solve " + dir_.string());
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.output.find("dataset.json: No such file"), std::string::npos) << r.output;  // a directory, no dataset
+  EXPECT_NE(r.output.find("dataset.json: No such file"), std::string::npos)
+      << r.output;  // a directory, no dataset
 
   r = handeye("solve " + table2_ + " --exclude 99");
   EXPECT_EQ(r.exit_code, 1);

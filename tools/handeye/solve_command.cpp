@@ -130,14 +130,15 @@ std::string truth_comparison(const std::string& input, const SolveReport& report
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c) T(r, c) = truth["T_flange_sensor"][r][c];
   const Eigen::Isometry3d X_true(T), &X = report.T_flange_sensor_rigid;
-  const double rot = Eigen::AngleAxisd(X.linear() * X_true.linear().transpose()).angle() * 180.0 / std::numbers::pi;
+  const double rot =
+      Eigen::AngleAxisd(X.linear() * X_true.linear().transpose()).angle() * 180.0 / std::numbers::pi;
   const Eigen::Vector3d dt = X.translation() - X_true.translation();
   const EpsonPose tool = EpsonPose::from_isometry(X_true);
   return fmt::format(
       "Against the simulator's truth ({}):\n  true tool: {:.4f}, {:.4f}, {:.4f}, {:.4f}, {:.4f}, {:.4f}\n"
       "  error: translation {:.4f} mm ({:+.4f}, {:+.4f}, {:+.4f}), rotation {:.4f} deg\n",
-      path.string(), tool.x_mm, tool.y_mm, tool.z_mm, tool.u_deg, tool.v_deg, tool.w_deg, dt.norm(), dt.x(), dt.y(),
-      dt.z(), rot);
+      path.string(), tool.x_mm, tool.y_mm, tool.z_mm, tool.u_deg, tool.v_deg, tool.w_deg, dt.norm(), dt.x(),
+      dt.y(), dt.z(), rot);
 }
 
 int run(const SolveArgs& args) {
