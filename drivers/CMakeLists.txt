@@ -17,5 +17,8 @@ add_library(handeye_drivers
   sim/camera_sim.cpp
 )
 target_include_directories(handeye_drivers PUBLIC ${PROJECT_SOURCE_DIR})
-target_compile_definitions(handeye_drivers PUBLIC ASIO_STANDALONE ASIO_NO_DEPRECATED)
+# ASIO_DISABLE_STD_ALIGNED_ALLOC: Asio 1.22 then allocates and frees its handler memory with operator
+# new/delete everywhere; with aligned_alloc its inline aligned_new/aligned_delete can disagree across
+# translation units, which AddressSanitizer reports as alloc-dealloc-mismatch.
+target_compile_definitions(handeye_drivers PUBLIC ASIO_STANDALONE ASIO_NO_DEPRECATED ASIO_DISABLE_STD_ALIGNED_ALLOC)
 target_link_libraries(handeye_drivers PUBLIC handeye_calib fmt::fmt Threads::Threads PRIVATE PkgConfig::MODBUS PkgConfig::GPIOD PkgConfig::ARAVIS handeye_warnings)
