@@ -31,6 +31,7 @@ struct SolveArgs {
   std::string yaml_path;
   int tlset_tool = 0;
   bool quiet = false;
+  CaptureOptions capture;
 };
 
 // What the solve starts from: the observations, and for a dataset directory what the image pipeline said
@@ -84,7 +85,7 @@ nlohmann::json measurements_json(const Input& in) {
   return out;
 }
 
-Result<Input> load(const std::string& input, bool quiet) {
+Result<Input> load(const std::string& input, const CaptureOptions& capture, bool quiet) {
   Input in;
   if (!std::filesystem::is_directory(input)) {
     auto text = read_text_file(input);
@@ -97,7 +98,7 @@ Result<Input> load(const std::string& input, bool quiet) {
   auto ds = load_dataset(input);
   if (!ds) return std::unexpected(ds.error());
   const bool show = !quiet && ::isatty(::fileno(stderr));  // a progress line only where a person watches
-  auto measured = measure_dataset(*ds, CaptureOptions{}, [show](int i, int n) {
+  auto measured = measure_dataset(*ds, capture, [show](int i, int n) {
     if (show) fmt::print(stderr, "\rhandeye solve: image pipeline {}/{}", i, n);
   });
   if (show) fmt::print(stderr, "\n");
@@ -142,7 +143,7 @@ std::string truth_comparison(const std::string& input, const SolveReport& report
 }
 
 int run(const SolveArgs& args) {
-  auto in = load(args.input, args.quiet);
+  auto in = load(args.input, args.capture, args.quiet);
   if (!in) {
     fmt::print(stderr, "handeye solve: error: {}\n", in.error().message);
     return 1;
@@ -191,6 +192,12 @@ void add_solve_command(CLI::App& app, int* exit_code) {
                   "Write X as ROS-style YAML (translation + quaternion) to this file");
   cmd->add_option("--tlset", args->tlset_tool, "Print the SPEL+ TLSet line for this tool number")
       ->check(CLI::Range(1, 15));
+  cmd->add_option("--stripe-sigma", args->capture.stripe.sigma_px,
+                  "Dataset: Gaussian sigma of the stripe across it, px (default 1.5)")
+      ->check(CLI::Range(0.5, 20.0));
+  cmd->add_option("--max-miss", args->capture.max_alignment_mm,
+                  "Dataset: largest accepted distance of the laser from the circle centre, mm (default 1)")
+      ->check(CLI::PositiveNumber);
   cmd->add_flag("-q,--quiet", args->quiet, "Do not print the summary");
   cmd->callback([args, exit_code] { *exit_code = run(*args); });
 }
