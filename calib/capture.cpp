@@ -96,15 +96,10 @@ std::optional<cv::RotatedRect> choose_circle(const std::vector<cv::RotatedRect>&
   return best;
 }
 
-struct EdgePoints {
-  std::vector<Eigen::Vector2d> pixels;
-  double contrast = 0.0;
-};
-
 // Sub-pixel edge points: along the outward normal of the blob's ellipse, the crossing of the level half
 // way between the inside (black) and the outside (white) of that ray's own profile. A ray whose outside
 // is not uniformly bright (it meets a guide line or the plate's edge) is left out.
-EdgePoints edge_points(const cv::Mat& f32, const cv::RotatedRect& blob, int rays) {
+std::vector<Eigen::Vector2d> edge_points(const cv::Mat& f32, const cv::RotatedRect& blob, int rays) {
   constexpr double kHalf = 10.0, kStep = 0.25;  // profile from -kHalf to +kHalf px about the blob's edge
   const int n = static_cast<int>(2 * kHalf / kStep) + 1;
   const double a = blob.size.width / 2.0, b = blob.size.height / 2.0,
@@ -133,26 +128,26 @@ EdgePoints edge_points(const cv::Mat& f32, const cv::RotatedRect& blob, int rays
     contrasts.push_back(p.v[n - 1] - p.v[0]);
     profiles.push_back(std::move(p));
   }
-  EdgePoints out;
+  std::vector<Eigen::Vector2d> out;
   if (profiles.empty()) return out;
-  out.contrast = median(contrasts);
+  const double contrast = median(contrasts);
   const int flat = static_cast<int>(3.0 / kStep);  // the outer 3 px of each side set its level
   for (const Profile& p : profiles) {
     double inside = 0.0, outside = 0.0;
     for (int i = 0; i < flat; ++i) inside += p.v[i], outside += p.v[n - 1 - i];
     inside /= flat;
     outside /= flat;
-    if (outside - inside < 0.6 * out.contrast) continue;
+    if (outside - inside < 0.6 * contrast) continue;
     // The outside must stay bright out to the end: a guide line or clutter nearby spoils the edge.
     bool clean = true;
     for (int i = n / 2 + static_cast<int>(2.0 / kStep); i < n; ++i)
-      clean &= std::abs(p.v[i] - outside) < 0.2 * out.contrast;
+      clean &= std::abs(p.v[i] - outside) < 0.2 * contrast;
     if (!clean) continue;
     const double level = 0.5 * (inside + outside);
     for (int i = 1; i < n; ++i) {
       if (p.v[i - 1] < level && p.v[i] >= level) {
         const double s = -kHalf + kStep * (i - 1 + (level - p.v[i - 1]) / (p.v[i] - p.v[i - 1]));
-        out.pixels.push_back(p.origin + s * p.normal);
+        out.push_back(p.origin + s * p.normal);
         break;
       }
     }
@@ -275,8 +270,7 @@ CaptureMeasurement CapturePipeline::measure(const cv::Mat& laser_on, const cv::M
     m.reason = "no circle found in the laser-off image";
     return m;
   }
-  const EdgePoints edges = edge_points(off32, *blob, options_.edge_rays);
-  const auto conic = fit_conic(sensor_.normalize(edges.pixels), fx);
+  const auto conic = fit_conic(sensor_.normalize(edge_points(off32, *blob, options_.edge_rays)), fx);
   if (!conic || conic->used < options_.edge_rays / 4) {
     m.reason = fmt::format("the circle's edge was found on only {} of {} rays", conic ? conic->used : 0,
                            options_.edge_rays);

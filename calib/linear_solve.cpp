@@ -24,6 +24,33 @@ Result<Eigen::VectorXd> solve_full_rank(Eigen::MatrixXd A, const Eigen::VectorXd
   return Eigen::VectorXd(scale.asDiagonal() * qr.solve(b));
 }
 
+// The 9-unknown linear system before projection: [r1, r3 x r1, r3, t] (not orthonormal).
+Result<Eigen::Matrix4d> solve_linear_unconstrained(const std::vector<Capture>& captures, int targets) {
+  // Unknowns (r1, r3, t, q_1..q_m): R_i (x_i r1 + z_i r3 + t) - q_k = -T_i. The y_i r2 term is dropped
+  // (y = 0 on the laser plane); the refit in solve_linear() takes measured y back in.
+  const int n = static_cast<int>(captures.size());
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(3 * n, 9 + 3 * targets);
+  Eigen::VectorXd b(3 * n);
+  for (int i = 0; i < n; ++i) {
+    const Capture& c = captures[i];
+    const Eigen::Matrix3d& R = c.T_base_flange.linear();
+    A.block<3, 3>(3 * i, 0) = c.p_sensor.x() * R;
+    A.block<3, 3>(3 * i, 3) = c.p_sensor.z() * R;
+    A.block<3, 3>(3 * i, 6) = R;
+    A.block<3, 3>(3 * i, 9 + 3 * c.target) = -Eigen::Matrix3d::Identity();
+    b.segment<3>(3 * i) = -c.T_base_flange.translation();
+  }
+  auto u = solve_full_rank(std::move(A), b, "the linear system (r1, r3, t)");
+  if (!u) return std::unexpected(u.error());
+  const Eigen::Vector3d r1 = u->segment<3>(0), r3 = u->segment<3>(3);
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  T.block<3, 1>(0, 0) = r1;
+  T.block<3, 1>(0, 1) = r3.cross(r1);
+  T.block<3, 1>(0, 2) = r3;
+  T.block<3, 1>(0, 3) = u->segment<3>(6);
+  return T;
+}
+
 }  // namespace
 
 Eigen::Vector3d point_base(const Capture& capture, const Eigen::Matrix4d& T_flange_sensor) {
@@ -55,32 +82,6 @@ Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& M) {
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(M, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Eigen::Vector3d d(1.0, 1.0, (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0);
   return svd.matrixU() * d.asDiagonal() * svd.matrixV().transpose();
-}
-
-Result<Eigen::Matrix4d> solve_linear_unconstrained(const std::vector<Capture>& captures, int targets) {
-  // Unknowns (r1, r3, t, q_1..q_m): R_i (x_i r1 + z_i r3 + t) - q_k = -T_i. The y_i r2 term is dropped
-  // (y = 0 on the laser plane); the refit in solve_linear() takes measured y back in.
-  const int n = static_cast<int>(captures.size());
-  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(3 * n, 9 + 3 * targets);
-  Eigen::VectorXd b(3 * n);
-  for (int i = 0; i < n; ++i) {
-    const Capture& c = captures[i];
-    const Eigen::Matrix3d& R = c.T_base_flange.linear();
-    A.block<3, 3>(3 * i, 0) = c.p_sensor.x() * R;
-    A.block<3, 3>(3 * i, 3) = c.p_sensor.z() * R;
-    A.block<3, 3>(3 * i, 6) = R;
-    A.block<3, 3>(3 * i, 9 + 3 * c.target) = -Eigen::Matrix3d::Identity();
-    b.segment<3>(3 * i) = -c.T_base_flange.translation();
-  }
-  auto u = solve_full_rank(std::move(A), b, "the linear system (r1, r3, t)");
-  if (!u) return std::unexpected(u.error());
-  const Eigen::Vector3d r1 = u->segment<3>(0), r3 = u->segment<3>(3);
-  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-  T.block<3, 1>(0, 0) = r1;
-  T.block<3, 1>(0, 1) = r3.cross(r1);
-  T.block<3, 1>(0, 2) = r3;
-  T.block<3, 1>(0, 3) = u->segment<3>(6);
-  return T;
 }
 
 Result<RigidSolution> solve_linear(const std::vector<Capture>& captures, int targets) {

@@ -22,9 +22,6 @@ struct RigidSolution {
   std::vector<Eigen::Vector3d> fixed_points_base;
 };
 
-// The 9-unknown linear system before projection: [r1, r3 x r1, r3, t] (not orthonormal).
-Result<Eigen::Matrix4d> solve_linear_unconstrained(const std::vector<Capture>& captures, int targets);
-
 // `linear`: the above, projected onto SO(3), then t and the fixed points refitted with R held.
 Result<RigidSolution> solve_linear(const std::vector<Capture>& captures, int targets);
 
