@@ -11,7 +11,8 @@ namespace handeye {
 struct CameraSim::Impl {
   ArvGvFakeCamera* fake = nullptr;
   std::mutex mutex;
-  cv::Mat frame;
+  cv::Mat laser_on, laser_off;
+  std::function<bool()> laser_is_on;
 
   ~Impl() {
     if (fake) g_object_unref(fake);
@@ -23,11 +24,12 @@ struct CameraSim::Impl {
     auto* data = static_cast<unsigned char*>(const_cast<void*>(arv_buffer_get_data(buffer, &ignored)));
     const size_t payload = arv_fake_camera_get_payload(arv_gv_fake_camera_get_fake_camera(impl->fake));
     std::lock_guard lock(impl->mutex);
-    if (impl->frame.empty() || impl->frame.total() != payload) {
+    const cv::Mat& frame = !impl->laser_is_on || impl->laser_is_on() ? impl->laser_on : impl->laser_off;
+    if (frame.empty() || frame.total() != payload) {
       std::memset(data, 0, payload);  // nothing to show yet, or a region the frame does not fit
       return;
     }
-    std::memcpy(data, impl->frame.data, payload);
+    std::memcpy(data, frame.data, payload);
   }
 };
 
@@ -46,9 +48,19 @@ Result<std::unique_ptr<CameraSim>> CameraSim::start(const std::string& address, 
 }
 
 void CameraSim::set_frame(const cv::Mat& mono8) {
-  cv::Mat copy = mono8.clone();  // continuous, as the fill callback copies it whole
+  set_frames(mono8, mono8);
+}
+
+void CameraSim::set_frames(const cv::Mat& laser_on, const cv::Mat& laser_off) {
+  cv::Mat on = laser_on.clone(), off = laser_off.clone();  // continuous, as the fill callback copies whole
   std::lock_guard lock(impl_->mutex);
-  impl_->frame = std::move(copy);
+  impl_->laser_on = std::move(on);
+  impl_->laser_off = std::move(off);
+}
+
+void CameraSim::set_laser(std::function<bool()> laser_is_on) {
+  std::lock_guard lock(impl_->mutex);
+  impl_->laser_is_on = std::move(laser_is_on);
 }
 
 }  // namespace handeye

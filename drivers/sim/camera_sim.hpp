@@ -1,9 +1,10 @@
 #pragma once
 // The simulated camera: an in-process GigE Vision fake camera (Aravis) on 127.0.0.1 that serves the frame
 // it was last given, through the real GigE Vision stream path. The daemon reaches it with its real Aravis
-// driver. Frames are rendered beforehand and handed over with set_frame(): the fake camera's fill
-// callback runs under its control lock, so it only copies.
+// driver. Frames are rendered beforehand and handed over with set_frame() or set_frames(): the fake
+// camera's fill callback runs under its control lock, so it only copies.
 
+#include <functional>
 #include <memory>
 #include <opencv2/core.hpp>
 #include <string>
@@ -21,6 +22,10 @@ class CameraSim {
   CameraSim& operator=(const CameraSim&) = delete;
 
   void set_frame(const cv::Mat& mono8);  // the next frames served; thread-safe
+  // The scene with the laser on and off; each exposure shows the one laser_is_on() picks at that moment,
+  // as a real camera sees the line the instant it is switched. Thread-safe.
+  void set_frames(const cv::Mat& laser_on, const cv::Mat& laser_off);
+  void set_laser(std::function<bool()> laser_is_on);
   const std::string& address() const { return address_; }
 
  private:

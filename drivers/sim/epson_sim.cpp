@@ -278,6 +278,7 @@ struct EpsonSim::Impl {
         pose = target;
         ++moves;
       }
+      if (options.on_arrival) options.on_arrival(target);
       reply(s, "OK", next);
     });
   }
@@ -299,8 +300,11 @@ EpsonPose EpsonSim::pose() const {
 }
 
 void EpsonSim::set_pose(const EpsonPose& pose) {
-  std::lock_guard lock(impl_->mutex);
-  impl_->pose = pose;
+  {
+    std::lock_guard lock(impl_->mutex);
+    impl_->pose = pose;
+  }
+  if (impl_->options.on_arrival) impl_->options.on_arrival(pose);
 }
 
 int EpsonSim::moves() const {

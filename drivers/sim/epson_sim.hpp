@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -24,6 +25,9 @@ struct EpsonSimOptions {
   double pose_noise_deg = 0.0;
   std::uint64_t seed = 1;
   EpsonPose start{0.0, 400.0, 500.0, 0.0, 0.0, 180.0};
+  // Called with the exact pose each time the robot arrives (a GO or set_pose()), before GO is answered:
+  // what depends on the pose (the camera's view) is in place when the client learns the move is done.
+  std::function<void(const EpsonPose&)> on_arrival;
 };
 
 class EpsonSim {
