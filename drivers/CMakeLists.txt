@@ -15,6 +15,7 @@ add_library(handeye_drivers
   sim/laser_sim.cpp
   camera/aravis_camera.cpp
   sim/camera_sim.cpp
+  sim/sim_devices.cpp
 )
 target_include_directories(handeye_drivers PUBLIC ${PROJECT_SOURCE_DIR})
 # ASIO_DISABLE_STD_ALIGNED_ALLOC: Asio 1.22 then allocates and frees its handler memory with operator

@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # Synthetic scenes with known truth, shared by the tests and the benchmarks.
-add_library(handeye_test_support support/synthetic.cpp)
+add_library(handeye_test_support support/synthetic.cpp support/process.cpp)
 target_link_libraries(handeye_test_support PUBLIC handeye_calib PRIVATE handeye_warnings)
 
 set(HANDEYE_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
@@ -28,8 +28,11 @@ handeye_test(capture_test)
 handeye_test(geometry_test)
 handeye_test(epson_test LIBS handeye_drivers)
 handeye_test(laser_test LIBS handeye_drivers)
-# One GigE Vision fake camera per address: the camera tests take 127.0.0.1's GVCP port in turn.
+# One GigE Vision fake camera per interface address, and loopback has only 127.0.0.1 (Aravis binds to an
+# interface's address): every test with a simulated camera takes 127.0.0.1's GVCP port in turn.
 handeye_test(camera_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
+handeye_test(sim_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
+add_dependencies(sim_test handeye)
 # Renders and solves whole datasets: seconds here, minutes under the sanitizers (which skip label slow).
 handeye_test(dataset_cli_test LABEL slow)
 add_dependencies(dataset_cli_test handeye)

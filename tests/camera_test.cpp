@@ -1,20 +1,12 @@
 // The real Aravis driver over the real GigE Vision stream path against the in-process fake camera on
-// 127.0.0.1; and a whole capture from simulated devices: robot pose from the simulated Epson controller,
-// laser from the simulated Modbus laser, frames rendered for them and grabbed through Aravis, then the
-// image pipeline against the renderer's truth.
+// 127.0.0.1. (A whole capture through every driver from the simulated cell is in sim_test.)
 
 #include <gtest/gtest.h>
 
-#include "calib/capture.hpp"
-#include "calib/pose_plan.hpp"
-#include "calib/scene_render.hpp"
-#include "calib/sim_world.hpp"
+#include <opencv2/core.hpp>
+
 #include "drivers/camera/aravis_camera.hpp"
-#include "drivers/epson/epson_robot.hpp"
-#include "drivers/laser/modbus_laser.hpp"
 #include "drivers/sim/camera_sim.hpp"
-#include "drivers/sim/epson_sim.hpp"
-#include "drivers/sim/laser_sim.hpp"
 
 namespace handeye {
 namespace {
@@ -69,54 +61,6 @@ TEST(AravisCamera, NoCameraAtTheAddressIsAnError) {
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().message.find("camera 127.0.0.1"), std::string::npos) << r.error().message;
   EXPECT_FALSE(camera.grab(200ms));
-}
-
-TEST(SimulatedDevices, OneCaptureThroughEveryRealDriver) {
-  const SimWorld world = default_sim_world();
-  const SceneRenderer renderer(world.sensor);
-  EpsonSimOptions ro;
-  ro.speed_mm_s = 5000.0;
-  ro.speed_deg_s = 5000.0;
-  EpsonSim controller(ro);
-  LaserSim laser_sim;
-  auto camera_sim = CameraSim::start(kAddress, "HE-TEST-2");
-  ASSERT_TRUE(camera_sim) << camera_sim.error().message;
-
-  EpsonConfig rc;
-  rc.remote_port = controller.remote_port();
-  rc.server_port = controller.server_port();
-  EpsonRobot robot(rc);
-  ModbusLaserConfig lc;
-  lc.port = laser_sim.port();
-  ModbusLaser laser(lc);
-  AravisCameraConfig cc;
-  cc.id = kAddress;
-  cc.width = world.sensor.image_width;
-  cc.height = world.sensor.image_height;
-  AravisCamera camera(cc);
-  ASSERT_TRUE(robot.connect());
-  ASSERT_TRUE(camera.open());
-
-  PosePlanOptions po;
-  po.poses = 4;
-  const auto plan = plan_poses(world.T_base_target, world.T_flange_sensor, world.target, po, &world.sensor);
-  ASSERT_TRUE(robot.move_to(plan[2].flange, 5s));
-  // What the camera simulator shows for the pose the controller holds, laser on and off.
-  const SimCapture view = render_capture(world, renderer, controller.pose().to_isometry(), 77);
-  auto grab_with_laser = [&](bool on) {
-    EXPECT_TRUE(laser.set(on));
-    (*camera_sim)->set_frame(laser_sim.is_on() ? view.laser_on : view.laser_off);
-    auto f = camera.grab(2000ms);
-    EXPECT_TRUE(f) << (f ? "" : f.error().message);
-    return f ? f->image : cv::Mat();
-  };
-  const cv::Mat on = grab_with_laser(true), off = grab_with_laser(false);
-  const CaptureMeasurement m = CapturePipeline(world.sensor, world.target, {}).measure(on, off);
-  ASSERT_TRUE(m.accepted) << m.reason;
-  EXPECT_LT((m.p_sensor - view.p_sensor).norm(), 0.03);
-  auto pose = robot.flange_pose();
-  ASSERT_TRUE(pose);
-  EXPECT_LT((pose->to_isometry().translation() - plan[2].flange.to_isometry().translation()).norm(), 1e-3);
 }
 
 }  // namespace

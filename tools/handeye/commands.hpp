@@ -11,4 +11,7 @@ void add_solve_command(CLI::App& app, int* exit_code);
 // Adds `handeye render`.
 void add_render_command(CLI::App& app, int* exit_code);
 
+// Adds `handeye sim`.
+void add_sim_command(CLI::App& app, int* exit_code);
+
 }  // namespace handeye::cli

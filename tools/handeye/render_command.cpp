@@ -14,6 +14,7 @@
 #include "calib/sim_world.hpp"
 #include "tools/common/dataset_io.hpp"
 #include "tools/common/files.hpp"
+#include "tools/common/sim_truth.hpp"
 #include "tools/handeye/commands.hpp"
 
 namespace handeye::cli {
@@ -29,12 +30,6 @@ struct RenderArgs {
   int depth = 8;
   double laser_miss_mm = 0.0;
 };
-
-nlohmann::json matrix_json(const Eigen::Matrix4d& T) {
-  nlohmann::json rows = nlohmann::json::array();
-  for (int r = 0; r < 4; ++r) rows.push_back({T(r, 0), T(r, 1), T(r, 2), T(r, 3)});
-  return rows;
-}
 
 // Renders every planned capture, writing its images as it goes; returns the truth document.
 Result<nlohmann::json> render_all(const RenderArgs& args, const SimWorld& world, Dataset& index) {
@@ -68,16 +63,9 @@ Result<nlohmann::json> render_all(const RenderArgs& args, const SimWorld& world,
     if (show) fmt::print(stderr, "\rhandeye render: capture {}/{}", i + 1, plan.size());
   }
   if (show) fmt::print(stderr, "\n");
-  const Eigen::Vector3d q = world.T_base_target.translation();
-  const EpsonPose tool = EpsonPose::from_isometry(world.T_flange_sensor);
-  return nlohmann::json{
-      {"format", "handeye-truth/1"},
-      {"T_flange_sensor", matrix_json(world.T_flange_sensor.matrix())},
-      {"tool_xyzuvw", {tool.x_mm, tool.y_mm, tool.z_mm, tool.u_deg, tool.v_deg, tool.w_deg}},
-      {"fixed_points_base", {{q.x(), q.y(), q.z()}}},
-      {"robot_noise_mm", world.robot_noise_mm},
-      {"robot_noise_deg", world.robot_noise_deg},
-      {"captures", truth_captures}};
+  nlohmann::json truth = truth_json(world);
+  truth["captures"] = std::move(truth_captures);
+  return truth;
 }
 
 int run(const RenderArgs& args) {

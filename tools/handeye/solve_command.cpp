@@ -8,13 +8,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
-#include <numbers>
 
 #include "calib/points_csv.hpp"
 #include "calib/result_format.hpp"
 #include "calib/solve.hpp"
 #include "tools/common/dataset_io.hpp"
 #include "tools/common/files.hpp"
+#include "tools/common/sim_truth.hpp"
 #include "tools/handeye/commands.hpp"
 
 namespace handeye::cli {
@@ -120,26 +120,13 @@ Result<void> write_outputs(const SolveArgs& args, const Input& in, const SolveRe
 }
 
 // A dataset made by the simulator carries its truth: say how far the result is from it.
-std::string truth_comparison(const std::string& input, const SolveReport& report) {
+std::string compare_with_truth(const std::string& input, const SolveReport& report) {
   const std::filesystem::path path = std::filesystem::path(input) / "truth.json";
   if (!std::filesystem::is_directory(input) || !std::filesystem::exists(path)) return {};
-  auto text = read_text_file(path);
-  if (!text) return {};
-  const nlohmann::json truth = nlohmann::json::parse(*text, nullptr, false);
-  if (truth.is_discarded() || !truth.contains("T_flange_sensor")) return {};
-  Eigen::Matrix4d T;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) T(r, c) = truth["T_flange_sensor"][r][c];
-  const Eigen::Isometry3d X_true(T), &X = report.T_flange_sensor_rigid;
-  const double rot =
-      Eigen::AngleAxisd(X.linear() * X_true.linear().transpose()).angle() * 180.0 / std::numbers::pi;
-  const Eigen::Vector3d dt = X.translation() - X_true.translation();
-  const EpsonPose tool = EpsonPose::from_isometry(X_true);
-  return fmt::format(
-      "Against the simulator's truth ({}):\n  true tool: {:.4f}, {:.4f}, {:.4f}, {:.4f}, {:.4f}, {:.4f}\n"
-      "  error: translation {:.4f} mm ({:+.4f}, {:+.4f}, {:+.4f}), rotation {:.4f} deg\n",
-      path.string(), tool.x_mm, tool.y_mm, tool.z_mm, tool.u_deg, tool.v_deg, tool.w_deg, dt.norm(), dt.x(),
-      dt.y(), dt.z(), rot);
+  auto X_true = read_truth(path);
+  if (!X_true) return fmt::format("(truth not compared: {})\n", X_true.error().message);
+  return fmt::format("Against the simulator's truth ({}):\n{}", path.string(),
+                     truth_comparison(*X_true, report.T_flange_sensor_rigid));
 }
 
 int run(const SolveArgs& args) {
@@ -160,7 +147,7 @@ int run(const SolveArgs& args) {
     fmt::print(stderr, "handeye solve: error: {}: {}\n", args.input, report.error().message);
     return 1;
   }
-  if (!args.quiet) fmt::print("{}{}", report->full(), truth_comparison(args.input, *report));
+  if (!args.quiet) fmt::print("{}{}", report->full(), compare_with_truth(args.input, *report));
   if (args.tlset_tool > 0) fmt::print("{}\n", tlset_line(*report, args.tlset_tool));
   if (auto ok = write_outputs(args, *in, *report); !ok) {
     fmt::print(stderr, "handeye solve: error: {}\n", ok.error().message);

@@ -1,0 +1,55 @@
+#include "drivers/sim/sim_devices.hpp"
+
+#include <fmt/format.h>
+
+#include <numbers>
+#include <stdexcept>
+
+#include "calib/pose_plan.hpp"
+
+namespace handeye {
+
+SimDevices::SimDevices(SimDevicesOptions options)
+    : options_(std::move(options)), renderer_(options_.world.sensor) {}
+
+SimDevices::~SimDevices() {
+  robot_.reset();  // stops its thread first: no arrival may render into a camera that is gone
+}
+
+Result<std::unique_ptr<SimDevices>> SimDevices::start(SimDevicesOptions options) {
+  std::unique_ptr<SimDevices> sim(new SimDevices(std::move(options)));
+  const SimDevicesOptions& o = sim->options_;
+  auto camera = CameraSim::start(o.camera_address, o.camera_serial);
+  if (!camera) return std::unexpected(camera.error());
+  sim->camera_ = std::move(*camera);
+  try {
+    sim->laser_ = std::make_unique<LaserSim>(o.laser_port, o.laser_coil);
+    EpsonSimOptions robot = o.robot;
+    robot.pose_noise_mm = o.world.robot_noise_mm;
+    robot.pose_noise_deg = o.world.robot_noise_deg;
+    robot.start = o.start.value_or(taught_pose(o.world));
+    robot.on_arrival = [s = sim.get()](const EpsonPose& pose) { s->render_view(pose); };
+    sim->robot_ = std::make_unique<EpsonSim>(std::move(robot));
+  } catch (const std::exception& e) {  // a port in use
+    return fail(fmt::format("simulated devices: {}", e.what()));
+  }
+  sim->camera_->set_laser([laser = sim->laser_.get()] { return laser->is_on(); });
+  sim->render_view(sim->robot_->pose());
+  return sim;
+}
+
+// Runs on the controller's thread, before the move is acknowledged.
+void SimDevices::render_view(const EpsonPose& pose) {
+  const int n = renders_++;
+  const SimCapture view =
+      render_capture(options_.world, renderer_, pose.to_isometry(), options_.seed * 100003 + n);
+  camera_->set_frames(view.laser_on, view.laser_off);
+}
+
+EpsonPose SimDevices::taught_pose(const SimWorld& world) {
+  const double phi = 10.0 * std::numbers::pi / 180.0;  // between guide lines 0 and 20 deg
+  return EpsonPose::from_isometry(
+      pose_for(world.T_base_target, world.T_flange_sensor, {0.0, 0.0, 80.0}, phi, 0.0, 0.0));
+}
+
+}  // namespace handeye

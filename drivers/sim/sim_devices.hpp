@@ -1,0 +1,63 @@
+#pragma once
+// Every simulated device of one world, wired together as the physical cell is: the controller moves the
+// flange; on arrival the camera's view at that pose is rendered (laser on and off) before the move is
+// acknowledged; the camera shows the on or off view according to the simulated laser's coil at each
+// exposure. Clients reach the devices only over their real protocols on loopback.
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "calib/error.hpp"
+#include "calib/scene_render.hpp"
+#include "calib/sim_world.hpp"
+#include "drivers/sim/camera_sim.hpp"
+#include "drivers/sim/epson_sim.hpp"
+#include "drivers/sim/laser_sim.hpp"
+
+namespace handeye {
+
+struct SimDevicesOptions {
+  SimWorld world = default_sim_world();
+  EpsonSimOptions robot;           // ports, speed, password (the noise comes from the world)
+  std::optional<EpsonPose> start;  // where the flange starts; default: taught_pose()
+  std::uint16_t laser_port = 0;    // Modbus TCP; 0: any free port
+  int laser_coil = 0;
+  std::string camera_address = "127.0.0.1";  // GVCP on UDP 3956 of this loopback address
+  std::string camera_serial = "HE-SIM-0001";
+  std::uint64_t seed = 1;
+};
+
+class SimDevices {
+ public:
+  static Result<std::unique_ptr<SimDevices>> start(SimDevicesOptions options);
+  ~SimDevices();
+  SimDevices(const SimDevices&) = delete;
+  SimDevices& operator=(const SimDevices&) = delete;
+
+  const SimWorld& world() const { return options_.world; }
+  const SimDevicesOptions& options() const { return options_; }
+  EpsonSim& robot() { return *robot_; }
+  LaserSim& laser() { return *laser_; }
+  CameraSim& camera() { return *camera_; }
+  int renders() const { return renders_; }  // views rendered (one per arrival)
+
+  // A flange pose from which the sensor sees the circle, line across its centre, mid-range: where a
+  // simulated robot starts and where an operator would teach the target.
+  static EpsonPose taught_pose(const SimWorld& world);
+
+ private:
+  explicit SimDevices(SimDevicesOptions options);
+  void render_view(const EpsonPose& pose);
+
+  SimDevicesOptions options_;
+  SceneRenderer renderer_;
+  std::unique_ptr<CameraSim> camera_;
+  std::unique_ptr<LaserSim> laser_;
+  std::unique_ptr<EpsonSim> robot_;
+  std::atomic<int> renders_{0};
+};
+
+}  // namespace handeye

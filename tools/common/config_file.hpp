@@ -1,0 +1,51 @@
+#pragma once
+// A TOML configuration file read key by key, with the errors a person can act on: every problem names the
+// file, line and column, the key, what was expected and what was found; keys nobody asked for are
+// reported as unknown (a misspelt key must not silently fall back to its default). Getters never fail:
+// they record the problem and return the fallback, and finish() reports everything at once.
+
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "calib/epson_pose.hpp"
+#include "calib/error.hpp"
+
+namespace handeye {
+
+class ConfigFile {
+ public:
+  // A missing or unparsable file is an error naming it (and the line of a syntax error).
+  static Result<ConfigFile> load(const std::filesystem::path& path);
+  static Result<ConfigFile> parse(std::string_view text, std::string source);
+  ConfigFile(ConfigFile&&) noexcept;
+  ConfigFile& operator=(ConfigFile&&) noexcept;
+  ~ConfigFile();
+
+  // Dotted keys ("robot.port"). Absent keys give the fallback; numbers are checked against [min, max].
+  bool has(std::string_view key) const;
+  double number(std::string_view key, double fallback, double min, double max);
+  int integer(std::string_view key, int fallback, int min, int max);
+  bool boolean(std::string_view key, bool fallback);
+  std::string string(std::string_view key, std::string fallback);
+  // One of `choices`; the error lists them.
+  std::string choice(std::string_view key, std::string fallback, const std::vector<std::string>& choices);
+  // An array of six numbers: an Epson pose X, Y, Z, U, V, W (mm, deg).
+  std::optional<EpsonPose> pose(std::string_view key);
+  // Records a problem the caller found in a value it read (a cross-field check).
+  void reject(std::string_view key, std::string_view message);
+
+  // Every recorded problem and every unknown key, one per line; success when there are none.
+  Result<void> finish() const;
+  const std::string& source() const;
+
+ private:
+  struct Impl;
+  explicit ConfigFile(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace handeye

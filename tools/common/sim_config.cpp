@@ -1,0 +1,77 @@
+#include "tools/common/sim_config.hpp"
+
+#include <fmt/format.h>
+
+#include "tools/common/config_file.hpp"
+#include "tools/common/files.hpp"
+
+namespace handeye {
+namespace {
+
+constexpr double kBig = 1e6;  // bounds of poses' coordinates (mm)
+
+std::uint16_t port(ConfigFile& file, std::string_view key, std::uint16_t fallback) {
+  return static_cast<std::uint16_t>(file.integer(key, fallback, 0, 65535));
+}
+
+Result<void> read_sensor(ConfigFile& file, const std::filesystem::path& world_file, SimWorld& world) {
+  if (!file.has("sensor.file")) return {};
+  const std::filesystem::path path = world_file.parent_path() / file.string("sensor.file", "");
+  auto text = read_text_file(path);
+  if (!text) return std::unexpected(text.error());
+  auto sensor = SensorModel::parse_yaml(*text, path.string());
+  if (!sensor) return std::unexpected(sensor.error());
+  world.sensor = *sensor;
+  return {};
+}
+
+void read_truth(ConfigFile& file, SimWorld& world) {
+  if (auto p = file.pose("truth.tool")) world.T_flange_sensor = p->to_isometry();
+  if (auto p = file.pose("truth.target")) world.T_base_target = p->to_isometry();
+  world.robot_noise_mm = file.number("noise.robot_mm", world.robot_noise_mm, 0.0, 10.0);
+  world.robot_noise_deg = file.number("noise.robot_deg", world.robot_noise_deg, 0.0, 10.0);
+  world.light.noise = file.number("noise.image", world.light.noise, 0.0, 100.0);
+}
+
+}  // namespace
+
+SimDevicesOptions default_sim_options() {
+  SimDevicesOptions o;
+  o.robot.remote_port = 5000;
+  o.robot.server_port = 2001;
+  o.laser_port = 1502;
+  return o;
+}
+
+Result<SimDevicesOptions> load_sim_options(const std::filesystem::path& world_file) {
+  SimDevicesOptions o = default_sim_options();
+  if (world_file.empty()) return o;
+  auto file = ConfigFile::load(world_file);
+  if (!file) return std::unexpected(file.error());
+  if (auto ok = read_sensor(*file, world_file, o.world); !ok) return std::unexpected(ok.error());
+  read_truth(*file, o.world);
+  o.seed = static_cast<std::uint64_t>(file->integer("noise.seed", 1, 0, 1 << 30));
+  o.robot.remote_port = port(*file, "robot.remote_port", o.robot.remote_port);
+  o.robot.server_port = port(*file, "robot.server_port", o.robot.server_port);
+  o.robot.password = file->string("robot.password", "");
+  o.robot.speed_mm_s = file->number("robot.speed_mm_s", o.robot.speed_mm_s, 1.0, kBig);
+  o.robot.speed_deg_s = file->number("robot.speed_deg_s", o.robot.speed_deg_s, 1.0, kBig);
+  if (auto p = file->pose("robot.start")) o.start = *p;
+  o.laser_port = port(*file, "laser.port", o.laser_port);
+  o.laser_coil = file->integer("laser.coil", 0, 0, 65535);
+  o.camera_address = file->string("camera.address", o.camera_address);
+  o.camera_serial = file->string("camera.serial", o.camera_serial);
+  if (!o.camera_address.starts_with("127."))
+    file->reject("camera.address", "the simulated camera serves loopback only (127.x.x.x)");
+  if (auto ok = file->finish(); !ok) return std::unexpected(ok.error());
+  return o;
+}
+
+std::string sim_endpoints(SimDevices& sim) {
+  return fmt::format(
+      "robot.remote 127.0.0.1:{}\nrobot.server 127.0.0.1:{}\nlaser.modbus 127.0.0.1:{}\ncamera.gige "
+      "{}:3956\n",
+      sim.robot().remote_port(), sim.robot().server_port(), sim.laser().port(), sim.camera().address());
+}
+
+}  // namespace handeye

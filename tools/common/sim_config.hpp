@@ -1,0 +1,31 @@
+#pragma once
+// The world file of `handeye sim` and `handeyed --sim` (TOML): the truth (X, the target's pose), the
+// sensor, the noise, the ports and addresses of the simulated devices. Every key is optional; the
+// defaults are the built-in world (calib/sim_world.hpp) on the devices' usual ports.
+//
+//   [truth]  tool = [X, Y, Z, U, V, W]      the true X as an Epson tool (mm, deg)
+//            target = [X, Y, Z, U, V, W]    T_base_target (origin at the circle centre, z the plate normal)
+//   [sensor] file = "sensor.yaml"           camera model and laser plane (relative to the world file)
+//   [noise]  robot_mm, robot_deg, image (grey levels), seed
+//   [robot]  remote_port = 5000, server_port = 2001, password, speed_mm_s, speed_deg_s, start = [...]
+//   [laser]  port = 1502, coil = 0
+//   [camera] address = "127.0.0.1", serial
+
+#include <filesystem>
+#include <string>
+
+#include "calib/error.hpp"
+#include "drivers/sim/sim_devices.hpp"
+
+namespace handeye {
+
+// The built-in world on the usual ports (Remote Ethernet 5000, pose server 2001, Modbus 1502).
+SimDevicesOptions default_sim_options();
+
+// An empty path gives default_sim_options().
+Result<SimDevicesOptions> load_sim_options(const std::filesystem::path& world_file);
+
+// Where each simulated device listens, one "name address:port" line each (what `handeye sim` prints).
+std::string sim_endpoints(SimDevices& sim);
+
+}  // namespace handeye

@@ -1,0 +1,71 @@
+// handeye sim [--world FILE]: every simulated device of one world, on loopback, until SIGINT or SIGTERM.
+// Prints where each device listens, then "ready"; clients use their real drivers.
+
+#include <fmt/format.h>
+
+#include <csignal>
+#include <cstdio>
+
+#include "tools/common/files.hpp"
+#include "tools/common/sim_config.hpp"
+#include "tools/common/sim_truth.hpp"
+#include "tools/handeye/commands.hpp"
+
+namespace handeye::cli {
+namespace {
+
+struct SimArgs {
+  std::string world;
+  std::string truth;
+};
+
+// Blocks SIGINT and SIGTERM in every thread (the simulators' threads inherit the mask) and returns the set
+// to wait on.
+sigset_t block_stop_signals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  return set;
+}
+
+int run(const SimArgs& args) {
+  const sigset_t stop = block_stop_signals();
+  auto options = load_sim_options(args.world);
+  if (!options) {
+    fmt::print(stderr, "handeye sim: error: {}\n", options.error().message);
+    return 1;
+  }
+  if (!args.truth.empty()) {
+    if (auto ok = write_file_atomic(args.truth, truth_json(options->world).dump(2) + "\n"); !ok) {
+      fmt::print(stderr, "handeye sim: error: {}\n", ok.error().message);
+      return 1;
+    }
+  }
+  auto sim = SimDevices::start(*options);
+  if (!sim) {
+    fmt::print(stderr, "handeye sim: error: {}\n", sim.error().message);
+    return 1;
+  }
+  fmt::print("{}ready\n", sim_endpoints(**sim));
+  std::fflush(stdout);
+  int signal = 0;
+  sigwait(&stop, &signal);
+  fmt::print(stderr, "handeye sim: stopped by signal {} after {} moves\n", signal, (*sim)->robot().moves());
+  return 0;
+}
+
+}  // namespace
+
+void add_sim_command(CLI::App& app, int* exit_code) {
+  auto args = std::make_shared<SimArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "sim", "Run the simulated robot controller, laser and camera of one world until stopped");
+  sub->add_option("--world", args->world, "World file (TOML); default: the built-in world")
+      ->check(CLI::ExistingFile);
+  sub->add_option("--truth", args->truth, "Write the world's truth (handeye-truth/1 JSON) to this file");
+  sub->callback([args, exit_code] { *exit_code = run(*args); });
+}
+
+}  // namespace handeye::cli
