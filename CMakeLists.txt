@@ -41,5 +41,6 @@ enable_testing()
 
 add_subdirectory(calib)
 add_subdirectory(drivers)
+add_subdirectory(proto)
 add_subdirectory(tools)
 add_subdirectory(tests)

@@ -34,6 +34,7 @@ handeye_test(camera_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
 handeye_test(dataset_cli_test LABEL slow)
 add_dependencies(dataset_cli_test handeye)
 handeye_test(cli_test)
+handeye_test(proto_test LIBS handeye_proto)
 add_dependencies(cli_test handeye)
 
 if(HANDEYE_BENCHMARKS)

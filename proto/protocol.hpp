@@ -1,0 +1,192 @@
+#pragma once
+// The PLC line protocol, specified in proto/PROTOCOL.md: request lines parsed into typed commands, reply
+// lines formatted (daemon) and parsed (client tool, tests), and a TCP byte stream cut into lines.
+// Pure: no sockets, no threads, no I/O. Everything here that reads from the peer returns an error value;
+// only the daemon's own mistakes (a bad key or word handed to Fields) assert.
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <expected>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <variant>
+#include <vector>
+
+#include "calib/error.hpp"
+
+namespace handeye::proto {
+
+inline constexpr std::uint16_t kDefaultPort = 5020;
+inline constexpr std::size_t kMaxLineBytes = 1024;            // of a request line, without its LF or CRLF
+inline constexpr std::string_view kReplyTerminator = "\r\n";  // formatters return lines without it
+inline constexpr int kMinPoses = 6;                           // CALIB START poses=N
+inline constexpr int kMaxPoses = 500;
+
+// The number in `ERR <code> <message>`. parse_reply keeps any three-digit code, so a value may be unnamed.
+enum class Code : int {
+  bad_request = 400,  // syntax, unknown parameter, bad value
+  not_found = 404,    // unknown command, no result, no such run
+  busy = 409,         // refused while a run is busy; state conflicts
+  too_long = 413,     // request line over kMaxLineBytes
+  rejected = 422,     // capture, solve or validation failed
+  internal = 500,
+  unavailable = 503,  // robot not ready, e-stop, laser unreachable
+  timeout = 504,      // a device did not answer in time
+};
+std::string_view to_string(Code code);  // "bad request", ...; "error" for an unnamed code
+
+// A request the daemon answers with `ERR <code> <message>` without acting on it.
+struct ProtoError {
+  Code code;
+  std::string message;
+};
+
+// ---- Requests. kName is the command as written in HELP and in logs.
+
+struct Ping {
+  static constexpr std::string_view kName = "PING";
+  bool operator==(const Ping&) const = default;
+};
+struct Status {
+  static constexpr std::string_view kName = "STATUS";
+  bool operator==(const Status&) const = default;
+};
+struct Laser {
+  static constexpr std::string_view kName = "LASER";
+  bool on = false;
+  bool operator==(const Laser&) const = default;
+};
+struct Pose {
+  static constexpr std::string_view kName = "POSE";
+  bool operator==(const Pose&) const = default;
+};
+struct Capture {
+  static constexpr std::string_view kName = "CAPTURE";
+  std::optional<std::string> id;  // valid_id(); the daemon numbers the capture when absent
+  bool operator==(const Capture&) const = default;
+};
+struct CalibStart {
+  static constexpr std::string_view kName = "CALIB START";
+  std::optional<int> poses;           // kMinPoses..kMaxPoses; the configured count when absent
+  std::optional<std::string> resume;  // valid_id(); never together with poses (a resumed run keeps its plan)
+  bool operator==(const CalibStart&) const = default;
+};
+struct CalibSolve {
+  static constexpr std::string_view kName = "CALIB SOLVE";
+  bool operator==(const CalibSolve&) const = default;
+};
+struct CalibResult {
+  static constexpr std::string_view kName = "CALIB RESULT";
+  bool operator==(const CalibResult&) const = default;
+};
+struct CalibAbort {
+  static constexpr std::string_view kName = "CALIB ABORT";
+  bool operator==(const CalibAbort&) const = default;
+};
+struct Runs {
+  static constexpr std::string_view kName = "RUNS";
+  bool operator==(const Runs&) const = default;
+};
+struct Help {
+  static constexpr std::string_view kName = "HELP";
+  bool operator==(const Help&) const = default;
+};
+struct Quit {
+  static constexpr std::string_view kName = "QUIT";
+  bool operator==(const Quit&) const = default;
+};
+
+using Request = std::variant<Ping, Status, Laser, Pose, Capture, CalibStart, CalibSolve, CalibResult,
+                             CalibAbort, Runs, Help, Quit>;
+
+// The first words of the commands, in the order HELP lists them (`commands=PING,STATUS,...`).
+inline constexpr std::array<std::string_view, 9> kCommandNames = {
+    "PING", "STATUS", "LASER", "POSE", "CAPTURE", "CALIB", "RUNS", "HELP", "QUIT"};
+
+// One request line without its LF (a trailing CR is stripped here too). Checks everything that does not
+// depend on the daemon's state: syntax, arity, keywords, parameter names, duplicates, ranges, ids.
+// Errors: too_long, bad_request (the message names the parameter and what was expected), not_found
+// (unknown command). A blank line is bad_request; LineSplitter never hands one out.
+std::expected<Request, ProtoError> parse_request(std::string_view line);
+
+std::string_view name(const Request& request);  // Request::kName: "CALIB START"
+// The control commands (LASER, CAPTURE, CALIB START, CALIB SOLVE), which get ERR 409 while a run is running
+// or solving; all others are answered in every state.
+bool refused_while_busy(const Request& request);
+
+// A run or capture id: 1..64 of [A-Za-z0-9_.-], not starting with '.' or '-'. Ids become file and
+// directory names, so this excludes "..", hidden files and names a shell tool takes for options.
+bool valid_id(std::string_view id);
+
+// ---- Replies
+
+// One item of an OK reply: `key=value`, or a bare word (`pong`, `bye`) when value is absent.
+struct Field {
+  std::string key;
+  std::optional<std::string> value;
+  bool operator==(const Field&) const = default;
+};
+
+// The items of an OK reply, in order. Keys and words are [A-Za-z0-9_]-style words chosen by the daemon
+// (asserted); values are any text: format_ok quotes them as needed and replaces what is not printable.
+class Fields {
+ public:
+  Fields& word(std::string_view word);
+  Fields& add(std::string_view key, std::string_view value);
+  Fields& add(std::string_view key, std::int64_t value);
+
+  std::optional<std::string_view> get(std::string_view key) const;  // the first key=value with this key
+  bool has_word(std::string_view word) const;
+  const std::vector<Field>& items() const { return items_; }
+  bool operator==(const Fields&) const = default;
+
+ private:
+  std::vector<Field> items_;
+};
+
+std::string format_ok(const Fields& fields);                  // "OK pong version=0.1.0"
+std::string format_err(Code code, std::string_view message);  // "ERR 404 unknown command ..."; one line
+
+// Numbers for reply values: fixed decimals, '.' as separator, never "-0.000"; NaN (not measured) as "nan".
+inline constexpr int kPoseDecimals = 3;  // pose=, tool=, point=, miss_mm= (mm, deg)
+inline constexpr int kFitDecimals = 4;   // K=, rms=, std_t=, std_r= (mm, deg)
+std::string format_number(double value, int decimals);
+std::string format_numbers(std::span<const double> values, int decimals);  // "1.000,-2.500,330.125"
+
+struct Reply {
+  bool ok = false;
+  Fields fields;               // OK only
+  Code code = Code::internal;  // ERR only
+  std::string message;         // ERR only
+
+  std::optional<std::string_view> get(std::string_view key) const { return fields.get(key); }
+};
+
+// One reply line (a trailing CR is stripped). Fails on anything that is not `OK[ items]` or
+// `ERR <3 digits> [message]`.
+Result<Reply> parse_reply(std::string_view line);
+
+// ---- Framing
+
+// Cuts a TCP byte stream into request lines. A line ends at LF; a CR just before the LF is dropped (CR alone
+// ends nothing). Blank lines (only spaces and tabs) are dropped: they get no reply. A line longer than
+// kMaxLineBytes gives one too_long error as soon as it is known to be too long, and its bytes are discarded
+// up to the next LF, so at most kMaxLineBytes + 2 bytes are ever held. Bytes after the last LF wait for the
+// next feed; they are lost if the connection ends.
+class LineSplitter {
+ public:
+  using Line = std::expected<std::string, ProtoError>;
+
+  std::vector<Line> feed(std::string_view bytes);
+
+ private:
+  void take(std::string_view chunk, bool ends_line, std::vector<Line>& out);
+
+  std::string partial_;
+  bool discarding_ = false;  // inside an overlong line, until its LF
+};
+
+}  // namespace handeye::proto

@@ -1,0 +1,193 @@
+// parse_request: the token syntax (tokens.cpp), then one small parser per command from a table.
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <charconv>
+#include <initializer_list>
+
+#include "proto/protocol.hpp"
+#include "proto/tokens.hpp"
+
+namespace handeye::proto {
+namespace {
+
+using detail::Token;
+using Args = std::span<const Token>;
+using Parsed = std::expected<Request, ProtoError>;
+
+std::unexpected<ProtoError> bad_request(std::string message) {
+  return std::unexpected(ProtoError{Code::bad_request, std::move(message)});
+}
+
+// ASCII only, whatever the locale: the protocol is ASCII.
+std::string upper(std::string_view s) {
+  std::string out(s);
+  for (char& c : out)
+    if (c >= 'a' && c <= 'z') c = static_cast<char>(c - 'a' + 'A');
+  return out;
+}
+
+std::string lower(std::string_view s) {
+  std::string out(s);
+  for (char& c : out)
+    if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
+  return out;
+}
+
+template <typename Command>
+Parsed no_parameters(Args args) {
+  if (!args.empty())
+    return bad_request(fmt::format("{}: takes no parameters, got \"{}\"", Command::kName, args[0].text));
+  return Command{};
+}
+
+Parsed laser(Args args) {
+  constexpr std::string_view expected = "LASER: expected ON or OFF";
+  if (args.empty()) return bad_request(std::string(expected));
+  const std::string word = args[0].value ? std::string() : upper(args[0].key);
+  if (word != "ON" && word != "OFF")
+    return bad_request(fmt::format("{}, got \"{}\"", expected, args[0].text));
+  if (args.size() > 1)
+    return bad_request(fmt::format("LASER: unexpected \"{}\" after {}", args[1].text, word));
+  return Laser{.on = word == "ON"};
+}
+
+// The key=value arguments of a command that takes only those, matched case-insensitively against `keys`;
+// the result holds the value of each key, in the order of `keys`.
+using Values = std::vector<std::optional<std::string>>;
+std::expected<Values, ProtoError> parameters(std::string_view command, Args args,
+                                             std::initializer_list<std::string_view> keys) {
+  const std::string known = fmt::format("{}", fmt::join(keys, ", "));
+  Values values(keys.size());
+  for (const Token& arg : args) {
+    if (!arg.value)
+      return bad_request(fmt::format("{}: unexpected \"{}\" (parameters are key=value; known: {})", command,
+                                     arg.text, known));
+    const std::string key = lower(arg.key);
+    const auto it = std::ranges::find(keys, key);
+    if (it == keys.end())
+      return bad_request(fmt::format("{}: unknown parameter \"{}\" (known: {})", command, arg.key, known));
+    auto& value = values[static_cast<size_t>(it - keys.begin())];
+    if (value) return bad_request(fmt::format("{}: given twice", key));
+    value = *arg.value;
+  }
+  return values;
+}
+
+std::expected<std::optional<std::string>, ProtoError> id_value(std::string_view key,
+                                                               const std::optional<std::string>& value) {
+  if (value && !valid_id(*value))
+    return bad_request(fmt::format(
+        "{}: expected 1..64 characters of A-Z a-z 0-9 _ . - (not starting with . or -), got \"{}\"", key,
+        *value));
+  return value;
+}
+
+std::expected<std::optional<int>, ProtoError> poses_value(const std::optional<std::string>& value) {
+  if (!value) return std::nullopt;
+  int poses = 0;
+  const char* end = value->data() + value->size();
+  const auto [stop, ec] = std::from_chars(value->data(), end, poses);
+  if (ec != std::errc() || stop != end || poses < kMinPoses || poses > kMaxPoses)
+    return bad_request(
+        fmt::format("poses: expected an integer {}..{}, got \"{}\"", kMinPoses, kMaxPoses, *value));
+  return poses;
+}
+
+Parsed capture(Args args) {
+  const auto values = parameters(Capture::kName, args, {"id"});
+  if (!values) return std::unexpected(values.error());
+  auto id = id_value("id", (*values)[0]);
+  if (!id) return std::unexpected(id.error());
+  return Capture{.id = std::move(*id)};
+}
+
+Parsed calib_start(Args args) {
+  const auto values = parameters(CalibStart::kName, args, {"poses", "resume"});
+  if (!values) return std::unexpected(values.error());
+  const auto poses = poses_value((*values)[0]);
+  if (!poses) return std::unexpected(poses.error());
+  auto resume = id_value("resume", (*values)[1]);
+  if (!resume) return std::unexpected(resume.error());
+  if (*poses && *resume)
+    return bad_request("resume: cannot be combined with poses (a resumed run keeps its pose count)");
+  return CalibStart{.poses = *poses, .resume = std::move(*resume)};
+}
+
+struct Command {
+  std::string_view name;  // upper case, as in kName
+  Parsed (*parse)(Args);
+};
+
+constexpr Command kCommands[] = {
+    {Ping::kName, no_parameters<Ping>},
+    {Status::kName, no_parameters<Status>},
+    {Laser::kName, laser},
+    {Pose::kName, no_parameters<Pose>},
+    {Capture::kName, capture},
+    {CalibStart::kName, calib_start},
+    {CalibSolve::kName, no_parameters<CalibSolve>},
+    {CalibResult::kName, no_parameters<CalibResult>},
+    {CalibAbort::kName, no_parameters<CalibAbort>},
+    {Runs::kName, no_parameters<Runs>},
+    {Help::kName, no_parameters<Help>},
+    {Quit::kName, no_parameters<Quit>},
+};
+
+// CALIB is the one command of two words; the second is its subcommand.
+Parsed dispatch(Args tokens) {
+  const Token& first = tokens[0];
+  if (first.value)
+    return bad_request(fmt::format("expected a command first, got \"{}\" (try HELP)", first.text));
+  std::string name = upper(first.key);
+  std::string written = first.key;
+  Args args = tokens.subspan(1);
+  if (name == "CALIB") {
+    if (args.empty() || args[0].value)
+      return bad_request(fmt::format("CALIB: expected START, SOLVE, RESULT or ABORT{}",
+                                     args.empty() ? "" : fmt::format(", got \"{}\"", args[0].text)));
+    name += " " + upper(args[0].key);
+    written += " " + args[0].key;
+    args = args.subspan(1);
+  }
+  const auto* command = std::ranges::find(kCommands, name, &Command::name);
+  if (command == std::end(kCommands))
+    return std::unexpected(
+        ProtoError{Code::not_found, fmt::format("unknown command \"{}\" (try HELP)", written)});
+  return command->parse(args);
+}
+
+}  // namespace
+
+Parsed parse_request(std::string_view line) {
+  if (line.ends_with('\r')) line.remove_suffix(1);
+  if (line.size() > kMaxLineBytes)
+    return std::unexpected(ProtoError{
+        Code::too_long, fmt::format("line too long: {} bytes, at most {}", line.size(), kMaxLineBytes)});
+  if (std::string bad = detail::check_printable(line); !bad.empty()) return bad_request(std::move(bad));
+  const auto tokens = detail::tokenize(line);
+  if (!tokens) return bad_request(tokens.error());
+  if (tokens->empty()) return bad_request("empty request");
+  return dispatch(*tokens);
+}
+
+std::string_view name(const Request& request) {
+  return std::visit([](const auto& command) { return std::remove_cvref_t<decltype(command)>::kName; },
+                    request);
+}
+
+bool refused_while_busy(const Request& request) {
+  return std::holds_alternative<Laser>(request) || std::holds_alternative<Capture>(request) ||
+         std::holds_alternative<CalibStart>(request) || std::holds_alternative<CalibSolve>(request);
+}
+
+bool valid_id(std::string_view id) {
+  const auto allowed = [](char c) {
+    return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' ||
+           c == '.' || c == '-';
+  };
+  return !id.empty() && id.size() <= 64 && id[0] != '.' && id[0] != '-' && std::ranges::all_of(id, allowed);
+}
+
+}  // namespace handeye::proto
