@@ -37,6 +37,7 @@ add_dependencies(sim_test handeye)
 handeye_test(dataset_cli_test LABEL slow)
 add_dependencies(dataset_cli_test handeye)
 handeye_test(cli_test)
+handeye_test(proto_test LIBS handeye_proto)
 add_dependencies(cli_test handeye)
 
 if(HANDEYE_BENCHMARKS)
