@@ -2,7 +2,6 @@
 
 #include <fmt/format.h>
 
-#include <numbers>
 #include <stdexcept>
 
 #include "calib/pose_plan.hpp"
@@ -47,9 +46,8 @@ void SimDevices::render_view(const EpsonPose& pose) {
 }
 
 EpsonPose SimDevices::taught_pose(const SimWorld& world) {
-  const double phi = 10.0 * std::numbers::pi / 180.0;  // between guide lines 0 and 20 deg
   return EpsonPose::from_isometry(
-      pose_for(world.T_base_target, world.T_flange_sensor, {0.0, 0.0, 80.0}, phi, 0.0, 0.0));
+      pose_for(world.T_base_target, world.T_flange_sensor, {0.0, 0.0, 80.0}, 0.0, 0.0, 0.0));
 }
 
 }  // namespace handeye

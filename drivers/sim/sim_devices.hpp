@@ -44,8 +44,8 @@ class SimDevices {
   CameraSim& camera() { return *camera_; }
   int renders() const { return renders_; }  // views rendered (one per arrival)
 
-  // A flange pose from which the sensor sees the circle, line across its centre, mid-range: where a
-  // simulated robot starts and where an operator would teach the target.
+  // A flange pose from which the sensor sees the circle with the line along guide line 0 across its
+  // centre at mid-range (z_L = 80 mm): where the simulated robot starts and what an operator would teach.
   static EpsonPose taught_pose(const SimWorld& world);
 
  private:

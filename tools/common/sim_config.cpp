@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <numbers>
+
 #include "tools/common/config_file.hpp"
 #include "tools/common/files.hpp"
 
@@ -72,6 +74,70 @@ std::string sim_endpoints(SimDevices& sim) {
       "robot.remote 127.0.0.1:{}\nrobot.server 127.0.0.1:{}\nlaser.modbus 127.0.0.1:{}\ncamera.gige "
       "{}:3956\n",
       sim.robot().remote_port(), sim.robot().server_port(), sim.laser().port(), sim.camera().address());
+}
+
+Eigen::Isometry3d nominal_tool(const SimWorld& world) {
+  const Eigen::Isometry3d error =
+      Eigen::Translation3d(0.8, -0.6, 1.2) *
+      Eigen::AngleAxisd(0.4 * std::numbers::pi / 180.0, Eigen::Vector3d::UnitZ()) *
+      Eigen::AngleAxisd(0.3 * std::numbers::pi / 180.0, Eigen::Vector3d::UnitX());
+  return world.T_flange_sensor * error;
+}
+
+Result<std::filesystem::path> write_daemon_config(SimDevices& sim, const std::filesystem::path& dir,
+                                                  std::uint16_t plc_port,
+                                                  const std::filesystem::path& data_dir) {
+  auto pose = [](const EpsonPose& p) {
+    return fmt::format("[{:.4f}, {:.4f}, {:.4f}, {:.4f}, {:.4f}, {:.4f}]", p.x_mm, p.y_mm, p.z_mm, p.u_deg,
+                       p.v_deg, p.w_deg);
+  };
+  const SimDevicesOptions& o = sim.options();
+  const std::string toml = fmt::format(
+      R"(# handeyed for the simulated cell of `handeye sim` (generated).
+[daemon]
+listen = "127.0.0.1"
+port = {}
+data_dir = "{}"
+
+[robot]
+host = "127.0.0.1"
+remote_port = {}
+server_port = {}
+password = "{}"
+
+[laser]
+driver = "modbus"
+host = "127.0.0.1"
+port = {}
+address = {}
+settle_ms = 20
+
+[camera]
+id = "{}"
+
+[sensor]
+file = "sensor.yaml"
+
+[target]
+diameter_mm = {}
+guide_lines = {}
+taught_pose = {}
+
+[plan]
+nominal_tool = {}
+settle_ms = 20
+)",
+      plc_port, data_dir.string(), sim.robot().remote_port(), sim.robot().server_port(), o.robot.password,
+      sim.laser().port(), o.laser_coil, o.camera_address, o.world.target.diameter_mm,
+      o.world.target.guide_lines, pose(SimDevices::taught_pose(o.world)),
+      pose(EpsonPose::from_isometry(nominal_tool(o.world))));
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return fail(fmt::format("{}: {}", dir.string(), ec.message()));
+  if (auto ok = write_file_atomic(dir / "sensor.yaml", o.world.sensor.to_yaml()); !ok)
+    return std::unexpected(ok.error());
+  if (auto ok = write_file_atomic(dir / "handeyed.toml", toml); !ok) return std::unexpected(ok.error());
+  return dir / "handeyed.toml";
 }
 
 }  // namespace handeye

@@ -28,4 +28,13 @@ Result<SimDevicesOptions> load_sim_options(const std::filesystem::path& world_fi
 // Where each simulated device listens, one "name address:port" line each (what `handeye sim` prints).
 std::string sim_endpoints(SimDevices& sim);
 
+// X as the mounting drawing would give it: the true X off by about 1.6 mm and 0.5 deg, as a real one is.
+Eigen::Isometry3d nominal_tool(const SimWorld& world);
+
+// A handeyed configuration for this simulated cell (handeyed.toml and its sensor.yaml in dir): the devices'
+// endpoints, the taught pose, the nominal X; PLC on 127.0.0.1:plc_port, data in data_dir.
+Result<std::filesystem::path> write_daemon_config(SimDevices& sim, const std::filesystem::path& dir,
+                                                  std::uint16_t plc_port,
+                                                  const std::filesystem::path& data_dir);
+
 }  // namespace handeye

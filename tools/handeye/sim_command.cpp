@@ -1,5 +1,6 @@
 // handeye sim [--world FILE]: every simulated device of one world, on loopback, until SIGINT or SIGTERM.
-// Prints where each device listens, then "ready"; clients use their real drivers.
+// Prints where each device listens, then "ready"; clients use their real drivers. With --write-config it
+// also writes a handeyed configuration for this cell.
 
 #include <fmt/format.h>
 
@@ -17,6 +18,9 @@ namespace {
 struct SimArgs {
   std::string world;
   std::string truth;
+  std::string config_dir;
+  std::uint16_t plc_port = 5020;
+  std::string data_dir = "/tmp/handeyed-sim";
 };
 
 // Blocks SIGINT and SIGTERM in every thread (the simulators' threads inherit the mask) and returns the set
@@ -48,6 +52,14 @@ int run(const SimArgs& args) {
     fmt::print(stderr, "handeye sim: error: {}\n", sim.error().message);
     return 1;
   }
+  if (!args.config_dir.empty()) {
+    auto written = write_daemon_config(**sim, args.config_dir, args.plc_port, args.data_dir);
+    if (!written) {
+      fmt::print(stderr, "handeye sim: error: {}\n", written.error().message);
+      return 1;
+    }
+    fmt::print("config {}\n", written->string());
+  }
   fmt::print("{}ready\n", sim_endpoints(**sim));
   std::fflush(stdout);
   int signal = 0;
@@ -65,6 +77,12 @@ void add_sim_command(CLI::App& app, int* exit_code) {
   sub->add_option("--world", args->world, "World file (TOML); default: the built-in world")
       ->check(CLI::ExistingFile);
   sub->add_option("--truth", args->truth, "Write the world's truth (handeye-truth/1 JSON) to this file");
+  sub->add_option("--write-config", args->config_dir,
+                  "Write handeyed.toml and sensor.yaml for this cell into this directory");
+  sub->add_option("--plc-port", args->plc_port, "The PLC port written into handeyed.toml")
+      ->capture_default_str();
+  sub->add_option("--data-dir", args->data_dir, "The data directory written into handeyed.toml")
+      ->capture_default_str();
   sub->callback([args, exit_code] { *exit_code = run(*args); });
 }
 

@@ -1,0 +1,14 @@
+# handeyed: the service. It wires the pure parts (calib/, proto/) to the drivers: configuration, the run
+# store, the calibrator (device worker), the PLC server and systemd notification.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+find_package(spdlog REQUIRED)
+
+add_library(handeye_daemon config.cpp run_store.cpp calibrator.cpp devices.cpp service.cpp server.cpp notify.cpp)
+target_include_directories(handeye_daemon PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(handeye_daemon PRIVATE HANDEYE_VERSION="${PROJECT_VERSION}")
+target_link_libraries(handeye_daemon PUBLIC handeye_calib handeye_drivers handeye_proto handeye_files handeye_sim spdlog::spdlog
+                      PRIVATE PkgConfig::SYSTEMD handeye_warnings)
+
+add_executable(handeyed main.cpp)
+target_link_libraries(handeyed PRIVATE handeye_daemon CLI11::CLI11 handeye_warnings)

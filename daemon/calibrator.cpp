@@ -1,0 +1,278 @@
+#include "daemon/calibrator.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <thread>
+
+#include "calib/pose_plan.hpp"
+#include "calib/result_format.hpp"
+#include "tools/common/dataset_io.hpp"
+
+namespace handeye {
+namespace {
+
+std::string capture_id(size_t index) {
+  return fmt::format("{:04d}", index + 1);
+}
+
+// The flange pose that moves the sensor by `dy` along its Y_L (across the laser plane), under the nominal X:
+// a centre measured at y_L = dy then lies on the plane.
+EpsonPose shifted_across_plane(const EpsonPose& flange, const Eigen::Isometry3d& X, double dy) {
+  const Eigen::Isometry3d shift(Eigen::Translation3d(0.0, dy, 0.0));
+  return EpsonPose::from_isometry(flange.to_isometry() * X * shift * X.inverse());
+}
+
+std::vector<std::string> validate(const SolveReport& r, const ValidationLimits& v) {
+  std::vector<std::string> problems;
+  if (r.used_count() < v.min_used)
+    problems.push_back(fmt::format("{} captures used, at least {} needed", r.used_count(), v.min_used));
+  if (r.K_mm > v.max_K_mm) problems.push_back(fmt::format("K = {:.4f} mm exceeds {} mm", r.K_mm, v.max_K_mm));
+  if (!(r.std_translation_mm.maxCoeff() <= v.max_std_mm))
+    problems.push_back(fmt::format("translation std {:.4f} mm exceeds {} mm", r.std_translation_mm.maxCoeff(),
+                                   v.max_std_mm));
+  if (!(r.std_rotation_deg.maxCoeff() <= v.max_std_deg))
+    problems.push_back(
+        fmt::format("rotation std {:.4f} deg exceeds {} deg", r.std_rotation_deg.maxCoeff(), v.max_std_deg));
+  return problems;
+}
+
+}  // namespace
+
+std::string_view to_string(RunState state) {
+  switch (state) {
+    case RunState::idle:
+      return "idle";
+    case RunState::running:
+      return "running";
+    case RunState::solving:
+      return "solving";
+    case RunState::done:
+      return "done";
+    case RunState::error:
+      return "error";
+    case RunState::aborted:
+      return "aborted";
+  }
+  return "idle";
+}
+
+Calibrator::Calibrator(DaemonConfig config, Devices devices, RunStore& store)
+    : config_(std::move(config)),
+      devices_(std::move(devices)),
+      store_(store),
+      pipeline_(config_.sensor, config_.target, config_.run.capture) {
+  if (auto active = store_.active_result()) status_.result = active->value("run", "");
+}
+
+CalibStatus Calibrator::status() const {
+  std::lock_guard lock(mutex_);
+  return status_;
+}
+
+void Calibrator::request_abort() {
+  abort_ = true;
+}
+
+template <typename F>
+void Calibrator::update(F&& f) {
+  std::lock_guard lock(mutex_);
+  f(status_);
+}
+
+Result<void> Calibrator::ensure_connected() {
+  if (connected_) return {};
+  if (auto ok = devices_.robot->connect(); !ok) return fail("robot: " + ok.error().message);
+  if (auto ok = devices_.camera->open(); !ok) return fail(ok.error().message);
+  connected_ = true;
+  return {};
+}
+
+Result<std::pair<Frame, Frame>> Calibrator::grab_pair() {
+  std::pair<Frame, Frame> frames;
+  for (const bool on : {true, false}) {
+    if (auto ok = devices_.laser->set(on); !ok) return std::unexpected(ok.error());
+    std::this_thread::sleep_for(devices_.laser->settle_time());
+    auto frame = devices_.camera->grab(config_.run.grab_timeout);
+    if (!frame) return std::unexpected(frame.error());
+    (on ? frames.first : frames.second) = std::move(*frame);
+  }
+  return frames;
+}
+
+// Grabs, reads the pose and measures; records the capture only when `record` says so.
+Result<CaptureOutcome> Calibrator::capture_at(RunDir& run, const std::string& id) {
+  update([](CalibStatus& s) { s.phase = "grabbing"; });
+  auto frames = grab_pair();
+  if (!frames) return std::unexpected(frames.error());
+  auto pose = devices_.robot->flange_pose();
+  if (!pose) return fail("robot: " + pose.error().message);
+  update([&](CalibStatus& s) {
+    s.phase = "processing";
+    s.pose = *pose;
+  });
+  CaptureOutcome out{id, *pose, pipeline_.measure(frames->first.image, frames->second.image), 0};
+  if (auto ok = run.add_capture(id, *pose, frames->first, frames->second); !ok)
+    return std::unexpected(ok.error());
+  out.captures = static_cast<int>(run.index().captures.size());
+  update([&](CalibStatus& s) { s.captures = out.captures; });
+  return out;
+}
+
+std::vector<EpsonPose> Calibrator::make_plan(int poses) const {
+  PosePlanOptions options = config_.run.plan;
+  if (poses > 0) options.poses = poses;
+  std::vector<EpsonPose> plan;
+  for (const PlannedPose& p :
+       plan_poses(target_pose(config_.run), config_.run.nominal_X, config_.target, options, &config_.sensor))
+    plan.push_back(p.flange);
+  return plan;
+}
+
+std::unexpected<Error> Calibrator::fail_run(RunDir& run, const Error& error, RunState state) {
+  connected_ = false;  // whatever failed, reconnect before the next command
+  (void)run.set_state(state == RunState::aborted ? "aborted" : "interrupted");
+  (void)devices_.laser->set(false);
+  update([&](CalibStatus& s) {
+    s.state = state;
+    s.phase = "idle";
+    s.error = error.message;
+  });
+  return std::unexpected(error);
+}
+
+Result<SolveOutcome> Calibrator::run_auto(int poses, const std::optional<std::string>& resume,
+                                          const std::function<void(const std::string&, int)>& started) {
+  abort_ = false;
+  auto loaded =
+      resume ? store_.load(*resume) : store_.create("auto", make_plan(poses), config_.sensor, config_.target);
+  if (!loaded) return std::unexpected(loaded.error());
+  if (resume && (loaded->record().kind != "auto" || loaded->record().state == "done"))
+    return fail(fmt::format("run {} is a {} run in state {}: only unfinished automatic runs resume", *resume,
+                            loaded->record().kind, loaded->record().state));
+  current_ = std::move(*loaded);
+  RunDir& run = *current_;
+  if (auto ok = run.set_state("running"); !ok) return std::unexpected(ok.error());
+  const std::vector<EpsonPose> plan = run.record().plan;
+  update([&](CalibStatus& s) {
+    s = {RunState::running, 0,        static_cast<int>(plan.size()),
+         run.record().id,   "moving", static_cast<int>(run.index().captures.size()),
+         s.result,          "",       s.pose};
+  });
+  started(run.record().id, static_cast<int>(plan.size()));
+  if (auto ok = ensure_connected(); !ok) return fail_run(run, ok.error(), RunState::error);
+  for (size_t i = 0; i < plan.size(); ++i) {
+    if (abort_) return fail_run(run, Error{"aborted by request"}, RunState::aborted);
+    const std::string id = capture_id(i);
+    if (!run.has_capture(id)) {
+      EpsonPose target = plan[i];
+      for (int attempt = 0;; ++attempt) {
+        update([](CalibStatus& s) { s.phase = "moving"; });
+        if (auto ok = devices_.robot->move_to(target, config_.run.move_timeout); !ok)
+          return fail_run(run, Error{"robot: " + ok.error().message}, RunState::error);
+        update([](CalibStatus& s) { s.phase = "settling"; });
+        std::this_thread::sleep_for(config_.run.settle);
+        auto c = capture_at(run, id);
+        if (!c) return fail_run(run, c.error(), RunState::error);
+        const double miss = c->measurement.p_sensor.y();
+        if (c->measurement.accepted || attempt >= config_.run.nudges || !std::isfinite(miss) ||
+            std::abs(miss) <= config_.run.capture.max_alignment_mm)
+          break;
+        target = shifted_across_plane(target, config_.run.nominal_X, miss);
+      }
+    }
+    update([&](CalibStatus& s) { s.progress = static_cast<int>(i + 1); });
+  }
+  (void)devices_.laser->set(false);
+  return solve_run(run);
+}
+
+Result<CaptureOutcome> Calibrator::capture(const std::optional<std::string>& id) {
+  if (auto ok = ensure_connected(); !ok) {
+    connected_ = false;
+    return std::unexpected(ok.error());
+  }
+  if (!current_ || current_->record().kind != "manual" || current_->record().state != "running") {
+    auto run = store_.create("manual", {}, config_.sensor, config_.target);
+    if (!run) return std::unexpected(run.error());
+    current_ = std::move(*run);
+    update([&](CalibStatus& s) {
+      s.run = current_->record().id;
+      s.captures = 0;
+    });
+  }
+  auto c = capture_at(*current_, id.value_or(capture_id(current_->index().captures.size())));
+  if (!c) connected_ = false;
+  (void)devices_.laser->set(false);
+  update([](CalibStatus& s) { s.phase = "idle"; });
+  return c;
+}
+
+Result<SolveOutcome> Calibrator::solve_current() {
+  if (!current_) return fail("no run to solve: CAPTURE at some poses, or CALIB START");
+  return solve_run(*current_);
+}
+
+Result<SolveOutcome> Calibrator::solve_run(RunDir& run) {
+  update([](CalibStatus& s) {
+    s.state = RunState::solving;
+    s.phase = "solving";
+  });
+  auto outcome = [&]() -> Result<SolveOutcome> {
+    // From the files, as `handeye solve DIR` does: the recorded run reproduces this result exactly.
+    auto dataset = load_dataset(run.path());
+    if (!dataset) return std::unexpected(dataset.error());
+    auto measured = measure_dataset(*dataset, config_.run.capture);
+    if (!measured) return std::unexpected(measured.error());
+    auto report = solve(measured->observations);
+    if (!report) return std::unexpected(report.error());
+    SolveOutcome o{
+        run.record().id, std::move(*report), static_cast<int>(dataset->index.captures.size()), false, {}};
+    o.problems = validate(o.report, config_.run.limits);
+    o.accepted = o.problems.empty();
+    return o;
+  }();
+  Result<void> written =
+      outcome ? run.write_result(result_document(*outcome)) : std::unexpected(outcome.error());
+  if (written && outcome->accepted) written = store_.accept(result_document(*outcome));
+  if (written && (outcome->accepted || run.record().kind == "auto"))
+    written = run.set_state(outcome->accepted ? "done" : "failed");
+  const bool ok = written && outcome->accepted;
+  update([&](CalibStatus& s) {
+    s.state = ok ? RunState::done : RunState::error;
+    s.phase = "idle";
+    if (ok) s.result = run.record().id;
+    s.error = !outcome   ? outcome.error().message
+              : !written ? written.error().message
+              : ok       ? ""
+                         : fmt::format("result not accepted: {}", fmt::join(outcome->problems, "; "));
+  });
+  if (!written) return std::unexpected(written.error());
+  return outcome;
+}
+
+Result<void> Calibrator::set_laser(bool on) {
+  return devices_.laser->set(on);
+}
+
+Result<EpsonPose> Calibrator::pose() {
+  if (auto ok = ensure_connected(); !ok) return std::unexpected(ok.error());
+  auto p = devices_.robot->flange_pose();
+  if (!p) {
+    connected_ = false;
+    return fail("robot: " + p.error().message);
+  }
+  update([&](CalibStatus& s) { s.pose = *p; });
+  return p;
+}
+
+nlohmann::json Calibrator::result_document(const SolveOutcome& o) {
+  nlohmann::json j = result_json(o.report);
+  j["run"] = o.run;
+  j["accepted"] = o.accepted;
+  j["validation"] = o.problems;
+  j["captures_recorded"] = o.total;
+  return j;
+}
+
+}  // namespace handeye

@@ -1,0 +1,153 @@
+#include "daemon/config.hpp"
+
+#include <fmt/format.h>
+
+#include "tools/common/config_file.hpp"
+#include "tools/common/files.hpp"
+
+namespace handeye {
+namespace {
+
+using std::chrono::milliseconds;
+
+constexpr double kBig = 1e6;
+
+std::uint16_t port(ConfigFile& f, std::string_view key, std::uint16_t fallback) {
+  return static_cast<std::uint16_t>(f.integer(key, fallback, 1, 65535));
+}
+
+milliseconds ms(ConfigFile& f, std::string_view key, milliseconds fallback, int max_ms) {
+  return milliseconds(f.integer(key, static_cast<int>(fallback.count()), 0, max_ms));
+}
+
+void read_robot(ConfigFile& f, EpsonConfig& r) {
+  f.choice("robot.driver", "epson", {"epson"});
+  r.host = f.string("robot.host", r.host);
+  r.remote_port = port(f, "robot.remote_port", r.remote_port);
+  r.server_port = port(f, "robot.server_port", r.server_port);
+  r.password = f.string("robot.password", r.password);
+  r.program = f.integer("robot.program", r.program, 0, 63);
+  r.timeout = ms(f, "robot.timeout_ms", r.timeout, 600000);
+}
+
+void read_laser(ConfigFile& f, DaemonConfig& c) {
+  c.laser_driver = f.choice("laser.driver", c.laser_driver, {"modbus", "gpio"});
+  ModbusLaserConfig& m = c.modbus;
+  const std::string transport = f.choice("laser.transport", "tcp", {"tcp", "rtu"});
+  m.transport = transport == "rtu" ? ModbusLaserConfig::Transport::rtu : ModbusLaserConfig::Transport::tcp;
+  m.host = f.string("laser.host", m.host);
+  m.port = port(f, "laser.port", m.port);
+  m.device = f.string("laser.device", m.device);
+  m.baud = f.integer("laser.baud", m.baud, 1200, 4000000);
+  m.unit_id = f.integer("laser.unit_id", m.unit_id, 0, 247);
+  const std::string kind = f.choice("laser.register", "coil", {"coil", "holding"});
+  m.kind = kind == "holding" ? ModbusLaserConfig::Register::holding : ModbusLaserConfig::Register::coil;
+  m.address = f.integer("laser.address", m.address, 0, 65535);
+  m.on_value = static_cast<std::uint16_t>(f.integer("laser.on_value", m.on_value, 0, 65535));
+  m.off_value = static_cast<std::uint16_t>(f.integer("laser.off_value", m.off_value, 0, 65535));
+  m.timeout = ms(f, "laser.timeout_ms", m.timeout, 60000);
+  m.settle = ms(f, "laser.settle_ms", m.settle, 10000);
+  c.gpio.chip = f.string("laser.chip", c.gpio.chip);
+  c.gpio.line = f.string("laser.line", c.gpio.line);
+  c.gpio.active_low = f.boolean("laser.active_low", c.gpio.active_low);
+  c.gpio.settle = m.settle;
+  if (m.transport == ModbusLaserConfig::Transport::rtu && m.device.empty())
+    f.reject("laser.device", "Modbus RTU needs the serial device (e.g. \"/dev/ttyUSB0\")");
+}
+
+void read_camera(ConfigFile& f, AravisCameraConfig& cam) {
+  f.choice("camera.driver", "aravis", {"aravis"});
+  cam.id = f.string("camera.id", cam.id);
+  cam.allow_discovery = f.boolean("camera.allow_discovery", cam.allow_discovery);
+  const std::string format = f.choice("camera.pixel_format", "mono8", {"mono8", "mono16"});
+  cam.format = format == "mono16" ? PixelFormat::mono16 : PixelFormat::mono8;
+  cam.exposure_us = f.number("camera.exposure_us", cam.exposure_us, 1.0, 1e7);
+  cam.gain = f.number("camera.gain", cam.gain, 0.0, 1000.0);
+  cam.retries = f.integer("camera.retries", cam.retries, 0, 100);
+}
+
+void read_sensor(ConfigFile& f, DaemonConfig& c) {
+  if (!f.has("sensor.file")) {
+    f.reject("sensor.file",
+             "missing: the sensor model (sensor.yaml: camera matrix, distortion, laser plane)");
+    return;
+  }
+  const std::filesystem::path path =
+      std::filesystem::path(c.source).parent_path() / f.string("sensor.file", "");
+  auto text = read_text_file(path);
+  auto sensor = text ? SensorModel::parse_yaml(*text, path.string()) : std::unexpected(text.error());
+  if (!sensor) return f.reject("sensor.file", sensor.error().message);
+  c.sensor = *sensor;
+  c.camera.width = c.sensor.image_width;
+  c.camera.height = c.sensor.image_height;
+}
+
+void read_run(ConfigFile& f, DaemonConfig& c) {
+  c.target.diameter_mm = f.number("target.diameter_mm", c.target.diameter_mm, 1.0, 1000.0);
+  c.target.guide_lines = f.integer("target.guide_lines", c.target.guide_lines, 0, 90);
+  c.target.guide_line_width_mm =
+      f.number("target.guide_line_width_mm", c.target.guide_line_width_mm, 0.0, 10.0);
+  c.target.plate_size_mm = f.number("target.plate_size_mm", c.target.plate_size_mm, 1.0, 10000.0);
+  RunConfig& r = c.run;
+  if (auto p = f.pose("target.taught_pose"))
+    r.taught_pose = *p;
+  else
+    f.reject("target.taught_pose",
+             "missing: the flange pose with the laser line along guide line 0 across the centre");
+  r.target_pose = f.pose("target.pose");
+  if (auto p = f.pose("plan.nominal_tool"))
+    r.nominal_X = p->to_isometry();
+  else
+    f.reject("plan.nominal_tool",
+             "missing: X (flange to sensor) from the mounting drawing, as an Epson tool");
+  PosePlanOptions& p = r.plan;
+  p.poses = f.integer("plan.poses", p.poses, 6, 500);
+  p.x_half_range_mm = f.number("plan.x_half_range_mm", p.x_half_range_mm, 0.0, kBig);
+  p.z_min_mm = f.number("plan.z_min_mm", p.z_min_mm, 0.0, kBig);
+  p.z_max_mm = f.number("plan.z_max_mm", p.z_max_mm, 0.0, kBig);
+  p.max_tilt_deg = f.number("plan.max_tilt_deg", p.max_tilt_deg, 0.0, 60.0);
+  p.guide_offset_deg = f.number("plan.guide_offset_deg", p.guide_offset_deg, 0.0, 90.0);
+  if (auto ok = p.validate(); !ok) f.reject("plan", ok.error().message);
+  r.settle = ms(f, "plan.settle_ms", r.settle, 60000);
+  r.move_timeout = ms(f, "plan.move_timeout_ms", r.move_timeout, 600000);
+  r.grab_timeout = ms(f, "camera.timeout_ms", r.grab_timeout, 60000);
+  r.nudges = f.integer("plan.nudges", r.nudges, 0, 10);
+  r.capture.max_alignment_mm = f.number("capture.max_alignment_mm", r.capture.max_alignment_mm, 0.0, 100.0);
+  r.capture.stripe.sigma_px = f.number("capture.stripe_sigma_px", r.capture.stripe.sigma_px, 0.3, 20.0);
+  r.capture.stripe.min_contrast = f.number("capture.min_contrast", r.capture.stripe.min_contrast, 0.0, 255.0);
+  ValidationLimits& v = r.limits;
+  v.min_used = f.integer("validate.min_used", v.min_used, 3, 500);
+  v.max_K_mm = f.number("validate.max_K_mm", v.max_K_mm, 0.0, kBig);
+  v.max_std_mm = f.number("validate.max_std_mm", v.max_std_mm, 0.0, kBig);
+  v.max_std_deg = f.number("validate.max_std_deg", v.max_std_deg, 0.0, 180.0);
+}
+
+}  // namespace
+
+Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file) {
+  auto f = ConfigFile::load(file);
+  if (!f) return std::unexpected(f.error());
+  DaemonConfig c;
+  c.source = file.string();
+  c.listen = f->string("daemon.listen", c.listen);
+  c.port = port(*f, "daemon.port", c.port);
+  c.data_dir = f->string("daemon.data_dir", c.data_dir.string());
+  c.log_level = f->choice("daemon.log_level", c.log_level, {"trace", "debug", "info", "warn", "error"});
+  read_robot(*f, c.robot);
+  read_laser(*f, c);
+  read_camera(*f, c.camera);
+  read_sensor(*f, c);
+  read_run(*f, c);
+  if (auto ok = f->finish(); !ok) return std::unexpected(ok.error());
+  return c;
+}
+
+Eigen::Isometry3d target_pose(const RunConfig& run) {
+  if (run.target_pose) return run.target_pose->to_isometry();
+  Eigen::Isometry3d T_sensor_target = Eigen::Isometry3d::Identity();
+  T_sensor_target.linear() = Eigen::Vector3d(1.0, -1.0, -1.0).asDiagonal();  // x_G = X_L, z_G = -Z_L
+  T_sensor_target.translation() = Eigen::Vector3d(0.0, 0.0, 0.5 * (run.plan.z_min_mm + run.plan.z_max_mm));
+  return run.taught_pose.to_isometry() * run.nominal_X * T_sensor_target;
+}
+
+}  // namespace handeye

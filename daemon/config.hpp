@@ -1,0 +1,69 @@
+#pragma once
+// handeyed's configuration (TOML, /etc/handeyed/handeyed.toml): the PLC port, the data directory, the
+// three devices, the sensor model, the target and the pose plan, and the thresholds a result must meet.
+// Read once at start; every problem is reported with file, line, key and what was expected
+// (handeyed --check-config prints them and exits).
+
+#include <chrono>
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "calib/capture.hpp"
+#include "calib/epson_pose.hpp"
+#include "calib/error.hpp"
+#include "calib/pose_plan.hpp"
+#include "calib/sensor_model.hpp"
+#include "calib/target.hpp"
+#include "drivers/camera/aravis_camera.hpp"
+#include "drivers/epson/epson_robot.hpp"
+#include "drivers/laser/gpio_laser.hpp"
+#include "drivers/laser/modbus_laser.hpp"
+
+namespace handeye {
+
+struct ValidationLimits {
+  int min_used = 10;         // captures the solve must use
+  double max_K_mm = 0.5;     // the repeatability K of the result
+  double max_std_mm = 0.2;   // each translation standard deviation
+  double max_std_deg = 0.2;  // each rotation standard deviation
+};
+
+struct RunConfig {
+  PosePlanOptions plan;
+  EpsonPose taught_pose;  // flange pose with the line along guide line 0 through the centre
+  Eigen::Isometry3d nominal_X = Eigen::Isometry3d::Identity();  // T_flange_sensor from the mounting drawing
+  std::optional<EpsonPose> target_pose;           // T_base_target when known; else from the taught pose
+  std::chrono::milliseconds settle{200};          // after a move, before the first frame
+  std::chrono::milliseconds move_timeout{60000};  // one move
+  std::chrono::milliseconds grab_timeout{2000};   // one frame
+  int nudges = 2;  // re-centring moves per pose when the line misses the centre by more than the limit
+  CaptureOptions capture;
+  ValidationLimits limits;
+};
+
+struct DaemonConfig {
+  std::string source;  // the file it came from
+  std::string listen = "0.0.0.0";
+  std::uint16_t port = 5020;
+  std::filesystem::path data_dir = "/var/lib/handeyed";
+  std::string log_level = "info";
+
+  EpsonConfig robot;
+  std::string laser_driver = "modbus";  // modbus | gpio
+  ModbusLaserConfig modbus;
+  GpioLaserConfig gpio;
+  AravisCameraConfig camera;
+  SensorModel sensor;
+  TargetSpec target;
+  RunConfig run;
+};
+
+Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file);
+
+// The target's pose in the base frame: configured, or where the taught pose puts it under the nominal X
+// (the centre on the laser line at the middle of the range, the plate facing the sensor, x_G along the
+// line).
+Eigen::Isometry3d target_pose(const RunConfig& run);
+
+}  // namespace handeye

@@ -1,0 +1,172 @@
+// handeyed: the calibration service. Reads its configuration, serves the PLC protocol, runs calibrations
+// on the devices, and tells systemd how it is (Type=notify, watchdog). `--sim` runs the same service
+// against the simulated cell (in-process devices on loopback) and writes that world's truth.
+
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+#include <asio/io_context.hpp>
+#include <asio/signal_set.hpp>
+#include <asio/steady_timer.hpp>
+
+#include <cstdlib>
+#include <functional>
+
+#include "daemon/calibrator.hpp"
+#include "daemon/config.hpp"
+#include "daemon/devices.hpp"
+#include "daemon/notify.hpp"
+#include "daemon/server.hpp"
+#include "daemon/service.hpp"
+#include "tools/common/files.hpp"
+#include "tools/common/sim_config.hpp"
+#include "tools/common/sim_truth.hpp"
+
+namespace handeye {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Args {
+  std::string config = "/etc/handeyed/handeyed.toml";
+  bool check_config = false;
+  bool sim = false;
+  std::string world;
+  std::string data_dir;
+  int port = -1;
+  std::string listen;
+  std::string log_level;
+};
+
+void setup_logging(const std::string& level) {
+  auto logger = spdlog::stderr_color_mt("handeyed");
+  // Under systemd the journal stamps time and unit itself.
+  logger->set_pattern(std::getenv("JOURNAL_STREAM") ? "%l: %v" : "%Y-%m-%d %H:%M:%S.%e %l: %v");
+  logger->set_level(spdlog::level::from_str(level));
+  spdlog::set_default_logger(logger);
+}
+
+// The simulated cell, its truth in data_dir/sim-truth.json, and a configuration for it (read back through
+// the same loader as a real one).
+Result<DaemonConfig> start_sim(const Args& args, std::unique_ptr<SimDevices>& sim) {
+  auto options = load_sim_options(args.world);
+  if (!options) return std::unexpected(options.error());
+  options->robot.remote_port = options->robot.server_port = options->laser_port = 0;  // free ports
+  options->robot.speed_mm_s = 2000.0;
+  auto started = SimDevices::start(*options);
+  if (!started) return std::unexpected(started.error());
+  sim = std::move(*started);
+  const fs::path data_dir = args.data_dir.empty() ? fs::path("/tmp/handeyed-sim") : fs::path(args.data_dir);
+  std::error_code ec;
+  fs::create_directories(data_dir, ec);
+  if (auto ok = write_file_atomic(data_dir / "sim-truth.json", truth_json(sim->world()).dump(2) + "\n"); !ok)
+    return std::unexpected(ok.error());
+  const std::uint16_t port = args.port >= 0 ? static_cast<std::uint16_t>(args.port) : proto::kDefaultPort;
+  auto file = write_daemon_config(*sim, data_dir / "sim", port == 0 ? 1 : port, data_dir);
+  if (!file) return std::unexpected(file.error());
+  return load_daemon_config(*file);
+}
+
+Result<DaemonConfig> configure(const Args& args, std::unique_ptr<SimDevices>& sim) {
+  auto config = args.sim ? start_sim(args, sim) : load_daemon_config(args.config);
+  if (!config) return config;
+  if (!args.data_dir.empty()) config->data_dir = args.data_dir;
+  if (args.port >= 0) config->port = static_cast<std::uint16_t>(args.port);
+  if (!args.listen.empty()) config->listen = args.listen;
+  if (!args.log_level.empty()) config->log_level = args.log_level;
+  return config;
+}
+
+// Sends WATCHDOG=1 from the io thread: it stops when the loop stops answering.
+void keep_watchdog(asio::steady_timer& timer, std::chrono::microseconds interval) {
+  notify::watchdog();
+  timer.expires_after(interval);
+  timer.async_wait([&timer, interval](const asio::error_code& ec) {
+    if (!ec) keep_watchdog(timer, interval);
+  });
+}
+
+// Keeps systemd's STATUS= text current.
+void keep_status(asio::steady_timer& timer, const Service& service, std::string last = {}) {
+  if (std::string now = service.status_line(); now != last) notify::status(last = now);
+  timer.expires_after(std::chrono::seconds(1));
+  timer.async_wait([&timer, &service, last](const asio::error_code& ec) {
+    if (!ec) keep_status(timer, service, last);
+  });
+}
+
+int serve(const DaemonConfig& config) {
+  RunStore store(config.data_dir);
+  if (auto ok = store.open(); !ok) {
+    spdlog::critical("{}", ok.error().message);
+    return 1;
+  }
+  for (const RunRecord& r : store.list())
+    if (r.state == "interrupted")
+      spdlog::warn("run {} was interrupted: CALIB START resume={} continues it", r.id, r.id);
+  auto devices = make_devices(config);
+  if (!devices) {
+    spdlog::critical("{}", devices.error().message);
+    return 1;
+  }
+  Calibrator calibrator(config, std::move(*devices), store);
+  asio::io_context io;
+  Service service(io, calibrator, store);
+  auto server = Server::start(io, service, config.listen, config.port);
+  if (!server) {
+    spdlog::critical("{}", server.error().message);
+    return 1;
+  }
+  spdlog::info("listening on {}:{}, data in {}", config.listen, (*server)->port(), config.data_dir.string());
+  asio::signal_set signals(io, SIGINT, SIGTERM);
+  signals.async_wait([&](const asio::error_code&, int signal) {
+    spdlog::info("signal {}: stopping", signal);
+    notify::stopping();
+    (*server)->stop();
+    service.shutdown();  // a run stops after the move in hand, resumable
+    io.stop();
+  });
+  asio::steady_timer watchdog(io), status(io);
+  if (auto interval = notify::watchdog_interval()) keep_watchdog(watchdog, *interval);
+  notify::ready(service.status_line());
+  keep_status(status, service);
+  io.run();
+  return 0;
+}
+
+}  // namespace
+}  // namespace handeye
+
+int main(int argc, char** argv) {
+  using namespace handeye;
+  CLI::App app{"handeyed: hand-eye calibration service for a robot-mounted line structured-light sensor"};
+  Args args;
+  app.add_option("--config", args.config, "Configuration file (TOML)")->capture_default_str();
+  app.add_flag("--check-config", args.check_config, "Check the configuration, print what is wrong, and exit");
+  app.add_flag("--sim", args.sim, "Run against the simulated cell (devices in-process on loopback)");
+  app.add_option("--world", args.world, "With --sim: the world file (TOML) instead of the built-in world")
+      ->check(CLI::ExistingFile);
+  app.add_option("--data-dir", args.data_dir, "Where runs and results are kept (overrides daemon.data_dir)");
+  app.add_option("--port", args.port, "PLC port (overrides daemon.port; 0: any free port)")
+      ->check(CLI::Range(0, 65535));
+  app.add_option("--listen", args.listen, "PLC address to listen on (overrides daemon.listen)");
+  app.add_option("--log-level", args.log_level, "trace, debug, info, warn or error")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
+  CLI11_PARSE(app, argc, argv);
+
+  std::unique_ptr<SimDevices> sim;
+  auto config = configure(args, sim);
+  if (!config) {
+    std::fprintf(stderr, "handeyed: configuration error:\n%s\n", config.error().message.c_str());
+    return 1;
+  }
+  if (args.check_config) {
+    std::printf("%s: OK (robot %s:%u, camera %s, laser %s, %d poses, data in %s)\n", config->source.c_str(),
+                config->robot.host.c_str(), config->robot.remote_port, config->camera.id.c_str(),
+                config->laser_driver.c_str(), config->run.plan.poses, config->data_dir.string().c_str());
+    return 0;
+  }
+  setup_logging(config->log_level);
+  if (sim) spdlog::info("simulated cell: truth in {}", (config->data_dir / "sim-truth.json").string());
+  return serve(*config);
+}

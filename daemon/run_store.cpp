@@ -1,0 +1,141 @@
+#include "daemon/run_store.hpp"
+
+#include <fmt/chrono.h>
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+
+#include "tools/common/dataset_io.hpp"
+#include "tools/common/files.hpp"
+
+namespace handeye {
+namespace {
+
+namespace fs = std::filesystem;
+constexpr std::string_view kRunFormat = "handeyed-run/1";
+
+nlohmann::json record_json(const RunRecord& r) {
+  nlohmann::json plan = nlohmann::json::array();
+  for (const EpsonPose& p : r.plan) plan.push_back({p.x_mm, p.y_mm, p.z_mm, p.u_deg, p.v_deg, p.w_deg});
+  return {{"format", kRunFormat}, {"id", r.id}, {"kind", r.kind}, {"state", r.state}, {"plan", plan}};
+}
+
+Result<RunRecord> parse_record(const fs::path& file) {
+  auto text = read_text_file(file);
+  if (!text) return std::unexpected(text.error());
+  const nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
+  if (!j.is_object() || j.value("format", "") != kRunFormat)
+    return fail(fmt::format("{}: not a {} document", file.string(), kRunFormat));
+  RunRecord r;
+  try {
+    r.id = j.at("id").get<std::string>();
+    r.kind = j.at("kind").get<std::string>();
+    r.state = j.at("state").get<std::string>();
+    for (const auto& p : j.at("plan")) r.plan.push_back({p[0], p[1], p[2], p[3], p[4], p[5]});
+  } catch (const nlohmann::json::exception& e) {
+    return fail(fmt::format("{}: {}", file.string(), e.what()));
+  }
+  return r;
+}
+
+}  // namespace
+
+bool RunDir::has_capture(const std::string& id) const {
+  return std::ranges::any_of(index_.captures, [&](const DatasetCapture& c) { return c.id == id; });
+}
+
+Result<void> RunDir::add_capture(const std::string& id, const EpsonPose& pose, const Frame& laser_on,
+                                 const Frame& laser_off) {
+  DatasetCapture c{id, pose, "images/" + id + "-on.png", "images/" + id + "-off.png"};
+  if (auto ok = write_image(dir_ / c.laser_on, laser_on.image); !ok) return ok;
+  if (auto ok = write_image(dir_ / c.laser_off, laser_off.image); !ok) return ok;
+  std::erase_if(index_.captures, [&](const DatasetCapture& old) { return old.id == id; });
+  index_.captures.push_back(std::move(c));
+  return write_file_atomic(dir_ / "dataset.json", dataset_json(index_));
+}
+
+Result<void> RunDir::set_state(const std::string& state) {
+  record_.state = state;
+  return write_record();
+}
+
+Result<void> RunDir::write_result(const nlohmann::json& result) {
+  return write_file_atomic(dir_ / "result.json", result.dump(2) + "\n");
+}
+
+Result<void> RunDir::write_record() const {
+  return write_file_atomic(dir_ / "run.json", record_json(record_).dump(2) + "\n");
+}
+
+Result<void> RunStore::open() {
+  std::error_code ec;
+  fs::create_directories(runs_dir(), ec);
+  if (ec) return fail(fmt::format("data directory {}: {}", runs_dir().string(), ec.message()));
+  for (const RunRecord& r : list()) {
+    if (r.state != "running") continue;
+    auto run = load(r.id);
+    if (auto ok = run ? run->set_state("interrupted") : std::unexpected(run.error()); !ok) return ok;
+  }
+  return {};
+}
+
+std::string RunStore::new_id() const {
+  const auto now = std::chrono::floor<std::chrono::seconds>(std::chrono::system_clock::now());
+  const std::string base = fmt::format("{:%Y%m%d-%H%M%S}", now);
+  std::string id = base;
+  for (int n = 2; fs::exists(runs_dir() / id); ++n) id = fmt::format("{}-{}", base, n);
+  return id;
+}
+
+Result<RunDir> RunStore::create(const std::string& kind, std::vector<EpsonPose> plan,
+                                const SensorModel& sensor, const TargetSpec& target) {
+  RunDir run;
+  run.record_ = {new_id(), kind, "running", std::move(plan)};
+  run.dir_ = runs_dir() / run.record_.id;
+  run.index_.target = target;
+  std::error_code ec;
+  fs::create_directories(run.dir_ / "images", ec);
+  if (ec) return fail(fmt::format("{}: {}", run.dir_.string(), ec.message()));
+  if (auto ok = write_dataset_index(run.dir_, run.index_, sensor); !ok) return std::unexpected(ok.error());
+  if (auto ok = run.write_record(); !ok) return std::unexpected(ok.error());
+  return run;
+}
+
+Result<RunDir> RunStore::load(const std::string& id) const {
+  RunDir run;
+  run.dir_ = runs_dir() / id;
+  if (!fs::is_directory(run.dir_)) return fail(fmt::format("no run \"{}\" in {}", id, runs_dir().string()));
+  auto record = parse_record(run.dir_ / "run.json");
+  if (!record) return std::unexpected(record.error());
+  run.record_ = std::move(*record);
+  auto text = read_text_file(run.dir_ / "dataset.json");
+  auto index =
+      text ? parse_dataset_json(*text, (run.dir_ / "dataset.json").string()) : std::unexpected(text.error());
+  if (!index) return std::unexpected(index.error());
+  run.index_ = std::move(*index);
+  return run;
+}
+
+std::vector<RunRecord> RunStore::list() const {
+  std::vector<RunRecord> runs;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(runs_dir(), ec))
+    if (auto r = parse_record(entry.path() / "run.json")) runs.push_back(std::move(*r));
+  std::ranges::sort(runs, {}, &RunRecord::id);
+  return runs;
+}
+
+std::optional<nlohmann::json> RunStore::active_result() const {
+  auto text = read_text_file(data_dir_ / "active-result.json");
+  if (!text) return std::nullopt;
+  nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
+  if (!j.is_object()) return std::nullopt;
+  return j;
+}
+
+Result<void> RunStore::accept(const nlohmann::json& result) {
+  return write_file_atomic(data_dir_ / "active-result.json", result.dump(2) + "\n");
+}
+
+}  // namespace handeye

@@ -1,0 +1,121 @@
+#include "daemon/server.hpp"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <asio/read.hpp>
+#include <asio/write.hpp>
+
+#include <array>
+#include <deque>
+
+namespace handeye {
+namespace {
+
+using asio::ip::tcp;
+
+class Session : public std::enable_shared_from_this<Session> {
+ public:
+  Session(tcp::socket socket, Service& service, std::shared_ptr<bool> stopped)
+      : socket_(std::move(socket)), service_(service), stopped_(std::move(stopped)) {
+    asio::error_code ec;
+    const auto peer = socket_.remote_endpoint(ec);
+    peer_ = ec ? "?" : fmt::format("{}:{}", peer.address().to_string(), peer.port());
+  }
+
+  void start() {
+    spdlog::info("client {} connected", peer_);
+    read();
+  }
+
+ private:
+  void read() {
+    if (*stopped_) return close();
+    if (!lines_.empty()) return next();
+    socket_.async_read_some(
+        asio::buffer(buffer_), [self = shared_from_this()](const asio::error_code& ec, size_t n) {
+          if (ec) return self->close();
+          for (auto& line : self->splitter_.feed(std::string_view(self->buffer_.data(), n)))
+            self->lines_.push_back(std::move(line));
+          self->read();
+        });
+  }
+
+  // Handles the oldest line; the next is read once its reply is written.
+  void next() {
+    proto::LineSplitter::Line line = std::move(lines_.front());
+    lines_.pop_front();
+    if (!line) return send(proto::format_err(line.error().code, line.error().message), false);
+    auto request = proto::parse_request(*line);
+    if (!request) return send(proto::format_err(request.error().code, request.error().message), false);
+    spdlog::debug("{}: {}", peer_, *line);
+    const bool quit = std::holds_alternative<proto::Quit>(*request);
+    service_.handle(*request, [self = shared_from_this(), quit](std::string reply) {
+      self->send(std::move(reply), quit);
+    });
+  }
+
+  void send(std::string reply, bool then_close) {
+    auto out = std::make_shared<std::string>(std::move(reply) + std::string(proto::kReplyTerminator));
+    asio::async_write(socket_, asio::buffer(*out),
+                      [self = shared_from_this(), out, then_close](const asio::error_code& ec, size_t) {
+                        if (ec || then_close) return self->close();
+                        self->read();
+                      });
+  }
+
+  void close() {
+    if (!socket_.is_open()) return;
+    asio::error_code ec;
+    socket_.shutdown(tcp::socket::shutdown_both, ec);
+    socket_.close(ec);
+    spdlog::info("client {} disconnected", peer_);
+  }
+
+  tcp::socket socket_;
+  Service& service_;
+  std::shared_ptr<bool> stopped_;
+  std::string peer_;
+  std::array<char, 4096> buffer_{};
+  proto::LineSplitter splitter_;
+  std::deque<proto::LineSplitter::Line> lines_;
+};
+
+}  // namespace
+
+Server::Server(asio::io_context& io, Service& service) : io_(io), service_(service), acceptor_(io) {}
+
+Result<std::unique_ptr<Server>> Server::start(asio::io_context& io, Service& service,
+                                              const std::string& address, std::uint16_t port) {
+  std::unique_ptr<Server> server(new Server(io, service));
+  asio::error_code ec;
+  const auto ip = asio::ip::make_address(address, ec);
+  if (ec) return fail(fmt::format("daemon.listen: \"{}\" is not a numeric address", address));
+  const tcp::endpoint endpoint(ip, port);
+  server->acceptor_.open(endpoint.protocol(), ec);
+  if (!ec) server->acceptor_.set_option(tcp::acceptor::reuse_address(true), ec);
+  if (!ec) server->acceptor_.bind(endpoint, ec);
+  if (!ec) server->acceptor_.listen(asio::socket_base::max_listen_connections, ec);
+  if (ec) return fail(fmt::format("PLC port {}:{}: {}", address, port, ec.message()));
+  server->accept();
+  return server;
+}
+
+std::uint16_t Server::port() const {
+  return acceptor_.local_endpoint().port();
+}
+
+void Server::accept() {
+  acceptor_.async_accept([this](const asio::error_code& ec, tcp::socket socket) {
+    if (ec) return;  // the acceptor was closed
+    std::make_shared<Session>(std::move(socket), service_, stopped_)->start();
+    accept();
+  });
+}
+
+void Server::stop() {
+  *stopped_ = true;
+  asio::error_code ec;
+  acceptor_.close(ec);
+}
+
+}  // namespace handeye

@@ -1,0 +1,265 @@
+#include "daemon/service.hpp"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+#include <asio/post.hpp>
+
+#include <future>
+
+namespace handeye {
+namespace {
+
+using proto::Code;
+using proto::Fields;
+
+std::string pose_text(const EpsonPose& p) {
+  const double v[] = {p.x_mm, p.y_mm, p.z_mm, p.u_deg, p.v_deg, p.w_deg};
+  return proto::format_numbers(v, proto::kPoseDecimals);
+}
+
+std::string json_numbers(const nlohmann::json& a, int decimals) {
+  std::vector<double> v;
+  for (const auto& x : a) v.push_back(x.is_number() ? x.get<double>() : std::nan(""));
+  return proto::format_numbers(v, decimals);
+}
+
+// A device error: 504 when it timed out, else 503.
+std::string device_error(const Error& e) {
+  const bool timeout =
+      e.message.find("timed out") != std::string::npos || e.message.find("timeout") != std::string::npos;
+  return proto::format_err(timeout ? Code::timeout : Code::unavailable, e.message);
+}
+
+std::string solve_reply(const SolveOutcome& o) {
+  const EpsonPose& t = o.report.tool;
+  Fields f;
+  f.add("run", o.run)
+      .add("K", proto::format_number(o.report.K_mm, proto::kFitDecimals))
+      .add("rms", proto::format_number(o.report.rms_mm, proto::kFitDecimals))
+      .add("tool", pose_text(t))
+      .add("used", fmt::format("{}/{}", o.report.used_count(), o.total))
+      .add("accepted", o.accepted ? "yes" : "no");
+  return proto::format_ok(f);
+}
+
+}  // namespace
+
+Worker::Worker() : thread_([this] { loop(); }) {}
+
+Worker::~Worker() {
+  {
+    std::lock_guard lock(mutex_);
+    stopping_ = true;
+    jobs_.clear();
+  }
+  wake_.notify_one();
+  thread_.join();
+}
+
+void Worker::post(std::function<void()> job) {
+  {
+    std::lock_guard lock(mutex_);
+    jobs_.push_back(std::move(job));
+  }
+  wake_.notify_one();
+}
+
+bool Worker::idle() const {
+  std::lock_guard lock(mutex_);
+  return jobs_.empty() && !running_job_;
+}
+
+void Worker::loop() {
+  std::unique_lock lock(mutex_);
+  while (true) {
+    wake_.wait(lock, [this] { return stopping_ || !jobs_.empty(); });
+    if (stopping_) return;
+    std::function<void()> job = std::move(jobs_.front());
+    jobs_.pop_front();
+    running_job_ = true;
+    lock.unlock();
+    job();
+    lock.lock();
+    running_job_ = false;
+  }
+}
+
+Service::Service(asio::io_context& io, Calibrator& calibrator, RunStore& store)
+    : io_(io), calibrator_(calibrator), store_(store), worker_(std::make_unique<Worker>()) {}
+
+Service::~Service() = default;
+
+bool Service::busy() const {
+  const RunState s = calibrator_.status().state;
+  return s == RunState::running || s == RunState::solving;
+}
+
+void Service::on_worker(std::function<std::string()> job, Reply reply) {
+  worker_->post([this, job = std::move(job), reply = std::move(reply)] {
+    std::string line = job();
+    asio::post(io_, [reply, line = std::move(line)] { reply(line); });
+  });
+}
+
+void Service::handle(const proto::Request& request, Reply reply) {
+  if (proto::refused_while_busy(request) && busy()) {
+    const CalibStatus s = calibrator_.status();
+    return reply(proto::format_err(
+        Code::busy, fmt::format("run {} is {} ({}/{}): {} refused until it ends or CALIB ABORT", s.run,
+                                to_string(s.state), s.progress, s.total, proto::name(request))));
+  }
+  std::visit(
+      [&]<typename R>(const R& r) {
+        if constexpr (std::is_same_v<R, proto::Ping>)
+          reply(proto::format_ok(Fields().word("pong").add("version", HANDEYE_VERSION)));
+        else if constexpr (std::is_same_v<R, proto::Status>)
+          reply(status());
+        else if constexpr (std::is_same_v<R, proto::Laser>)
+          on_worker(
+              [this, on = r.on] {
+                auto ok = calibrator_.set_laser(on);
+                return ok ? proto::format_ok(Fields().add("laser", on ? "on" : "off"))
+                          : device_error(ok.error());
+              },
+              reply);
+        else if constexpr (std::is_same_v<R, proto::Pose>) {
+          const CalibStatus s = calibrator_.status();
+          if (busy() && s.pose)  // the run holds the robot: its last reading
+            return reply(proto::format_ok(Fields().add("pose", pose_text(*s.pose))));
+          on_worker(
+              [this] {
+                auto p = calibrator_.pose();
+                return p ? proto::format_ok(Fields().add("pose", pose_text(*p))) : device_error(p.error());
+              },
+              reply);
+        } else if constexpr (std::is_same_v<R, proto::Capture>)
+          on_worker(
+              [this, id = r.id] {
+                auto c = calibrator_.capture(id);
+                if (!c) return device_error(c.error());
+                const CaptureMeasurement& m = c->measurement;
+                if (!m.accepted)
+                  return proto::format_err(
+                      Code::rejected, fmt::format("capture {} recorded but not usable: {}", c->id, m.reason));
+                const double p[] = {m.p_sensor.x(), m.p_sensor.y(), m.p_sensor.z()};
+                return proto::format_ok(
+                    Fields()
+                        .add("id", c->id)
+                        .add("captures", c->captures)
+                        .add("point", proto::format_numbers(p, proto::kPoseDecimals))
+                        .add("miss_mm", proto::format_number(m.alignment_mm, proto::kPoseDecimals))
+                        .add("aligned", "yes"));
+              },
+              reply);
+        else if constexpr (std::is_same_v<R, proto::CalibStart>)
+          start(r, reply);
+        else if constexpr (std::is_same_v<R, proto::CalibSolve>)
+          on_worker(
+              [this] {
+                auto o = calibrator_.solve_current();
+                return o ? solve_reply(*o) : proto::format_err(Code::rejected, o.error().message);
+              },
+              reply);
+        else if constexpr (std::is_same_v<R, proto::CalibResult>)
+          reply(result());
+        else if constexpr (std::is_same_v<R, proto::CalibAbort>)
+          abort(reply);
+        else if constexpr (std::is_same_v<R, proto::Runs>)
+          reply(runs());
+        else if constexpr (std::is_same_v<R, proto::Help>)
+          reply(proto::format_ok(
+              Fields().add("commands", fmt::format("{}", fmt::join(proto::kCommandNames, ",")))));
+        else if constexpr (std::is_same_v<R, proto::Quit>)
+          reply(proto::format_ok(Fields().word("bye")));
+      },
+      request);
+}
+
+std::string Service::status() const {
+  const CalibStatus s = calibrator_.status();
+  return proto::format_ok(Fields()
+                              .add("state", to_string(s.state))
+                              .add("progress", fmt::format("{}/{}", s.progress, s.total))
+                              .add("run", s.run.empty() ? "-" : s.run)
+                              .add("phase", s.phase)
+                              .add("captures", s.captures)
+                              .add("result", s.result.empty() ? "-" : s.result)
+                              .add("error", s.error.empty() ? "-" : s.error));
+}
+
+std::string Service::status_line() const {
+  const CalibStatus s = calibrator_.status();
+  if (s.state == RunState::running)
+    return fmt::format("run {}: pose {}/{} ({})", s.run, s.progress, s.total, s.phase);
+  return fmt::format("{}{}{}", to_string(s.state), s.result.empty() ? "" : ", result from run ", s.result);
+}
+
+std::string Service::result() const {
+  const auto r = store_.active_result();
+  if (!r)
+    return proto::format_err(Code::not_found,
+                             "no accepted result yet: run CALIB START or CAPTURE + CALIB SOLVE");
+  try {
+    int used = 0;
+    for (const auto& c : r->at("captures")) used += c.value("used", false) ? 1 : 0;
+    return proto::format_ok(
+        Fields()
+            .add("run", r->value("run", "-"))
+            .add("K", proto::format_number(r->at("K_mm").get<double>(), proto::kFitDecimals))
+            .add("rms", proto::format_number(r->at("rms_mm").get<double>(), proto::kFitDecimals))
+            .add("tool", json_numbers(r->at("tool_xyzuvw"), proto::kPoseDecimals))
+            .add("std_t", json_numbers(r->at("std").at("translation_mm"), proto::kFitDecimals))
+            .add("std_r", json_numbers(r->at("std").at("rotation_deg"), proto::kFitDecimals))
+            .add("used", fmt::format("{}/{}", used, r->value("captures_recorded", used))));
+  } catch (const nlohmann::json::exception& e) {
+    return proto::format_err(
+        Code::internal, fmt::format("{}: {}", (store_.data_dir() / "active-result.json").string(), e.what()));
+  }
+}
+
+std::string Service::runs() const {
+  std::vector<std::string> items;
+  for (const RunRecord& r : store_.list())
+    items.push_back(
+        fmt::format("{}:{}", r.id, r.kind == "manual" && r.state == "running" ? "manual" : r.state));
+  return proto::format_ok(
+      Fields().add("runs", items.empty() ? "-" : fmt::format("{}", fmt::join(items, ","))));
+}
+
+void Service::start(const proto::CalibStart& start, Reply reply) {
+  // The reply goes out once the run is on disk; the run goes on in the worker after it.
+  auto replied = std::make_shared<bool>(false);
+  worker_->post([this, start, reply, replied] {
+    auto started = [&](const std::string& id, int total) {
+      *replied = true;
+      spdlog::info("run {}: started, {} poses", id, total);
+      asio::post(io_, [reply, line = proto::format_ok(Fields().add("run", id).add("poses", total))] {
+        reply(line);
+      });
+    };
+    auto outcome = calibrator_.run_auto(start.poses.value_or(0), start.resume, started);
+    if (outcome)
+      spdlog::info("run {}: {}", outcome->run, outcome->report.brief());
+    else
+      spdlog::error("run: {}", outcome.error().message);
+    if (!*replied)
+      asio::post(io_,
+                 [reply, line = proto::format_err(Code::rejected, outcome.error().message)] { reply(line); });
+  });
+}
+
+void Service::abort(Reply reply) {
+  if (calibrator_.status().state != RunState::running)
+    return reply(proto::format_err(Code::busy, "no automatic run is running"));
+  calibrator_.request_abort();
+  // The worker answers once the run has stopped (after the move in hand).
+  on_worker([this] { return proto::format_ok(Fields().add("state", to_string(calibrator_.status().state))); },
+            reply);
+}
+
+void Service::shutdown() {
+  calibrator_.request_abort();
+  worker_.reset();
+}
+
+}  // namespace handeye

@@ -1,0 +1,65 @@
+#pragma once
+// What each PLC command does. Runs on the io thread and never blocks it: work that touches the devices
+// goes to the device worker (one thread, jobs in order), and its reply comes back through `reply`
+// (called on the io thread). A command that would disturb a running or solving run gets ERR 409.
+
+#include <asio/io_context.hpp>
+#include <condition_variable>
+#include <deque>
+#include <functional>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "daemon/calibrator.hpp"
+#include "proto/protocol.hpp"
+
+namespace handeye {
+
+// One thread that runs jobs in the order posted.
+class Worker {
+ public:
+  Worker();
+  ~Worker();  // finishes the job in hand, drops the rest
+  void post(std::function<void()> job);
+  bool idle() const;
+
+ private:
+  void loop();
+  mutable std::mutex mutex_;
+  std::condition_variable wake_;
+  std::deque<std::function<void()>> jobs_;
+  bool running_job_ = false;
+  bool stopping_ = false;
+  std::thread thread_;
+};
+
+class Service {
+ public:
+  using Reply = std::function<void(std::string line)>;
+  Service(asio::io_context& io, Calibrator& calibrator, RunStore& store);
+  ~Service();
+
+  void handle(const proto::Request& request, Reply reply);
+  // For SIGTERM: abort a run, wait for the worker to finish its job.
+  void shutdown();
+  std::string status_line() const;  // the systemd STATUS= text
+
+ private:
+  bool busy() const;
+  // Runs job on the worker; its reply line is delivered on the io thread.
+  void on_worker(std::function<std::string()> job, Reply reply);
+
+  std::string status() const;
+  std::string result() const;
+  std::string runs() const;
+  void start(const proto::CalibStart& start, Reply reply);
+  void abort(Reply reply);
+
+  asio::io_context& io_;
+  Calibrator& calibrator_;
+  RunStore& store_;
+  std::unique_ptr<Worker> worker_;
+};
+
+}  // namespace handeye
