@@ -218,6 +218,33 @@ std::optional<StripeLine> fit_line(const std::vector<Eigen::Vector2d>& xz) {
                     inliers};
 }
 
+// Of the conic's two circular sections, the plate's: the plane through the stripe line (point p0, direction
+// d) must be perpendicular to the normal, and must cut the cone in a circle of the target's radius. The
+// direction alone cannot tell them apart when both normals are perpendicular to the line (the camera
+// beside the laser plane, the plate not tilted about Y_L: both sections then contain the line), so each
+// candidate pays its misalignment (rad) plus its relative radius error.
+Eigen::Vector3d plate_normal(const Eigen::Matrix3d& C, const std::vector<Eigen::Vector2d>& edge_n,
+                             const Eigen::Vector3d& d, const Eigen::Vector3d& p0, double radius_mm) {
+  Eigen::Vector3d best = Eigen::Vector3d::UnitZ();
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (const Eigen::Vector3d& candidate : circle_plane_normals(C)) {
+    const Eigen::Vector3d n = (candidate - candidate.dot(d) * d).normalized();
+    const auto centre = SensorModel::intersect(pole(C, n), n, n.dot(p0));
+    if (!centre) continue;
+    std::vector<double> r;
+    for (size_t i = 0; i < edge_n.size(); i += 8)
+      if (const auto e = SensorModel::intersect(edge_n[i], n, n.dot(p0))) r.push_back((*e - *centre).norm());
+    if (r.empty()) continue;
+    std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
+    const double cost = std::abs(candidate.dot(d)) + std::abs(r[r.size() / 2] / radius_mm - 1.0);
+    if (cost < best_cost) {
+      best_cost = cost;
+      best = n;
+    }
+  }
+  return best;
+}
+
 }  // namespace
 
 Result<void> CaptureOptions::validate() const {
@@ -270,7 +297,9 @@ CaptureMeasurement CapturePipeline::measure(const cv::Mat& laser_on, const cv::M
     m.reason = "no circle found in the laser-off image";
     return m;
   }
-  const auto conic = fit_conic(sensor_.normalize(edge_points(off32, *blob, options_.edge_rays)), fx);
+  const std::vector<Eigen::Vector2d> edge_n =
+      sensor_.normalize(edge_points(off32, *blob, options_.edge_rays));
+  const auto conic = fit_conic(edge_n, fx);
   if (!conic || conic->used < options_.edge_rays / 4) {
     m.reason = fmt::format("the circle's edge was found on only {} of {} rays", conic ? conic->used : 0,
                            options_.edge_rays);
@@ -302,14 +331,11 @@ CaptureMeasurement CapturePipeline::measure(const cv::Mat& laser_on, const cv::M
     return m;
   }
 
-  // 3. The plate: its normal from the conic, the section that contains the stripe line, made exactly
-  // perpendicular to it; the image of the centre is the pole of the plate's vanishing line.
+  // 3. The plate: its normal from the conic, made exactly perpendicular to the stripe line; the image of
+  // the centre is the pole of the plate's vanishing line.
   const Eigen::Vector3d d_cam = sensor_.T_camera_laser.linear() * line->direction_laser;
   const Eigen::Vector3d p0_cam = sensor_.T_camera_laser * line->point_laser;
-  const auto normals = circle_plane_normals(conic->C);
-  Eigen::Vector3d n =
-      std::abs(normals[0].dot(d_cam)) < std::abs(normals[1].dot(d_cam)) ? normals[0] : normals[1];
-  n = (n - n.dot(d_cam) * d_cam).normalized();
+  const Eigen::Vector3d n = plate_normal(conic->C, edge_n, d_cam, p0_cam, target_.radius_mm());
   const Eigen::Vector2d centre = pole(conic->C, n);
   m.centre_px = sensor_.distort({centre}).front();
 

@@ -160,7 +160,8 @@ Result<SolveOutcome> Calibrator::run_auto(int poses, const std::optional<std::st
          s.result,          "",       s.pose};
   });
   started(run.record().id, static_cast<int>(plan.size()));
-  if (auto ok = ensure_connected(); !ok) return fail_run(run, ok.error(), RunState::error);
+  if (auto ok = pose(); !ok)
+    return fail_run(run, ok.error(), RunState::error);  // connects; POSE has a reading
   for (size_t i = 0; i < plan.size(); ++i) {
     if (abort_) return fail_run(run, Error{"aborted by request"}, RunState::aborted);
     const std::string id = capture_id(i);
@@ -170,6 +171,7 @@ Result<SolveOutcome> Calibrator::run_auto(int poses, const std::optional<std::st
         update([](CalibStatus& s) { s.phase = "moving"; });
         if (auto ok = devices_.robot->move_to(target, config_.run.move_timeout); !ok)
           return fail_run(run, Error{"robot: " + ok.error().message}, RunState::error);
+        if (auto ok = pose(); !ok) return fail_run(run, ok.error(), RunState::error);  // for POSE meanwhile
         update([](CalibStatus& s) { s.phase = "settling"; });
         std::this_thread::sleep_for(config_.run.settle);
         auto c = capture_at(run, id);

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 #include <asio/post.hpp>
+#include <asio/steady_timer.hpp>
 
 #include <future>
 
@@ -123,9 +124,7 @@ void Service::handle(const proto::Request& request, Reply reply) {
               },
               reply);
         else if constexpr (std::is_same_v<R, proto::Pose>) {
-          const CalibStatus s = calibrator_.status();
-          if (busy() && s.pose)  // the run holds the robot: its last reading
-            return reply(proto::format_ok(Fields().add("pose", pose_text(*s.pose))));
+          if (busy()) return run_pose(reply, std::chrono::steady_clock::now() + std::chrono::seconds(10));
           on_worker(
               [this] {
                 auto p = calibrator_.pose();
@@ -173,6 +172,17 @@ void Service::handle(const proto::Request& request, Reply reply) {
           reply(proto::format_ok(Fields().word("bye")));
       },
       request);
+}
+
+// While a run holds the robot, POSE answers with the run's latest reading (which it takes after every
+// move), waiting for the first one.
+void Service::run_pose(Reply reply, std::chrono::steady_clock::time_point deadline) {
+  const CalibStatus s = calibrator_.status();
+  if (s.pose) return reply(proto::format_ok(Fields().add("pose", pose_text(*s.pose))));
+  if (std::chrono::steady_clock::now() > deadline || !busy())
+    return reply(proto::format_err(Code::unavailable, "the run has not read the robot's pose"));
+  auto timer = std::make_shared<asio::steady_timer>(io_, std::chrono::milliseconds(50));
+  timer->async_wait([this, timer, reply, deadline](const asio::error_code&) { run_pose(reply, deadline); });
 }
 
 std::string Service::status() const {

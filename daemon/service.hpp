@@ -51,6 +51,7 @@ class Service {
   void on_worker(std::function<std::string()> job, Reply reply);
 
   std::string status() const;
+  void run_pose(Reply reply, std::chrono::steady_clock::time_point deadline);
   std::string result() const;
   std::string runs() const;
   void start(const proto::CalibStart& start, Reply reply);

@@ -33,6 +33,9 @@ handeye_test(laser_test LIBS handeye_drivers)
 handeye_test(camera_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
 handeye_test(sim_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
 add_dependencies(sim_test handeye)
+# handeyed as a process against the simulated cell (its camera on 127.0.0.1 too).
+handeye_test(daemon_test LIBS handeye_drivers handeye_proto handeye_files LOCK gvcp_127_0_0_1)
+add_dependencies(daemon_test handeyed handeye)
 # Renders and solves whole datasets: seconds here, minutes under the sanitizers (which skip label slow).
 handeye_test(dataset_cli_test LABEL slow)
 add_dependencies(dataset_cli_test handeye)

@@ -75,6 +75,22 @@ TEST_F(CaptureTest, TrueCentrePassesWhereTheEllipseCentreFails) {
   EXPECT_LT(*std::max_element(errors.begin(), errors.end()), 0.05);
 }
 
+TEST_F(CaptureTest, UntiltedViewPicksThePlateNotItsMirrorSection) {
+  // Sensor straight down the plate normal (no tilt about Y_L): both circular sections of the conic then
+  // contain the stripe line, and only the circle's radius tells the plate from its mirror image. The
+  // wrong one put the centre 1.3 mm off the laser plane and 3.3 mm deeper.
+  const CapturePipeline pipeline(world_->sensor, world_->target, {});
+  for (const double alpha_deg : {0.0, 2.0}) {
+    const Eigen::Isometry3d T =
+        pose_for(world_->T_base_target, world_->T_flange_sensor, {0.0, 0.0, 80.0},
+                 10.0 * std::numbers::pi / 180.0, alpha_deg * std::numbers::pi / 180.0, 0.0);
+    const SimCapture c = render(T, 31);
+    const CaptureMeasurement m = pipeline.measure(c.laser_on, c.laser_off);
+    ASSERT_TRUE(m.accepted) << "alpha " << alpha_deg << ": " << m.reason;
+    EXPECT_LT((m.p_sensor - c.p_sensor).norm(), 0.01) << "alpha " << alpha_deg;
+  }
+}
+
 TEST_F(CaptureTest, LaserMissIsMeasuredAsYL) {
   // Plan with a nominal X 0.6 mm off across the laser plane: the laser misses the centre, and the
   // pipeline reports where the centre really is, y_L included.

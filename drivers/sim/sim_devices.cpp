@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <numbers>
 #include <stdexcept>
 
 #include "calib/pose_plan.hpp"
@@ -26,7 +27,7 @@ Result<std::unique_ptr<SimDevices>> SimDevices::start(SimDevicesOptions options)
     EpsonSimOptions robot = o.robot;
     robot.pose_noise_mm = o.world.robot_noise_mm;
     robot.pose_noise_deg = o.world.robot_noise_deg;
-    robot.start = o.start.value_or(taught_pose(o.world));
+    robot.start = o.start.value_or(start_pose(o.world));
     robot.on_arrival = [s = sim.get()](const EpsonPose& pose) { s->render_view(pose); };
     sim->robot_ = std::make_unique<EpsonSim>(std::move(robot));
   } catch (const std::exception& e) {  // a port in use
@@ -48,6 +49,12 @@ void SimDevices::render_view(const EpsonPose& pose) {
 EpsonPose SimDevices::taught_pose(const SimWorld& world) {
   return EpsonPose::from_isometry(
       pose_for(world.T_base_target, world.T_flange_sensor, {0.0, 0.0, 80.0}, 0.0, 0.0, 0.0));
+}
+
+EpsonPose SimDevices::start_pose(const SimWorld& world) {
+  const double between_guide_lines = 10.0 * std::numbers::pi / 180.0;
+  return EpsonPose::from_isometry(
+      pose_for(world.T_base_target, world.T_flange_sensor, {0.0, 0.0, 80.0}, between_guide_lines, 0.0, 0.0));
 }
 
 }  // namespace handeye

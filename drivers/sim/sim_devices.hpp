@@ -22,7 +22,7 @@ namespace handeye {
 struct SimDevicesOptions {
   SimWorld world = default_sim_world();
   EpsonSimOptions robot;           // ports, speed, password (the noise comes from the world)
-  std::optional<EpsonPose> start;  // where the flange starts; default: taught_pose()
+  std::optional<EpsonPose> start;  // where the flange starts; default: start_pose()
   std::uint16_t laser_port = 0;    // Modbus TCP; 0: any free port
   int laser_coil = 0;
   std::string camera_address = "127.0.0.1";  // GVCP on UDP 3956 of this loopback address
@@ -44,9 +44,12 @@ class SimDevices {
   CameraSim& camera() { return *camera_; }
   int renders() const { return renders_; }  // views rendered (one per arrival)
 
-  // A flange pose from which the sensor sees the circle with the line along guide line 0 across its
-  // centre at mid-range (z_L = 80 mm): where the simulated robot starts and what an operator would teach.
+  // The flange pose with the line along guide line 0 across the circle's centre at mid-range (z_L = 80 mm):
+  // what an operator teaches (handeyed's target.taught_pose).
   static EpsonPose taught_pose(const SimWorld& world);
+  // Where the simulated robot starts: the same, with the line between guide lines 0 and 20 deg, so that a
+  // capture there works (a line along a guide line lies on black ink).
+  static EpsonPose start_pose(const SimWorld& world);
 
  private:
   explicit SimDevices(SimDevicesOptions options);

@@ -1,0 +1,27 @@
+#!/bin/bash
+# The main job, end to end on this machine: handeyed with the simulated cell (robot controller, laser and
+# GigE Vision camera on loopback) runs a full automatic calibration, driven over its PLC protocol by
+# handeyectl, which prints the result and its error against the simulator's truth.
+#   tools/demo.sh [DATA_DIR]        (default /tmp/handeyed-demo; needs a build: tools/setup.sh)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bin=build/bin
+data=${1:-/tmp/handeyed-demo}
+port=${HANDEYED_DEMO_PORT:-5020}
+for b in handeyed handeyectl; do
+  [[ -x $bin/$b ]] || { echo "demo: $bin/$b is missing: run tools/setup.sh first" >&2; exit 1; }
+done
+rm -rf "$data"
+mkdir -p "$data"
+"$bin/handeyed" --sim --data-dir "$data" --port "$port" 2>"$data/handeyed.log" &
+daemon=$!
+trap 'kill $daemon 2>/dev/null; wait $daemon 2>/dev/null || true' EXIT
+for _ in $(seq 100); do
+  "$bin/handeyectl" --port "$port" ping >/dev/null 2>&1 && break
+  kill -0 $daemon 2>/dev/null || { cat "$data/handeyed.log" >&2; exit 1; }
+  sleep 0.2
+done
+echo "handeyed --sim is up on 127.0.0.1:$port (log: $data/handeyed.log)"
+"$bin/handeyectl" --port "$port" calib start --wait --truth "$data/sim-truth.json"
+run=$("$bin/handeyectl" --port "$port" --json status | sed -n 's/.*"run":"\([^"]*\)".*/\1/p')
+echo "Recorded dataset: $data/runs/$run (dataset.json, images/, result.json; re-solve with: $bin/handeye solve $data/runs/$run)"

@@ -1,0 +1,224 @@
+// handeyectl: the PLC protocol from a shell. One subcommand per protocol command; human output (one
+// "key: value" per line) or --json; exit status 0 for OK, 1 for ERR, 2 when the daemon cannot be reached.
+// `calib start --wait` follows the run with a progress bar and ends with the result (and, given the
+// simulator's truth, its error).
+
+#include <fmt/format.h>
+#include <unistd.h>
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "calib/epson_pose.hpp"
+#include "drivers/net/line_client.hpp"
+#include "proto/protocol.hpp"
+#include "tools/common/sim_truth.hpp"
+
+namespace handeye {
+namespace {
+
+using namespace std::chrono_literals;
+
+struct Options {
+  std::string host = "127.0.0.1";
+  std::uint16_t port = proto::kDefaultPort;
+  bool json = false;
+  int timeout_s = 120;  // CAPTURE and CALIB SOLVE answer when done
+};
+
+class Client {
+ public:
+  explicit Client(const Options& o) : o_(o), line_(o.host, o.port) {}
+
+  // The parsed reply, or nullopt (after saying why) when the daemon cannot be reached.
+  std::optional<proto::Reply> request(const std::string& line) {
+    if (!line_.is_open()) {
+      if (auto ok = line_.connect(5s); !ok) return unreachable(ok.error());
+    }
+    auto text = line_.request(line, std::chrono::seconds(o_.timeout_s));
+    if (!text) return unreachable(text.error());
+    auto reply = proto::parse_reply(*text);
+    if (!reply) return unreachable(reply.error());
+    return *reply;
+  }
+
+ private:
+  std::nullopt_t unreachable(const Error& e) {
+    fmt::print(stderr, "handeyectl: {}:{}: {}\n", o_.host, o_.port, e.message);
+    return std::nullopt;
+  }
+  const Options& o_;
+  LineClient line_;
+};
+
+nlohmann::json reply_json(const proto::Reply& r) {
+  nlohmann::json j = {{"ok", r.ok}};
+  if (!r.ok) {
+    j["code"] = static_cast<int>(r.code);
+    j["message"] = r.message;
+    return j;
+  }
+  for (const proto::Field& f : r.fields.items()) {
+    if (f.value)
+      j[f.key] = *f.value;
+    else
+      j[f.key] = true;
+  }
+  return j;
+}
+
+int print(const Options& o, const proto::Reply& r) {
+  if (o.json) {
+    fmt::print("{}\n", reply_json(r).dump());
+  } else if (!r.ok) {
+    fmt::print(stderr, "error {} ({}): {}\n", static_cast<int>(r.code), proto::to_string(r.code), r.message);
+  } else {
+    for (const proto::Field& f : r.fields.items())
+      fmt::print("{}{}{}\n", f.key, f.value ? ": " : "", f.value.value_or(""));
+  }
+  return r.ok ? 0 : 1;
+}
+
+int one(const Options& o, const std::string& line) {
+  Client client(o);
+  auto reply = client.request(line);
+  return reply ? print(o, *reply) : 2;
+}
+
+// "OK state=running progress=5/18 ..." as a bar on a terminal, else a line per change.
+void show_progress(const proto::Reply& s, std::string& last) {
+  const bool tty = ::isatty(::fileno(stderr));
+  const std::string state(s.get("state").value_or("?")), progress(s.get("progress").value_or("0/0"));
+  const std::string now = fmt::format("{} {}{}", state, progress, tty ? s.get("phase").value_or("") : "");
+  if (now == last) return;
+  last = now;
+  int n = 0, total = 0;
+  std::sscanf(progress.c_str(), "%d/%d", &n, &total);
+  if (tty) {
+    const int width = 30, filled = total > 0 ? width * n / total : 0;
+    fmt::print(stderr, "\r[{:#<{}}{:-<{}}] {:>3}/{} {:<10}", "", filled, "", width - filled, n, total,
+               s.get("phase").value_or(""));
+  } else {
+    fmt::print(stderr, "{}\n", now);
+  }
+}
+
+// Polls STATUS until the run has ended; returns its final STATUS reply.
+std::optional<proto::Reply> wait_for_run(Client& client) {
+  std::string last;
+  while (true) {
+    auto s = client.request("STATUS");
+    if (!s || !s->ok) return s;
+    show_progress(*s, last);
+    const std::string_view state = s->get("state").value_or("");
+    if (state != "running" && state != "solving") {
+      if (::isatty(::fileno(stderr))) fmt::print(stderr, "\n");
+      return s;
+    }
+    std::this_thread::sleep_for(250ms);
+  }
+}
+
+// The tool of a CALIB RESULT reply against the simulator's truth.
+void compare_with_truth(const proto::Reply& result, const std::string& truth_file) {
+  auto X_true = read_truth(truth_file);
+  double t[6];
+  const std::string tool(result.get("tool").value_or(""));
+  if (!X_true ||
+      std::sscanf(tool.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf", &t[0], &t[1], &t[2], &t[3], &t[4], &t[5]) != 6) {
+    fmt::print(stderr, "handeyectl: cannot compare with {}: {}\n", truth_file,
+               X_true ? "no tool in the reply" : X_true.error().message);
+    return;
+  }
+  const EpsonPose X{t[0], t[1], t[2], t[3], t[4], t[5]};
+  fmt::print("Against the simulator's truth ({}):\n{}", truth_file,
+             truth_comparison(*X_true, X.to_isometry()));
+}
+
+int calib_start(const Options& o, int poses, const std::string& resume, bool wait, const std::string& truth) {
+  Client client(o);
+  std::string line = "CALIB START";
+  if (poses > 0) line += fmt::format(" poses={}", poses);
+  if (!resume.empty()) line += " resume=" + resume;
+  auto started = client.request(line);
+  if (!started) return 2;
+  if (!wait || !started->ok) return print(o, *started);
+  if (!o.json)
+    fmt::print("run {} started: {} poses\n", started->get("run").value_or("?"),
+               started->get("poses").value_or("?"));
+  auto end = wait_for_run(client);
+  if (!end) return 2;
+  if (!o.json)
+    fmt::print(
+        "run ended: state {}{}\n", end->get("state").value_or("?"),
+        end->get("error").value_or("-") == "-" ? "" : fmt::format(" ({})", end->get("error").value_or("")));
+  auto result = client.request("CALIB RESULT");
+  if (!result) return 2;
+  const int code = print(o, *result);
+  if (result->ok && !truth.empty() && !o.json) compare_with_truth(*result, truth);
+  return end->get("state").value_or("") == "done" ? code : 1;
+}
+
+}  // namespace
+}  // namespace handeye
+
+int main(int argc, char** argv) {
+  using namespace handeye;
+  CLI::App app{"handeyectl: command handeyed over its PLC protocol (proto/PROTOCOL.md)"};
+  Options o;
+  app.add_option("--host", o.host, "The daemon's numeric address")->capture_default_str();
+  app.add_option("--port", o.port, "The daemon's PLC port")->capture_default_str();
+  app.add_flag("--json", o.json, "Print each reply as one JSON object");
+  app.add_option("--timeout", o.timeout_s, "Seconds to wait for a reply")->capture_default_str();
+  app.require_subcommand(1);
+  int code = 0;
+  auto simple = [&](const std::string& name, const std::string& line, const std::string& help) {
+    app.add_subcommand(name, help)->callback([&code, &o, line] { code = one(o, line); });
+  };
+  simple("ping", "PING", "Is the daemon there, and which version");
+  simple("status", "STATUS", "State, progress, current run, last error");
+  simple("pose", "POSE", "The robot's flange pose (X,Y,Z,U,V,W)");
+  simple("runs", "RUNS", "The recorded runs and their states");
+  simple("help", "HELP", "The daemon's commands");
+  std::string laser_state;
+  auto* laser = app.add_subcommand("laser", "Switch the laser: on | off");
+  laser->add_option("state", laser_state)->required()->check(CLI::IsMember({"on", "off"}, CLI::ignore_case));
+  laser->callback([&] { code = one(o, "LASER " + laser_state); });
+  std::string capture_id;
+  auto* capture = app.add_subcommand("capture", "Capture at the current pose (manual calibration)");
+  capture->add_option("--id", capture_id, "The capture's id (default: the next number)");
+  capture->callback([&] { code = one(o, capture_id.empty() ? "CAPTURE" : "CAPTURE id=" + capture_id); });
+  std::string raw;
+  auto* send = app.add_subcommand("send", "Send one protocol line as it is");
+  send->add_option("line", raw)->required();
+  send->callback([&] { code = one(o, raw); });
+
+  auto* calib = app.add_subcommand("calib", "Calibration runs")->require_subcommand(1);
+  int poses = 0;
+  std::string resume, truth;
+  bool wait = false;
+  auto* start = calib->add_subcommand("start", "Start an automatic run (or resume one)");
+  start->add_option("--poses", poses, "Number of poses (default: the configured plan)")
+      ->check(CLI::Range(6, 500));
+  start->add_option("--resume", resume, "Continue this interrupted run");
+  start->add_flag("--wait", wait, "Follow the run to its end and print the result");
+  start->add_option("--truth", truth,
+                    "With --wait: compare the result with this truth file (handeyed --sim)");
+  start->callback([&] { code = calib_start(o, poses, resume, wait, truth); });
+  calib->add_subcommand("solve", "Solve the current run now")->callback([&] {
+    code = one(o, "CALIB SOLVE");
+  });
+  calib->add_subcommand("abort", "Stop the running run")->callback([&] { code = one(o, "CALIB ABORT"); });
+  auto* result = calib->add_subcommand("result", "The accepted result");
+  result->add_option("--truth", truth, "Compare with this truth file (handeyed --sim)");
+  result->callback([&] {
+    Client client(o);
+    auto r = client.request("CALIB RESULT");
+    code = r ? print(o, *r) : 2;
+    if (r && r->ok && !truth.empty() && !o.json) compare_with_truth(*r, truth);
+  });
+  CLI11_PARSE(app, argc, argv);
+  return code;
+}
