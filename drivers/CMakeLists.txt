@@ -13,6 +13,7 @@ add_library(handeye_drivers
   laser/modbus_laser.cpp
   laser/gpio_laser.cpp
   sim/laser_sim.cpp
+  camera/device_buffer.cpp
   camera/aravis_camera.cpp
   sim/camera_sim.cpp
 )

@@ -6,6 +6,8 @@
 #include <asio/ip/address.hpp>
 #include <cstring>
 
+#include "drivers/camera/device_buffer.hpp"
+
 namespace handeye {
 namespace {
 
@@ -106,27 +108,22 @@ Result<Frame> AravisCamera::grab_once(std::chrono::milliseconds timeout) {
   ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream_, static_cast<guint64>(timeout.count()) * 1000);
   if (!buffer) return fail(fmt::format("camera {}: no frame within {} ms", config_.id, timeout.count()));
   const ArvBufferStatus status = arv_buffer_get_status(buffer);
-  Frame frame;
+  std::optional<Frame> frame;
   if (status == ARV_BUFFER_STATUS_SUCCESS) {
     size_t size = 0;
     const void* data = arv_buffer_get_data(buffer, &size);
     const int w = arv_buffer_get_image_width(buffer), h = arv_buffer_get_image_height(buffer);
     const bool mono8 = arv_buffer_get_image_pixel_format(buffer) == ARV_PIXEL_FORMAT_MONO_8;
-    const int type = mono8 ? CV_8UC1 : CV_16UC1;
-    if (size >= static_cast<size_t>(w) * h * (mono8 ? 1 : 2)) {
-      frame.image = cv::Mat(h, w, type, const_cast<void*>(data)).clone();
-      frame.format = mono8 ? PixelFormat::mono8 : PixelFormat::mono16;
-      frame.timestamp = std::chrono::system_clock::now();
-      frame.frame_id = arv_buffer_get_frame_id(buffer);
-    }
+    if (auto view = image_in_buffer(data, size, w, h, mono8 ? CV_8UC1 : CV_16UC1))
+      frame = received_frame(view->clone(), arv_buffer_get_frame_id(buffer));
   }
   arv_stream_push_buffer(stream_, buffer);
-  if (frame.image.empty()) {
+  if (!frame) {
     ++incomplete_;
     return fail(
         fmt::format("camera {}: incomplete frame (buffer status {})", config_.id, static_cast<int>(status)));
   }
-  return frame;
+  return std::move(*frame);
 }
 
 Result<Frame> AravisCamera::grab(std::chrono::milliseconds timeout) {
