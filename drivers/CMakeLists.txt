@@ -15,6 +15,8 @@ add_library(handeye_drivers
   sim/laser_sim.cpp
   camera/device_buffer.cpp
   camera/aravis_camera.cpp
+  camera/v4l2_io.cpp
+  camera/v4l2_camera.cpp
   sim/camera_sim.cpp
 )
 target_include_directories(handeye_drivers PUBLIC ${PROJECT_SOURCE_DIR})

@@ -30,6 +30,8 @@ handeye_test(epson_test LIBS handeye_drivers)
 handeye_test(laser_test LIBS handeye_drivers)
 # One GigE Vision fake camera per address: the camera tests take 127.0.0.1's GVCP port in turn.
 handeye_test(camera_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
+# The V4L2 driver against an in-memory fake device behind its system-call seam.
+handeye_test(v4l2_test LIBS handeye_drivers)
 # Renders and solves whole datasets: seconds here, minutes under the sanitizers (which skip label slow).
 handeye_test(dataset_cli_test LABEL slow)
 add_dependencies(dataset_cli_test handeye)
