@@ -13,7 +13,10 @@ add_library(handeye_drivers
   laser/modbus_laser.cpp
   laser/gpio_laser.cpp
   sim/laser_sim.cpp
+  camera/device_buffer.cpp
   camera/aravis_camera.cpp
+  camera/v4l2_io.cpp
+  camera/v4l2_camera.cpp
   sim/camera_sim.cpp
   sim/sim_devices.cpp
 )
