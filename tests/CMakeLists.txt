@@ -30,6 +30,8 @@ handeye_test(epson_test LIBS handeye_drivers)
 handeye_test(laser_test LIBS handeye_drivers)
 # One GigE Vision fake camera per address: the camera tests take 127.0.0.1's GVCP port in turn.
 handeye_test(camera_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
+# The fake camera binds an interface's address: 127.0.0.1 only (Aravis 0.8.26 refuses 127.0.0.3).
+handeye_test(camera_fault_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
 # Renders and solves whole datasets: seconds here, minutes under the sanitizers (which skip label slow).
 handeye_test(dataset_cli_test LABEL slow)
 add_dependencies(dataset_cli_test handeye)

@@ -1,5 +1,5 @@
 // The Modbus laser driver (real libmodbus client) against the simulated laser's real libmodbus server on
-// 127.0.0.1; the GPIO driver's failure on a machine without the chip.
+// 127.0.0.1 (TCP) and on a pseudo-terminal (RTU); the GPIO driver's failure on a machine without the chip.
 
 #include <gtest/gtest.h>
 
@@ -79,6 +79,90 @@ TEST(ModbusLaser, NoServerNamesTheAddress) {
   auto r = laser.set(true);
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().message.find("Modbus TCP 127.0.0.1:1 unit 1"), std::string::npos) << r.error().message;
+}
+
+ModbusLaserConfig rtu_config(const LaserSim& sim, int unit_id = 1) {
+  ModbusLaserConfig c;
+  c.transport = ModbusLaserConfig::Transport::rtu;
+  c.device = sim.device();
+  c.unit_id = unit_id;
+  c.timeout = 200ms;
+  return c;
+}
+
+TEST(ModbusLaserRtu, SwitchesTheCoilOverAPty) {
+  LaserSim sim(LaserSim::RtuOverPty{.unit_id = 7});
+  ASSERT_EQ(sim.device().rfind("/dev/pts/", 0), 0u) << sim.device();
+  ModbusLaser laser(rtu_config(sim, 7));
+  auto r = laser.set(true);
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_TRUE(sim.is_on());
+  EXPECT_EQ(laser.state().value_or(false), true);
+  ASSERT_TRUE(laser.set(false));
+  EXPECT_FALSE(sim.is_on());
+  EXPECT_EQ(laser.state().value_or(true), false);
+  EXPECT_EQ(sim.requests(), 4);
+}
+
+TEST(ModbusLaserRtu, HoldingRegister) {
+  LaserSim sim(LaserSim::RtuOverPty{.unit_id = 1}, 2, 0x0100);
+  ModbusLaserConfig c = rtu_config(sim);
+  c.kind = ModbusLaserConfig::Register::holding;
+  c.address = 2;
+  c.on_value = 0x0100;
+  ModbusLaser laser(c);
+  ASSERT_TRUE(laser.set(true));
+  EXPECT_TRUE(sim.is_on());
+  EXPECT_EQ(laser.state().value_or(false), true);
+  ASSERT_TRUE(laser.set(false));
+  EXPECT_FALSE(sim.is_on());
+}
+
+TEST(ModbusLaserRtu, AnotherUnitIdTimesOutNamingTheDevice) {
+  LaserSim sim(LaserSim::RtuOverPty{.unit_id = 3});
+  ModbusLaser laser(rtu_config(sim, 4));
+  const auto t0 = std::chrono::steady_clock::now();
+  auto r = laser.set(true);
+  const auto took = std::chrono::steady_clock::now() - t0;
+  ASSERT_FALSE(r);
+  EXPECT_FALSE(sim.is_on());
+  EXPECT_EQ(sim.requests(), 0);
+  const std::string expected = "Modbus RTU " + sim.device() + " unit 4";
+  EXPECT_NE(r.error().message.find(expected), std::string::npos) << r.error().message;
+  EXPECT_NE(r.error().message.find("switching on"), std::string::npos) << r.error().message;
+  EXPECT_NE(r.error().message.find("timed out"), std::string::npos) << r.error().message;
+  EXPECT_GE(took, 150ms);
+  EXPECT_LT(took, 1500ms);
+}
+
+TEST(ModbusLaserRtu, LateReplyDoesNotAnswerTheNextRequest) {
+  LaserSim sim(LaserSim::RtuOverPty{.unit_id = 1});
+  ModbusLaser laser(rtu_config(sim));
+  ASSERT_TRUE(laser.set(false));
+  sim.set_reply_delay(400ms);
+  auto r = laser.set(true);  // times out at 200 ms; the reply comes at 400 ms, into the port's buffer
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("switching on"), std::string::npos) << r.error().message;
+  sim.set_reply_delay(0ms);
+  std::this_thread::sleep_for(500ms);
+  // The late reply to "coil on" waits in the tty; read back must get its own answer, not that one.
+  auto s = laser.state();
+  ASSERT_TRUE(s) << s.error().message;
+  EXPECT_TRUE(*s);  // the delayed write did land
+  ASSERT_TRUE(laser.set(false));
+  EXPECT_FALSE(sim.is_on());
+  EXPECT_EQ(laser.state().value_or(true), false);
+}
+
+TEST(ModbusLaserRtu, UnansweredRequestIsAnErrorThenRecovers) {
+  LaserSim sim(LaserSim::RtuOverPty{.unit_id = 1});
+  ModbusLaser laser(rtu_config(sim));
+  ASSERT_TRUE(laser.set(true));
+  sim.drop_next_request();
+  EXPECT_FALSE(laser.set(false));
+  EXPECT_TRUE(sim.is_on());
+  ASSERT_TRUE(laser.set(false));
+  EXPECT_FALSE(sim.is_on());
 }
 
 TEST(GpioLaser, MissingChipIsNamed) {

@@ -3,8 +3,10 @@
 #include <arv.h>
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <asio/ip/address.hpp>
 #include <cstring>
+#include <utility>
 
 namespace handeye {
 namespace {
@@ -26,12 +28,38 @@ bool numeric_address(const std::string& id) {
   return !ec;
 }
 
+const char* status_text(ArvBufferStatus status) {
+  switch (status) {
+    case ARV_BUFFER_STATUS_SUCCESS:
+      return "success but short payload";
+    case ARV_BUFFER_STATUS_CLEARED:
+      return "cleared";
+    case ARV_BUFFER_STATUS_TIMEOUT:
+      return "timeout: packets missing at the stream's frame retention";
+    case ARV_BUFFER_STATUS_MISSING_PACKETS:
+      return "missing packets";
+    case ARV_BUFFER_STATUS_WRONG_PACKET_ID:
+      return "wrong packet id";
+    case ARV_BUFFER_STATUS_SIZE_MISMATCH:
+      return "size mismatch";
+    case ARV_BUFFER_STATUS_FILLING:
+      return "filling";
+    case ARV_BUFFER_STATUS_ABORTED:
+      return "aborted";
+    default:
+      return "unknown";
+  }
+}
+
+constexpr guint32 kGvcpControlChannelPrivilege = 0x0a00;  // a GigE Vision bootstrap register
+
 }  // namespace
 
 AravisCamera::AravisCamera(AravisCameraConfig config) : config_(std::move(config)) {}
 
 AravisCamera::~AravisCamera() {
   close();
+  release_abandoned();  // waits out GVCP timeouts if the camera is still gone
 }
 
 void AravisCamera::close() {
@@ -42,6 +70,43 @@ void AravisCamera::close() {
   camera_ = nullptr;
 }
 
+void AravisCamera::abandon() {
+  release_abandoned();
+  abandoned_camera_ = std::exchange(camera_, nullptr);
+  abandoned_stream_ = std::exchange(stream_, nullptr);
+  ++stats_.lost;
+}
+
+void AravisCamera::release_abandoned() {
+  if (abandoned_stream_) g_object_unref(abandoned_stream_);
+  if (abandoned_camera_) g_object_unref(abandoned_camera_);
+  abandoned_stream_ = nullptr;
+  abandoned_camera_ = nullptr;
+}
+
+Result<void> AravisCamera::reopen() {
+  using namespace std::chrono;
+  const auto now = steady_clock::now();
+  if (now < next_open_)
+    return fail(fmt::format("camera {}: not connected; next reopen attempt in {} ms", config_.id,
+                            duration_cast<milliseconds>(next_open_ - now).count() + 1));
+  if (abandoned_camera_) {
+    // Ask through the old connection first. A camera that is back answers at once, and the old
+    // connection then lets go of it quickly, before the new one takes control (after that, each of its
+    // farewell writes would be ignored and wait out the GVCP timeout).
+    GError* error = nullptr;
+    guint32 privilege = 0;
+    arv_device_read_register(arv_camera_get_device(abandoned_camera_), kGvcpControlChannelPrivilege,
+                             &privilege, &error);
+    if (error) {
+      back_off();
+      return arv_fail("still not answering", config_.id, error);
+    }
+    release_abandoned();
+  }
+  return open();
+}
+
 Result<void> AravisCamera::open() {
   close();
   if (!numeric_address(config_.id) && !config_.allow_discovery)
@@ -49,6 +114,23 @@ Result<void> AravisCamera::open() {
         fmt::format("camera '{}': not a numeric address, and discovery (which broadcasts on every "
                     "interface) is not allowed by the configuration",
                     config_.id));
+  if (auto ok = open_device(); !ok) {
+    close();
+    back_off();
+    return ok;
+  }
+  if (std::exchange(opened_, true)) ++stats_.reopens;
+  backoff_ = {};
+  next_open_ = {};
+  return {};
+}
+
+void AravisCamera::back_off() {
+  backoff_ = std::clamp(2 * backoff_, config_.reopen_backoff, 8 * config_.reopen_backoff);
+  next_open_ = std::chrono::steady_clock::now() + backoff_;
+}
+
+Result<void> AravisCamera::open_device() {
   GError* error = nullptr;
   camera_ = arv_camera_new(config_.id.c_str(), &error);
   if (!camera_) return arv_fail("cannot open", config_.id, error);
@@ -99,47 +181,55 @@ Result<void> AravisCamera::set_gain(double gain) {
   return {};
 }
 
-Result<Frame> AravisCamera::grab_once(std::chrono::milliseconds timeout) {
-  GError* error = nullptr;
-  arv_camera_software_trigger(camera_, &error);
-  if (error) return arv_fail("software trigger", config_.id, error);
-  ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream_, static_cast<guint64>(timeout.count()) * 1000);
-  if (!buffer) return fail(fmt::format("camera {}: no frame within {} ms", config_.id, timeout.count()));
-  const ArvBufferStatus status = arv_buffer_get_status(buffer);
-  Frame frame;
-  if (status == ARV_BUFFER_STATUS_SUCCESS) {
-    size_t size = 0;
-    const void* data = arv_buffer_get_data(buffer, &size);
-    const int w = arv_buffer_get_image_width(buffer), h = arv_buffer_get_image_height(buffer);
-    const bool mono8 = arv_buffer_get_image_pixel_format(buffer) == ARV_PIXEL_FORMAT_MONO_8;
-    const int type = mono8 ? CV_8UC1 : CV_16UC1;
-    if (size >= static_cast<size_t>(w) * h * (mono8 ? 1 : 2)) {
-      frame.image = cv::Mat(h, w, type, const_cast<void*>(data)).clone();
-      frame.format = mono8 ? PixelFormat::mono8 : PixelFormat::mono16;
-      frame.timestamp = std::chrono::system_clock::now();
-      frame.frame_id = arv_buffer_get_frame_id(buffer);
-    }
-  }
-  arv_stream_push_buffer(stream_, buffer);
-  if (frame.image.empty()) {
-    ++incomplete_;
-    return fail(
-        fmt::format("camera {}: incomplete frame (buffer status {})", config_.id, static_cast<int>(status)));
-  }
-  return frame;
-}
-
 Result<Frame> AravisCamera::grab(std::chrono::milliseconds timeout) {
-  if (!camera_) {  // gone earlier (cable pulled, camera restarted): reopen
-    if (auto ok = open(); !ok) return std::unexpected(ok.error());
+  using namespace std::chrono;
+  if (!camera_) {  // gone earlier (cable pulled, camera restarted), or given up on: reopen
+    if (auto ok = reopen(); !ok) return std::unexpected(ok.error());
   }
-  Result<Frame> frame = fail("not tried");
+  const auto deadline = steady_clock::now() + timeout;
+  int incomplete = 0;
+  ArvBufferStatus status = ARV_BUFFER_STATUS_UNKNOWN;
   for (int attempt = 0; attempt <= config_.retries; ++attempt) {
-    frame = grab_once(timeout);
-    if (frame) return frame;
+    GError* error = nullptr;
+    arv_camera_software_trigger(camera_, &error);
+    if (error) {  // the camera does not acknowledge commands any more: gone
+      abandon();
+      return arv_fail("lost, reopening on the next grab (software trigger)", config_.id, error);
+    }
+    const auto left = std::max(duration_cast<microseconds>(deadline - steady_clock::now()), microseconds{0});
+    ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream_, static_cast<guint64>(left.count()));
+    if (!buffer) {
+      ++stats_.timeouts;
+      close();  // the frame may still come: a new stream will not take it for the next grab's
+      return fail(fmt::format("camera {}: frame lost: none within {} ms ({} incomplete before)", config_.id,
+                              timeout.count(), incomplete));
+    }
+    status = arv_buffer_get_status(buffer);
+    Frame frame;
+    if (status == ARV_BUFFER_STATUS_SUCCESS) {
+      size_t size = 0;
+      const void* data = arv_buffer_get_data(buffer, &size);
+      const int w = arv_buffer_get_image_width(buffer), h = arv_buffer_get_image_height(buffer);
+      const bool mono8 = arv_buffer_get_image_pixel_format(buffer) == ARV_PIXEL_FORMAT_MONO_8;
+      const int type = mono8 ? CV_8UC1 : CV_16UC1;
+      if (size >= static_cast<size_t>(w) * h * (mono8 ? 1 : 2)) {
+        frame.image = cv::Mat(h, w, type, const_cast<void*>(data)).clone();
+        frame.format = mono8 ? PixelFormat::mono8 : PixelFormat::mono16;
+        frame.timestamp = system_clock::now();
+        frame.frame_id = arv_buffer_get_frame_id(buffer);
+      }
+    }
+    arv_stream_push_buffer(stream_, buffer);
+    if (!frame.image.empty()) return frame;
+    ++stats_.incomplete;
+    ++incomplete;
+    if (steady_clock::now() >= deadline) break;
   }
   close();  // the next grab reopens the device
-  return frame;
+  return fail(
+      fmt::format("camera {}: {} incomplete frames (packets lost; last buffer status: {}), none complete "
+                  "within {} ms",
+                  config_.id, incomplete, status_text(status), timeout.count()));
 }
 
 }  // namespace handeye

@@ -1,6 +1,11 @@
 #pragma once
 // GigE Vision and USB3 Vision cameras through Aravis (arv_camera_* feature API): software trigger, one
-// frame per grab, incomplete frames retried, the device reopened after it went away (cable pulled).
+// frame per grab, incomplete frames retried within the grab's timeout, the device reopened after it went
+// away (cable pulled), with a backoff between attempts.
+//
+// GVCP (Aravis 0.8.26) gives up on a command after about 2.5 s and cannot be told otherwise: a grab that
+// finds the camera gone takes that long, whatever its timeout, and so does a reopen attempt while it is
+// still gone. The backoff keeps the grabs in between quick.
 //
 // Network safety: open GigE Vision cameras by numeric address. Any other id (a serial, a name) makes
 // Aravis discover devices, which broadcasts on every interface: allowed only when the config says so.
@@ -22,7 +27,15 @@ struct AravisCameraConfig {
   int width = 0, height = 0;  // 0: the sensor's full size
   double exposure_us = 2000.0;
   double gain = 0.0;
-  int retries = 3;  // incomplete or lost frames tried again this many times
+  int retries = 3;  // incomplete frames tried again this many times, within grab()'s timeout
+  std::chrono::milliseconds reopen_backoff{500};  // after a failed (re)open; doubles up to 8 times this
+};
+
+struct AravisCameraStats {
+  int incomplete = 0;  // frames that came with packets missing (buffer status not success), retried
+  int timeouts = 0;    // grabs that got no frame at all within their timeout (the frame was lost)
+  int lost = 0;        // times the camera stopped answering (cable pulled, camera restarted)
+  int reopens = 0;     // successful opens after the first
 };
 
 class AravisCamera : public Camera {
@@ -38,17 +51,27 @@ class AravisCamera : public Camera {
   Result<Frame> grab(std::chrono::milliseconds timeout) override;
   CameraInfo info() const override { return info_; }
 
-  int incomplete_frames() const { return incomplete_; }  // frames dropped and retried since open
+  AravisCameraStats stats() const { return stats_; }  // since construction
 
  private:
   void close();
-  Result<Frame> grab_once(std::chrono::milliseconds timeout);
+  // The camera stopped answering: keep the connection aside, a clean close would wait out GVCP timeouts.
+  void abandon();
+  void release_abandoned();
+  Result<void> reopen();
+  Result<void> open_device();
+  void back_off();  // no reopen attempt before next_open_
 
   AravisCameraConfig config_;
   CameraInfo info_;
   ArvCamera* camera_ = nullptr;
   ArvStream* stream_ = nullptr;
-  int incomplete_ = 0;
+  ArvCamera* abandoned_camera_ = nullptr;
+  ArvStream* abandoned_stream_ = nullptr;
+  bool opened_ = false;  // once, ever: later opens are reopens
+  std::chrono::steady_clock::time_point next_open_{};
+  std::chrono::milliseconds backoff_{0};
+  AravisCameraStats stats_;
 };
 
 }  // namespace handeye

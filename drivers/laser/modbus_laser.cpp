@@ -40,6 +40,9 @@ Result<void> ModbusLaser::ensure_connected() {
   modbus_set_response_timeout(ctx_, static_cast<uint32_t>(us / 1000000), static_cast<uint32_t>(us % 1000000));
   if (modbus_set_slave(ctx_, config_.unit_id) != 0) return failed("bad unit id");
   if (modbus_connect(ctx_) != 0) return failed("cannot connect");
+  // A serial port keeps what arrived while nobody read it: the late reply to a request that timed out
+  // would be taken for the answer to the next one.
+  if (config_.transport == ModbusLaserConfig::Transport::rtu) modbus_flush(ctx_);
   return {};
 }
 

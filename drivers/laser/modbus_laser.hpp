@@ -17,7 +17,7 @@ struct ModbusLaserConfig {
   Transport transport = Transport::tcp;
   std::string host = "127.0.0.1";  // TCP: numeric address
   std::uint16_t port = 502;
-  std::string device;  // RTU: serial device, e.g. /dev/ttyUSB0
+  std::string device;  // RTU: serial device, e.g. /dev/ttyUSB0 (a pty works: see LaserSim)
   int baud = 19200;
   int unit_id = 1;
   Register kind = Register::coil;
@@ -41,7 +41,8 @@ class ModbusLaser : public Laser {
 
  private:
   Result<void> ensure_connected();
-  // After a failure the context is dropped: a reply that comes late would answer the next request.
+  // After a failure the context is dropped: a reply that comes late would answer the next request (RTU
+  // also flushes the port when it reopens it).
   std::unexpected<Error> failed(std::string_view what);
 
   ModbusLaserConfig config_;

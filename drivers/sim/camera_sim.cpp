@@ -3,6 +3,7 @@
 #include <arv.h>
 #include <fmt/format.h>
 
+#include <atomic>
 #include <cstring>
 #include <mutex>
 
@@ -13,6 +14,9 @@ struct CameraSim::Impl {
   std::mutex mutex;
   cv::Mat laser_on, laser_off;
   std::function<bool()> laser_is_on;
+  std::atomic<int> frames_to_fail{0};
+  guint32 packet_size_register = 0;  // the client's setting, while frames fail (fill thread only)
+  bool failing = false;
 
   ~Impl() {
     if (fake) g_object_unref(fake);
@@ -23,6 +27,7 @@ struct CameraSim::Impl {
     size_t ignored = 0;
     auto* data = static_cast<unsigned char*>(const_cast<void*>(arv_buffer_get_data(buffer, &ignored)));
     const size_t payload = arv_fake_camera_get_payload(arv_gv_fake_camera_get_fake_camera(impl->fake));
+    impl->inject_faults();
     std::lock_guard lock(impl->mutex);
     const cv::Mat& frame = !impl->laser_is_on || impl->laser_is_on() ? impl->laser_on : impl->laser_off;
     if (frame.empty() || frame.total() != payload) {
@@ -30,6 +35,27 @@ struct CameraSim::Impl {
       return;
     }
     std::memcpy(data, frame.data, payload);
+  }
+
+  // The fake camera reads the stream's packet size after this callback, for the frame being filled. Size 0
+  // sends the whole payload as one data packet, which UDP refuses (EMSGSIZE).
+  void inject_faults() {
+    constexpr guint32 kPacketSize = 0x0d04;  // GevSCPSPacketSize, stream channel 0
+    ArvFakeCamera* camera = arv_gv_fake_camera_get_fake_camera(fake);
+    int n = frames_to_fail.load();
+    while (n > 0 && !frames_to_fail.compare_exchange_weak(n, n - 1)) {
+    }
+    guint32 now = 0;
+    arv_fake_camera_read_register(camera, kPacketSize, &now);
+    if (n > 0 && !failing) {
+      packet_size_register = now;
+      arv_fake_camera_write_register(camera, kPacketSize, now & 0xffff0000u);
+      failing = true;
+    } else if (n <= 0 && failing) {
+      // Unless a client has set its own packet size since (a reopen negotiates one).
+      if ((now & 0xffffu) == 0) arv_fake_camera_write_register(camera, kPacketSize, packet_size_register);
+      failing = false;
+    }
   }
 };
 
@@ -61,6 +87,10 @@ void CameraSim::set_frames(const cv::Mat& laser_on, const cv::Mat& laser_off) {
 void CameraSim::set_laser(std::function<bool()> laser_is_on) {
   std::lock_guard lock(impl_->mutex);
   impl_->laser_is_on = std::move(laser_is_on);
+}
+
+void CameraSim::fail_next_frames(int n) {
+  impl_->frames_to_fail = n;
 }
 
 }  // namespace handeye

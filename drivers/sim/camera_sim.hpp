@@ -26,6 +26,9 @@ class CameraSim {
   // as a real camera sees the line the instant it is switched. Thread-safe.
   void set_frames(const cv::Mat& laser_on, const cv::Mat& laser_off);
   void set_laser(std::function<bool()> laser_is_on);
+  // Fault: the next n frames lose their data packets on the way (sent as one datagram too large for UDP),
+  // so only their leader and trailer arrive and the receiver's stream reports them incomplete. 0 cancels.
+  void fail_next_frames(int n);
   const std::string& address() const { return address_; }
 
  private:

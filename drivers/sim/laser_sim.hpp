@@ -1,11 +1,13 @@
 #pragma once
-// The simulated laser: a Modbus TCP server (libmodbus) on 127.0.0.1 whose coils and holding registers
-// are the laser's switch. The camera simulator reads is_on(); faults delay or drop replies. Runs its own
-// thread; public members are thread-safe.
+// The simulated laser: a Modbus server (libmodbus) whose coils and holding registers are the laser's
+// switch, over TCP on 127.0.0.1 or RTU on a pseudo-terminal it owns. The camera simulator reads is_on();
+// faults delay or drop replies. Runs its own thread (one receive/reply loop for both transports); public
+// members are thread-safe.
 
 #include <chrono>
 #include <cstdint>
 #include <memory>
+#include <string>
 
 namespace handeye {
 
@@ -14,16 +16,24 @@ class LaserSim {
   // port 0: any free port (see port()). The laser is on when coil `address` is set, or when holding
   // register `address` equals on_value.
   explicit LaserSim(std::uint16_t port = 0, int address = 0, std::uint16_t on_value = 1);
+  // RTU: the simulator opens a pty pair and serves on its master side; a client opens device() (the slave
+  // tty, /dev/pts/N) as its serial port. Requests for another unit id are ignored, as on a shared RS-485
+  // line, so the client times out.
+  struct RtuOverPty {
+    int unit_id = 1;
+  };
+  explicit LaserSim(RtuOverPty rtu, int address = 0, std::uint16_t on_value = 1);
   ~LaserSim();
   LaserSim(const LaserSim&) = delete;
   LaserSim& operator=(const LaserSim&) = delete;
 
-  std::uint16_t port() const;
+  std::uint16_t port() const;         // TCP; 0 for RTU
+  const std::string& device() const;  // RTU: the tty a client opens; empty for TCP
   bool is_on() const;
   int requests() const;  // requests answered
 
   void set_reply_delay(std::chrono::milliseconds delay);  // every reply that much late
-  void drop_next_request();                               // close the connection instead of answering once
+  void drop_next_request();  // once: TCP closes the connection instead of answering, RTU stays silent
 
  private:
   struct Impl;
