@@ -31,6 +31,7 @@ handeye_test(laser_test LIBS handeye_drivers)
 # One GigE Vision fake camera per interface address, and loopback has only 127.0.0.1 (Aravis binds to an
 # interface's address): every test with a simulated camera takes 127.0.0.1's GVCP port in turn.
 handeye_test(camera_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
+handeye_test(camera_fault_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
 handeye_test(sim_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
 add_dependencies(sim_test handeye)
 # handeyed as a process against the simulated cell (its camera on 127.0.0.1 too).
