@@ -13,6 +13,7 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+include(GNUInstallDirs)
 
 option(HANDEYE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(HANDEYE_WERROR "Treat warnings as errors" ON)
@@ -44,4 +45,14 @@ add_subdirectory(drivers)
 add_subdirectory(proto)
 add_subdirectory(tools)
 add_subdirectory(daemon)
+add_subdirectory(systemd)
 add_subdirectory(tests)
+
+# cmake --install: the programs, the Epson controller's program and its instructions (the service's unit,
+# user and configuration: systemd/).
+install(TARGETS handeyed handeye RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+if(TARGET handeyectl)
+  install(TARGETS handeyectl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
+install(FILES drivers/epson/handeye_server.prg drivers/epson/INSTALL.md
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/handeyed/epson)

@@ -1,0 +1,92 @@
+#!/usr/bin/env bash
+# The shipped configuration through handeyed --check-config, beside a valid sensor.yaml (which the
+# integrator supplies on a real cell).
+#   config.sh default HANDEYED CONFIG DIR   exits 0 and says OK
+#   config.sh typo HANDEYED CONFIG DIR      a misspelt key: exits 1 naming file:line and the key
+#   config.sh every_key HANDEYED CONFIG DIR DAEMON_CONFIG_CPP
+#                                           every key daemon/config.cpp reads is in the file, and with
+#                                           every commented default uncommented the file still passes
+set -euo pipefail
+mode=$1 handeyed=$2 config=$3 dir=$4 source=${5:-}
+rm -rf "$dir"
+mkdir -p "$dir"
+cp "$config" "$dir/handeyed.toml"
+cat >"$dir/sensor.yaml" <<'YAML'
+%YAML:1.0
+---
+image_width: 1280
+image_height: 1024
+camera_matrix: !!opencv-matrix
+   rows: 3
+   cols: 3
+   dt: d
+   data: [ 2400., 0., 640., 0., 2400., 512., 0., 0., 1. ]
+distortion_coefficients: !!opencv-matrix
+   rows: 1
+   cols: 5
+   dt: d
+   data: [ -0.05, 0.02, 0., 0., 0. ]
+T_camera_laser: !!opencv-matrix
+   rows: 4
+   cols: 4
+   dt: d
+   data: [ 1., 0., 0., 0., 0., 0.8660254037844387, -0.5, 0., 0., 0.5, 0.8660254037844387, 0., 0., 0., 0., 1. ]
+YAML
+
+case $mode in
+  default)
+    set +e
+    out=$("$handeyed" --check-config --config "$dir/handeyed.toml" 2>&1)
+    rc=$?
+    set -e
+    echo "$out"
+    [ $rc -eq 0 ] || { echo "FAIL: --check-config exited $rc"; exit 1; }
+    grep -q ': OK (robot 192.168.0.1:5000, camera 192.168.1.20, laser modbus' <<<"$out" ||
+      { echo "FAIL: not the shipped values"; exit 1; }
+    # Without the sensor model the daemon must not start: the message names sensor.file.
+    rm "$dir/sensor.yaml"
+    set +e
+    out=$("$handeyed" --check-config --config "$dir/handeyed.toml" 2>&1)
+    rc=$?
+    set -e
+    echo "$out"
+    [ $rc -eq 1 ] && grep -q 'sensor.file' <<<"$out" || { echo "FAIL: a missing sensor.yaml passed"; exit 1; }
+    ;;
+  typo)
+    # robot.host -> robot.hots, on the line where it is.
+    line=$(grep -n '^host = "192.168.0.1"' "$dir/handeyed.toml" | cut -d: -f1)
+    [ -n "$line" ] || { echo "FAIL: robot.host not found in $config"; exit 1; }
+    sed -i "${line}s/^host/hots/" "$dir/handeyed.toml"
+    set +e
+    out=$("$handeyed" --check-config --config "$dir/handeyed.toml" 2>&1)
+    rc=$?
+    set -e
+    echo "$out"
+    [ $rc -eq 1 ] || { echo "FAIL: exited $rc, expected 1"; exit 1; }
+    grep -qF "$dir/handeyed.toml:$line:" <<<"$out" && grep -qF 'robot.hots' <<<"$out" ||
+      { echo "FAIL: the message does not name $dir/handeyed.toml:$line and robot.hots"; exit 1; }
+    ;;
+  every_key)
+    missing=0
+    for key in $(grep -o '"[a-z]*\.[a-z_]*"' "$source" | tr -d '"' | sort -u); do
+      section=${key%%.*} name=${key#*.}
+      # The key, set or commented out, inside its [section].
+      if ! awk -v s="[$section]" -v k="$name" '
+          /^\[/ { in_s = ($0 == s) }
+          in_s && $0 ~ "^#?" k " = " { found = 1 }
+          END { exit !found }' "$dir/handeyed.toml"; then
+        echo "FAIL: $key (read by $source) is not in $config"; missing=1
+      fi
+    done
+    [ $missing -eq 0 ] || exit 1
+    sed -i -E 's/^#([a-z_]+ = )/\1/' "$dir/handeyed.toml"
+    set +e
+    out=$("$handeyed" --check-config --config "$dir/handeyed.toml" 2>&1)
+    rc=$?
+    set -e
+    echo "$out"
+    [ $rc -eq 0 ] || { echo "FAIL: with the commented defaults set, --check-config exited $rc"; exit 1; }
+    ;;
+  *) echo "usage: config.sh default|typo|every_key HANDEYED CONFIG DIR [DAEMON_CONFIG_CPP]" >&2; exit 2 ;;
+esac
+echo "OK"
