@@ -13,7 +13,11 @@ function(handeye_test name)
   target_link_libraries(${name} PRIVATE handeye_test_support handeye_calib GTest::gtest_main handeye_warnings ${T_LIBS})
   target_compile_definitions(${name} PRIVATE HANDEYE_TEST_DATA="${HANDEYE_TEST_DATA}"
                                              HANDEYE_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
-  set(properties LABELS "${T_LABEL}")
+  # Only the properties given: an empty value would vanish from the list and shift the pairs after it.
+  set(properties "")
+  if(T_LABEL)
+    list(APPEND properties LABELS ${T_LABEL})
+  endif()
   if(T_LOCK)
     list(APPEND properties RESOURCE_LOCK ${T_LOCK})
   endif()
@@ -34,9 +38,12 @@ handeye_test(camera_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
 handeye_test(camera_fault_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
 handeye_test(sim_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
 add_dependencies(sim_test handeye)
-# handeyed as a process against the simulated cell (its camera on 127.0.0.1 too).
+# handeyed as a process against the simulated cell (its camera on 127.0.0.1 too). Whole runs render dozens
+# of views: seconds here, many minutes under the sanitizers.
 handeye_test(daemon_test LIBS handeye_drivers handeye_proto handeye_files LOCK gvcp_127_0_0_1)
 add_dependencies(daemon_test handeyed handeye)
+handeye_test(daemon_run_test LIBS handeye_drivers handeye_proto handeye_files LOCK gvcp_127_0_0_1 LABEL slow)
+add_dependencies(daemon_run_test handeyed handeye)
 # The V4L2 driver against an in-memory fake device behind its system-call seam.
 handeye_test(v4l2_test LIBS handeye_drivers)
 # Renders and solves whole datasets: seconds here, minutes under the sanitizers (which skip label slow).

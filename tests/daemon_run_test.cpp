@@ -1,0 +1,143 @@
+// Whole runs of handeyed against the simulated cell: an automatic calibration with `handeye sim` as a
+// second process, checked against the simulator's truth and re-solved offline; SIGKILL in the middle of a
+// run, restart, resume; control refused while busy, and abort; manual captures.
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <csignal>
+
+#include "tests/support/daemon_fixture.hpp"
+
+namespace handeye::testing {
+namespace {
+
+using namespace std::chrono_literals;
+namespace fs = std::filesystem;
+
+TEST_F(Daemon, CalibratesTheSimulatedCellOfHandeyeSim) {
+  const fs::path world = dir_ / "world.toml";
+  std::ofstream(world) << "[robot]\nremote_port = 0\nserver_port = 0\nspeed_mm_s = 2000\n[laser]\nport = 0\n";
+  ChildProcess sim({kBin + "/handeye", "sim", "--world", world.string(), "--truth",
+                    (dir_ / "truth.json").string(), "--write-config", (dir_ / "etc").string(), "--plc-port",
+                    std::to_string(port_), "--data-dir", (dir_ / "data").string()});
+  ASSERT_TRUE(sim.read_until("ready", 60s)) << "handeye sim did not start";
+  ChildProcess daemon({kBin + "/handeyed", "--config", (dir_ / "etc" / "handeyed.toml").string()},
+                      (dir_ / "handeyed.log").string());
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  EXPECT_EQ(plc.get("STATUS", "state"), "idle");
+  const proto::Reply started = plc.ask("CALIB START poses=14");
+  ASSERT_TRUE(started.ok) << started.message;
+  const std::string run(started.get("run").value_or(""));
+  EXPECT_EQ(started.get("poses").value_or(""), "14");
+  const proto::Reply end = plc.wait_run();
+  ASSERT_EQ(end.get("state").value_or(""), "done") << end.get("error").value_or("");
+  EXPECT_EQ(end.get("progress").value_or(""), "14/14");
+  const proto::Reply result = plc.ask("CALIB RESULT");
+  ASSERT_TRUE(result.ok) << result.message;
+  EXPECT_EQ(result.get("run").value_or(""), run);
+  EXPECT_LT(std::stod(std::string(result.get("K").value_or("9"))), 0.15);
+  const auto [mm, deg] = error_against_truth(result, dir_ / "truth.json");
+  EXPECT_LT(mm, 0.2);
+  EXPECT_LT(deg, 0.2);
+
+  // The run is a dataset that `handeye solve` reproduces exactly.
+  const fs::path run_dir = dir_ / "data" / "runs" / run;
+  const nlohmann::json daemon_result = read_json(run_dir / "result.json");
+  ASSERT_EQ(daemon_result.value("format", ""), "handeye-result/1");
+  ASSERT_EQ(std::system((kBin + "/handeye solve " + run_dir.string() + " --quiet --json " +
+                         (dir_ / "again.json").string())
+                            .c_str()),
+            0);
+  const nlohmann::json again = read_json(dir_ / "again.json");
+  EXPECT_EQ(again["tool_xyzuvw"], daemon_result["tool_xyzuvw"]);
+  EXPECT_EQ(again["K_mm"], daemon_result["K_mm"]);
+  daemon.signal(SIGTERM);
+  ASSERT_TRUE(daemon.wait(30s));
+}
+
+TEST_F(Daemon, SurvivesSigkillMidRunAndResumesWithEveryAcknowledgedCapture) {
+  auto daemon = start_sim_daemon();
+  std::string run;
+  int acknowledged = 0;
+  {
+    Plc plc(port_);
+    ASSERT_TRUE(plc.connect());
+    const proto::Reply started = plc.ask("CALIB START poses=12");
+    ASSERT_TRUE(started.ok) << started.message;
+    run = std::string(started.get("run").value_or(""));
+    while (acknowledged < 5) {
+      std::this_thread::sleep_for(100ms);
+      const proto::Reply s = plc.ask("STATUS");
+      ASSERT_EQ(s.get("state").value_or(""), "running");
+      acknowledged = std::stoi(std::string(s.get("captures").value_or("0")));
+    }
+  }
+  daemon->signal(SIGKILL);
+  ASSERT_TRUE(daemon->wait(10s));
+  const fs::path run_dir = dir_ / "data" / "runs" / run;
+  const nlohmann::json before = read_json(run_dir / "dataset.json");
+  ASSERT_GE(before["captures"].size(), static_cast<size_t>(acknowledged));
+
+  daemon = start_sim_daemon();
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  EXPECT_NE(plc.get("RUNS", "runs").find(run + ":interrupted"), std::string::npos);
+  const proto::Reply resumed = plc.ask("CALIB START resume=" + run);
+  ASSERT_TRUE(resumed.ok) << resumed.message;
+  EXPECT_EQ(resumed.get("run").value_or(""), run);
+  const proto::Reply end = plc.wait_run();
+  ASSERT_EQ(end.get("state").value_or(""), "done") << end.get("error").value_or("");
+  const nlohmann::json after = read_json(run_dir / "dataset.json");
+  ASSERT_EQ(after["captures"].size(), 12u);
+  for (const auto& c :
+       before["captures"]) {  // every capture on disk before the kill is still there, unchanged
+    const auto same =
+        std::ranges::find_if(after["captures"], [&](const auto& a) { return a["id"] == c["id"]; });
+    ASSERT_NE(same, after["captures"].end()) << c["id"];
+    EXPECT_EQ((*same)["pose"], c["pose"]);
+  }
+  const auto [mm, deg] = error_against_truth(plc.ask("CALIB RESULT"), dir_ / "data" / "sim-truth.json");
+  EXPECT_LT(mm, 0.25);
+  EXPECT_LT(deg, 0.25);
+}
+
+TEST_F(Daemon, RefusesControlWhileBusyAndAbortsOnRequest) {
+  auto daemon = start_sim_daemon();
+  Plc plc(port_), other(port_);
+  ASSERT_TRUE(plc.connect());
+  ASSERT_TRUE(other.connect());
+  ASSERT_TRUE(plc.ask("CALIB START poses=30").ok);
+  for (const char* control : {"LASER ON", "CAPTURE", "CALIB START", "CALIB SOLVE"}) {
+    const proto::Reply r = other.ask(control);
+    EXPECT_FALSE(r.ok) << control;
+    EXPECT_EQ(r.code, proto::Code::busy) << control;
+  }
+  const proto::Reply pose = other.ask("POSE");
+  EXPECT_TRUE(pose.ok) << pose.message;
+  EXPECT_TRUE(other.ask("PING").ok);
+  const proto::Reply aborted = other.ask("CALIB ABORT");
+  ASSERT_TRUE(aborted.ok) << aborted.message;
+  EXPECT_EQ(aborted.get("state").value_or(""), "aborted");
+  EXPECT_EQ(plc.get("STATUS", "state"), "aborted");
+  EXPECT_NE(plc.get("RUNS", "runs").find(":aborted"), std::string::npos);
+}
+
+TEST_F(Daemon, ManualCapturesThenSolve) {
+  auto daemon = start_sim_daemon();
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  const proto::Reply c = plc.ask("CAPTURE");
+  ASSERT_TRUE(c.ok) << c.message;
+  EXPECT_EQ(c.get("id").value_or(""), "0001");
+  EXPECT_EQ(c.get("aligned").value_or(""), "yes");
+  EXPECT_EQ(plc.get("STATUS", "captures"), "1");
+  // One pose cannot determine X: the solve says so instead of answering.
+  const proto::Reply solved = plc.ask("CALIB SOLVE");
+  EXPECT_FALSE(solved.ok);
+  EXPECT_EQ(solved.code, proto::Code::rejected);
+}
+
+}  // namespace
+}  // namespace handeye::testing

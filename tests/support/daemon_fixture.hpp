@@ -1,0 +1,118 @@
+#pragma once
+// handeyed as a process, over its PLC port, as a PLC uses it: a PLC client and a fixture that starts the
+// daemon against the simulated cell in a directory of its own.
+
+#include <gtest/gtest.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <sys/wait.h>
+
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <thread>
+
+#include "calib/epson_pose.hpp"
+#include "drivers/net/line_client.hpp"
+#include "proto/protocol.hpp"
+#include "tests/support/process.hpp"
+#include "tools/common/sim_truth.hpp"
+
+namespace handeye::testing {
+
+using namespace std::chrono_literals;
+namespace fs = std::filesystem;
+
+inline const std::string kBin = HANDEYE_BIN_DIR;
+
+// A PLC: one connection, one request at a time.
+class Plc {
+ public:
+  explicit Plc(std::uint16_t port) : line_("127.0.0.1", port) {}
+
+  // Connects, retrying while the daemon starts.
+  bool connect(std::chrono::seconds within = 60s) {
+    const auto deadline = std::chrono::steady_clock::now() + within;
+    while (std::chrono::steady_clock::now() < deadline) {
+      if (line_.connect(1s)) return true;
+      std::this_thread::sleep_for(100ms);
+    }
+    return false;
+  }
+  proto::Reply ask(const std::string& request, std::chrono::seconds timeout = 60s) {
+    auto text = line_.request(request, timeout);
+    EXPECT_TRUE(text) << request << ": " << (text ? "" : text.error().message);
+    if (!text) return {};
+    auto reply = proto::parse_reply(*text);
+    EXPECT_TRUE(reply) << *text;
+    return reply ? *reply : proto::Reply{};
+  }
+  std::string get(const std::string& request, const std::string& key) {
+    return std::string(ask(request).get(key).value_or(""));
+  }
+  // Polls STATUS until the state is none of running, solving; returns the last STATUS.
+  proto::Reply wait_run(std::chrono::seconds within = 300s) {
+    const auto deadline = std::chrono::steady_clock::now() + within;
+    proto::Reply s;
+    do {
+      s = ask("STATUS");
+      const auto state = s.get("state").value_or("");
+      if (state != "running" && state != "solving") return s;
+      std::this_thread::sleep_for(200ms);
+    } while (std::chrono::steady_clock::now() < deadline);
+    ADD_FAILURE() << "the run did not end";
+    return s;
+  }
+  LineClient& line() { return line_; }
+
+ private:
+  LineClient line_;
+};
+
+class Daemon : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("handeyed_" + std::to_string(::getpid()) +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    port_ = static_cast<std::uint16_t>(free_tcp_port());
+  }
+  void TearDown() override {
+    if (!HasFailure()) fs::remove_all(dir_);
+  }
+
+  std::unique_ptr<ChildProcess> start_sim_daemon(std::vector<std::string> env = {}) {
+    return std::make_unique<ChildProcess>(
+        std::vector<std::string>{kBin + "/handeyed", "--sim", "--data-dir", (dir_ / "data").string(),
+                                 "--port", std::to_string(port_)},
+        (dir_ / "handeyed.log").string(), std::move(env));
+  }
+
+  // The tool of a CALIB RESULT against the truth file: (translation mm, rotation deg).
+  std::pair<double, double> error_against_truth(const proto::Reply& result, const fs::path& truth_file) {
+    auto X_true = read_truth(truth_file);
+    EXPECT_TRUE(X_true);
+    double t[6] = {};
+    const std::string tool(result.get("tool").value_or(""));
+    EXPECT_EQ(std::sscanf(tool.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf", &t[0], &t[1], &t[2], &t[3], &t[4], &t[5]),
+              6)
+        << tool;
+    const Eigen::Isometry3d X = EpsonPose{t[0], t[1], t[2], t[3], t[4], t[5]}.to_isometry();
+    const double rot =
+        Eigen::AngleAxisd(X.linear() * X_true->linear().transpose()).angle() * 180.0 / std::numbers::pi;
+    return {(X.translation() - X_true->translation()).norm(), rot};
+  }
+
+  nlohmann::json read_json(const fs::path& file) {
+    std::ifstream in(file);
+    return nlohmann::json::parse(in, nullptr, false);
+  }
+
+  fs::path dir_;
+  std::uint16_t port_ = 0;
+};
+
+}  // namespace handeye::testing
