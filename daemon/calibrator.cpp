@@ -141,6 +141,15 @@ std::unexpected<Error> Calibrator::fail_run(RunDir& run, const Error& error, Run
   return std::unexpected(error);
 }
 
+Result<void> Calibrator::check_approach(const EpsonPose& here) const {
+  const double mm =
+      (here.to_isometry().translation() - config_.run.taught_pose.to_isometry().translation()).norm();
+  if (mm <= config_.run.max_approach_mm) return {};
+  return fail(fmt::format("the robot is {:.0f} mm from target.taught_pose (limit plan.max_approach_mm = {:.0f}): "
+                          "teach the target, or jog the robot near it, before CALIB START",
+                          mm, config_.run.max_approach_mm));
+}
+
 Result<SolveOutcome> Calibrator::run_auto(int poses, const std::optional<std::string>& resume,
                                           const std::function<void(const std::string&, int)>& started) {
   abort_ = false;
@@ -157,11 +166,12 @@ Result<SolveOutcome> Calibrator::run_auto(int poses, const std::optional<std::st
   update([&](CalibStatus& s) {
     s = {RunState::running, 0,        static_cast<int>(plan.size()),
          run.record().id,   "moving", static_cast<int>(run.index().captures.size()),
-         s.result,          "",       s.pose};
+         s.result,          "",       std::nullopt};
   });
   started(run.record().id, static_cast<int>(plan.size()));
-  if (auto ok = pose(); !ok)
-    return fail_run(run, ok.error(), RunState::error);  // connects; POSE has a reading
+  auto here = pose();  // connects; and POSE has a reading
+  if (!here) return fail_run(run, here.error(), RunState::error);
+  if (auto ok = check_approach(*here); !ok) return fail_run(run, ok.error(), RunState::error);
   for (size_t i = 0; i < plan.size(); ++i) {
     if (abort_) return fail_run(run, Error{"aborted by request"}, RunState::aborted);
     const std::string id = capture_id(i);

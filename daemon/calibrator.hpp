@@ -83,6 +83,7 @@ class Calibrator {
 
  private:
   Result<void> ensure_connected();
+  Result<void> check_approach(const EpsonPose& here) const;
   Result<CaptureOutcome> capture_at(RunDir& run, const std::string& id);
   Result<std::pair<Frame, Frame>> grab_pair();
   Result<SolveOutcome> solve_run(RunDir& run);

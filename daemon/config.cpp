@@ -112,6 +112,7 @@ void read_run(ConfigFile& f, DaemonConfig& c) {
   r.move_timeout = ms(f, "plan.move_timeout_ms", r.move_timeout, 600000);
   r.grab_timeout = ms(f, "camera.timeout_ms", r.grab_timeout, 60000);
   r.nudges = f.integer("plan.nudges", r.nudges, 0, 10);
+  r.max_approach_mm = f.number("plan.max_approach_mm", r.max_approach_mm, 0.0, kBig);
   r.capture.max_alignment_mm = f.number("capture.max_alignment_mm", r.capture.max_alignment_mm, 0.0, 100.0);
   r.capture.stripe.sigma_px = f.number("capture.stripe_sigma_px", r.capture.stripe.sigma_px, 0.3, 20.0);
   r.capture.stripe.min_contrast = f.number("capture.min_contrast", r.capture.stripe.min_contrast, 0.0, 255.0);

@@ -38,6 +38,9 @@ struct RunConfig {
   std::chrono::milliseconds move_timeout{60000};  // one move
   std::chrono::milliseconds grab_timeout{2000};   // one frame
   int nudges = 2;  // re-centring moves per pose when the line misses the centre by more than the limit
+  // A run starts only with the flange this close to the taught pose (mm): a taught pose left at its
+  // placeholder, or a robot parked elsewhere, must not send the robot across the cell.
+  double max_approach_mm = 250.0;
   CaptureOptions capture;
   ValidationLimits limits;
 };

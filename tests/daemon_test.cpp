@@ -33,6 +33,21 @@ TEST_F(Daemon, HostileLinesGetErrAndTheSessionGoesOn) {
   EXPECT_FALSE(plc.line().request("PING", 2s));  // the daemon closed this connection
 }
 
+TEST_F(Daemon, ARobotFarFromTheTaughtPoseDoesNotStartARun) {
+  const fs::path world = dir_ / "world.toml";
+  std::ofstream(world) << "[robot]\nstart = [600.0, -200.0, 700.0, 0.0, 0.0, 180.0]\n[noise]\nrobot_mm = 0.0\n";
+  auto daemon = start_sim_daemon({}, {"--world", world.string()});
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  ASSERT_TRUE(plc.ask("CALIB START").ok);
+  const proto::Reply end = plc.wait_run(60s);
+  EXPECT_EQ(end.get("state").value_or(""), "error");
+  EXPECT_NE(end.get("error").value_or("").find("from target.taught_pose"), std::string::npos)
+      << end.get("error").value_or("");
+  const proto::Reply pose = plc.ask("POSE");  // where it was: it did not move
+  EXPECT_EQ(pose.get("pose").value_or("").substr(0, 8), "600.000,");
+}
+
 // A datagram socket standing in for systemd's notify socket.
 class NotifySocket {
  public:
