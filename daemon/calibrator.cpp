@@ -145,9 +145,10 @@ Result<void> Calibrator::check_approach(const EpsonPose& here) const {
   const double mm =
       (here.to_isometry().translation() - config_.run.taught_pose.to_isometry().translation()).norm();
   if (mm <= config_.run.max_approach_mm) return {};
-  return fail(fmt::format("the robot is {:.0f} mm from target.taught_pose (limit plan.max_approach_mm = {:.0f}): "
-                          "teach the target, or jog the robot near it, before CALIB START",
-                          mm, config_.run.max_approach_mm));
+  return fail(
+      fmt::format("the robot is {:.0f} mm from target.taught_pose (limit plan.max_approach_mm = {:.0f}): "
+                  "teach the target, or jog the robot near it, before CALIB START",
+                  mm, config_.run.max_approach_mm));
 }
 
 Result<SolveOutcome> Calibrator::run_auto(int poses, const std::optional<std::string>& resume,

@@ -42,6 +42,7 @@ add_dependencies(sim_test handeye)
 # of views: seconds here, many minutes under the sanitizers.
 handeye_test(daemon_test LIBS handeye_drivers handeye_proto handeye_files LOCK gvcp_127_0_0_1)
 add_dependencies(daemon_test handeyed handeye)
+handeye_test(run_store_test LIBS handeye_daemon)
 handeye_test(daemon_run_test LIBS handeye_drivers handeye_proto handeye_files LOCK gvcp_127_0_0_1 LABEL slow)
 add_dependencies(daemon_run_test handeyed handeye)
 # The V4L2 driver against an in-memory fake device behind its system-call seam.

@@ -35,7 +35,8 @@ TEST_F(Daemon, HostileLinesGetErrAndTheSessionGoesOn) {
 
 TEST_F(Daemon, ARobotFarFromTheTaughtPoseDoesNotStartARun) {
   const fs::path world = dir_ / "world.toml";
-  std::ofstream(world) << "[robot]\nstart = [600.0, -200.0, 700.0, 0.0, 0.0, 180.0]\n[noise]\nrobot_mm = 0.0\n";
+  std::ofstream(world)
+      << "[robot]\nstart = [600.0, -200.0, 700.0, 0.0, 0.0, 180.0]\n[noise]\nrobot_mm = 0.0\n";
   auto daemon = start_sim_daemon({}, {"--world", world.string()});
   Plc plc(port_);
   ASSERT_TRUE(plc.connect());

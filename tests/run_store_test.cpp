@@ -1,0 +1,98 @@
+// The daemon's pure-ish parts against hand-made truth: the target's pose from a taught pose, the run store's
+// crash recovery, and its captures on disk.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "calib/pose_plan.hpp"
+#include "calib/sim_world.hpp"
+#include "daemon/config.hpp"
+#include "daemon/run_store.hpp"
+
+namespace handeye {
+namespace {
+
+namespace fs = std::filesystem;
+
+TEST(TargetPose, FollowsFromTheTaughtPoseUnderTheNominalX) {
+  const SimWorld w = default_sim_world();
+  RunConfig run;
+  run.nominal_X = w.T_flange_sensor;
+  // Taught as the operator does: line along guide line 0 (phi = 0) through the centre at mid-range.
+  run.taught_pose =
+      EpsonPose::from_isometry(pose_for(w.T_base_target, w.T_flange_sensor, {0.0, 0.0, 80.0}, 0.0, 0.0, 0.0));
+  const Eigen::Isometry3d T = target_pose(run);
+  EXPECT_LT((T.translation() - w.T_base_target.translation()).norm(), 1e-9);
+  EXPECT_LT((T.linear() - w.T_base_target.linear()).norm(), 1e-9);
+  run.target_pose = EpsonPose{1.0, 2.0, 3.0, 4.0, 5.0, 6.0};  // configured: used as it is
+  EXPECT_LT((target_pose(run).matrix() - run.target_pose->to_isometry().matrix()).norm(), 1e-12);
+}
+
+class RunStoreTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("run_store_" + std::to_string(::getpid()) +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  static Frame frame(int value) {
+    Frame f;
+    f.image = cv::Mat(8, 10, CV_8UC1, cv::Scalar(value));
+    return f;
+  }
+  fs::path dir_;
+  SensorModel sensor_ = default_sim_world().sensor;
+};
+
+TEST_F(RunStoreTest, CapturesAreOnDiskAndARunningRunIsInterruptedAfterARestart) {
+  RunStore store(dir_);
+  ASSERT_TRUE(store.open());
+  const std::vector<EpsonPose> plan{{1, 2, 3, 4, 5, 6}, {7, 8, 9, 10, 11, 12}};
+  auto run = store.create("auto", plan, sensor_, {});
+  ASSERT_TRUE(run) << run.error().message;
+  ASSERT_TRUE(run->add_capture("0001", plan[0], frame(200), frame(10)));
+  // The daemon dies here. A new one finds the run, its capture and its plan.
+  RunStore again(dir_);
+  ASSERT_TRUE(again.open());
+  const auto runs = again.list();
+  ASSERT_EQ(runs.size(), 1u);
+  EXPECT_EQ(runs[0].state, "interrupted");
+  auto loaded = again.load(runs[0].id);
+  ASSERT_TRUE(loaded) << loaded.error().message;
+  ASSERT_EQ(loaded->record().plan.size(), 2u);
+  EXPECT_DOUBLE_EQ(loaded->record().plan[1].z_mm, 9.0);
+  ASSERT_EQ(loaded->index().captures.size(), 1u);
+  EXPECT_TRUE(loaded->has_capture("0001"));
+  EXPECT_DOUBLE_EQ(loaded->index().captures[0].pose.w_deg, 6.0);
+  EXPECT_TRUE(fs::exists(loaded->path() / "images" / "0001-on.png"));
+  EXPECT_TRUE(fs::exists(loaded->path() / "sensor.yaml"));
+  // A capture taken again under the same id replaces the first, not doubles it.
+  ASSERT_TRUE(loaded->add_capture("0001", plan[1], frame(1), frame(2)));
+  EXPECT_EQ(loaded->index().captures.size(), 1u);
+}
+
+TEST_F(RunStoreTest, TheActiveResultIsReplacedOnlyByAccept) {
+  RunStore store(dir_);
+  ASSERT_TRUE(store.open());
+  EXPECT_FALSE(store.active_result());
+  ASSERT_TRUE(store.accept({{"run", "a"}, {"K_mm", 0.05}}));
+  EXPECT_EQ(store.active_result()->value("run", ""), "a");
+  auto run = store.create("manual", {}, sensor_, {});
+  ASSERT_TRUE(run);
+  ASSERT_TRUE(run->write_result({{"run", run->record().id}, {"accepted", false}}));
+  EXPECT_EQ(RunStore(dir_).active_result()->value("run", ""), "a");  // a rejected result changed nothing
+}
+
+TEST_F(RunStoreTest, NoSuchRunNamesIt) {
+  RunStore store(dir_);
+  ASSERT_TRUE(store.open());
+  auto run = store.load("20260101-000000");
+  ASSERT_FALSE(run);
+  EXPECT_NE(run.error().message.find("no run \"20260101-000000\""), std::string::npos) << run.error().message;
+}
+
+}  // namespace
+}  // namespace handeye
