@@ -18,6 +18,7 @@ include(GNUInstallDirs)
 option(HANDEYE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(HANDEYE_WERROR "Treat warnings as errors" ON)
 option(HANDEYE_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(HANDEYE_SLOW_TESTS "Build the tests labelled slow (whole rendered runs; minutes under the sanitizers)" ON)
 
 # Project-wide warnings apply to our own targets only (not to third-party headers, which are SYSTEM).
 add_library(handeye_warnings INTERFACE)

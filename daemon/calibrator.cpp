@@ -1,8 +1,10 @@
 #include "daemon/calibrator.hpp"
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include <cmath>
+#include <set>
 #include <thread>
 
 #include "calib/pose_plan.hpp"
@@ -84,6 +86,10 @@ Result<void> Calibrator::ensure_connected() {
   if (connected_) return {};
   if (auto ok = devices_.robot->connect(); !ok) return fail("robot: " + ok.error().message);
   if (auto ok = devices_.camera->open(); !ok) return fail(ok.error().message);
+  // Aravis applies them at open; a V4L2 device gets them here, or says it has no such control.
+  for (auto ok : {devices_.camera->set_exposure_us(config_.camera.exposure_us),
+                  devices_.camera->set_gain(config_.camera.gain)})
+    if (!ok) spdlog::warn("{}", ok.error().message);
   connected_ = true;
   return {};
 }
@@ -151,48 +157,80 @@ Result<void> Calibrator::check_approach(const EpsonPose& here) const {
                   mm, config_.run.max_approach_mm));
 }
 
+// The accepted captures of a run from its files (after a restart nothing else remembers them).
+std::set<std::string> Calibrator::accepted_in(const RunDir& run) const {
+  std::set<std::string> ids;
+  auto dataset = load_dataset(run.path());
+  auto measured = dataset ? measure_dataset(*dataset, config_.run.capture) : std::unexpected(dataset.error());
+  for (size_t i = 0; measured && i < measured->captures.size(); ++i)
+    if (measured->captures[i].accepted) ids.insert(dataset->index.captures[i].id);
+  return ids;
+}
+
+void Calibrator::count(const CaptureOutcome& c) {
+  if (c.measurement.accepted)
+    accepted_.insert(c.id);
+  else
+    accepted_.erase(c.id);
+  update([&](CalibStatus& s) { s.captures = static_cast<int>(accepted_.size()); });
+}
+
+// Moves to the planned pose and captures; re-centres the line on the circle while it misses.
+Result<CaptureOutcome> Calibrator::capture_planned(RunDir& run, const std::string& id, EpsonPose target) {
+  for (int attempt = 0;; ++attempt) {
+    update([](CalibStatus& s) { s.phase = "moving"; });
+    if (auto ok = devices_.robot->move_to(target, config_.run.move_timeout); !ok)
+      return fail("robot: " + ok.error().message);
+    if (auto ok = pose(); !ok) return std::unexpected(ok.error());  // for POSE meanwhile
+    update([](CalibStatus& s) { s.phase = "settling"; });
+    std::this_thread::sleep_for(config_.run.settle);
+    auto c = capture_at(run, id);
+    if (!c) return c;
+    const double miss = c->measurement.p_sensor.y();
+    if (c->measurement.accepted || attempt >= config_.run.nudges || !std::isfinite(miss) ||
+        std::abs(miss) <= config_.run.capture.max_alignment_mm)
+      return c;
+    target = shifted_across_plane(target, config_.run.nominal_X, miss);
+  }
+}
+
+std::expected<void, Calibrator::Refusal> Calibrator::ready_to_run() {
+  update([](CalibStatus& s) { s.pose.reset(); });  // POSE waits for this run's first reading
+  auto here = pose();                              // connects
+  if (!here) return std::unexpected(Refusal{true, refuse_start(here.error()).error()});
+  if (auto ok = check_approach(*here); !ok)
+    return std::unexpected(Refusal{false, refuse_start(ok.error()).error()});
+  return {};
+}
+
 Result<SolveOutcome> Calibrator::run_auto(int poses, const std::optional<std::string>& resume,
                                           const std::function<void(const std::string&, int)>& started) {
   abort_ = false;
+  if (auto ok = ready_to_run(); !ok) return std::unexpected(ok.error().error);
   auto loaded =
       resume ? store_.load(*resume) : store_.create("auto", make_plan(poses), config_.sensor, config_.target);
-  if (!loaded) return std::unexpected(loaded.error());
+  if (!loaded) return refuse_start(loaded.error());
   if (resume && (loaded->record().kind != "auto" || loaded->record().state == "done"))
-    return fail(fmt::format("run {} is a {} run in state {}: only unfinished automatic runs resume", *resume,
-                            loaded->record().kind, loaded->record().state));
+    return refuse_start(
+        Error{fmt::format("run {} is a {} run in state {}: only unfinished automatic runs resume", *resume,
+                          loaded->record().kind, loaded->record().state)});
   current_ = std::move(*loaded);
   RunDir& run = *current_;
-  if (auto ok = run.set_state("running"); !ok) return std::unexpected(ok.error());
+  if (auto ok = run.set_state("running"); !ok) return refuse_start(ok.error());
+  accepted_ = resume ? accepted_in(run) : std::set<std::string>{};
   const std::vector<EpsonPose> plan = run.record().plan;
   update([&](CalibStatus& s) {
     s = {RunState::running, 0,        static_cast<int>(plan.size()),
-         run.record().id,   "moving", static_cast<int>(run.index().captures.size()),
-         s.result,          "",       std::nullopt};
+         run.record().id,   "moving", static_cast<int>(accepted_.size()),
+         s.result,          "",       s.pose};
   });
   started(run.record().id, static_cast<int>(plan.size()));
-  auto here = pose();  // connects; and POSE has a reading
-  if (!here) return fail_run(run, here.error(), RunState::error);
-  if (auto ok = check_approach(*here); !ok) return fail_run(run, ok.error(), RunState::error);
   for (size_t i = 0; i < plan.size(); ++i) {
     if (abort_) return fail_run(run, Error{"aborted by request"}, RunState::aborted);
-    const std::string id = capture_id(i);
-    if (!run.has_capture(id)) {
-      EpsonPose target = plan[i];
-      for (int attempt = 0;; ++attempt) {
-        update([](CalibStatus& s) { s.phase = "moving"; });
-        if (auto ok = devices_.robot->move_to(target, config_.run.move_timeout); !ok)
-          return fail_run(run, Error{"robot: " + ok.error().message}, RunState::error);
-        if (auto ok = pose(); !ok) return fail_run(run, ok.error(), RunState::error);  // for POSE meanwhile
-        update([](CalibStatus& s) { s.phase = "settling"; });
-        std::this_thread::sleep_for(config_.run.settle);
-        auto c = capture_at(run, id);
-        if (!c) return fail_run(run, c.error(), RunState::error);
-        const double miss = c->measurement.p_sensor.y();
-        if (c->measurement.accepted || attempt >= config_.run.nudges || !std::isfinite(miss) ||
-            std::abs(miss) <= config_.run.capture.max_alignment_mm)
-          break;
-        target = shifted_across_plane(target, config_.run.nominal_X, miss);
-      }
+    if (const std::string id = capture_id(i); !run.has_capture(id)) {
+      auto c = capture_planned(run, id, plan[i]);
+      if (!c) return fail_run(run, c.error(), RunState::error);
+      count(*c);
     }
     update([&](CalibStatus& s) { s.progress = static_cast<int>(i + 1); });
   }
@@ -200,22 +238,28 @@ Result<SolveOutcome> Calibrator::run_auto(int poses, const std::optional<std::st
   return solve_run(run);
 }
 
+// A run that could not begin: nothing was moved; the state stays, the error is said.
+std::unexpected<Error> Calibrator::refuse_start(const Error& error) {
+  update([&](CalibStatus& s) { s.error = error.message; });
+  return std::unexpected(error);
+}
+
 Result<CaptureOutcome> Calibrator::capture(const std::optional<std::string>& id) {
-  if (auto ok = ensure_connected(); !ok) {
-    connected_ = false;
-    return std::unexpected(ok.error());
-  }
-  if (!current_ || current_->record().kind != "manual" || current_->record().state != "running") {
+  if (auto ok = ensure_connected(); !ok) return std::unexpected(ok.error());
+  if (!current_ || current_->record().kind != "manual") {
     auto run = store_.create("manual", {}, config_.sensor, config_.target);
     if (!run) return std::unexpected(run.error());
     current_ = std::move(*run);
+    accepted_.clear();
     update([&](CalibStatus& s) {
-      s.run = current_->record().id;
-      s.captures = 0;
+      s = {RunState::idle, 0, 0, current_->record().id, "idle", 0, s.result, "", s.pose};
     });
   }
   auto c = capture_at(*current_, id.value_or(capture_id(current_->index().captures.size())));
-  if (!c) connected_ = false;
+  if (c)
+    count(*c);
+  else
+    connected_ = false;
   (void)devices_.laser->set(false);
   update([](CalibStatus& s) { s.phase = "idle"; });
   return c;
@@ -248,8 +292,7 @@ Result<SolveOutcome> Calibrator::solve_run(RunDir& run) {
   Result<void> written =
       outcome ? run.write_result(result_document(*outcome)) : std::unexpected(outcome.error());
   if (written && outcome->accepted) written = store_.accept(result_document(*outcome));
-  if (written && (outcome->accepted || run.record().kind == "auto"))
-    written = run.set_state(outcome->accepted ? "done" : "failed");
+  if (written && run.record().kind == "auto") written = run.set_state(outcome->accepted ? "done" : "failed");
   const bool ok = written && outcome->accepted;
   update([&](CalibStatus& s) {
     s.state = ok ? RunState::done : RunState::error;

@@ -12,6 +12,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
 
 #include "calib/capture.hpp"
@@ -68,7 +69,8 @@ class Calibrator {
   void request_abort();
 
   // An automatic run of `poses` poses (0: the configured number), or the rest of an interrupted one.
-  // started(id, total) is called once the run is on disk, before the first move.
+  // It begins only with the robot reachable and near the taught pose; started(id, total) is called once
+  // the run is on disk, before the first move. An error before that leaves the state as it was.
   Result<SolveOutcome> run_auto(int poses, const std::optional<std::string>& resume,
                                 const std::function<void(const std::string&, int)>& started);
   // One capture at the current pose into the current manual run (created on first use).
@@ -81,9 +83,21 @@ class Calibrator {
   // The result JSON of an outcome (the result format plus run, accepted, validation).
   static nlohmann::json result_document(const SolveOutcome& outcome);
 
+  // Whether a run may begin now: the devices answer (device = true otherwise) and the flange is near the
+  // taught pose (plan.max_approach_mm). A refusal is also STATUS's error.
+  struct Refusal {
+    bool device = false;
+    Error error;
+  };
+  std::expected<void, Refusal> ready_to_run();
+
  private:
   Result<void> ensure_connected();
   Result<void> check_approach(const EpsonPose& here) const;
+  Result<CaptureOutcome> capture_planned(RunDir& run, const std::string& id, EpsonPose target);
+  std::set<std::string> accepted_in(const RunDir& run) const;
+  void count(const CaptureOutcome& c);
+  std::unexpected<Error> refuse_start(const Error& error);
   Result<CaptureOutcome> capture_at(RunDir& run, const std::string& id);
   Result<std::pair<Frame, Frame>> grab_pair();
   Result<SolveOutcome> solve_run(RunDir& run);
@@ -96,7 +110,8 @@ class Calibrator {
   Devices devices_;
   RunStore& store_;
   CapturePipeline pipeline_;
-  std::optional<RunDir> current_;  // the run captures go to
+  std::optional<RunDir> current_;   // the run captures go to
+  std::set<std::string> accepted_;  // ids of its captures that the pipeline accepted
   bool connected_ = false;
   std::atomic<bool> abort_{false};
   mutable std::mutex mutex_;  // guards status_

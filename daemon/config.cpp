@@ -55,8 +55,10 @@ void read_laser(ConfigFile& f, DaemonConfig& c) {
     f.reject("laser.device", "Modbus RTU needs the serial device (e.g. \"/dev/ttyUSB0\")");
 }
 
-void read_camera(ConfigFile& f, AravisCameraConfig& cam) {
-  f.choice("camera.driver", "aravis", {"aravis"});
+void read_camera(ConfigFile& f, DaemonConfig& c) {
+  AravisCameraConfig& cam = c.camera;
+  c.camera_driver = f.choice("camera.driver", c.camera_driver, {"aravis", "v4l2"});
+  c.v4l2_device = f.string("camera.device", c.v4l2_device);
   cam.id = f.string("camera.id", cam.id);
   cam.allow_discovery = f.boolean("camera.allow_discovery", cam.allow_discovery);
   const std::string format = f.choice("camera.pixel_format", "mono8", {"mono8", "mono16"});
@@ -136,7 +138,7 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file) {
   c.log_level = f->choice("daemon.log_level", c.log_level, {"trace", "debug", "info", "warn", "error"});
   read_robot(*f, c.robot);
   read_laser(*f, c);
-  read_camera(*f, c.camera);
+  read_camera(*f, c);
   read_sensor(*f, c);
   read_run(*f, c);
   if (auto ok = f->finish(); !ok) return std::unexpected(ok.error());

@@ -56,7 +56,9 @@ struct DaemonConfig {
   std::string laser_driver = "modbus";  // modbus | gpio
   ModbusLaserConfig modbus;
   GpioLaserConfig gpio;
-  AravisCameraConfig camera;
+  std::string camera_driver = "aravis";  // aravis | v4l2
+  AravisCameraConfig camera;             // its exposure, gain and size apply to either driver
+  std::string v4l2_device = "/dev/video0";
   SensorModel sensor;
   TargetSpec target;
   RunConfig run;

@@ -91,7 +91,7 @@ std::string RunStore::new_id() const {
 Result<RunDir> RunStore::create(const std::string& kind, std::vector<EpsonPose> plan,
                                 const SensorModel& sensor, const TargetSpec& target) {
   RunDir run;
-  run.record_ = {new_id(), kind, "running", std::move(plan)};
+  run.record_ = {new_id(), kind, kind == "manual" ? "manual" : "running", std::move(plan)};
   run.dir_ = runs_dir() / run.record_.id;
   run.index_.target = target;
   std::error_code ec;

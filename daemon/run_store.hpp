@@ -23,7 +23,7 @@ namespace handeye {
 struct RunRecord {
   std::string id;
   std::string kind = "auto";      // auto | manual
-  std::string state = "running";  // running | interrupted | done | aborted | failed
+  std::string state = "running";  // auto: running | interrupted | done | aborted | failed; manual: manual
   std::vector<EpsonPose> plan;    // automatic runs: the poses to visit, in order
 };
 

@@ -31,6 +31,21 @@ std::string device_error(const Error& e) {
   return proto::format_err(timeout ? Code::timeout : Code::unavailable, e.message);
 }
 
+// A capture whose centre was measured is OK, aligned or not; one that could not be measured is 422.
+std::string capture_reply(const CaptureOutcome& c, int accepted) {
+  const CaptureMeasurement& m = c.measurement;
+  const bool measured = m.accepted || m.reason.starts_with("the laser misses the centre");
+  if (!measured)
+    return proto::format_err(Code::rejected, fmt::format("capture {} not usable: {}", c.id, m.reason));
+  const double p[] = {m.p_sensor.x(), m.p_sensor.y(), m.p_sensor.z()};
+  return proto::format_ok(Fields()
+                              .add("id", c.id)
+                              .add("captures", accepted)
+                              .add("point", proto::format_numbers(p, proto::kPoseDecimals))
+                              .add("miss_mm", proto::format_number(m.alignment_mm, proto::kPoseDecimals))
+                              .add("aligned", m.accepted ? "yes" : "no"));
+}
+
 std::string solve_reply(const SolveOutcome& o) {
   const EpsonPose& t = o.report.tool;
   Fields f;
@@ -109,69 +124,83 @@ void Service::handle(const proto::Request& request, Reply reply) {
         Code::busy, fmt::format("run {} is {} ({}/{}): {} refused until it ends or CALIB ABORT", s.run,
                                 to_string(s.state), s.progress, s.total, proto::name(request))));
   }
-  std::visit(
-      [&]<typename R>(const R& r) {
-        if constexpr (std::is_same_v<R, proto::Ping>)
-          reply(proto::format_ok(Fields().word("pong").add("version", HANDEYE_VERSION)));
-        else if constexpr (std::is_same_v<R, proto::Status>)
-          reply(status());
-        else if constexpr (std::is_same_v<R, proto::Laser>)
-          on_worker(
-              [this, on = r.on] {
-                auto ok = calibrator_.set_laser(on);
-                return ok ? proto::format_ok(Fields().add("laser", on ? "on" : "off"))
-                          : device_error(ok.error());
-              },
-              reply);
-        else if constexpr (std::is_same_v<R, proto::Pose>) {
-          if (busy()) return run_pose(reply, std::chrono::steady_clock::now() + std::chrono::seconds(10));
-          on_worker(
-              [this] {
-                auto p = calibrator_.pose();
-                return p ? proto::format_ok(Fields().add("pose", pose_text(*p))) : device_error(p.error());
-              },
-              reply);
-        } else if constexpr (std::is_same_v<R, proto::Capture>)
-          on_worker(
-              [this, id = r.id] {
-                auto c = calibrator_.capture(id);
-                if (!c) return device_error(c.error());
-                const CaptureMeasurement& m = c->measurement;
-                if (!m.accepted)
-                  return proto::format_err(
-                      Code::rejected, fmt::format("capture {} recorded but not usable: {}", c->id, m.reason));
-                const double p[] = {m.p_sensor.x(), m.p_sensor.y(), m.p_sensor.z()};
-                return proto::format_ok(
-                    Fields()
-                        .add("id", c->id)
-                        .add("captures", c->captures)
-                        .add("point", proto::format_numbers(p, proto::kPoseDecimals))
-                        .add("miss_mm", proto::format_number(m.alignment_mm, proto::kPoseDecimals))
-                        .add("aligned", "yes"));
-              },
-              reply);
-        else if constexpr (std::is_same_v<R, proto::CalibStart>)
-          start(r, reply);
-        else if constexpr (std::is_same_v<R, proto::CalibSolve>)
-          on_worker(
-              [this] {
-                auto o = calibrator_.solve_current();
-                return o ? solve_reply(*o) : proto::format_err(Code::rejected, o.error().message);
-              },
-              reply);
-        else if constexpr (std::is_same_v<R, proto::CalibResult>)
-          reply(result());
-        else if constexpr (std::is_same_v<R, proto::CalibAbort>)
-          abort(reply);
-        else if constexpr (std::is_same_v<R, proto::Runs>)
-          reply(runs());
-        else if constexpr (std::is_same_v<R, proto::Help>)
-          reply(proto::format_ok(
-              Fields().add("commands", fmt::format("{}", fmt::join(proto::kCommandNames, ",")))));
-        else if constexpr (std::is_same_v<R, proto::Quit>)
-          reply(proto::format_ok(Fields().word("bye")));
+  if (proto::refused_while_busy(request) && !worker_->idle())  // another client's CAPTURE, SOLVE, LASER
+    return reply(proto::format_err(
+        Code::busy,
+        fmt::format("{} refused: another client's command is using the devices", proto::name(request))));
+  std::visit([&](const auto& r) { on(r, reply); }, request);
+}
+
+void Service::on(const proto::Ping&, Reply reply) {
+  reply(proto::format_ok(Fields().word("pong").add("version", HANDEYE_VERSION)));
+}
+
+void Service::on(const proto::Status&, Reply reply) {
+  reply(status());
+}
+
+void Service::on(const proto::Laser& r, Reply reply) {
+  on_worker(
+      [this, on = r.on] {
+        auto ok = calibrator_.set_laser(on);
+        return ok ? proto::format_ok(Fields().add("laser", on ? "on" : "off")) : device_error(ok.error());
       },
-      request);
+      reply);
+}
+
+void Service::on(const proto::Pose&, Reply reply) {
+  if (busy()) return run_pose(reply, std::chrono::steady_clock::now() + std::chrono::seconds(10));
+  on_worker(
+      [this] {
+        auto p = calibrator_.pose();
+        return p ? proto::format_ok(Fields().add("pose", pose_text(*p))) : device_error(p.error());
+      },
+      reply);
+}
+
+void Service::on(const proto::Capture& r, Reply reply) {
+  on_worker(
+      [this, id = r.id] {
+        auto c = calibrator_.capture(id);
+        return c ? capture_reply(*c, calibrator_.status().captures) : device_error(c.error());
+      },
+      reply);
+}
+
+void Service::on(const proto::CalibStart& r, Reply reply) {
+  start(r, reply);
+}
+
+void Service::on(const proto::CalibSolve&, Reply reply) {
+  if (calibrator_.status().run.empty())
+    return reply(
+        proto::format_err(Code::not_found, "no run to solve: CAPTURE at some poses, or CALIB START"));
+  on_worker(
+      [this] {
+        auto o = calibrator_.solve_current();
+        return o ? solve_reply(*o) : proto::format_err(Code::rejected, o.error().message);
+      },
+      reply);
+}
+
+void Service::on(const proto::CalibResult&, Reply reply) {
+  reply(result());
+}
+
+void Service::on(const proto::CalibAbort&, Reply reply) {
+  abort(reply);
+}
+
+void Service::on(const proto::Runs&, Reply reply) {
+  reply(runs());
+}
+
+void Service::on(const proto::Help&, Reply reply) {
+  reply(proto::format_ok(Fields().add("commands", fmt::format("{}", fmt::join(proto::kCommandNames, ",")))));
+}
+
+void Service::on(const proto::Quit&, Reply reply) {
+  reply(proto::format_ok(Fields().word("bye")));
 }
 
 // While a run holds the robot, POSE answers with the run's latest reading (which it takes after every
@@ -229,38 +258,46 @@ std::string Service::result() const {
 
 std::string Service::runs() const {
   std::vector<std::string> items;
-  for (const RunRecord& r : store_.list())
-    items.push_back(
-        fmt::format("{}:{}", r.id, r.kind == "manual" && r.state == "running" ? "manual" : r.state));
-  return proto::format_ok(
-      Fields().add("runs", items.empty() ? "-" : fmt::format("{}", fmt::join(items, ","))));
+  for (const RunRecord& r : store_.list()) items.push_back(fmt::format("{}:{}", r.id, r.state));
+  return proto::format_ok(Fields().add("runs", fmt::format("{}", fmt::join(items, ","))));
 }
 
 void Service::start(const proto::CalibStart& start, Reply reply) {
+  if (start.resume) {
+    auto run = store_.load(*start.resume);
+    if (!run) return reply(proto::format_err(Code::not_found, run.error().message));
+    const RunRecord& r = run->record();
+    if (r.kind != "auto" || r.state == "done")
+      return reply(proto::format_err(
+          Code::busy, fmt::format("run {} is a {} run in state {}: only unfinished automatic runs resume",
+                                  r.id, r.kind, r.state)));
+  }
   // The reply goes out once the run is on disk; the run goes on in the worker after it.
-  auto replied = std::make_shared<bool>(false);
-  worker_->post([this, start, reply, replied] {
+  worker_->post([this, start, reply] {
+    auto post = [this, reply](std::string line) {
+      asio::post(io_, [reply, line = std::move(line)] { reply(line); });
+    };
+    if (auto ready = calibrator_.ready_to_run(); !ready)
+      return post(ready.error().device ? device_error(ready.error().error)
+                                       : proto::format_err(Code::busy, ready.error().error.message));
+    bool replied = false;
     auto started = [&](const std::string& id, int total) {
-      *replied = true;
+      replied = true;
       spdlog::info("run {}: started, {} poses", id, total);
-      asio::post(io_, [reply, line = proto::format_ok(Fields().add("run", id).add("poses", total))] {
-        reply(line);
-      });
+      post(proto::format_ok(Fields().add("run", id).add("poses", total)));
     };
     auto outcome = calibrator_.run_auto(start.poses.value_or(0), start.resume, started);
     if (outcome)
       spdlog::info("run {}: {}", outcome->run, outcome->report.brief());
     else
       spdlog::error("run: {}", outcome.error().message);
-    if (!*replied)
-      asio::post(io_,
-                 [reply, line = proto::format_err(Code::rejected, outcome.error().message)] { reply(line); });
+    if (!replied) post(device_error(outcome.error()));
   });
 }
 
 void Service::abort(Reply reply) {
-  if (calibrator_.status().state != RunState::running)
-    return reply(proto::format_err(Code::busy, "no automatic run is running"));
+  if (calibrator_.status().state != RunState::running)  // nothing to stop
+    return reply(proto::format_ok(Fields().add("state", to_string(calibrator_.status().state))));
   calibrator_.request_abort();
   // The worker answers once the run has stopped (after the move in hand).
   on_worker([this] { return proto::format_ok(Fields().add("state", to_string(calibrator_.status().state))); },

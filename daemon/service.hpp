@@ -50,6 +50,20 @@ class Service {
   // Runs job on the worker; its reply line is delivered on the io thread.
   void on_worker(std::function<std::string()> job, Reply reply);
 
+  // One per command.
+  void on(const proto::Ping&, Reply reply);
+  void on(const proto::Status&, Reply reply);
+  void on(const proto::Laser& r, Reply reply);
+  void on(const proto::Pose&, Reply reply);
+  void on(const proto::Capture& r, Reply reply);
+  void on(const proto::CalibStart& r, Reply reply);
+  void on(const proto::CalibSolve&, Reply reply);
+  void on(const proto::CalibResult&, Reply reply);
+  void on(const proto::CalibAbort&, Reply reply);
+  void on(const proto::Runs&, Reply reply);
+  void on(const proto::Help&, Reply reply);
+  void on(const proto::Quit&, Reply reply);
+
   std::string status() const;
   void run_pose(Reply reply, std::chrono::steady_clock::time_point deadline);
   std::string result() const;

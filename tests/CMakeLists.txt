@@ -9,6 +9,9 @@ set(HANDEYE_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
 
 function(handeye_test name)
   cmake_parse_arguments(T "" "LOCK;LABEL" "LIBS" ${ARGN})
+  if(T_LABEL STREQUAL "slow" AND NOT HANDEYE_SLOW_TESTS)
+    return()
+  endif()
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE handeye_test_support handeye_calib GTest::gtest_main handeye_warnings ${T_LIBS})
   target_compile_definitions(${name} PRIVATE HANDEYE_TEST_DATA="${HANDEYE_TEST_DATA}"
@@ -22,6 +25,12 @@ function(handeye_test name)
     list(APPEND properties RESOURCE_LOCK ${T_LOCK})
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${properties})
+  # The programs a test runs as processes are built before it.
+  foreach(program handeye handeyed handeyectl)
+    if(TARGET ${program})
+      add_dependencies(${name} ${program})
+    endif()
+  endforeach()
 endfunction()
 
 handeye_test(epson_pose_test)
@@ -37,22 +46,17 @@ handeye_test(laser_test LIBS handeye_drivers)
 handeye_test(camera_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
 handeye_test(camera_fault_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
 handeye_test(sim_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
-add_dependencies(sim_test handeye)
 # handeyed as a process against the simulated cell (its camera on 127.0.0.1 too). Whole runs render dozens
 # of views: seconds here, many minutes under the sanitizers.
 handeye_test(daemon_test LIBS handeye_drivers handeye_proto handeye_files LOCK gvcp_127_0_0_1)
-add_dependencies(daemon_test handeyed handeye)
 handeye_test(run_store_test LIBS handeye_daemon)
 handeye_test(daemon_run_test LIBS handeye_drivers handeye_proto handeye_files LOCK gvcp_127_0_0_1 LABEL slow)
-add_dependencies(daemon_run_test handeyed handeye)
 # The V4L2 driver against an in-memory fake device behind its system-call seam.
 handeye_test(v4l2_test LIBS handeye_drivers)
 # Renders and solves whole datasets: seconds here, minutes under the sanitizers (which skip label slow).
 handeye_test(dataset_cli_test LABEL slow)
-add_dependencies(dataset_cli_test handeye)
 handeye_test(cli_test)
 handeye_test(proto_test LIBS handeye_proto)
-add_dependencies(cli_test handeye)
 
 if(HANDEYE_BENCHMARKS)
   find_package(benchmark REQUIRED)

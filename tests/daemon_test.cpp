@@ -40,13 +40,51 @@ TEST_F(Daemon, ARobotFarFromTheTaughtPoseDoesNotStartARun) {
   auto daemon = start_sim_daemon({}, {"--world", world.string()});
   Plc plc(port_);
   ASSERT_TRUE(plc.connect());
-  ASSERT_TRUE(plc.ask("CALIB START").ok);
-  const proto::Reply end = plc.wait_run(60s);
-  EXPECT_EQ(end.get("state").value_or(""), "error");
-  EXPECT_NE(end.get("error").value_or("").find("from target.taught_pose"), std::string::npos)
-      << end.get("error").value_or("");
+  const proto::Reply refused = plc.ask("CALIB START");
+  EXPECT_EQ(refused.code, proto::Code::busy);
+  EXPECT_NE(refused.message.find("from target.taught_pose"), std::string::npos) << refused.message;
+  const proto::Reply s = plc.ask("STATUS");
+  EXPECT_EQ(s.get("state").value_or(""), "idle");
+  EXPECT_EQ(s.get("run").value_or(""), "-");  // no run was made
+  EXPECT_NE(s.get("error").value_or("").find("taught_pose"), std::string::npos);
+  EXPECT_EQ(plc.get("RUNS", "runs"), "");
+  EXPECT_TRUE(plc.ask("CALIB ABORT").ok);     // nothing to stop: said so, not an error
   const proto::Reply pose = plc.ask("POSE");  // where it was: it did not move
   EXPECT_EQ(pose.get("pose").value_or("").substr(0, 8), "600.000,");
+}
+
+// handeyectl as a user runs it: human and JSON output, exit status 0 / 1 / 2.
+std::pair<int, std::string> handeyectl(std::uint16_t port, const std::string& args) {
+  const std::string cmd = kBin + "/handeyectl --port " + std::to_string(port) + " " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  while (size_t n = fread(buf, 1, sizeof buf, pipe)) out.append(buf, n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+TEST_F(Daemon, HandeyectlSpeaksTheProtocol) {
+  auto daemon = start_sim_daemon();
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  auto [code, out] = handeyectl(port_, "status");
+  EXPECT_EQ(code, 0) << out;
+  EXPECT_NE(out.find("state: idle\n"), std::string::npos) << out;
+  std::tie(code, out) = handeyectl(port_, "--json ping");
+  EXPECT_EQ(code, 0) << out;
+  const nlohmann::json j = nlohmann::json::parse(out, nullptr, false);
+  EXPECT_EQ(j.value("ok", false), true) << out;
+  EXPECT_EQ(j.value("version", ""), "0.1.0") << out;
+  std::tie(code, out) = handeyectl(port_, "calib result");  // nothing accepted yet: ERR 404
+  EXPECT_EQ(code, 1) << out;
+  EXPECT_NE(out.find("error 404"), std::string::npos) << out;
+  std::tie(code, out) = handeyectl(port_, "send \"CALIB START poses=2\"");
+  EXPECT_EQ(code, 1) << out;
+  EXPECT_NE(out.find("poses"), std::string::npos) << out;
+  daemon.reset();  // gone: unreachable is exit status 2
+  std::tie(code, out) = handeyectl(port_, "ping");
+  EXPECT_EQ(code, 2) << out;
 }
 
 // A datagram socket standing in for systemd's notify socket.

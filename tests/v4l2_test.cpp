@@ -61,6 +61,7 @@ struct Control {
 struct Arrival {
   std::uint32_t flags = 0;   // V4L2_BUF_FLAG_ERROR: corrupted in transfer
   bool short_frame = false;  // bytesused half the image
+  bool stale = false;        // stamped a second ago: exposed before the grab was asked for
 };
 
 class FakeDevice : public V4l2Io {
@@ -264,7 +265,12 @@ class FakeDevice : public V4l2Io {
     buffer.queued = false;
     b.bytesused = fill(buffer.memory, sequence_);
     if (a.short_frame) b.bytesused /= 2;
-    b.flags = a.flags;
+    b.flags = a.flags | V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC;
+    const auto stamp =
+        std::chrono::steady_clock::now() - (a.stale ? std::chrono::seconds(1) : std::chrono::seconds(0));
+    const auto us = std::chrono::duration_cast<std::chrono::microseconds>(stamp.time_since_epoch()).count();
+    b.timestamp.tv_sec = us / 1000000;
+    b.timestamp.tv_usec = us % 1000000;
     b.sequence = sequence_++;
     return 0;
   }
@@ -509,7 +515,7 @@ TEST(V4l2Camera, CorruptedAndShortFramesAreSkipped) {
   FakeDevice device;
   V4l2Camera camera(config_for(device));
   ASSERT_TRUE(camera.open());
-  device.arrivals = {{V4L2_BUF_FLAG_ERROR, false}, {0, true}, {0, false}};
+  device.arrivals = {{V4L2_BUF_FLAG_ERROR, false, false}, {0, true, false}, {0, false, false}};
   auto frame = camera.grab(100ms);
   ASSERT_TRUE(frame) << frame.error().message;
   EXPECT_EQ(frame->frame_id, 2u);
@@ -520,11 +526,24 @@ TEST(V4l2Camera, CorruptedAndShortFramesAreSkipped) {
   for (int i = 0; i < 4; ++i) ASSERT_TRUE(camera.grab(100ms));
 }
 
+TEST(V4l2Camera, FramesExposedBeforeTheGrabAreDropped) {
+  FakeDevice device;
+  V4l2Camera camera(config_for(device));
+  ASSERT_TRUE(camera.open());
+  device.arrivals = {{0, false, true}, {0, false, true}, {0, false, false}};  // two queued before the call
+  auto frame = camera.grab(1000ms);
+  ASSERT_TRUE(frame) << frame.error().message;
+  EXPECT_EQ(frame->frame_id, 2u);
+  EXPECT_EQ(cv::norm(frame->image, expected8(32, 24, 2), cv::NORM_INF), 0.0);
+  EXPECT_EQ(camera.stale_frames(), 2);
+  EXPECT_EQ(camera.incomplete_frames(), 0);
+}
+
 TEST(V4l2Camera, TimesOutWhenNoFrameComes) {
   FakeDevice device;
   V4l2Camera camera(config_for(device));
   ASSERT_TRUE(camera.open());
-  device.arrivals = {{V4L2_BUF_FLAG_ERROR, false}};
+  device.arrivals = {{V4L2_BUF_FLAG_ERROR, false, false}};
   auto frame = camera.grab(50ms);
   ASSERT_FALSE(frame);
   EXPECT_EQ(frame.error().message, "camera /dev/video0: no frame within 50 ms (1 incomplete)");

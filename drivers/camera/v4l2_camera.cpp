@@ -234,7 +234,19 @@ std::optional<cv::Mat> V4l2Camera::image(const Mapping& mapping, std::size_t byt
   return decoded;
 }
 
-Result<std::optional<Frame>> V4l2Camera::dequeue() {
+namespace {
+
+// When the driver stamped the buffer, on the monotonic clock (steady_clock on Linux); nullopt when its
+// stamps are on another clock or missing.
+std::optional<std::chrono::steady_clock::time_point> monotonic_stamp(const v4l2_buffer& b) {
+  if ((b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) != V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC) return std::nullopt;
+  using namespace std::chrono;
+  return steady_clock::time_point(seconds(b.timestamp.tv_sec) + microseconds(b.timestamp.tv_usec));
+}
+
+}  // namespace
+
+Result<std::optional<Frame>> V4l2Camera::dequeue(std::chrono::steady_clock::time_point since) {
   v4l2_buffer buffer{};
   buffer.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   buffer.memory = V4L2_MEMORY_MMAP;
@@ -245,12 +257,17 @@ Result<std::optional<Frame>> V4l2Camera::dequeue() {
   if (buffer.index >= mappings_.size())
     return stream_failed(fmt::format("dequeued buffer {} of {}", buffer.index, mappings_.size()), EINVAL);
   std::optional<Frame> frame;
+  const auto stamp = monotonic_stamp(buffer);
+  const bool stale = stamp && *stamp < since;
   // V4L2_BUF_FLAG_ERROR: the frame arrived, but corrupted (a USB transfer lost, say).
-  if (!(buffer.flags & V4L2_BUF_FLAG_ERROR))
+  if (!stale && !(buffer.flags & V4L2_BUF_FLAG_ERROR))
     if (auto pixels = image(mappings_[buffer.index], buffer.bytesused))
       frame = received_frame(std::move(*pixels), buffer.sequence);
   if (xioctl(VIDIOC_QBUF, &buffer) < 0) return stream_failed("cannot queue a buffer", errno);
-  if (!frame) ++incomplete_;
+  if (stale)
+    ++stale_;
+  else if (!frame)
+    ++incomplete_;
   return frame;
 }
 
@@ -259,7 +276,8 @@ Result<Frame> V4l2Camera::grab(std::chrono::milliseconds timeout) {
     if (auto ok = open(); !ok) return std::unexpected(ok.error());
   }
   const int incomplete_before = incomplete_;
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  const auto called = std::chrono::steady_clock::now();
+  const auto deadline = called + timeout;
   for (;;) {
     const auto left =
         std::chrono::ceil<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
@@ -270,7 +288,8 @@ Result<Frame> V4l2Camera::grab(std::chrono::milliseconds timeout) {
     if (ready == 0)
       return fail(fmt::format("camera {}: no frame within {} ms ({} incomplete)", config_.device,
                               timeout.count(), incomplete_ - incomplete_before));
-    auto frame = dequeue();
+    // V4L2 stamps in microseconds: a frame stamped within the microsecond of the call is not stale.
+    auto frame = dequeue(std::chrono::floor<std::chrono::microseconds>(called));
     if (!frame) return std::unexpected(frame.error());
     if (*frame) return std::move(**frame);
   }

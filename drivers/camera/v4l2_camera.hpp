@@ -3,8 +3,10 @@
 // corrupted frames retried within the grab's timeout, the device reopened after it went away (unplugged).
 // Mono images: GREY and Y16 as they are, YUYV's luma, MJPEG decoded to grey.
 //
-// The device streams freely (V4L2 has no software trigger): grab() returns the oldest frame the device
-// has filled, which may have been exposed before the call, up to buffer_count frames earlier.
+// The device streams freely (V4L2 has no software trigger), so its queue holds frames exposed before the
+// call (before the laser was switched, say): grab() drops every frame the driver stamped (monotonic
+// clock) before the call, and returns the first one after it. A device whose buffers carry no monotonic
+// stamp gives the oldest filled frame, as V4L2 does.
 //
 // The device is free to choose another size than the one asked for: info() has the size it chose, and
 // every frame has that size.
@@ -48,6 +50,7 @@ class V4l2Camera : public Camera {
   CameraInfo info() const override { return info_; }
 
   int incomplete_frames() const { return incomplete_; }  // frames dropped and retried since construction
+  int stale_frames() const { return stale_; }            // frames dropped as older than their grab()
 
  private:
   struct Mapping {
@@ -68,7 +71,8 @@ class V4l2Camera : public Camera {
                            std::string_view unit_name);
   // The next filled buffer's frame, the buffer given back to the device; nothing when there was none after
   // all, or it was incomplete or corrupted.
-  Result<std::optional<Frame>> dequeue();
+  // A good frame stamped at or after `since` (the monotonic clock), or nullopt when the buffer had none.
+  Result<std::optional<Frame>> dequeue(std::chrono::steady_clock::time_point since);
   // The image in a filled buffer, owning its pixels; nothing when it is not a whole image.
   std::optional<cv::Mat> image(const Mapping& mapping, std::size_t bytes_used) const;
 
@@ -79,6 +83,7 @@ class V4l2Camera : public Camera {
   std::size_t stride_ = 0;  // bytes per row
   std::vector<Mapping> mappings_;
   int incomplete_ = 0;
+  int stale_ = 0;
 };
 
 }  // namespace handeye

@@ -86,8 +86,8 @@ class Daemon : public ::testing::Test {
 
   std::unique_ptr<ChildProcess> start_sim_daemon(std::vector<std::string> env = {},
                                                  std::vector<std::string> extra_args = {}) {
-    std::vector<std::string> args{kBin + "/handeyed", "--sim", "--data-dir", (dir_ / "data").string(), "--port",
-                                  std::to_string(port_)};
+    std::vector<std::string> args{kBin + "/handeyed",       "--sim",  "--data-dir",
+                                  (dir_ / "data").string(), "--port", std::to_string(port_)};
     args.insert(args.end(), extra_args.begin(), extra_args.end());
     return std::make_unique<ChildProcess>(std::move(args), (dir_ / "handeyed.log").string(), std::move(env));
   }
