@@ -61,7 +61,9 @@ TEST(SimDevices, TheCameraSeesWhatThePoseAndTheLaserMake) {
   const auto plan = plan_poses(world.T_base_target, world.T_flange_sensor, world.target, po, &world.sensor);
   for (const int k : {1, 4}) {
     const int renders = (*sim)->renders();
-    ASSERT_TRUE(robot.move_to(plan[k].flange, 5s));
+    // The view is rendered before the move is acknowledged: seconds under the sanitizers.
+    auto moved = robot.move_to(plan[k].flange, 120s);
+    ASSERT_TRUE(moved) << moved.error().message;
     EXPECT_EQ((*sim)->renders(), renders + 1);
     auto grab = [&](bool on) {
       EXPECT_TRUE(laser.set(on));

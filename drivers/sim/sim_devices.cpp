@@ -27,6 +27,7 @@ Result<std::unique_ptr<SimDevices>> SimDevices::start(SimDevicesOptions options)
     EpsonSimOptions robot = o.robot;
     robot.pose_noise_mm = o.world.robot_noise_mm;
     robot.pose_noise_deg = o.world.robot_noise_deg;
+    robot.seed = o.seed;
     robot.start = o.start.value_or(start_pose(o.world));
     robot.on_arrival = [s = sim.get()](const EpsonPose& pose) { s->render_view(pose); };
     sim->robot_ = std::make_unique<EpsonSim>(std::move(robot));

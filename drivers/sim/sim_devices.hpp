@@ -27,7 +27,7 @@ struct SimDevicesOptions {
   int laser_coil = 0;
   std::string camera_address = "127.0.0.1";  // GVCP on UDP 3956 of this loopback address
   std::string camera_serial = "HE-SIM-0001";
-  std::uint64_t seed = 1;
+  std::uint64_t seed = 1;  // of the image noise and of the poses the controller reports
 };
 
 class SimDevices {
