@@ -22,15 +22,30 @@ ModbusLaserConfig tcp_config(const LaserSim& sim, int address = 0) {
   return c;
 }
 
-TEST(ModbusLaser, SwitchesTheCoil) {
-  LaserSim sim;
-  ModbusLaser laser(tcp_config(sim));
+// On, then off: the simulator's coil follows, and the driver reads it back.
+void expect_switches(ModbusLaser& laser, const LaserSim& sim) {
   ASSERT_TRUE(laser.set(true));
   EXPECT_TRUE(sim.is_on());
   EXPECT_EQ(laser.state().value_or(false), true);
   ASSERT_TRUE(laser.set(false));
   EXPECT_FALSE(sim.is_on());
   EXPECT_EQ(laser.state().value_or(true), false);
+}
+
+// A request whose connection the simulator drops fails; the next one reconnects and lands.
+void expect_recovers_from_a_drop(ModbusLaser& laser, LaserSim& sim) {
+  ASSERT_TRUE(laser.set(true));
+  sim.drop_next_request();
+  EXPECT_FALSE(laser.set(false));
+  EXPECT_TRUE(sim.is_on());
+  ASSERT_TRUE(laser.set(false));
+  EXPECT_FALSE(sim.is_on());
+}
+
+TEST(ModbusLaser, SwitchesTheCoil) {
+  LaserSim sim;
+  ModbusLaser laser(tcp_config(sim));
+  expect_switches(laser, sim);
   EXPECT_EQ(laser.settle_time(), 30ms);
 }
 
@@ -40,10 +55,7 @@ TEST(ModbusLaser, HoldingRegisterWithItsOwnValues) {
   c.kind = ModbusLaserConfig::Register::holding;
   c.on_value = 0x55;
   ModbusLaser laser(c);
-  ASSERT_TRUE(laser.set(true));
-  EXPECT_TRUE(sim.is_on());
-  ASSERT_TRUE(laser.set(false));
-  EXPECT_FALSE(sim.is_on());
+  expect_switches(laser, sim);
 }
 
 TEST(ModbusLaser, TimeoutThenReconnectAnswersTheRightRequest) {
@@ -65,11 +77,7 @@ TEST(ModbusLaser, TimeoutThenReconnectAnswersTheRightRequest) {
 TEST(ModbusLaser, DroppedConnectionIsAnErrorThenRecovers) {
   LaserSim sim;
   ModbusLaser laser(tcp_config(sim));
-  ASSERT_TRUE(laser.set(true));
-  sim.drop_next_request();
-  EXPECT_FALSE(laser.set(false));
-  ASSERT_TRUE(laser.set(false));
-  EXPECT_FALSE(sim.is_on());
+  expect_recovers_from_a_drop(laser, sim);
 }
 
 TEST(ModbusLaser, NoServerNamesTheAddress) {
@@ -94,13 +102,7 @@ TEST(ModbusLaserRtu, SwitchesTheCoilOverAPty) {
   LaserSim sim(LaserSim::RtuOverPty{.unit_id = 7});
   ASSERT_EQ(sim.device().rfind("/dev/pts/", 0), 0u) << sim.device();
   ModbusLaser laser(rtu_config(sim, 7));
-  auto r = laser.set(true);
-  ASSERT_TRUE(r) << r.error().message;
-  EXPECT_TRUE(sim.is_on());
-  EXPECT_EQ(laser.state().value_or(false), true);
-  ASSERT_TRUE(laser.set(false));
-  EXPECT_FALSE(sim.is_on());
-  EXPECT_EQ(laser.state().value_or(true), false);
+  expect_switches(laser, sim);
   EXPECT_EQ(sim.requests(), 4);
 }
 
@@ -111,11 +113,7 @@ TEST(ModbusLaserRtu, HoldingRegister) {
   c.address = 2;
   c.on_value = 0x0100;
   ModbusLaser laser(c);
-  ASSERT_TRUE(laser.set(true));
-  EXPECT_TRUE(sim.is_on());
-  EXPECT_EQ(laser.state().value_or(false), true);
-  ASSERT_TRUE(laser.set(false));
-  EXPECT_FALSE(sim.is_on());
+  expect_switches(laser, sim);
 }
 
 TEST(ModbusLaserRtu, AnotherUnitIdTimesOutNamingTheDevice) {
@@ -157,12 +155,7 @@ TEST(ModbusLaserRtu, LateReplyDoesNotAnswerTheNextRequest) {
 TEST(ModbusLaserRtu, UnansweredRequestIsAnErrorThenRecovers) {
   LaserSim sim(LaserSim::RtuOverPty{.unit_id = 1});
   ModbusLaser laser(rtu_config(sim));
-  ASSERT_TRUE(laser.set(true));
-  sim.drop_next_request();
-  EXPECT_FALSE(laser.set(false));
-  EXPECT_TRUE(sim.is_on());
-  ASSERT_TRUE(laser.set(false));
-  EXPECT_FALSE(sim.is_on());
+  expect_recovers_from_a_drop(laser, sim);
 }
 
 TEST(GpioLaser, MissingChipIsNamed) {
