@@ -18,6 +18,13 @@ std::string capture_id(size_t index) {
   return fmt::format("{:04d}", index + 1);
 }
 
+// The first NNNN not yet in the run: a generated id never replaces one the operator gave.
+std::string free_capture_id(const RunDir& run) {
+  size_t i = 0;
+  while (run.has_capture(capture_id(i))) ++i;
+  return capture_id(i);
+}
+
 // The flange pose that moves the sensor by `dy` along its Y_L (across the laser plane), under the nominal X:
 // a centre measured at y_L = dy then lies on the plane.
 EpsonPose shifted_across_plane(const EpsonPose& flange, const Eigen::Isometry3d& X, double dy) {
@@ -64,7 +71,8 @@ Calibrator::Calibrator(DaemonConfig config, Devices devices, RunStore& store)
       devices_(std::move(devices)),
       store_(store),
       pipeline_(config_.sensor, config_.target, config_.run.capture) {
-  if (auto active = store_.active_result()) status_.result = active->value("run", "");
+  if (auto active = store_.active_result(); active && active->contains("run") && (*active)["run"].is_string())
+    status_.result = (*active)["run"].get<std::string>();
 }
 
 CalibStatus Calibrator::status() const {
@@ -74,6 +82,10 @@ CalibStatus Calibrator::status() const {
 
 void Calibrator::request_abort() {
   abort_ = true;
+}
+
+void Calibrator::arm() {
+  abort_ = false;
 }
 
 template <typename F>
@@ -106,7 +118,7 @@ Result<std::pair<Frame, Frame>> Calibrator::grab_pair() {
   return frames;
 }
 
-// Grabs, reads the pose and measures; records the capture only when `record` says so.
+// Grabs, reads the pose, measures and records the capture.
 Result<CaptureOutcome> Calibrator::capture_at(RunDir& run, const std::string& id) {
   update([](CalibStatus& s) { s.phase = "grabbing"; });
   auto frames = grab_pair();
@@ -121,7 +133,6 @@ Result<CaptureOutcome> Calibrator::capture_at(RunDir& run, const std::string& id
   if (auto ok = run.add_capture(id, *pose, frames->first, frames->second); !ok)
     return std::unexpected(ok.error());
   out.captures = static_cast<int>(run.index().captures.size());
-  update([&](CalibStatus& s) { s.captures = out.captures; });
   return out;
 }
 
@@ -188,7 +199,7 @@ Result<CaptureOutcome> Calibrator::capture_planned(RunDir& run, const std::strin
     if (!c) return c;
     const double miss = c->measurement.p_sensor.y();
     if (c->measurement.accepted || attempt >= config_.run.nudges || !std::isfinite(miss) ||
-        std::abs(miss) <= config_.run.capture.max_alignment_mm)
+        std::abs(miss) <= config_.run.capture.max_alignment_mm || abort_)
       return c;
     target = shifted_across_plane(target, config_.run.nominal_X, miss);
   }
@@ -205,7 +216,6 @@ std::expected<void, Calibrator::Refusal> Calibrator::ready_to_run() {
 
 Result<SolveOutcome> Calibrator::run_auto(int poses, const std::optional<std::string>& resume,
                                           const std::function<void(const std::string&, int)>& started) {
-  abort_ = false;
   if (auto ok = ready_to_run(); !ok) return std::unexpected(ok.error().error);
   auto loaded =
       resume ? store_.load(*resume) : store_.create("auto", make_plan(poses), config_.sensor, config_.target);
@@ -235,6 +245,7 @@ Result<SolveOutcome> Calibrator::run_auto(int poses, const std::optional<std::st
     update([&](CalibStatus& s) { s.progress = static_cast<int>(i + 1); });
   }
   (void)devices_.laser->set(false);
+  if (abort_) return fail_run(run, Error{"aborted by request"}, RunState::aborted);
   return solve_run(run);
 }
 
@@ -255,7 +266,7 @@ Result<CaptureOutcome> Calibrator::capture(const std::optional<std::string>& id)
       s = {RunState::idle, 0, 0, current_->record().id, "idle", 0, s.result, "", s.pose};
     });
   }
-  auto c = capture_at(*current_, id.value_or(capture_id(current_->index().captures.size())));
+  auto c = capture_at(*current_, id.value_or(free_capture_id(*current_)));
   if (c)
     count(*c);
   else
@@ -292,15 +303,17 @@ Result<SolveOutcome> Calibrator::solve_run(RunDir& run) {
   Result<void> written =
       outcome ? run.write_result(result_document(*outcome)) : std::unexpected(outcome.error());
   if (written && outcome->accepted) written = store_.accept(result_document(*outcome));
-  if (written && run.record().kind == "auto") written = run.set_state(outcome->accepted ? "done" : "failed");
-  const bool ok = written && outcome->accepted;
+  const bool accepted = written && outcome->accepted;
+  if (run.record().kind == "auto") {  // an automatic run ends here, whatever the solve gave
+    if (auto ok = run.set_state(accepted ? "done" : "failed"); !ok && written) written = ok;
+  }
   update([&](CalibStatus& s) {
-    s.state = ok ? RunState::done : RunState::error;
+    s.state = written ? RunState::done : RunState::error;  // done: solved, accepted or not
     s.phase = "idle";
-    if (ok) s.result = run.record().id;
+    if (accepted) s.result = run.record().id;
     s.error = !outcome   ? outcome.error().message
               : !written ? written.error().message
-              : ok       ? ""
+              : accepted ? ""
                          : fmt::format("result not accepted: {}", fmt::join(outcome->problems, "; "));
   });
   if (!written) return std::unexpected(written.error());

@@ -66,6 +66,9 @@ class Calibrator {
   Calibrator(DaemonConfig config, Devices devices, RunStore& store);
 
   CalibStatus status() const;
+  // Before a run is queued (arm), and from any thread while it runs (request_abort): a run stops before
+  // its next move.
+  void arm();
   void request_abort();
 
   // An automatic run of `poses` poses (0: the configured number), or the rest of an interrupted one.

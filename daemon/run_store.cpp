@@ -25,10 +25,10 @@ Result<RunRecord> parse_record(const fs::path& file) {
   auto text = read_text_file(file);
   if (!text) return std::unexpected(text.error());
   const nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
-  if (!j.is_object() || j.value("format", "") != kRunFormat)
-    return fail(fmt::format("{}: not a {} document", file.string(), kRunFormat));
   RunRecord r;
   try {
+    if (!j.is_object() || j.value("format", "") != kRunFormat)
+      return fail(fmt::format("{}: not a {} document", file.string(), kRunFormat));
     r.id = j.at("id").get<std::string>();
     r.kind = j.at("kind").get<std::string>();
     r.state = j.at("state").get<std::string>();
@@ -45,14 +45,34 @@ bool RunDir::has_capture(const std::string& id) const {
   return std::ranges::any_of(index_.captures, [&](const DatasetCapture& c) { return c.id == id; });
 }
 
+// A capture taken again (a re-centring move, a manual retake) gets image names of its own: the index
+// names one consistent pair at every moment, and the new index is the commit point.
+std::string RunDir::image_stem(const std::string& id) const {
+  std::string stem = "images/" + id;
+  for (int take = 2; fs::exists(dir_ / (stem + "-on.png")); ++take)
+    stem = fmt::format("images/{}-{}", id, take);
+  return stem;
+}
+
 Result<void> RunDir::add_capture(const std::string& id, const EpsonPose& pose, const Frame& laser_on,
                                  const Frame& laser_off) {
-  DatasetCapture c{id, pose, "images/" + id + "-on.png", "images/" + id + "-off.png"};
+  const std::string stem = image_stem(id);
+  DatasetCapture c{id, pose, stem + "-on.png", stem + "-off.png"};
   if (auto ok = write_image(dir_ / c.laser_on, laser_on.image); !ok) return ok;
   if (auto ok = write_image(dir_ / c.laser_off, laser_off.image); !ok) return ok;
-  std::erase_if(index_.captures, [&](const DatasetCapture& old) { return old.id == id; });
+  std::vector<DatasetCapture> replaced;
+  std::erase_if(index_.captures, [&](const DatasetCapture& old) {
+    if (old.id == id) replaced.push_back(old);
+    return old.id == id;
+  });
   index_.captures.push_back(std::move(c));
-  return write_file_atomic(dir_ / "dataset.json", dataset_json(index_));
+  if (auto ok = write_file_atomic(dir_ / "dataset.json", dataset_json(index_)); !ok) return ok;
+  std::error_code ec;  // the superseded pair: no longer named anywhere
+  for (const DatasetCapture& old : replaced) {
+    fs::remove(dir_ / old.laser_on, ec);
+    fs::remove(dir_ / old.laser_off, ec);
+  }
+  return {};
 }
 
 Result<void> RunDir::set_state(const std::string& state) {
@@ -84,7 +104,8 @@ std::string RunStore::new_id() const {
   const auto now = std::chrono::floor<std::chrono::seconds>(std::chrono::system_clock::now());
   const std::string base = fmt::format("{:%Y%m%d-%H%M%S}", now);
   std::string id = base;
-  for (int n = 2; fs::exists(runs_dir() / id); ++n) id = fmt::format("{}-{}", base, n);
+  std::error_code ec;
+  for (int n = 2; fs::exists(runs_dir() / id, ec); ++n) id = fmt::format("{}-{}", base, n);
   return id;
 }
 
@@ -105,7 +126,9 @@ Result<RunDir> RunStore::create(const std::string& kind, std::vector<EpsonPose> 
 Result<RunDir> RunStore::load(const std::string& id) const {
   RunDir run;
   run.dir_ = runs_dir() / id;
-  if (!fs::is_directory(run.dir_)) return fail(fmt::format("no run \"{}\" in {}", id, runs_dir().string()));
+  std::error_code ec;
+  if (!fs::is_directory(run.dir_, ec))
+    return fail(fmt::format("no run \"{}\" in {}", id, runs_dir().string()));
   auto record = parse_record(run.dir_ / "run.json");
   if (!record) return std::unexpected(record.error());
   run.record_ = std::move(*record);
@@ -120,8 +143,9 @@ Result<RunDir> RunStore::load(const std::string& id) const {
 std::vector<RunRecord> RunStore::list() const {
   std::vector<RunRecord> runs;
   std::error_code ec;
-  for (const auto& entry : fs::directory_iterator(runs_dir(), ec))
-    if (auto r = parse_record(entry.path() / "run.json")) runs.push_back(std::move(*r));
+  for (auto it = fs::directory_iterator(runs_dir(), ec); !ec && it != fs::directory_iterator();
+       it.increment(ec))
+    if (auto r = parse_record(it->path() / "run.json")) runs.push_back(std::move(*r));
   std::ranges::sort(runs, {}, &RunRecord::id);
   return runs;
 }

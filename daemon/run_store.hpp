@@ -34,7 +34,8 @@ class RunDir {
   const Dataset& index() const { return index_; }
   bool has_capture(const std::string& id) const;
 
-  // Writes both images, then the index that names them: on return the capture is on disk for good.
+  // Writes both images, then the index that names them: on return the capture is on disk for good. An id
+  // already in the run is replaced (its old images are removed once the new index names the new ones).
   Result<void> add_capture(const std::string& id, const EpsonPose& pose, const Frame& laser_on,
                            const Frame& laser_off);
   Result<void> set_state(const std::string& state);
@@ -43,6 +44,7 @@ class RunDir {
  private:
   friend class RunStore;
   Result<void> write_record() const;
+  std::string image_stem(const std::string& id) const;
   std::filesystem::path dir_;
   RunRecord record_;
   Dataset index_;

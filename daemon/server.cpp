@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 #include <asio/read.hpp>
+#include <asio/steady_timer.hpp>
 #include <asio/write.hpp>
 
 #include <array>
@@ -106,7 +107,16 @@ std::uint16_t Server::port() const {
 
 void Server::accept() {
   acceptor_.async_accept([this](const asio::error_code& ec, tcp::socket socket) {
-    if (ec) return;  // the acceptor was closed
+    if (ec == asio::error::operation_aborted || *stopped_) return;  // closed by stop()
+    if (ec) {  // out of descriptors, say: the port must not go deaf for good
+      spdlog::warn("PLC port: accept failed: {}; trying again in 1 s", ec.message());
+      auto timer = std::make_shared<asio::steady_timer>(io_, std::chrono::seconds(1));
+      timer->async_wait([this, timer](const asio::error_code&) { accept(); });
+      return;
+    }
+    // A PLC that lost power never closes its side: keepalive finds such sessions and ends them.
+    asio::error_code ignored;
+    socket.set_option(asio::socket_base::keep_alive(true), ignored);
     std::make_shared<Session>(std::move(socket), service_, stopped_)->start();
     accept();
   });

@@ -18,7 +18,7 @@ class Server {
   static Result<std::unique_ptr<Server>> start(asio::io_context& io, Service& service,
                                                const std::string& address, std::uint16_t port);
   std::uint16_t port() const;
-  void stop();  // closes the acceptor and every session
+  void stop();  // closes the acceptor; sessions end at their next request
 
  private:
   Server(asio::io_context& io, Service& service);

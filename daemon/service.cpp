@@ -107,12 +107,23 @@ Service::~Service() = default;
 
 bool Service::busy() const {
   const RunState s = calibrator_.status().state;
-  return s == RunState::running || s == RunState::solving;
+  return starting_ || s == RunState::running || s == RunState::solving;
+}
+
+// A bug or an unexpected system error in one command must not end the service: ERR 500, logged.
+std::string Service::guarded(const std::function<std::string()>& job) {
+  try {
+    return job();
+  } catch (const std::exception& e) {
+    spdlog::error("internal error: {}", e.what());
+    return proto::format_err(Code::internal,
+                             fmt::format("internal error: {} (see the daemon's log)", e.what()));
+  }
 }
 
 void Service::on_worker(std::function<std::string()> job, Reply reply) {
   worker_->post([this, job = std::move(job), reply = std::move(reply)] {
-    std::string line = job();
+    std::string line = guarded(job);
     asio::post(io_, [reply, line = std::move(line)] { reply(line); });
   });
 }
@@ -128,7 +139,11 @@ void Service::handle(const proto::Request& request, Reply reply) {
     return reply(proto::format_err(
         Code::busy,
         fmt::format("{} refused: another client's command is using the devices", proto::name(request))));
-  std::visit([&](const auto& r) { on(r, reply); }, request);
+  std::string failure = guarded([&] {
+    std::visit([&](const auto& r) { on(r, reply); }, request);
+    return std::string();
+  });
+  if (!failure.empty()) reply(failure);
 }
 
 void Service::on(const proto::Ping&, Reply reply) {
@@ -272,31 +287,45 @@ void Service::start(const proto::CalibStart& start, Reply reply) {
           Code::busy, fmt::format("run {} is a {} run in state {}: only unfinished automatic runs resume",
                                   r.id, r.kind, r.state)));
   }
-  // The reply goes out once the run is on disk; the run goes on in the worker after it.
+  // The reply goes out once the run is on disk; the run goes on in the worker after it. Until then the
+  // service counts as busy, so that POSE and CALIB ABORT meanwhile act on this run.
+  starting_ = true;
+  calibrator_.arm();
   worker_->post([this, start, reply] {
-    auto post = [this, reply](std::string line) {
-      asio::post(io_, [reply, line = std::move(line)] { reply(line); });
-    };
-    if (auto ready = calibrator_.ready_to_run(); !ready)
-      return post(ready.error().device ? device_error(ready.error().error)
-                                       : proto::format_err(Code::busy, ready.error().error.message));
     bool replied = false;
-    auto started = [&](const std::string& id, int total) {
+    auto post = [&](std::string line) {
       replied = true;
-      spdlog::info("run {}: started, {} poses", id, total);
-      post(proto::format_ok(Fields().add("run", id).add("poses", total)));
+      asio::post(io_, [this, reply, line = std::move(line)] {
+        starting_ = false;
+        reply(line);
+      });
     };
-    auto outcome = calibrator_.run_auto(start.poses.value_or(0), start.resume, started);
-    if (outcome)
-      spdlog::info("run {}: {}", outcome->run, outcome->report.brief());
-    else
-      spdlog::error("run: {}", outcome.error().message);
-    if (!replied) post(device_error(outcome.error()));
+    std::string failure = guarded([&] { return run_calibration(start, post); });
+    if (!replied) post(failure);
   });
 }
 
+// The run on the worker: posts one reply line (its start, or why it did not start), then goes on.
+std::string Service::run_calibration(const proto::CalibStart& start,
+                                     const std::function<void(std::string)>& post) {
+  if (auto ready = calibrator_.ready_to_run(); !ready)
+    return ready.error().device ? device_error(ready.error().error)
+                                : proto::format_err(Code::busy, ready.error().error.message);
+  auto started = [&](const std::string& id, int total) {
+    spdlog::info("run {}: started, {} poses", id, total);
+    post(proto::format_ok(Fields().add("run", id).add("poses", total)));
+  };
+  auto outcome = calibrator_.run_auto(start.poses.value_or(0), start.resume, started);
+  if (!outcome) {
+    spdlog::error("run: {}", outcome.error().message);
+    return device_error(outcome.error());
+  }
+  spdlog::info("run {}: {}", outcome->run, outcome->report.brief());
+  return {};
+}
+
 void Service::abort(Reply reply) {
-  if (calibrator_.status().state != RunState::running)  // nothing to stop
+  if (!busy() || calibrator_.status().state == RunState::solving)  // nothing to stop
     return reply(proto::format_ok(Fields().add("state", to_string(calibrator_.status().state))));
   calibrator_.request_abort();
   // The worker answers once the run has stopped (after the move in hand).

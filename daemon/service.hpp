@@ -47,6 +47,8 @@ class Service {
 
  private:
   bool busy() const;
+  static std::string guarded(const std::function<std::string()>& job);
+  std::string run_calibration(const proto::CalibStart& start, const std::function<void(std::string)>& post);
   // Runs job on the worker; its reply line is delivered on the io thread.
   void on_worker(std::function<std::string()> job, Reply reply);
 
@@ -75,6 +77,7 @@ class Service {
   Calibrator& calibrator_;
   RunStore& store_;
   std::unique_ptr<Worker> worker_;
+  bool starting_ = false;  // a CALIB START is queued or connecting (io thread only)
 };
 
 }  // namespace handeye

@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 
 #include <csignal>
+#include <map>
 
 #include "tests/support/daemon_fixture.hpp"
 
@@ -79,6 +80,13 @@ TEST_F(Daemon, SurvivesSigkillMidRunAndResumesWithEveryAcknowledgedCapture) {
   const fs::path run_dir = dir_ / "data" / "runs" / run;
   const nlohmann::json before = read_json(run_dir / "dataset.json");
   ASSERT_GE(before["captures"].size(), static_cast<size_t>(acknowledged));
+  auto bytes = [&](const nlohmann::json& c, const char* which) {
+    std::ifstream in(run_dir / c[which].get<std::string>(), std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), {});
+  };
+  std::map<std::string, std::string> images_before;  // id -> both images, as they were at the kill
+  for (const auto& c : before["captures"])
+    images_before[c["id"]] = bytes(c, "laser_on") + bytes(c, "laser_off");
 
   daemon = start_sim_daemon();
   Plc plc(port_);
@@ -97,6 +105,9 @@ TEST_F(Daemon, SurvivesSigkillMidRunAndResumesWithEveryAcknowledgedCapture) {
         std::ranges::find_if(after["captures"], [&](const auto& a) { return a["id"] == c["id"]; });
     ASSERT_NE(same, after["captures"].end()) << c["id"];
     EXPECT_EQ((*same)["pose"], c["pose"]);
+    const std::string images = bytes(*same, "laser_on") + bytes(*same, "laser_off");
+    EXPECT_GT(images.size(), 1000u) << c["id"];
+    EXPECT_EQ(images, images_before[c["id"]]) << c["id"];
   }
   const auto [mm, deg] = error_against_truth(plc.ask("CALIB RESULT"), dir_ / "data" / "sim-truth.json");
   EXPECT_LT(mm, 0.25);

@@ -69,9 +69,16 @@ TEST_F(RunStoreTest, CapturesAreOnDiskAndARunningRunIsInterruptedAfterARestart) 
   EXPECT_DOUBLE_EQ(loaded->index().captures[0].pose.w_deg, 6.0);
   EXPECT_TRUE(fs::exists(loaded->path() / "images" / "0001-on.png"));
   EXPECT_TRUE(fs::exists(loaded->path() / "sensor.yaml"));
-  // A capture taken again under the same id replaces the first, not doubles it.
+  // A capture taken again under the same id replaces the first, not doubles it; its images have names of
+  // their own (the index is the commit point), and the superseded pair is gone.
   ASSERT_TRUE(loaded->add_capture("0001", plan[1], frame(1), frame(2)));
-  EXPECT_EQ(loaded->index().captures.size(), 1u);
+  ASSERT_EQ(loaded->index().captures.size(), 1u);
+  const DatasetCapture& retaken = loaded->index().captures[0];
+  EXPECT_NE(retaken.laser_on, "images/0001-on.png");
+  EXPECT_TRUE(fs::exists(loaded->path() / retaken.laser_on));
+  EXPECT_TRUE(fs::exists(loaded->path() / retaken.laser_off));
+  EXPECT_FALSE(fs::exists(loaded->path() / "images" / "0001-on.png"));
+  EXPECT_DOUBLE_EQ(retaken.pose.z_mm, 9.0);
 }
 
 TEST_F(RunStoreTest, TheActiveResultIsReplacedOnlyByAccept) {

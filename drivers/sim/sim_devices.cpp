@@ -13,7 +13,8 @@ SimDevices::SimDevices(SimDevicesOptions options)
     : options_(std::move(options)), renderer_(options_.world.sensor) {}
 
 SimDevices::~SimDevices() {
-  robot_.reset();  // stops its thread first: no arrival may render into a camera that is gone
+  robot_.reset();   // stops its thread first: no arrival may render into a camera that is gone
+  camera_.reset();  // then the camera, whose exposures read the laser's coil
 }
 
 Result<std::unique_ptr<SimDevices>> SimDevices::start(SimDevicesOptions options) {
