@@ -42,6 +42,21 @@ void expect_recovers_from_a_drop(ModbusLaser& laser, LaserSim& sim) {
   EXPECT_FALSE(sim.is_on());
 }
 
+// A request that times out (200 ms) while the simulator answers at 400 ms: the late reply must not be
+// taken for the next request's (TCP: a fresh connection; RTU: the port flushed).
+void expect_late_reply_is_not_taken(ModbusLaser& laser, LaserSim& sim) {
+  ASSERT_TRUE(laser.set(false));
+  sim.set_reply_delay(400ms);
+  auto r = laser.set(true);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("switching on"), std::string::npos) << r.error().message;
+  sim.set_reply_delay(0ms);
+  std::this_thread::sleep_for(500ms);
+  auto s = laser.state();
+  ASSERT_TRUE(s) << s.error().message;
+  EXPECT_TRUE(*s);  // the delayed write did land
+}
+
 TEST(ModbusLaser, SwitchesTheCoil) {
   LaserSim sim;
   ModbusLaser laser(tcp_config(sim));
@@ -61,17 +76,7 @@ TEST(ModbusLaser, HoldingRegisterWithItsOwnValues) {
 TEST(ModbusLaser, TimeoutThenReconnectAnswersTheRightRequest) {
   LaserSim sim;
   ModbusLaser laser(tcp_config(sim));
-  ASSERT_TRUE(laser.set(false));
-  sim.set_reply_delay(400ms);
-  auto r = laser.set(true);
-  ASSERT_FALSE(r);
-  EXPECT_NE(r.error().message.find("switching on"), std::string::npos) << r.error().message;
-  sim.set_reply_delay(0ms);
-  std::this_thread::sleep_for(500ms);
-  // A fresh connection: the late reply to the first request cannot be taken for this one's.
-  auto s = laser.state();
-  ASSERT_TRUE(s) << s.error().message;
-  EXPECT_TRUE(*s);  // the delayed write did land
+  expect_late_reply_is_not_taken(laser, sim);
 }
 
 TEST(ModbusLaser, DroppedConnectionIsAnErrorThenRecovers) {
@@ -136,17 +141,7 @@ TEST(ModbusLaserRtu, AnotherUnitIdTimesOutNamingTheDevice) {
 TEST(ModbusLaserRtu, LateReplyDoesNotAnswerTheNextRequest) {
   LaserSim sim(LaserSim::RtuOverPty{.unit_id = 1});
   ModbusLaser laser(rtu_config(sim));
-  ASSERT_TRUE(laser.set(false));
-  sim.set_reply_delay(400ms);
-  auto r = laser.set(true);  // times out at 200 ms; the reply comes at 400 ms, into the port's buffer
-  ASSERT_FALSE(r);
-  EXPECT_NE(r.error().message.find("switching on"), std::string::npos) << r.error().message;
-  sim.set_reply_delay(0ms);
-  std::this_thread::sleep_for(500ms);
-  // The late reply to "coil on" waits in the tty; read back must get its own answer, not that one.
-  auto s = laser.state();
-  ASSERT_TRUE(s) << s.error().message;
-  EXPECT_TRUE(*s);  // the delayed write did land
+  expect_late_reply_is_not_taken(laser, sim);
   ASSERT_TRUE(laser.set(false));
   EXPECT_FALSE(sim.is_on());
   EXPECT_EQ(laser.state().value_or(true), false);
