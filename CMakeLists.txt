@@ -2,7 +2,8 @@ cmake_minimum_required(VERSION 3.25)
 project(handeyed VERSION 0.1.0 LANGUAGES CXX)
 
 # handeyed: hand-eye calibration for robot-mounted line structured-light sensors.
-# Layout: calib/ (pure math and vision), drivers/, proto/, daemon/, systemd/, tools/ (CLIs), tests/.
+# Layout, dependencies one way: calib/ (pure math and vision) <- io/ (files, datasets, configuration) <-
+# drivers/ (devices) <- sim/ (simulated cell) <- daemon/, tools/ (CLIs); proto/ (PLC protocol); systemd/; tests/.
 
 set(CMAKE_CXX_STANDARD 23)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -10,6 +11,13 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+# ccache where the machine has it: a rebuild of unchanged sources (another build tree, a clean clone) is a
+# cache hit. CCACHE_BASEDIR makes hits independent of where the tree is checked out.
+find_program(HANDEYE_CCACHE ccache)
+if(HANDEYE_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${PROJECT_SOURCE_DIR} ${HANDEYE_CCACHE})
 endif()
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
@@ -42,7 +50,9 @@ find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 enable_testing()
 
 add_subdirectory(calib)
+add_subdirectory(io)
 add_subdirectory(drivers)
+add_subdirectory(sim)
 add_subdirectory(proto)
 add_subdirectory(tools)
 add_subdirectory(daemon)

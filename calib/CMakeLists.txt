@@ -9,10 +9,8 @@ add_library(handeye_calib
   points_csv.cpp
   pose_plan.cpp
   report_text.cpp
-  scene_render.cpp
   result_format.cpp
   sensor_model.cpp
-  sim_world.cpp
   solve.cpp
   stripe.cpp
 )

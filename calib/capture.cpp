@@ -249,7 +249,7 @@ Eigen::Vector3d plate_normal(const Eigen::Matrix3d& C, const std::vector<Eigen::
 
 Result<void> CaptureOptions::validate() const {
   if (auto s = stripe.validate(); !s) return s;
-  if (!(max_alignment_mm > 0.0)) return fail("capture max_alignment_mm must be > 0");
+  if (!(max_miss_mm > 0.0)) return fail("capture max_miss_mm must be > 0");
   if (!(max_edge_rms_px > 0.0)) return fail("capture max_edge_rms_px must be > 0");
   if (min_stripe_points < 2) return fail("capture min_stripe_points must be >= 2");
   if (edge_rays < 36) return fail("capture edge_rays must be >= 36");
@@ -271,9 +271,9 @@ CaptureMeasurement CapturePipeline::measure(const cv::Mat& laser_on, const cv::M
   for (const cv::Mat* img : {&laser_on, &laser_off}) {
     if (img->empty() || img->channels() != 1 || (img->depth() != CV_8U && img->depth() != CV_16U) ||
         img->cols != sensor_.image_width || img->rows != sensor_.image_height) {
-      m.reason = fmt::format("images must be single-channel 8- or 16-bit, {}x{} as in the sensor model",
-                             sensor_.image_width, sensor_.image_height);
-      return m;
+      return m.reject(Rejection::bad_image,
+                      fmt::format("images must be single-channel 8- or 16-bit, {}x{} as in the sensor model",
+                                  sensor_.image_width, sensor_.image_height));
     }
   }
   const double fx = sensor_.camera_matrix(0, 0);
@@ -294,16 +294,15 @@ CaptureMeasurement CapturePipeline::measure(const cv::Mat& laser_on, const cv::M
   laser_off.convertTo(off32, CV_32F);
   const auto blob = choose_circle(circle_candidates(off8), stripe_px);
   if (!blob) {
-    m.reason = "no circle found in the laser-off image";
-    return m;
+    return m.reject(Rejection::no_circle, "no circle found in the laser-off image");
   }
   const std::vector<Eigen::Vector2d> edge_n =
       sensor_.normalize(edge_points(off32, *blob, options_.edge_rays));
   const auto conic = fit_conic(edge_n, fx);
   if (!conic || conic->used < options_.edge_rays / 4) {
-    m.reason = fmt::format("the circle's edge was found on only {} of {} rays", conic ? conic->used : 0,
-                           options_.edge_rays);
-    return m;
+    return m.reject(Rejection::few_edge_points,
+                    fmt::format("the circle's edge was found on only {} of {} rays", conic ? conic->used : 0,
+                                options_.edge_rays));
   }
   m.edge_points = conic->used;
   m.edge_rms_px = conic->rms_px;
@@ -326,9 +325,9 @@ CaptureMeasurement CapturePipeline::measure(const cv::Mat& laser_on, const cv::M
   const auto line = fit_line(xz);
   m.stripe_points = line ? line->points : 0;
   if (!line || line->points < options_.min_stripe_points) {
-    m.reason = fmt::format("the laser stripe was found at only {} points on the plate (need {})",
-                           m.stripe_points, options_.min_stripe_points);
-    return m;
+    return m.reject(Rejection::few_stripe_points,
+                    fmt::format("the laser stripe was found at only {} points on the plate (need {})",
+                                m.stripe_points, options_.min_stripe_points));
   }
 
   // 3. The plate: its normal from the conic, made exactly perpendicular to the stripe line; the image of
@@ -342,25 +341,26 @@ CaptureMeasurement CapturePipeline::measure(const cv::Mat& laser_on, const cv::M
   // 4. The centre in 3-D, on the plate; and the naive answer for comparison.
   const auto p_cam = SensorModel::intersect(centre, n, n.dot(p0_cam));
   if (!p_cam) {
-    m.reason = "the centre's ray does not meet the plate in front of the camera";
-    return m;
+    return m.reject(Rejection::behind_camera,
+                    "the centre's ray does not meet the plate in front of the camera");
   }
   m.p_sensor = T_laser_camera * *p_cam;
   if (const auto naive = SensorModel::intersect(ellipse_centre, laser_n, laser_d))
     m.ellipse_p_sensor = T_laser_camera * *naive;
-  m.alignment_mm = std::abs(m.p_sensor.y());
+  m.miss_mm = std::abs(m.p_sensor.y());
   const Eigen::Vector3d foot =
       line->point_laser + (m.p_sensor - line->point_laser).dot(line->direction_laser) * line->direction_laser;
   if (const auto foot_px = sensor_.project(sensor_.T_camera_laser * foot))
-    m.alignment_px = (*foot_px - m.centre_px).norm();
+    m.miss_px = (*foot_px - m.centre_px).norm();
 
   if (m.edge_rms_px > options_.max_edge_rms_px)
-    m.reason = fmt::format("the circle's edge fits its conic to {:.2f} px RMS (limit {:.2f})", m.edge_rms_px,
-                           options_.max_edge_rms_px);
-  else if (m.alignment_mm > options_.max_alignment_mm)
-    m.reason = fmt::format("the laser misses the centre by {:.2f} mm ({:.1f} px; limit {:.2f} mm)",
-                           m.alignment_mm, m.alignment_px, options_.max_alignment_mm);
-  m.accepted = m.reason.empty();
+    return m.reject(Rejection::poor_edge_fit,
+                    fmt::format("the circle's edge fits its conic to {:.2f} px RMS (limit {:.2f})",
+                                m.edge_rms_px, options_.max_edge_rms_px));
+  if (m.miss_mm > options_.max_miss_mm)
+    return m.reject(Rejection::miss,
+                    fmt::format("the laser misses the centre by {:.2f} mm ({:.1f} px; limit {:.2f} mm)",
+                                m.miss_mm, m.miss_px, options_.max_miss_mm));
   return m;
 }
 

@@ -26,29 +26,50 @@ namespace handeye {
 
 struct CaptureOptions {
   StripeOptions stripe;
-  double max_alignment_mm = 1.0;  // largest accepted distance of the centre from the laser plane (|y_L|)
-  double max_edge_rms_px = 0.5;   // largest accepted RMS distance of the edge points from the conic
-  int min_stripe_points = 40;     // stripe points on the plate needed for its line
-  int edge_rays = 720;            // rays cast across the circle's edge
+  double max_miss_mm = 1.0;      // largest accepted distance of the centre from the laser plane (|y_L|)
+  double max_edge_rms_px = 0.5;  // largest accepted RMS distance of the edge points from the conic
+  int min_stripe_points = 40;    // stripe points on the plate needed for its line
+  int edge_rays = 720;           // rays cast across the circle's edge
 
   Result<void> validate() const;
+};
+
+// Why a capture is not accepted. Only `miss` has a measured centre (off the laser plane): a re-centring
+// move can fix it; the others cannot be measured at all.
+enum class Rejection {
+  none,               // accepted
+  bad_image,          // not single-channel 8/16-bit of the sensor's size
+  no_circle,          // no circle in the laser-off image
+  few_edge_points,    // the circle's edge found on too few rays
+  few_stripe_points,  // too little of the stripe on the plate
+  behind_camera,      // the centre's ray does not meet the plate in front of the camera
+  poor_edge_fit,      // the edge fits the conic worse than the limit
+  miss,               // measured, but the laser misses the centre by more than the limit
 };
 
 struct CaptureMeasurement {
   static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-  bool accepted = false;
-  std::string reason;                                           // why not accepted; empty when accepted
-  Eigen::Vector3d p_sensor = Eigen::Vector3d::Constant(kNaN);   // the circle centre, sensor frame, mm
-  Eigen::Vector2d centre_px = Eigen::Vector2d::Constant(kNaN);  // image of the true centre
+  Rejection rejection = Rejection::none;
+  std::string reason;  // for the operator, empty when accepted; behaviour follows `rejection`, never this
+  bool accepted() const { return rejection == Rejection::none; }
+  // The centre was measured (accepted, or missed by the laser): it has a p_sensor.
+  bool measured() const { return rejection == Rejection::none || rejection == Rejection::miss; }
+  CaptureMeasurement& reject(Rejection why, std::string text) {
+    rejection = why;
+    reason = std::move(text);
+    return *this;
+  }
+  Eigen::Vector3d p_sensor = Eigen::Vector3d::Constant(kNaN);           // the circle centre, sensor frame, mm
+  Eigen::Vector2d centre_px = Eigen::Vector2d::Constant(kNaN);          // image of the true centre
   Eigen::Vector2d ellipse_centre_px = Eigen::Vector2d::Constant(kNaN);  // centre of the ellipse (not it)
   Eigen::Vector3d ellipse_p_sensor = Eigen::Vector3d::Constant(kNaN);   // the naive answer: the ellipse
                                                                         // centre's ray on the laser plane
-  double alignment_mm = kNaN;  // distance of the centre from the laser plane, |y_L|
-  double alignment_px = kNaN;  // distance in the image from the centre to the stripe line
-  double edge_rms_px = kNaN;   // RMS distance of the edge points used from the conic
-  int edge_points = 0;         // edge points used
-  int stripe_points = 0;       // stripe points on the plate used for its line
+  double miss_mm = kNaN;      // distance of the centre from the laser plane, |y_L|
+  double miss_px = kNaN;      // distance in the image from the centre to the stripe line
+  double edge_rms_px = kNaN;  // RMS distance of the edge points used from the conic
+  int edge_points = 0;        // edge points used
+  int stripe_points = 0;      // stripe points on the plate used for its line
 };
 
 class CapturePipeline {

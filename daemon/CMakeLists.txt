@@ -7,7 +7,7 @@ find_package(spdlog REQUIRED)
 add_library(handeye_daemon config.cpp run_store.cpp calibrator.cpp devices.cpp service.cpp server.cpp notify.cpp)
 target_include_directories(handeye_daemon PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(handeye_daemon PRIVATE HANDEYE_VERSION="${PROJECT_VERSION}")
-target_link_libraries(handeye_daemon PUBLIC handeye_calib handeye_drivers handeye_proto handeye_files handeye_sim spdlog::spdlog
+target_link_libraries(handeye_daemon PUBLIC handeye_calib handeye_drivers handeye_proto handeye_io handeye_sim spdlog::spdlog
                       PRIVATE PkgConfig::SYSTEMD handeye_warnings)
 
 add_executable(handeyed main.cpp)

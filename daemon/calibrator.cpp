@@ -9,7 +9,7 @@
 
 #include "calib/pose_plan.hpp"
 #include "calib/result_format.hpp"
-#include "tools/common/dataset_io.hpp"
+#include "io/dataset_io.hpp"
 
 namespace handeye {
 namespace {
@@ -174,12 +174,12 @@ std::set<std::string> Calibrator::accepted_in(const RunDir& run) const {
   auto dataset = load_dataset(run.path());
   auto measured = dataset ? measure_dataset(*dataset, config_.run.capture) : std::unexpected(dataset.error());
   for (size_t i = 0; measured && i < measured->captures.size(); ++i)
-    if (measured->captures[i].accepted) ids.insert(dataset->index.captures[i].id);
+    if (measured->captures[i].accepted()) ids.insert(dataset->index.captures[i].id);
   return ids;
 }
 
 void Calibrator::count(const CaptureOutcome& c) {
-  if (c.measurement.accepted)
+  if (c.measurement.accepted())
     accepted_.insert(c.id);
   else
     accepted_.erase(c.id);
@@ -198,8 +198,8 @@ Result<CaptureOutcome> Calibrator::capture_planned(RunDir& run, const std::strin
     auto c = capture_at(run, id);
     if (!c) return c;
     const double miss = c->measurement.p_sensor.y();
-    if (c->measurement.accepted || attempt >= config_.run.nudges || !std::isfinite(miss) ||
-        std::abs(miss) <= config_.run.capture.max_alignment_mm || abort_)
+    if (c->measurement.accepted() || attempt >= config_.run.nudges || !std::isfinite(miss) ||
+        std::abs(miss) <= config_.run.capture.max_miss_mm || abort_)
       return c;
     target = shifted_across_plane(target, config_.run.nominal_X, miss);
   }
@@ -222,7 +222,8 @@ Result<SolveOutcome> Calibrator::run_auto(int poses, const std::optional<std::st
   if (!loaded) return refuse_start(loaded.error());
   if (resume && (loaded->record().kind != "auto" || loaded->record().state == "done"))
     return refuse_start(
-        Error{fmt::format("run {} is a {} run in state {}: only unfinished automatic runs resume", *resume,
+        Error{ErrorKind::refused,
+              fmt::format("run {} is a {} run in state {}: only unfinished automatic runs resume", *resume,
                           loaded->record().kind, loaded->record().state)});
   current_ = std::move(*loaded);
   RunDir& run = *current_;
@@ -236,7 +237,7 @@ Result<SolveOutcome> Calibrator::run_auto(int poses, const std::optional<std::st
   });
   started(run.record().id, static_cast<int>(plan.size()));
   for (size_t i = 0; i < plan.size(); ++i) {
-    if (abort_) return fail_run(run, Error{"aborted by request"}, RunState::aborted);
+    if (abort_) return fail_run(run, Error{ErrorKind::refused, "aborted by request"}, RunState::aborted);
     if (const std::string id = capture_id(i); !run.has_capture(id)) {
       auto c = capture_planned(run, id, plan[i]);
       if (!c) return fail_run(run, c.error(), RunState::error);
@@ -245,7 +246,7 @@ Result<SolveOutcome> Calibrator::run_auto(int poses, const std::optional<std::st
     update([&](CalibStatus& s) { s.progress = static_cast<int>(i + 1); });
   }
   (void)devices_.laser->set(false);
-  if (abort_) return fail_run(run, Error{"aborted by request"}, RunState::aborted);
+  if (abort_) return fail_run(run, Error{ErrorKind::refused, "aborted by request"}, RunState::aborted);
   return solve_run(run);
 }
 

@@ -2,8 +2,8 @@
 
 #include <fmt/format.h>
 
-#include "tools/common/config_file.hpp"
-#include "tools/common/files.hpp"
+#include "io/config_file.hpp"
+#include "io/files.hpp"
 
 namespace handeye {
 namespace {
@@ -115,7 +115,7 @@ void read_run(ConfigFile& f, DaemonConfig& c) {
   r.grab_timeout = ms(f, "camera.timeout_ms", r.grab_timeout, 60000);
   r.nudges = f.integer("plan.nudges", r.nudges, 0, 10);
   r.max_approach_mm = f.number("plan.max_approach_mm", r.max_approach_mm, 0.0, kBig);
-  r.capture.max_alignment_mm = f.number("capture.max_alignment_mm", r.capture.max_alignment_mm, 0.0, 100.0);
+  r.capture.max_miss_mm = f.number("capture.max_miss_mm", r.capture.max_miss_mm, 0.0, 100.0);
   r.capture.stripe.sigma_px = f.number("capture.stripe_sigma_px", r.capture.stripe.sigma_px, 0.3, 20.0);
   r.capture.stripe.min_contrast = f.number("capture.min_contrast", r.capture.stripe.min_contrast, 0.0, 255.0);
   ValidationLimits& v = r.limits;

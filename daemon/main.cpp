@@ -18,9 +18,9 @@
 #include "daemon/notify.hpp"
 #include "daemon/server.hpp"
 #include "daemon/service.hpp"
-#include "tools/common/files.hpp"
-#include "tools/common/sim_config.hpp"
-#include "tools/common/sim_truth.hpp"
+#include "io/files.hpp"
+#include "sim/sim_config.hpp"
+#include "sim/sim_truth.hpp"
 
 namespace handeye {
 namespace {

@@ -6,8 +6,8 @@
 #include <algorithm>
 #include <chrono>
 
-#include "tools/common/dataset_io.hpp"
-#include "tools/common/files.hpp"
+#include "io/dataset_io.hpp"
+#include "io/files.hpp"
 
 namespace handeye {
 namespace {

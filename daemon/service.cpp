@@ -31,19 +31,18 @@ std::string device_error(const Error& e) {
   return proto::format_err(timeout ? Code::timeout : Code::unavailable, e.message);
 }
 
-// A capture whose centre was measured is OK, aligned or not; one that could not be measured is 422.
+// A capture whose centre was measured is OK, accepted or missed; one that could not be measured is 422.
 std::string capture_reply(const CaptureOutcome& c, int accepted) {
   const CaptureMeasurement& m = c.measurement;
-  const bool measured = m.accepted || m.reason.starts_with("the laser misses the centre");
-  if (!measured)
+  if (!m.measured())
     return proto::format_err(Code::rejected, fmt::format("capture {} not usable: {}", c.id, m.reason));
   const double p[] = {m.p_sensor.x(), m.p_sensor.y(), m.p_sensor.z()};
   return proto::format_ok(Fields()
                               .add("id", c.id)
                               .add("captures", accepted)
                               .add("point", proto::format_numbers(p, proto::kPoseDecimals))
-                              .add("miss_mm", proto::format_number(m.alignment_mm, proto::kPoseDecimals))
-                              .add("aligned", m.accepted ? "yes" : "no"));
+                              .add("miss_mm", proto::format_number(m.miss_mm, proto::kPoseDecimals))
+                              .add("accepted", m.accepted() ? "yes" : "no"));
 }
 
 std::string solve_reply(const SolveOutcome& o) {

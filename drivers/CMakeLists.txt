@@ -1,5 +1,5 @@
-# drivers: one small interface per device class (robot.hpp, ...), real drivers, and simulators that speak
-# the real wire protocols on loopback.
+# drivers: one small interface per device class (robot.hpp, ...) and the real drivers behind them. Their
+# simulators are in sim/.
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
@@ -9,16 +9,12 @@ pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
 add_library(handeye_drivers
   net/line_client.cpp
   epson/epson_robot.cpp
-  sim/epson_sim.cpp
   laser/modbus_laser.cpp
   laser/gpio_laser.cpp
-  sim/laser_sim.cpp
   camera/device_buffer.cpp
   camera/aravis_camera.cpp
   camera/v4l2_io.cpp
   camera/v4l2_camera.cpp
-  sim/camera_sim.cpp
-  sim/sim_devices.cpp
 )
 target_include_directories(handeye_drivers PUBLIC ${PROJECT_SOURCE_DIR})
 # ASIO_DISABLE_STD_ALIGNED_ALLOC: Asio 1.22 then allocates and frees its handler memory with operator

@@ -3,7 +3,7 @@ include(GoogleTest)
 
 # Synthetic scenes with known truth, shared by the tests and the benchmarks.
 add_library(handeye_test_support support/synthetic.cpp support/process.cpp)
-target_link_libraries(handeye_test_support PUBLIC handeye_calib PRIVATE handeye_warnings)
+target_link_libraries(handeye_test_support PUBLIC handeye_calib handeye_sim PRIVATE handeye_warnings)
 
 set(HANDEYE_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
 
@@ -39,18 +39,18 @@ handeye_test(solve_test)
 handeye_test(stripe_test)
 handeye_test(capture_test)
 handeye_test(geometry_test)
-handeye_test(epson_test LIBS handeye_drivers)
-handeye_test(laser_test LIBS handeye_drivers)
+handeye_test(epson_test LIBS handeye_drivers handeye_sim)
+handeye_test(laser_test LIBS handeye_drivers handeye_sim)
 # One GigE Vision fake camera per interface address, and loopback has only 127.0.0.1 (Aravis binds to an
 # interface's address): every test with a simulated camera takes 127.0.0.1's GVCP port in turn.
-handeye_test(camera_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
-handeye_test(camera_fault_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
-handeye_test(sim_test LIBS handeye_drivers LOCK gvcp_127_0_0_1)
+handeye_test(camera_test LIBS handeye_drivers handeye_sim LOCK gvcp_127_0_0_1)
+handeye_test(camera_fault_test LIBS handeye_drivers handeye_sim LOCK gvcp_127_0_0_1)
+handeye_test(sim_test LIBS handeye_drivers handeye_sim LOCK gvcp_127_0_0_1)
 # handeyed as a process against the simulated cell (its camera on 127.0.0.1 too). Whole runs render dozens
 # of views: seconds here, many minutes under the sanitizers.
-handeye_test(daemon_test LIBS handeye_drivers handeye_proto handeye_files LOCK gvcp_127_0_0_1)
+handeye_test(daemon_test LIBS handeye_drivers handeye_proto handeye_io handeye_sim LOCK gvcp_127_0_0_1)
 handeye_test(run_store_test LIBS handeye_daemon)
-handeye_test(daemon_run_test LIBS handeye_drivers handeye_proto handeye_files LOCK gvcp_127_0_0_1 LABEL slow)
+handeye_test(daemon_run_test LIBS handeye_drivers handeye_proto handeye_io handeye_sim LOCK gvcp_127_0_0_1 LABEL slow)
 # The V4L2 driver against an in-memory fake device behind its system-call seam.
 handeye_test(v4l2_test LIBS handeye_drivers)
 # Renders and solves whole datasets: seconds here, minutes under the sanitizers (which skip label slow).

@@ -7,7 +7,7 @@
 #include <thread>
 
 #include "drivers/camera/aravis_camera.hpp"
-#include "drivers/sim/camera_sim.hpp"
+#include "sim/camera_sim.hpp"
 
 namespace handeye {
 namespace {

@@ -6,7 +6,7 @@
 #include <opencv2/core.hpp>
 
 #include "drivers/camera/aravis_camera.hpp"
-#include "drivers/sim/camera_sim.hpp"
+#include "sim/camera_sim.hpp"
 
 namespace handeye {
 namespace {

@@ -8,8 +8,8 @@
 #include "calib/capture.hpp"
 #include "calib/conic.hpp"
 #include "calib/pose_plan.hpp"
-#include "calib/scene_render.hpp"
-#include "calib/sim_world.hpp"
+#include "sim/scene_render.hpp"
+#include "sim/sim_world.hpp"
 
 namespace handeye {
 namespace {
@@ -60,7 +60,7 @@ TEST_F(CaptureTest, TrueCentrePassesWhereTheEllipseCentreFails) {
   for (size_t i = 0; i < poses.size(); ++i) {
     const SimCapture r = render(poses[i].flange.to_isometry(), 100 + 2 * i);
     const CaptureMeasurement m = pipeline.measure(r.laser_on, r.laser_off);
-    ASSERT_TRUE(m.accepted) << i << ": " << m.reason;
+    ASSERT_TRUE(m.accepted()) << i << ": " << m.reason;
     errors.push_back((m.p_sensor - r.p_sensor).norm());
     const double offset_px = (m.ellipse_centre_px - r.centre_px).norm();
     EXPECT_GT(offset_px, 12.0) << i;
@@ -68,7 +68,7 @@ TEST_F(CaptureTest, TrueCentrePassesWhereTheEllipseCentreFails) {
     EXPECT_GT((m.ellipse_p_sensor - r.p_sensor).norm(), 1.0) << i;  // the ellipse centre would fail
     EXPECT_LT((m.centre_px - r.centre_px).norm(), 0.1) << i;
     EXPECT_LT(m.edge_rms_px, 0.2);
-    EXPECT_LT(m.alignment_mm, 0.01);  // planned with the true X: the laser crosses the centre
+    EXPECT_LT(m.miss_mm, 0.01);  // planned with the true X: the laser crosses the centre
   }
   std::nth_element(errors.begin(), errors.begin() + errors.size() / 2, errors.end());
   EXPECT_LT(errors[errors.size() / 2], 0.03);
@@ -86,7 +86,7 @@ TEST_F(CaptureTest, UntiltedViewPicksThePlateNotItsMirrorSection) {
                  10.0 * std::numbers::pi / 180.0, alpha_deg * std::numbers::pi / 180.0, 0.0);
     const SimCapture c = render(T, 31);
     const CaptureMeasurement m = pipeline.measure(c.laser_on, c.laser_off);
-    ASSERT_TRUE(m.accepted) << "alpha " << alpha_deg << ": " << m.reason;
+    ASSERT_TRUE(m.accepted()) << "alpha " << alpha_deg << ": " << m.reason;
     EXPECT_LT((m.p_sensor - c.p_sensor).norm(), 0.01) << "alpha " << alpha_deg;
   }
 }
@@ -100,10 +100,10 @@ TEST_F(CaptureTest, LaserMissIsMeasuredAsYL) {
     const SimCapture r = render(poses[i].flange.to_isometry(), 300 + 2 * i);
     ASSERT_GT(std::abs(r.p_sensor.y()), 0.5);
     const CaptureMeasurement m = pipeline.measure(r.laser_on, r.laser_off);
-    ASSERT_TRUE(m.accepted) << m.reason;
+    ASSERT_TRUE(m.accepted()) << m.reason;
     EXPECT_LT((m.p_sensor - r.p_sensor).norm(), 0.05) << i;
-    EXPECT_NEAR(m.alignment_mm, std::abs(r.p_sensor.y()), 0.05);
-    EXPECT_GT(m.alignment_px, 3.0);
+    EXPECT_NEAR(m.miss_mm, std::abs(r.p_sensor.y()), 0.05);
+    EXPECT_GT(m.miss_px, 3.0);
   }
 }
 
@@ -112,7 +112,7 @@ TEST_F(CaptureTest, MissBeyondTheLimitIsRejectedWithTheReason) {
   const SimCapture r = render(poses[0].flange.to_isometry(), 400);
   const CaptureMeasurement m =
       CapturePipeline(world_->sensor, world_->target, {}).measure(r.laser_on, r.laser_off);
-  EXPECT_FALSE(m.accepted);
+  EXPECT_FALSE(m.accepted());
   EXPECT_NE(m.reason.find("the laser misses the centre by 2.0"), std::string::npos) << m.reason;
 }
 
@@ -122,7 +122,7 @@ TEST_F(CaptureTest, SixteenBitImages) {
   ASSERT_EQ(r.laser_on.depth(), CV_16U);
   const CaptureMeasurement m =
       CapturePipeline(world_->sensor, world_->target, {}).measure(r.laser_on, r.laser_off);
-  ASSERT_TRUE(m.accepted) << m.reason;
+  ASSERT_TRUE(m.accepted()) << m.reason;
   EXPECT_LT((m.p_sensor - r.p_sensor).norm(), 0.03);
 }
 
@@ -139,7 +139,7 @@ TEST_F(CaptureTest, ShadowAndBorderClutter) {
   }
   const CaptureMeasurement m =
       CapturePipeline(world_->sensor, world_->target, {}).measure(r.laser_on, r.laser_off);
-  ASSERT_TRUE(m.accepted) << m.reason;
+  ASSERT_TRUE(m.accepted()) << m.reason;
   EXPECT_LT((m.p_sensor - r.p_sensor).norm(), 0.05);
 }
 
@@ -149,12 +149,12 @@ TEST_F(CaptureTest, ClearReasonsForBadCaptures) {
   const SimCapture r = render(poses[0].flange.to_isometry(), 700);
   // Laser never switched on: both images without stripe.
   CaptureMeasurement m = pipeline.measure(r.laser_off, r.laser_off);
-  EXPECT_FALSE(m.accepted);
+  EXPECT_FALSE(m.accepted());
   EXPECT_NE(m.reason.find("laser stripe"), std::string::npos) << m.reason;
   // No target in view.
   const cv::Mat grey(r.laser_on.size(), CV_8UC1, cv::Scalar(40));
   m = pipeline.measure(grey, grey);
-  EXPECT_FALSE(m.accepted);
+  EXPECT_FALSE(m.accepted());
   EXPECT_EQ(m.reason, "no circle found in the laser-off image");
   // Wrong size or type.
   m = pipeline.measure(cv::Mat(10, 10, CV_8UC1), r.laser_off);

@@ -142,7 +142,7 @@ TEST_F(Daemon, ManualCapturesThenSolve) {
   const proto::Reply c = plc.ask("CAPTURE");
   ASSERT_TRUE(c.ok) << c.message;
   EXPECT_EQ(c.get("id").value_or(""), "0001");
-  EXPECT_EQ(c.get("aligned").value_or(""), "yes");
+  EXPECT_EQ(c.get("accepted").value_or(""), "yes");
   EXPECT_EQ(plc.get("STATUS", "captures"), "1");
   // One pose cannot determine X: the solve says so instead of answering.
   const proto::Reply solved = plc.ask("CALIB SOLVE");

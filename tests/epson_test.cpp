@@ -5,7 +5,7 @@
 #include <thread>
 
 #include "drivers/epson/epson_robot.hpp"
-#include "drivers/sim/epson_sim.hpp"
+#include "sim/epson_sim.hpp"
 
 namespace handeye {
 namespace {

@@ -8,7 +8,7 @@
 #include "calib/dataset.hpp"
 #include "calib/pose_plan.hpp"
 #include "calib/sensor_model.hpp"
-#include "calib/sim_world.hpp"
+#include "sim/sim_world.hpp"
 #include "calib/solve.hpp"
 
 namespace handeye {

@@ -7,7 +7,7 @@
 
 #include "drivers/laser/gpio_laser.hpp"
 #include "drivers/laser/modbus_laser.hpp"
-#include "drivers/sim/laser_sim.hpp"
+#include "sim/laser_sim.hpp"
 
 namespace handeye {
 namespace {

@@ -7,7 +7,7 @@
 #include <fstream>
 
 #include "calib/pose_plan.hpp"
-#include "calib/sim_world.hpp"
+#include "sim/sim_world.hpp"
 #include "daemon/config.hpp"
 #include "daemon/run_store.hpp"
 

@@ -16,7 +16,7 @@
 #include "drivers/camera/aravis_camera.hpp"
 #include "drivers/epson/epson_robot.hpp"
 #include "drivers/laser/modbus_laser.hpp"
-#include "drivers/sim/sim_devices.hpp"
+#include "sim/sim_devices.hpp"
 #include "tests/support/process.hpp"
 
 namespace handeye {
@@ -73,10 +73,10 @@ TEST(SimDevices, TheCameraSeesWhatThePoseAndTheLaserMake) {
     };
     const cv::Mat on = grab(true), off = grab(false);
     const CaptureMeasurement m = pipeline.measure(on, off);
-    ASSERT_TRUE(m.accepted) << "pose " << k << ": " << m.reason;
+    ASSERT_TRUE(m.accepted()) << "pose " << k << ": " << m.reason;
     EXPECT_LT((m.p_sensor - true_centre(world, (*sim)->robot().pose())).norm(), 0.03) << "pose " << k;
     // The laser-off frame really has no stripe: with both frames off, the pipeline finds no line.
-    EXPECT_FALSE(pipeline.measure(off, off).accepted);
+    EXPECT_FALSE(pipeline.measure(off, off).accepted());
   }
 }
 

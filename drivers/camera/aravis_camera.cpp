@@ -17,7 +17,7 @@ namespace {
 std::unexpected<Error> arv_fail(std::string_view what, const std::string& id, GError* error) {
   std::string message = fmt::format("camera {}: {}: {}", id, what, error ? error->message : "failed");
   g_clear_error(&error);
-  return std::unexpected(Error{std::move(message)});
+  return fail(std::move(message));
 }
 
 std::string text(const char* s) {

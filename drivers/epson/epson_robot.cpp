@@ -136,7 +136,7 @@ Result<void> EpsonRobot::start_server() {
   // The program opens its port shortly after it starts: retry with a growing pause until it accepts.
   const auto deadline = std::chrono::steady_clock::now() + config_.server_start_timeout;
   std::chrono::milliseconds pause{20};
-  Error last{"not tried"};
+  Error last{ErrorKind::unavailable, "not tried"};
   while (std::chrono::steady_clock::now() < deadline) {
     auto ok = server_.connect(config_.timeout);
     if (ok) return {};

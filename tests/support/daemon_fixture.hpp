@@ -18,7 +18,7 @@
 #include "drivers/net/line_client.hpp"
 #include "proto/protocol.hpp"
 #include "tests/support/process.hpp"
-#include "tools/common/sim_truth.hpp"
+#include "sim/sim_truth.hpp"
 
 namespace handeye::testing {
 

@@ -1,6 +1,6 @@
 #include "tests/support/synthetic.hpp"
 
-#include "calib/sim_world.hpp"
+#include "sim/sim_world.hpp"
 
 #include <fmt/format.h>
 

@@ -10,11 +10,11 @@
 #include <random>
 
 #include "calib/pose_plan.hpp"
-#include "calib/scene_render.hpp"
-#include "calib/sim_world.hpp"
-#include "tools/common/dataset_io.hpp"
-#include "tools/common/files.hpp"
-#include "tools/common/sim_truth.hpp"
+#include "sim/scene_render.hpp"
+#include "sim/sim_world.hpp"
+#include "io/dataset_io.hpp"
+#include "io/files.hpp"
+#include "sim/sim_truth.hpp"
 #include "tools/handeye/commands.hpp"
 
 namespace handeye::cli {

@@ -7,9 +7,9 @@
 #include <csignal>
 #include <cstdio>
 
-#include "tools/common/files.hpp"
-#include "tools/common/sim_config.hpp"
-#include "tools/common/sim_truth.hpp"
+#include "io/files.hpp"
+#include "sim/sim_config.hpp"
+#include "sim/sim_truth.hpp"
 #include "tools/handeye/commands.hpp"
 
 namespace handeye::cli {

@@ -12,9 +12,9 @@
 #include "calib/points_csv.hpp"
 #include "calib/result_format.hpp"
 #include "calib/solve.hpp"
-#include "tools/common/dataset_io.hpp"
-#include "tools/common/files.hpp"
-#include "tools/common/sim_truth.hpp"
+#include "io/dataset_io.hpp"
+#include "io/files.hpp"
+#include "sim/sim_truth.hpp"
 #include "tools/handeye/commands.hpp"
 
 namespace handeye::cli {
@@ -44,17 +44,16 @@ struct Input {
 
 std::string measurement_table(const Input& in) {
   std::string out =
-      "Captures through the image pipeline (centre in the sensor frame, mm; alignment: distance from the "
-      "laser "
-      "plane):\n";
+      "Captures through the image pipeline (centre in the sensor frame, mm; miss: distance of the centre "
+      "from the laser plane):\n";
   out += fmt::format("  {:>6} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8} {:>6} {:>6}  {}\n", "id", "x_L", "y_L",
-                     "z_L", "align mm", "align px", "edge px", "edges", "stripe", "status");
+                     "z_L", "miss mm", "miss px", "edge px", "edges", "stripe", "status");
   for (size_t i = 0; i < in.captures.size(); ++i) {
     const CaptureMeasurement& m = in.measurements[i];
     out += fmt::format("  {:>6} {:9.4f} {:9.4f} {:9.4f} {:9.4f} {:8.2f} {:8.3f} {:6} {:6}  {}\n",
-                       in.captures[i].id, m.p_sensor.x(), m.p_sensor.y(), m.p_sensor.z(), m.alignment_mm,
-                       m.alignment_px, m.edge_rms_px, m.edge_points, m.stripe_points,
-                       m.accepted ? std::string("accepted") : "left out: " + m.reason);
+                       in.captures[i].id, m.p_sensor.x(), m.p_sensor.y(), m.p_sensor.z(), m.miss_mm,
+                       m.miss_px, m.edge_rms_px, m.edge_points, m.stripe_points,
+                       m.accepted() ? std::string("accepted") : "left out: " + m.reason);
   }
   return out;
 }
@@ -71,13 +70,13 @@ nlohmann::json measurements_json(const Input& in) {
   for (size_t i = 0; i < in.captures.size(); ++i) {
     const CaptureMeasurement& m = in.measurements[i];
     out.push_back({{"id", in.captures[i].id},
-                   {"accepted", m.accepted},
+                   {"accepted", m.accepted()},
                    {"reason", m.reason},
                    {"point_sensor", array_of(m.p_sensor)},
                    {"centre_px", array_of(m.centre_px)},
                    {"ellipse_centre_px", array_of(m.ellipse_centre_px)},
-                   {"alignment_mm", m.alignment_mm},
-                   {"alignment_px", m.alignment_px},
+                   {"miss_mm", m.miss_mm},
+                   {"miss_px", m.miss_px},
                    {"edge_rms_px", m.edge_rms_px},
                    {"edge_points", m.edge_points},
                    {"stripe_points", m.stripe_points}});
@@ -182,7 +181,7 @@ void add_solve_command(CLI::App& app, int* exit_code) {
   cmd->add_option("--stripe-sigma", args->capture.stripe.sigma_px,
                   "Dataset: Gaussian sigma of the stripe across it, px (default 1.5)")
       ->check(CLI::Range(0.5, 20.0));
-  cmd->add_option("--max-miss", args->capture.max_alignment_mm,
+  cmd->add_option("--max-miss-mm", args->capture.max_miss_mm,
                   "Dataset: largest accepted distance of the laser from the circle centre, mm (default 1)")
       ->check(CLI::PositiveNumber);
   cmd->add_flag("-q,--quiet", args->quiet, "Do not print the summary");

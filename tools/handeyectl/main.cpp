@@ -14,7 +14,7 @@
 #include "calib/epson_pose.hpp"
 #include "drivers/net/line_client.hpp"
 #include "proto/protocol.hpp"
-#include "tools/common/sim_truth.hpp"
+#include "sim/sim_truth.hpp"
 
 namespace handeye {
 namespace {

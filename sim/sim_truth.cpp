@@ -1,11 +1,11 @@
-#include "tools/common/sim_truth.hpp"
+#include "sim/sim_truth.hpp"
 
 #include <fmt/format.h>
 
 #include <numbers>
 
 #include "calib/epson_pose.hpp"
-#include "tools/common/files.hpp"
+#include "io/files.hpp"
 
 namespace handeye {
 namespace {

@@ -1,4 +1,4 @@
-#include "calib/sim_world.hpp"
+#include "sim/sim_world.hpp"
 
 #include <cmath>
 #include <numbers>

@@ -11,11 +11,11 @@
 #include <string>
 
 #include "calib/error.hpp"
-#include "calib/scene_render.hpp"
-#include "calib/sim_world.hpp"
-#include "drivers/sim/camera_sim.hpp"
-#include "drivers/sim/epson_sim.hpp"
-#include "drivers/sim/laser_sim.hpp"
+#include "sim/scene_render.hpp"
+#include "sim/sim_world.hpp"
+#include "sim/camera_sim.hpp"
+#include "sim/epson_sim.hpp"
+#include "sim/laser_sim.hpp"
 
 namespace handeye {
 

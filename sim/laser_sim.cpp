@@ -1,4 +1,4 @@
-#include "drivers/sim/laser_sim.hpp"
+#include "sim/laser_sim.hpp"
 
 #include <arpa/inet.h>
 #include <fcntl.h>

@@ -1,4 +1,4 @@
-#include "drivers/sim/sim_devices.hpp"
+#include "sim/sim_devices.hpp"
 
 #include <fmt/format.h>
 

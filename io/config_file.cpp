@@ -1,4 +1,4 @@
-#include "tools/common/config_file.hpp"
+#include "io/config_file.hpp"
 
 #include <fmt/format.h>
 
@@ -6,7 +6,7 @@
 #include <array>
 #include <set>
 
-#include "tools/common/files.hpp"
+#include "io/files.hpp"
 
 namespace handeye {
 namespace {

@@ -1,11 +1,11 @@
-#include "tools/common/sim_config.hpp"
+#include "sim/sim_config.hpp"
 
 #include <fmt/format.h>
 
 #include <numbers>
 
-#include "tools/common/config_file.hpp"
-#include "tools/common/files.hpp"
+#include "io/config_file.hpp"
+#include "io/files.hpp"
 
 namespace handeye {
 namespace {

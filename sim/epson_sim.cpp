@@ -1,4 +1,4 @@
-#include "drivers/sim/epson_sim.hpp"
+#include "sim/epson_sim.hpp"
 
 #include <fmt/format.h>
 
@@ -13,7 +13,7 @@
 #include <utility>
 #include <vector>
 
-#include "calib/sim_world.hpp"
+#include "sim/sim_world.hpp"
 
 namespace handeye {
 namespace {

@@ -1,4 +1,4 @@
-#include "tools/common/files.hpp"
+#include "io/files.hpp"
 
 #include <fcntl.h>
 #include <fmt/format.h>

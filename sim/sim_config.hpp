@@ -1,7 +1,7 @@
 #pragma once
 // The world file of `handeye sim` and `handeyed --sim` (TOML): the truth (X, the target's pose), the
 // sensor, the noise, the ports and addresses of the simulated devices. Every key is optional; the
-// defaults are the built-in world (calib/sim_world.hpp) on the devices' usual ports.
+// defaults are the built-in world (sim/sim_world.hpp) on the devices' usual ports.
 //
 //   [truth]  tool = [X, Y, Z, U, V, W]      the true X as an Epson tool (mm, deg)
 //            target = [X, Y, Z, U, V, W]    T_base_target (origin at the circle centre, z the plate normal)
@@ -15,7 +15,7 @@
 #include <string>
 
 #include "calib/error.hpp"
-#include "drivers/sim/sim_devices.hpp"
+#include "sim/sim_devices.hpp"
 
 namespace handeye {
 

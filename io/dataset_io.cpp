@@ -1,10 +1,10 @@
-#include "tools/common/dataset_io.hpp"
+#include "io/dataset_io.hpp"
 
 #include <fmt/format.h>
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "tools/common/files.hpp"
+#include "io/files.hpp"
 
 namespace handeye {
 
@@ -60,7 +60,7 @@ Result<DatasetMeasurement> measure_dataset(const LoadedDataset& ds, const Captur
     auto off = load_image(ds.dir / c.laser_off);
     if (!off) return std::unexpected(off.error());
     CaptureMeasurement m = pipeline.measure(*on, *off);
-    if (m.accepted) out.observations.push_back({c.id, c.pose, m.p_sensor, 0});
+    if (m.accepted()) out.observations.push_back({c.id, c.pose, m.p_sensor, 0});
     out.captures.push_back(std::move(m));
     if (progress) progress(i + 1, n);
   }

@@ -7,7 +7,7 @@
 #include <opencv2/core.hpp>
 #include <random>
 
-#include "calib/scene_render.hpp"
+#include "sim/scene_render.hpp"
 #include "calib/sensor_model.hpp"
 #include "calib/target.hpp"
 

@@ -1,4 +1,4 @@
-#include "calib/scene_render.hpp"
+#include "sim/scene_render.hpp"
 
 #include <cmath>
 #include <numbers>

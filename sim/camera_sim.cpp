@@ -1,4 +1,4 @@
-#include "drivers/sim/camera_sim.hpp"
+#include "sim/camera_sim.hpp"
 
 #include <arv.h>
 #include <fmt/format.h>

@@ -8,7 +8,7 @@
 #include <string>
 
 #include "calib/error.hpp"
-#include "calib/sim_world.hpp"
+#include "sim/sim_world.hpp"
 
 namespace handeye {
 

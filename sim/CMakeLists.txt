@@ -1,0 +1,22 @@
+# sim: the simulated cell. The world (truth X, target, sensor, noise), the renderer of what the camera sees,
+# and simulators that speak the devices' real wire protocols on loopback (Epson RC+, Modbus, GigE Vision),
+# wired into one cell; its world file and truth file.
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
+pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
+
+add_library(handeye_sim
+  scene_render.cpp
+  sim_world.cpp
+  epson_sim.cpp
+  laser_sim.cpp
+  camera_sim.cpp
+  sim_devices.cpp
+  sim_config.cpp
+  sim_truth.cpp
+)
+target_include_directories(handeye_sim PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(handeye_sim PRIVATE ASIO_STANDALONE ASIO_NO_DEPRECATED ASIO_DISABLE_STD_ALIGNED_ALLOC)
+target_link_libraries(handeye_sim PUBLIC handeye_calib handeye_io fmt::fmt Threads::Threads
+                      PRIVATE PkgConfig::MODBUS PkgConfig::ARAVIS handeye_warnings)
