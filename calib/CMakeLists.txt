@@ -10,6 +10,9 @@ add_library(handeye_calib
   pose_plan.cpp
   report_text.cpp
   result_format.cpp
+  run_policy.cpp
+  run_state.cpp
+  run_target.cpp
   sensor_model.cpp
   solve.cpp
   stripe.cpp

@@ -4,7 +4,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 find_package(spdlog REQUIRED)
 
-add_library(handeye_daemon config.cpp run_store.cpp calibrator.cpp devices.cpp service.cpp server.cpp notify.cpp)
+add_library(handeye_daemon config.cpp run_store.cpp run_engine.cpp evaluation.cpp calibrator.cpp devices.cpp service.cpp server.cpp
+            notify.cpp)
 target_include_directories(handeye_daemon PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(handeye_daemon PRIVATE HANDEYE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(handeye_daemon PUBLIC handeye_calib handeye_drivers handeye_proto handeye_io handeye_sim spdlog::spdlog

@@ -3,76 +3,39 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
-#include <cmath>
-#include <set>
-#include <thread>
-
-#include "calib/pose_plan.hpp"
-#include "calib/result_format.hpp"
 #include "io/dataset_io.hpp"
 
 namespace handeye {
 namespace {
 
-std::string capture_id(size_t index) {
-  return fmt::format("{:04d}", index + 1);
-}
-
 // The first NNNN not yet in the run: a generated id never replaces one the operator gave.
 std::string free_capture_id(const RunDir& run) {
   size_t i = 0;
-  while (run.has_capture(capture_id(i))) ++i;
-  return capture_id(i);
+  while (run.has_capture(RunEngine::plan_capture_id(i))) ++i;
+  return RunEngine::plan_capture_id(i);
 }
 
-// The flange pose that moves the sensor by `dy` along its Y_L (across the laser plane), under the nominal X:
-// a centre measured at y_L = dy then lies on the plane.
-EpsonPose shifted_across_plane(const EpsonPose& flange, const Eigen::Isometry3d& X, double dy) {
-  const Eigen::Isometry3d shift(Eigen::Translation3d(0.0, dy, 0.0));
-  return EpsonPose::from_isometry(flange.to_isometry() * X * shift * X.inverse());
+EngineSettings engine_settings(const DaemonConfig& c) {
+  return {c.run.settle, c.run.move_timeout, c.run.grab_timeout, c.camera.exposure_us, c.camera.gain};
 }
 
-std::vector<std::string> validate(const SolveReport& r, const ValidationLimits& v) {
-  std::vector<std::string> problems;
-  if (r.used_count() < v.min_used)
-    problems.push_back(fmt::format("{} captures used, at least {} needed", r.used_count(), v.min_used));
-  if (r.K_mm > v.max_K_mm) problems.push_back(fmt::format("K = {:.4f} mm exceeds {} mm", r.K_mm, v.max_K_mm));
-  if (!(r.std_translation_mm.maxCoeff() <= v.max_std_mm))
-    problems.push_back(fmt::format("translation std {:.4f} mm exceeds {} mm", r.std_translation_mm.maxCoeff(),
-                                   v.max_std_mm));
-  if (!(r.std_rotation_deg.maxCoeff() <= v.max_std_deg))
-    problems.push_back(
-        fmt::format("rotation std {:.4f} deg exceeds {} deg", r.std_rotation_deg.maxCoeff(), v.max_std_deg));
-  return problems;
+CircleTargetSetup circle_setup(const DaemonConfig& c) {
+  return {c.sensor, c.target, c.run.capture, c.run.plan, target_pose(c.run), {c.run.nudges, c.run.nominal_X}};
 }
 
 }  // namespace
 
-std::string_view to_string(RunState state) {
-  switch (state) {
-    case RunState::idle:
-      return "idle";
-    case RunState::running:
-      return "running";
-    case RunState::solving:
-      return "solving";
-    case RunState::done:
-      return "done";
-    case RunState::error:
-      return "error";
-    case RunState::aborted:
-      return "aborted";
-  }
-  return "idle";
-}
-
-Calibrator::Calibrator(DaemonConfig config, Devices devices, RunStore& store)
-    : config_(std::move(config)),
-      devices_(std::move(devices)),
+Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& store)
+    : config_(config),
       store_(store),
-      pipeline_(config_.sensor, config_.target, config_.run.capture) {
+      engine_(std::move(devices), engine_settings(config)),
+      target_(circle_setup(config)),
+      evaluation_(config.run.capture, config.run.limits) {
   if (auto active = store_.active_result(); active && active->contains("run") && (*active)["run"].is_string())
     status_.result = (*active)["run"].get<std::string>();
+  engine_.set_hooks({.phase = [this](RunPhase p) { update([&](CalibStatus& s) { s.phase = p; }); },
+                     .pose = [this](const EpsonPose& p) { update([&](CalibStatus& s) { s.pose = p; }); },
+                     .stop = [this] { return stop_ != Stop::none; }});
 }
 
 CalibStatus Calibrator::status() const {
@@ -80,12 +43,16 @@ CalibStatus Calibrator::status() const {
   return status_;
 }
 
-void Calibrator::request_abort() {
-  abort_ = true;
+void Calibrator::arm() {
+  stop_ = Stop::none;
 }
 
-void Calibrator::arm() {
-  abort_ = false;
+void Calibrator::request_abort() {
+  stop_ = Stop::abort;
+}
+
+void Calibrator::request_stop() {
+  stop_ = Stop::shutdown;
 }
 
 template <typename F>
@@ -94,78 +61,19 @@ void Calibrator::update(F&& f) {
   f(status_);
 }
 
-Result<void> Calibrator::ensure_connected() {
-  if (connected_) return {};
-  if (auto ok = devices_.robot->connect(); !ok) return fail("robot: " + ok.error().message);
-  if (auto ok = devices_.camera->open(); !ok) return fail(ok.error().message);
-  // Aravis applies them at open; a V4L2 device gets them here, or says it has no such control.
-  for (auto ok : {devices_.camera->set_exposure_us(config_.camera.exposure_us),
-                  devices_.camera->set_gain(config_.camera.gain)})
-    if (!ok) spdlog::warn("{}", ok.error().message);
-  connected_ = true;
-  return {};
+// The current run's state moves, on disk and in STATUS.
+Result<void> Calibrator::apply(RunEvent event) {
+  auto ok = current_->apply(event);
+  update([&](CalibStatus& s) { s.state = current_->record().state; });
+  return ok;
 }
 
-Result<std::pair<Frame, Frame>> Calibrator::grab_pair() {
-  std::pair<Frame, Frame> frames;
-  for (const bool on : {true, false}) {
-    if (auto ok = devices_.laser->set(on); !ok) return std::unexpected(ok.error());
-    std::this_thread::sleep_for(devices_.laser->settle_time());
-    auto frame = devices_.camera->grab(config_.run.grab_timeout);
-    if (!frame) return std::unexpected(frame.error());
-    (on ? frames.first : frames.second) = std::move(*frame);
-  }
-  return frames;
-}
-
-// Grabs, reads the pose, measures and records the capture.
-Result<CaptureOutcome> Calibrator::capture_at(RunDir& run, const std::string& id) {
-  update([](CalibStatus& s) { s.phase = "grabbing"; });
-  auto frames = grab_pair();
-  if (!frames) return std::unexpected(frames.error());
-  auto pose = devices_.robot->flange_pose();
-  if (!pose) return fail("robot: " + pose.error().message);
+void Calibrator::begin(RunDir run, int total) {
+  current_ = std::move(run);
+  const RunRecord& r = current_->record();
   update([&](CalibStatus& s) {
-    s.phase = "processing";
-    s.pose = *pose;
+    s = {r.state, RunPhase::idle, 0, total, r.id, static_cast<int>(accepted_.size()), s.result, "", s.pose};
   });
-  CaptureOutcome out{id, *pose, pipeline_.measure(frames->first.image, frames->second.image), 0};
-  if (auto ok = run.add_capture(id, *pose, frames->first, frames->second); !ok)
-    return std::unexpected(ok.error());
-  out.captures = static_cast<int>(run.index().captures.size());
-  return out;
-}
-
-std::vector<EpsonPose> Calibrator::make_plan(int poses) const {
-  PosePlanOptions options = config_.run.plan;
-  if (poses > 0) options.poses = poses;
-  std::vector<EpsonPose> plan;
-  for (const PlannedPose& p :
-       plan_poses(target_pose(config_.run), config_.run.nominal_X, config_.target, options, &config_.sensor))
-    plan.push_back(p.flange);
-  return plan;
-}
-
-std::unexpected<Error> Calibrator::fail_run(RunDir& run, const Error& error, RunState state) {
-  connected_ = false;  // whatever failed, reconnect before the next command
-  (void)run.set_state(state == RunState::aborted ? "aborted" : "interrupted");
-  (void)devices_.laser->set(false);
-  update([&](CalibStatus& s) {
-    s.state = state;
-    s.phase = "idle";
-    s.error = error.message;
-  });
-  return std::unexpected(error);
-}
-
-Result<void> Calibrator::check_approach(const EpsonPose& here) const {
-  const double mm =
-      (here.to_isometry().translation() - config_.run.taught_pose.to_isometry().translation()).norm();
-  if (mm <= config_.run.max_approach_mm) return {};
-  return fail(
-      fmt::format("the robot is {:.0f} mm from target.taught_pose (limit plan.max_approach_mm = {:.0f}): "
-                  "teach the target, or jog the robot near it, before CALIB START",
-                  mm, config_.run.max_approach_mm));
 }
 
 // The accepted captures of a run from its files (after a restart nothing else remembers them).
@@ -186,134 +94,100 @@ void Calibrator::count(const CaptureOutcome& c) {
   update([&](CalibStatus& s) { s.captures = static_cast<int>(accepted_.size()); });
 }
 
-// Moves to the planned pose and captures; re-centres the line on the circle while it misses.
-Result<CaptureOutcome> Calibrator::capture_planned(RunDir& run, const std::string& id, EpsonPose target) {
-  for (int attempt = 0;; ++attempt) {
-    update([](CalibStatus& s) { s.phase = "moving"; });
-    if (auto ok = devices_.robot->move_to(target, config_.run.move_timeout); !ok)
-      return fail("robot: " + ok.error().message);
-    if (auto ok = pose(); !ok) return std::unexpected(ok.error());  // for POSE meanwhile
-    update([](CalibStatus& s) { s.phase = "settling"; });
-    std::this_thread::sleep_for(config_.run.settle);
-    auto c = capture_at(run, id);
-    if (!c) return c;
-    const double miss = c->measurement.p_sensor.y();
-    if (c->measurement.accepted() || attempt >= config_.run.nudges || !std::isfinite(miss) ||
-        std::abs(miss) <= config_.run.capture.max_miss_mm || abort_)
-      return c;
-    target = shifted_across_plane(target, config_.run.nominal_X, miss);
-  }
-}
-
-std::expected<void, Calibrator::Refusal> Calibrator::ready_to_run() {
-  update([](CalibStatus& s) { s.pose.reset(); });  // POSE waits for this run's first reading
-  auto here = pose();                              // connects
-  if (!here) return std::unexpected(Refusal{true, refuse_start(here.error()).error()});
-  if (auto ok = check_approach(*here); !ok)
-    return std::unexpected(Refusal{false, refuse_start(ok.error()).error()});
-  return {};
-}
-
-Result<SolveOutcome> Calibrator::run_auto(int poses, const std::optional<std::string>& resume,
-                                          const std::function<void(const std::string&, int)>& started) {
-  if (auto ok = ready_to_run(); !ok) return std::unexpected(ok.error().error);
-  auto loaded =
-      resume ? store_.load(*resume) : store_.create("auto", make_plan(poses), config_.sensor, config_.target);
-  if (!loaded) return refuse_start(loaded.error());
-  if (resume && (loaded->record().kind != "auto" || loaded->record().state == "done"))
-    return refuse_start(
-        Error{ErrorKind::refused,
-              fmt::format("run {} is a {} run in state {}: only unfinished automatic runs resume", *resume,
-                          loaded->record().kind, loaded->record().state)});
-  current_ = std::move(*loaded);
-  RunDir& run = *current_;
-  if (auto ok = run.set_state("running"); !ok) return refuse_start(ok.error());
-  accepted_ = resume ? accepted_in(run) : std::set<std::string>{};
-  const std::vector<EpsonPose> plan = run.record().plan;
-  update([&](CalibStatus& s) {
-    s = {RunState::running, 0,        static_cast<int>(plan.size()),
-         run.record().id,   "moving", static_cast<int>(accepted_.size()),
-         s.result,          "",       s.pose};
-  });
-  started(run.record().id, static_cast<int>(plan.size()));
-  for (size_t i = 0; i < plan.size(); ++i) {
-    if (abort_) return fail_run(run, Error{ErrorKind::refused, "aborted by request"}, RunState::aborted);
-    if (const std::string id = capture_id(i); !run.has_capture(id)) {
-      auto c = capture_planned(run, id, plan[i]);
-      if (!c) return fail_run(run, c.error(), RunState::error);
-      count(*c);
-    }
-    update([&](CalibStatus& s) { s.progress = static_cast<int>(i + 1); });
-  }
-  (void)devices_.laser->set(false);
-  if (abort_) return fail_run(run, Error{ErrorKind::refused, "aborted by request"}, RunState::aborted);
-  return solve_run(run);
-}
-
 // A run that could not begin: nothing was moved; the state stays, the error is said.
 std::unexpected<Error> Calibrator::refuse_start(const Error& error) {
   update([&](CalibStatus& s) { s.error = error.message; });
   return std::unexpected(error);
 }
 
+// A run that stops before its end: aborted, interrupted by the daemon's stop, or stopped by a fault.
+std::unexpected<Error> Calibrator::stop_run(const Error& error) {
+  const Stop stop = stop_;
+  const Error said = stop == Stop::abort      ? Error{ErrorKind::refused, "aborted by request"}
+                     : stop == Stop::shutdown ? Error{ErrorKind::refused, "the daemon is stopping"}
+                                              : error;
+  (void)engine_.set_laser(false);
+  (void)apply(stop == Stop::abort      ? RunEvent::abort
+              : stop == Stop::shutdown ? RunEvent::stop
+                                       : RunEvent::fault);
+  update([&](CalibStatus& s) {
+    s.phase = RunPhase::idle;
+    s.error = said.message;
+  });
+  return std::unexpected(said);
+}
+
+Result<void> Calibrator::ready_to_run() {
+  update([](CalibStatus& s) { s.pose.reset(); });  // POSE waits for this run's first reading
+  auto here = pose();                              // connects
+  if (!here) return refuse_start(here.error());
+  if (auto ok = check_approach(*here, config_.run.taught_pose, config_.run.max_approach_mm); !ok)
+    return refuse_start(ok.error());
+  return {};
+}
+
+Result<RunOutcome> Calibrator::run_auto(int poses, const std::optional<std::string>& resume,
+                                        const std::function<void(const std::string&, int)>& started) {
+  if (auto ok = ready_to_run(); !ok) return std::unexpected(ok.error());
+  auto loaded = resume ? store_.load_resumable(*resume)
+                       : store_.create("auto", target_.plan(poses), config_.sensor, config_.target);
+  if (!loaded) return refuse_start(loaded.error());
+  if (resume)
+    if (auto ok = loaded->apply(RunEvent::resume); !ok) return refuse_start(ok.error());
+  accepted_ = resume ? accepted_in(*loaded) : std::set<std::string>{};
+  const int total = static_cast<int>(loaded->record().plan.size());
+  begin(std::move(*loaded), total);
+  started(current_->record().id, total);
+  auto captured = engine_.capture_plan(*current_, target_, [&](size_t i, const CaptureOutcome* c) {
+    if (c) count(*c);
+    update([&](CalibStatus& s) { s.progress = static_cast<int>(i + 1); });
+  });
+  if (!captured || stop_ != Stop::none) return stop_run(captured ? Error{} : captured.error());
+  (void)engine_.set_laser(false);
+  if (auto ok = apply(RunEvent::poses_done); !ok) return stop_run(ok.error());
+  return solve_run();
+}
+
 Result<CaptureOutcome> Calibrator::capture(const std::optional<std::string>& id) {
-  if (auto ok = ensure_connected(); !ok) return std::unexpected(ok.error());
+  if (auto ok = engine_.connect(); !ok) return std::unexpected(ok.error());  // no empty run for a dead cell
   if (!current_ || current_->record().kind != "manual") {
     auto run = store_.create("manual", {}, config_.sensor, config_.target);
     if (!run) return std::unexpected(run.error());
-    current_ = std::move(*run);
     accepted_.clear();
-    update([&](CalibStatus& s) {
-      s = {RunState::idle, 0, 0, current_->record().id, "idle", 0, s.result, "", s.pose};
-    });
+    begin(std::move(*run), 0);
+  } else if (auto ok = apply(RunEvent::capture); !ok) {
+    return std::unexpected(ok.error());
   }
-  auto c = capture_at(*current_, id.value_or(free_capture_id(*current_)));
-  if (c)
-    count(*c);
-  else
-    connected_ = false;
-  (void)devices_.laser->set(false);
-  update([](CalibStatus& s) { s.phase = "idle"; });
+  auto c = engine_.capture_here(*current_, id.value_or(free_capture_id(*current_)), target_);
+  if (c) count(*c);
+  update([](CalibStatus& s) { s.phase = RunPhase::idle; });
   return c;
 }
 
-Result<SolveOutcome> Calibrator::solve_current() {
-  if (!current_) return fail("no run to solve: CAPTURE at some poses, or CALIB START");
-  return solve_run(*current_);
+Result<RunOutcome> Calibrator::solve_current() {
+  if (!current_) return fail(ErrorKind::not_found, "no run to solve: CAPTURE at some poses, or CALIB START");
+  if (auto ok = apply(RunEvent::solve); !ok) return std::unexpected(ok.error());
+  return solve_run();
 }
 
-Result<SolveOutcome> Calibrator::solve_run(RunDir& run) {
-  update([](CalibStatus& s) {
-    s.state = RunState::solving;
-    s.phase = "solving";
-  });
-  auto outcome = [&]() -> Result<SolveOutcome> {
-    // From the files, as `handeye solve DIR` does: the recorded run reproduces this result exactly.
-    auto dataset = load_dataset(run.path());
-    if (!dataset) return std::unexpected(dataset.error());
-    auto measured = measure_dataset(*dataset, config_.run.capture);
-    if (!measured) return std::unexpected(measured.error());
-    auto report = solve(measured->observations);
-    if (!report) return std::unexpected(report.error());
-    SolveOutcome o{
-        run.record().id, std::move(*report), static_cast<int>(dataset->index.captures.size()), false, {}};
-    o.problems = validate(o.report, config_.run.limits);
-    o.accepted = o.problems.empty();
-    return o;
-  }();
+// The run is solving: evaluated from its files, validated, and accepted when it passes.
+Result<RunOutcome> Calibrator::solve_run() {
+  update([](CalibStatus& s) { s.phase = RunPhase::solving; });
+  const std::string& id = current_->record().id;
+  auto outcome = evaluation_.evaluate(current_->path(), id);
   Result<void> written =
-      outcome ? run.write_result(result_document(*outcome)) : std::unexpected(outcome.error());
-  if (written && outcome->accepted) written = store_.accept(result_document(*outcome));
+      outcome ? current_->write_result(outcome->document) : std::unexpected(outcome.error());
+  if (written && outcome->accepted) written = store_.accept(outcome->document);
   const bool accepted = written && outcome->accepted;
-  if (run.record().kind == "auto") {  // an automatic run ends here, whatever the solve gave
-    if (auto ok = run.set_state(accepted ? "done" : "failed"); !ok && written) written = ok;
-  }
+  if (auto ok = apply(!written   ? RunEvent::fault
+                      : accepted ? RunEvent::accepted
+                                 : RunEvent::rejected);
+      !ok && written)
+    written = ok;
   update([&](CalibStatus& s) {
-    s.state = written ? RunState::done : RunState::error;  // done: solved, accepted or not
-    s.phase = "idle";
-    if (accepted) s.result = run.record().id;
-    s.error = !outcome   ? outcome.error().message
-              : !written ? written.error().message
+    s.phase = RunPhase::idle;
+    if (accepted) s.result = id;
+    s.error = !written   ? written.error().message
               : accepted ? ""
                          : fmt::format("result not accepted: {}", fmt::join(outcome->problems, "; "));
   });
@@ -322,27 +196,11 @@ Result<SolveOutcome> Calibrator::solve_run(RunDir& run) {
 }
 
 Result<void> Calibrator::set_laser(bool on) {
-  return devices_.laser->set(on);
+  return engine_.set_laser(on);
 }
 
 Result<EpsonPose> Calibrator::pose() {
-  if (auto ok = ensure_connected(); !ok) return std::unexpected(ok.error());
-  auto p = devices_.robot->flange_pose();
-  if (!p) {
-    connected_ = false;
-    return fail("robot: " + p.error().message);
-  }
-  update([&](CalibStatus& s) { s.pose = *p; });
-  return p;
-}
-
-nlohmann::json Calibrator::result_document(const SolveOutcome& o) {
-  nlohmann::json j = result_json(o.report);
-  j["run"] = o.run;
-  j["accepted"] = o.accepted;
-  j["validation"] = o.problems;
-  j["captures_recorded"] = o.total;
-  return j;
+  return engine_.pose();
 }
 
 }  // namespace handeye

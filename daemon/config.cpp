@@ -20,52 +20,15 @@ milliseconds ms(ConfigFile& f, std::string_view key, milliseconds fallback, int 
   return milliseconds(f.integer(key, static_cast<int>(fallback.count()), 0, max_ms));
 }
 
-void read_robot(ConfigFile& f, EpsonConfig& r) {
-  f.choice("robot.driver", "epson", {"epson"});
-  r.host = f.string("robot.host", r.host);
-  r.remote_port = port(f, "robot.remote_port", r.remote_port);
-  r.server_port = port(f, "robot.server_port", r.server_port);
-  r.password = f.string("robot.password", r.password);
-  r.program = f.integer("robot.program", r.program, 0, 63);
-  r.timeout = ms(f, "robot.timeout_ms", r.timeout, 600000);
-}
-
-void read_laser(ConfigFile& f, DaemonConfig& c) {
-  c.laser_driver = f.choice("laser.driver", c.laser_driver, {"modbus", "gpio"});
-  ModbusLaserConfig& m = c.modbus;
-  const std::string transport = f.choice("laser.transport", "tcp", {"tcp", "rtu"});
-  m.transport = transport == "rtu" ? ModbusLaserConfig::Transport::rtu : ModbusLaserConfig::Transport::tcp;
-  m.host = f.string("laser.host", m.host);
-  m.port = port(f, "laser.port", m.port);
-  m.device = f.string("laser.device", m.device);
-  m.baud = f.integer("laser.baud", m.baud, 1200, 4000000);
-  m.unit_id = f.integer("laser.unit_id", m.unit_id, 0, 247);
-  const std::string kind = f.choice("laser.register", "coil", {"coil", "holding"});
-  m.kind = kind == "holding" ? ModbusLaserConfig::Register::holding : ModbusLaserConfig::Register::coil;
-  m.address = f.integer("laser.address", m.address, 0, 65535);
-  m.on_value = static_cast<std::uint16_t>(f.integer("laser.on_value", m.on_value, 0, 65535));
-  m.off_value = static_cast<std::uint16_t>(f.integer("laser.off_value", m.off_value, 0, 65535));
-  m.timeout = ms(f, "laser.timeout_ms", m.timeout, 60000);
-  m.settle = ms(f, "laser.settle_ms", m.settle, 10000);
-  c.gpio.chip = f.string("laser.chip", c.gpio.chip);
-  c.gpio.line = f.string("laser.line", c.gpio.line);
-  c.gpio.active_low = f.boolean("laser.active_low", c.gpio.active_low);
-  c.gpio.settle = m.settle;
-  if (m.transport == ModbusLaserConfig::Transport::rtu && m.device.empty())
-    f.reject("laser.device", "Modbus RTU needs the serial device (e.g. \"/dev/ttyUSB0\")");
-}
-
+// The camera settings every camera driver takes; the driver's own keys are the registry's.
 void read_camera(ConfigFile& f, DaemonConfig& c) {
-  AravisCameraConfig& cam = c.camera;
-  c.camera_driver = f.choice("camera.driver", c.camera_driver, {"aravis", "v4l2"});
-  c.v4l2_device = f.string("camera.device", c.v4l2_device);
-  cam.id = f.string("camera.id", cam.id);
-  cam.allow_discovery = f.boolean("camera.allow_discovery", cam.allow_discovery);
+  CameraSettings& cam = c.camera;
   const std::string format = f.choice("camera.pixel_format", "mono8", {"mono8", "mono16"});
   cam.format = format == "mono16" ? PixelFormat::mono16 : PixelFormat::mono8;
   cam.exposure_us = f.number("camera.exposure_us", cam.exposure_us, 1.0, 1e7);
   cam.gain = f.number("camera.gain", cam.gain, 0.0, 1000.0);
-  cam.retries = f.integer("camera.retries", cam.retries, 0, 100);
+  cam.width = c.sensor.image_width;
+  cam.height = c.sensor.image_height;
 }
 
 void read_sensor(ConfigFile& f, DaemonConfig& c) {
@@ -80,8 +43,6 @@ void read_sensor(ConfigFile& f, DaemonConfig& c) {
   auto sensor = text ? SensorModel::parse_yaml(*text, path.string()) : std::unexpected(text.error());
   if (!sensor) return f.reject("sensor.file", sensor.error().message);
   c.sensor = *sensor;
-  c.camera.width = c.sensor.image_width;
-  c.camera.height = c.sensor.image_height;
 }
 
 void read_run(ConfigFile& f, DaemonConfig& c) {
@@ -136,10 +97,9 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file) {
   c.port = port(*f, "daemon.port", c.port);
   c.data_dir = f->string("daemon.data_dir", c.data_dir.string());
   c.log_level = f->choice("daemon.log_level", c.log_level, {"trace", "debug", "info", "warn", "error"});
-  read_robot(*f, c.robot);
-  read_laser(*f, c);
-  read_camera(*f, c);
   read_sensor(*f, c);
+  read_camera(*f, c);
+  c.devices = read_devices(*f, c.camera);
   read_run(*f, c);
   if (auto ok = f->finish(); !ok) return std::unexpected(ok.error());
   return c;

@@ -13,21 +13,12 @@
 #include "calib/epson_pose.hpp"
 #include "calib/error.hpp"
 #include "calib/pose_plan.hpp"
+#include "calib/run_policy.hpp"
 #include "calib/sensor_model.hpp"
 #include "calib/target.hpp"
-#include "drivers/camera/aravis_camera.hpp"
-#include "drivers/epson/epson_robot.hpp"
-#include "drivers/laser/gpio_laser.hpp"
-#include "drivers/laser/modbus_laser.hpp"
+#include "daemon/devices.hpp"
 
 namespace handeye {
-
-struct ValidationLimits {
-  int min_used = 10;         // captures the solve must use
-  double max_K_mm = 0.5;     // the repeatability K of the result
-  double max_std_mm = 0.2;   // each translation standard deviation
-  double max_std_deg = 0.2;  // each rotation standard deviation
-};
 
 struct RunConfig {
   PosePlanOptions plan;
@@ -52,13 +43,8 @@ struct DaemonConfig {
   std::filesystem::path data_dir = "/var/lib/handeyed";
   std::string log_level = "info";
 
-  EpsonConfig robot;
-  std::string laser_driver = "modbus";  // modbus | gpio
-  ModbusLaserConfig modbus;
-  GpioLaserConfig gpio;
-  std::string camera_driver = "aravis";  // aravis | v4l2
-  AravisCameraConfig camera;             // its exposure, gain and size apply to either driver
-  std::string v4l2_device = "/dev/video0";
+  DeviceChoices devices;  // the drivers of robot, laser and camera, with their settings
+  CameraSettings camera;  // for any camera driver; the size is the sensor model's
   SensorModel sensor;
   TargetSpec target;
   RunConfig run;

@@ -102,9 +102,9 @@ int serve(const DaemonConfig& config) {
     return 1;
   }
   for (const RunRecord& r : store.list())
-    if (r.state == "interrupted")
+    if (r.state == RunState::interrupted)
       spdlog::warn("run {} was interrupted: CALIB START resume={} continues it", r.id, r.id);
-  auto devices = make_devices(config);
+  auto devices = make_devices(config.devices);
   if (!devices) {
     spdlog::critical("{}", devices.error().message);
     return 1;
@@ -161,9 +161,11 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (args.check_config) {
-    std::printf("%s: OK (robot %s:%u, camera %s, laser %s, %d poses, data in %s)\n", config->source.c_str(),
-                config->robot.host.c_str(), config->robot.remote_port, config->camera.id.c_str(),
-                config->laser_driver.c_str(), config->run.plan.poses, config->data_dir.string().c_str());
+    const DeviceChoices& d = config->devices;
+    std::printf("%s: OK (robot %s %s, camera %s %s, laser %s %s, %d poses, data in %s)\n",
+                config->source.c_str(), d.robot.driver.c_str(), d.robot.where.c_str(),
+                d.camera.driver.c_str(), d.camera.where.c_str(), d.laser.driver.c_str(),
+                d.laser.where.c_str(), config->run.plan.poses, config->data_dir.string().c_str());
     return 0;
   }
   setup_logging(config->log_level);

@@ -18,7 +18,8 @@ constexpr std::string_view kRunFormat = "handeyed-run/1";
 nlohmann::json record_json(const RunRecord& r) {
   nlohmann::json plan = nlohmann::json::array();
   for (const EpsonPose& p : r.plan) plan.push_back({p.x_mm, p.y_mm, p.z_mm, p.u_deg, p.v_deg, p.w_deg});
-  return {{"format", kRunFormat}, {"id", r.id}, {"kind", r.kind}, {"state", r.state}, {"plan", plan}};
+  return {
+      {"format", kRunFormat}, {"id", r.id}, {"kind", r.kind}, {"state", to_string(r.state)}, {"plan", plan}};
 }
 
 Result<RunRecord> parse_record(const fs::path& file) {
@@ -31,7 +32,11 @@ Result<RunRecord> parse_record(const fs::path& file) {
       return fail(fmt::format("{}: not a {} document", file.string(), kRunFormat));
     r.id = j.at("id").get<std::string>();
     r.kind = j.at("kind").get<std::string>();
-    r.state = j.at("state").get<std::string>();
+    const std::string state = j.at("state").get<std::string>();
+    const auto parsed = parse_run_state(state);
+    if (!parsed)
+      return fail(ErrorKind::invalid, fmt::format("{}: unknown run state \"{}\"", file.string(), state));
+    r.state = *parsed;
     for (const auto& p : j.at("plan")) r.plan.push_back({p[0], p[1], p[2], p[3], p[4], p[5]});
   } catch (const nlohmann::json::exception& e) {
     return fail(fmt::format("{}: {}", file.string(), e.what()));
@@ -75,8 +80,12 @@ Result<void> RunDir::add_capture(const std::string& id, const EpsonPose& pose, c
   return {};
 }
 
-Result<void> RunDir::set_state(const std::string& state) {
-  record_.state = state;
+Result<void> RunDir::apply(RunEvent event) {
+  const auto next = next_state(record_.state, event);
+  if (!next)
+    return fail(ErrorKind::refused,
+                fmt::format("run {} is {}: not possible now", record_.id, to_string(record_.state)));
+  record_.state = *next;
   return write_record();
 }
 
@@ -93,9 +102,9 @@ Result<void> RunStore::open() {
   fs::create_directories(runs_dir(), ec);
   if (ec) return fail(fmt::format("data directory {}: {}", runs_dir().string(), ec.message()));
   for (const RunRecord& r : list()) {
-    if (r.state != "running") continue;
+    if (!next_state(r.state, RunEvent::stop)) continue;
     auto run = load(r.id);
-    if (auto ok = run ? run->set_state("interrupted") : std::unexpected(run.error()); !ok) return ok;
+    if (auto ok = run ? run->apply(RunEvent::stop) : std::unexpected(run.error()); !ok) return ok;
   }
   return {};
 }
@@ -112,7 +121,7 @@ std::string RunStore::new_id() const {
 Result<RunDir> RunStore::create(const std::string& kind, std::vector<EpsonPose> plan,
                                 const SensorModel& sensor, const TargetSpec& target) {
   RunDir run;
-  run.record_ = {new_id(), kind, kind == "manual" ? "manual" : "running", std::move(plan)};
+  run.record_ = {new_id(), kind, kind == "manual" ? RunState::manual : RunState::running, std::move(plan)};
   run.dir_ = runs_dir() / run.record_.id;
   run.index_.target = target;
   std::error_code ec;
@@ -128,7 +137,7 @@ Result<RunDir> RunStore::load(const std::string& id) const {
   run.dir_ = runs_dir() / id;
   std::error_code ec;
   if (!fs::is_directory(run.dir_, ec))
-    return fail(fmt::format("no run \"{}\" in {}", id, runs_dir().string()));
+    return fail(ErrorKind::not_found, fmt::format("no run \"{}\" in {}", id, runs_dir().string()));
   auto record = parse_record(run.dir_ / "run.json");
   if (!record) return std::unexpected(record.error());
   run.record_ = std::move(*record);
@@ -137,6 +146,17 @@ Result<RunDir> RunStore::load(const std::string& id) const {
       text ? parse_dataset_json(*text, (run.dir_ / "dataset.json").string()) : std::unexpected(text.error());
   if (!index) return std::unexpected(index.error());
   run.index_ = std::move(*index);
+  return run;
+}
+
+Result<RunDir> RunStore::load_resumable(const std::string& id) const {
+  auto run = load(id);
+  if (!run) return run;
+  const RunRecord& r = run->record();
+  if (r.kind != "auto" || !next_state(r.state, RunEvent::resume))
+    return fail(ErrorKind::refused,
+                fmt::format("run {} is a {} run in state {}: only unfinished automatic runs resume", r.id,
+                            r.kind, to_string(r.state)));
   return run;
 }
 

@@ -15,6 +15,7 @@
 #include "calib/dataset.hpp"
 #include "calib/epson_pose.hpp"
 #include "calib/error.hpp"
+#include "calib/run_state.hpp"
 #include "calib/sensor_model.hpp"
 #include "drivers/camera.hpp"
 
@@ -22,9 +23,9 @@ namespace handeye {
 
 struct RunRecord {
   std::string id;
-  std::string kind = "auto";      // auto | manual
-  std::string state = "running";  // auto: running | interrupted | done | aborted | failed; manual: manual
-  std::vector<EpsonPose> plan;    // automatic runs: the poses to visit, in order
+  std::string kind = "auto";  // auto | manual
+  RunState state = RunState::running;
+  std::vector<EpsonPose> plan;  // automatic runs: the poses to visit, in order
 };
 
 class RunDir {
@@ -38,7 +39,8 @@ class RunDir {
   // already in the run is replaced (its old images are removed once the new index names the new ones).
   Result<void> add_capture(const std::string& id, const EpsonPose& pose, const Frame& laser_on,
                            const Frame& laser_off);
-  Result<void> set_state(const std::string& state);
+  // Applies the event to the run's state and writes it; an event the state does not allow is refused.
+  Result<void> apply(RunEvent event);
   Result<void> write_result(const nlohmann::json& result);
 
  private:
@@ -54,11 +56,13 @@ class RunStore {
  public:
   explicit RunStore(std::filesystem::path data_dir) : data_dir_(std::move(data_dir)) {}
 
-  // Creates the directories; runs left "running" by a daemon that died are marked interrupted.
+  // Creates the directories; runs left running or solving by a daemon that died are marked interrupted.
   Result<void> open();
   Result<RunDir> create(const std::string& kind, std::vector<EpsonPose> plan, const SensorModel& sensor,
                         const TargetSpec& target);
   Result<RunDir> load(const std::string& id) const;
+  // An automatic run that CALIB START resume=<id> may continue: not_found, or refused with the reason.
+  Result<RunDir> load_resumable(const std::string& id) const;
   std::vector<RunRecord> list() const;  // oldest first
 
   // The accepted result (result JSON with "run"), if any.

@@ -24,11 +24,20 @@ std::string json_numbers(const nlohmann::json& a, int decimals) {
   return proto::format_numbers(v, decimals);
 }
 
-// A device error: 504 when it timed out, else 503.
-std::string device_error(const Error& e) {
-  const bool timeout =
-      e.message.find("timed out") != std::string::npos || e.message.find("timeout") != std::string::npos;
-  return proto::format_err(timeout ? Code::timeout : Code::unavailable, e.message);
+// The reply to an error, by its kind (never by its text).
+std::string error_reply(const Error& e) {
+  switch (e.kind) {
+    case ErrorKind::timeout:
+      return proto::format_err(Code::timeout, e.message);
+    case ErrorKind::refused:
+      return proto::format_err(Code::busy, e.message);
+    case ErrorKind::not_found:
+      return proto::format_err(Code::not_found, e.message);
+    case ErrorKind::invalid:
+      return proto::format_err(Code::rejected, e.message);
+    default:
+      return proto::format_err(Code::unavailable, e.message);
+  }
 }
 
 // A capture whose centre was measured is OK, accepted or missed; one that could not be measured is 422.
@@ -45,14 +54,14 @@ std::string capture_reply(const CaptureOutcome& c, int accepted) {
                               .add("accepted", m.accepted() ? "yes" : "no"));
 }
 
-std::string solve_reply(const SolveOutcome& o) {
-  const EpsonPose& t = o.report.tool;
+std::string solve_reply(const RunOutcome& o) {
+  const SolveReport& r = *o.hand_eye;
   Fields f;
   f.add("run", o.run)
-      .add("K", proto::format_number(o.report.K_mm, proto::kFitDecimals))
-      .add("rms", proto::format_number(o.report.rms_mm, proto::kFitDecimals))
-      .add("tool", pose_text(t))
-      .add("used", fmt::format("{}/{}", o.report.used_count(), o.total))
+      .add("K", proto::format_number(r.K_mm, proto::kFitDecimals))
+      .add("rms", proto::format_number(r.rms_mm, proto::kFitDecimals))
+      .add("tool", pose_text(r.tool))
+      .add("used", fmt::format("{}/{}", r.used_count(), o.recorded))
       .add("accepted", o.accepted ? "yes" : "no");
   return proto::format_ok(f);
 }
@@ -105,8 +114,7 @@ Service::Service(asio::io_context& io, Calibrator& calibrator, RunStore& store)
 Service::~Service() = default;
 
 bool Service::busy() const {
-  const RunState s = calibrator_.status().state;
-  return starting_ || s == RunState::running || s == RunState::solving;
+  return starting_ || calibrator_.status().busy();
 }
 
 // A bug or an unexpected system error in one command must not end the service: ERR 500, logged.
@@ -132,7 +140,7 @@ void Service::handle(const proto::Request& request, Reply reply) {
     const CalibStatus s = calibrator_.status();
     return reply(proto::format_err(
         Code::busy, fmt::format("run {} is {} ({}/{}): {} refused until it ends or CALIB ABORT", s.run,
-                                to_string(s.state), s.progress, s.total, proto::name(request))));
+                                status_word(s.state), s.progress, s.total, proto::name(request))));
   }
   if (proto::refused_while_busy(request) && !worker_->idle())  // another client's CAPTURE, SOLVE, LASER
     return reply(proto::format_err(
@@ -157,7 +165,7 @@ void Service::on(const proto::Laser& r, Reply reply) {
   on_worker(
       [this, on = r.on] {
         auto ok = calibrator_.set_laser(on);
-        return ok ? proto::format_ok(Fields().add("laser", on ? "on" : "off")) : device_error(ok.error());
+        return ok ? proto::format_ok(Fields().add("laser", on ? "on" : "off")) : error_reply(ok.error());
       },
       reply);
 }
@@ -167,7 +175,7 @@ void Service::on(const proto::Pose&, Reply reply) {
   on_worker(
       [this] {
         auto p = calibrator_.pose();
-        return p ? proto::format_ok(Fields().add("pose", pose_text(*p))) : device_error(p.error());
+        return p ? proto::format_ok(Fields().add("pose", pose_text(*p))) : error_reply(p.error());
       },
       reply);
 }
@@ -176,7 +184,7 @@ void Service::on(const proto::Capture& r, Reply reply) {
   on_worker(
       [this, id = r.id] {
         auto c = calibrator_.capture(id);
-        return c ? capture_reply(*c, calibrator_.status().captures) : device_error(c.error());
+        return c ? capture_reply(*c, calibrator_.status().captures) : error_reply(c.error());
       },
       reply);
 }
@@ -192,7 +200,7 @@ void Service::on(const proto::CalibSolve&, Reply reply) {
   on_worker(
       [this] {
         auto o = calibrator_.solve_current();
-        return o ? solve_reply(*o) : proto::format_err(Code::rejected, o.error().message);
+        return o ? solve_reply(*o) : error_reply(o.error());
       },
       reply);
 }
@@ -231,10 +239,10 @@ void Service::run_pose(Reply reply, std::chrono::steady_clock::time_point deadli
 std::string Service::status() const {
   const CalibStatus s = calibrator_.status();
   return proto::format_ok(Fields()
-                              .add("state", to_string(s.state))
+                              .add("state", status_word(s.state))
                               .add("progress", fmt::format("{}/{}", s.progress, s.total))
                               .add("run", s.run.empty() ? "-" : s.run)
-                              .add("phase", s.phase)
+                              .add("phase", to_string(s.phase))
                               .add("captures", s.captures)
                               .add("result", s.result.empty() ? "-" : s.result)
                               .add("error", s.error.empty() ? "-" : s.error));
@@ -243,8 +251,8 @@ std::string Service::status() const {
 std::string Service::status_line() const {
   const CalibStatus s = calibrator_.status();
   if (s.state == RunState::running)
-    return fmt::format("run {}: pose {}/{} ({})", s.run, s.progress, s.total, s.phase);
-  return fmt::format("{}{}{}", to_string(s.state), s.result.empty() ? "" : ", result from run ", s.result);
+    return fmt::format("run {}: pose {}/{} ({})", s.run, s.progress, s.total, to_string(s.phase));
+  return fmt::format("{}{}{}", status_word(s.state), s.result.empty() ? "" : ", result from run ", s.result);
 }
 
 std::string Service::result() const {
@@ -272,20 +280,13 @@ std::string Service::result() const {
 
 std::string Service::runs() const {
   std::vector<std::string> items;
-  for (const RunRecord& r : store_.list()) items.push_back(fmt::format("{}:{}", r.id, r.state));
+  for (const RunRecord& r : store_.list()) items.push_back(fmt::format("{}:{}", r.id, to_string(r.state)));
   return proto::format_ok(Fields().add("runs", fmt::format("{}", fmt::join(items, ","))));
 }
 
 void Service::start(const proto::CalibStart& start, Reply reply) {
-  if (start.resume) {
-    auto run = store_.load(*start.resume);
-    if (!run) return reply(proto::format_err(Code::not_found, run.error().message));
-    const RunRecord& r = run->record();
-    if (r.kind != "auto" || r.state == "done")
-      return reply(proto::format_err(
-          Code::busy, fmt::format("run {} is a {} run in state {}: only unfinished automatic runs resume",
-                                  r.id, r.kind, r.state)));
-  }
+  if (start.resume)
+    if (auto run = store_.load_resumable(*start.resume); !run) return reply(error_reply(run.error()));
   // The reply goes out once the run is on disk; the run goes on in the worker after it. Until then the
   // service counts as busy, so that POSE and CALIB ABORT meanwhile act on this run.
   starting_ = true;
@@ -307,9 +308,7 @@ void Service::start(const proto::CalibStart& start, Reply reply) {
 // The run on the worker: posts one reply line (its start, or why it did not start), then goes on.
 std::string Service::run_calibration(const proto::CalibStart& start,
                                      const std::function<void(std::string)>& post) {
-  if (auto ready = calibrator_.ready_to_run(); !ready)
-    return ready.error().device ? device_error(ready.error().error)
-                                : proto::format_err(Code::busy, ready.error().error.message);
+  if (auto ready = calibrator_.ready_to_run(); !ready) return error_reply(ready.error());
   auto started = [&](const std::string& id, int total) {
     spdlog::info("run {}: started, {} poses", id, total);
     post(proto::format_ok(Fields().add("run", id).add("poses", total)));
@@ -317,23 +316,24 @@ std::string Service::run_calibration(const proto::CalibStart& start,
   auto outcome = calibrator_.run_auto(start.poses.value_or(0), start.resume, started);
   if (!outcome) {
     spdlog::error("run: {}", outcome.error().message);
-    return device_error(outcome.error());
+    return error_reply(outcome.error());
   }
-  spdlog::info("run {}: {}", outcome->run, outcome->report.brief());
+  spdlog::info("run {}: {}", outcome->run, outcome->brief());
   return {};
 }
 
 void Service::abort(Reply reply) {
-  if (!busy() || calibrator_.status().state == RunState::solving)  // nothing to stop
-    return reply(proto::format_ok(Fields().add("state", to_string(calibrator_.status().state))));
+  const auto state_reply = [this] {
+    return proto::format_ok(Fields().add("state", status_word(calibrator_.status().state)));
+  };
+  if (!busy() || calibrator_.status().state == RunState::solving)
+    return reply(state_reply());  // nothing to stop
   calibrator_.request_abort();
-  // The worker answers once the run has stopped (after the move in hand).
-  on_worker([this] { return proto::format_ok(Fields().add("state", to_string(calibrator_.status().state))); },
-            reply);
+  on_worker(state_reply, reply);  // answered once the run has stopped (after the move in hand)
 }
 
 void Service::shutdown() {
-  calibrator_.request_abort();
+  calibrator_.request_stop();
   worker_.reset();
 }
 

@@ -18,6 +18,14 @@ namespace handeye {
 
 enum class PixelFormat { mono8, mono16 };
 
+// What every camera is told, whatever its driver: the image it must deliver and how to expose it.
+struct CameraSettings {
+  PixelFormat format = PixelFormat::mono8;
+  int width = 0, height = 0;  // 0: the sensor's full size (or the size the device is set to)
+  double exposure_us = 2000.0;
+  double gain = 0.0;
+};
+
 struct Frame {
   cv::Mat image;  // CV_8UC1 (mono8) or CV_16UC1 (mono16), owned
   PixelFormat format = PixelFormat::mono8;

@@ -83,6 +83,6 @@ add_test(NAME systemd_install
 foreach(mode default typo every_key)
   add_test(NAME systemd_config_${mode}
            COMMAND bash ${tests}/config.sh ${mode} $<TARGET_FILE:handeyed> ${CMAKE_CURRENT_SOURCE_DIR}/handeyed.toml
-                   ${CMAKE_CURRENT_BINARY_DIR}/config-test-${mode} ${PROJECT_SOURCE_DIR}/daemon/config.cpp)
+                   ${CMAKE_CURRENT_BINARY_DIR}/config-test-${mode} "${PROJECT_SOURCE_DIR}/daemon/config.cpp ${PROJECT_SOURCE_DIR}/daemon/devices.cpp")
 endforeach()
 set_tests_properties(systemd_verify systemd_security PROPERTIES SKIP_RETURN_CODE 77)

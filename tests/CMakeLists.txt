@@ -49,7 +49,10 @@ handeye_test(sim_test LIBS handeye_drivers handeye_sim LOCK gvcp_127_0_0_1)
 # handeyed as a process against the simulated cell (its camera on 127.0.0.1 too). Whole runs render dozens
 # of views: seconds here, many minutes under the sanitizers.
 handeye_test(daemon_test LIBS handeye_drivers handeye_proto handeye_io handeye_sim LOCK gvcp_127_0_0_1)
+handeye_test(run_policy_test)
 handeye_test(run_store_test LIBS handeye_daemon)
+# The run engine and the calibrator in-process against a fake cell that renders the simulated world.
+handeye_test(run_engine_test LIBS handeye_daemon handeye_sim)
 handeye_test(daemon_run_test LIBS handeye_drivers handeye_proto handeye_io handeye_sim LOCK gvcp_127_0_0_1 LABEL slow)
 # The V4L2 driver against an in-memory fake device behind its system-call seam.
 handeye_test(v4l2_test LIBS handeye_drivers)

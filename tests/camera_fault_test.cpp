@@ -28,8 +28,8 @@ cv::Mat noise(int seed) {
 AravisCameraConfig config() {
   AravisCameraConfig c;
   c.id = kAddress;
-  c.width = kWidth;
-  c.height = kHeight;
+  c.settings.width = kWidth;
+  c.settings.height = kHeight;
   c.retries = 3;
   c.reopen_backoff = 200ms;
   return c;

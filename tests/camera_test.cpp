@@ -23,8 +23,8 @@ TEST(AravisCamera, GrabsTheFrameTheFakeCameraServes) {
   (*sim)->set_frame(frame);
   AravisCameraConfig c;
   c.id = kAddress;
-  c.width = 1280;
-  c.height = 1024;
+  c.settings.width = 1280;
+  c.settings.height = 1024;
   AravisCamera camera(c);
   auto opened = camera.open();
   ASSERT_TRUE(opened) << opened.error().message;

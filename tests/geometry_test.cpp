@@ -8,8 +8,8 @@
 #include "calib/dataset.hpp"
 #include "calib/pose_plan.hpp"
 #include "calib/sensor_model.hpp"
-#include "sim/sim_world.hpp"
 #include "calib/solve.hpp"
+#include "sim/sim_world.hpp"
 
 namespace handeye {
 namespace {

@@ -7,9 +7,9 @@
 #include <fstream>
 
 #include "calib/pose_plan.hpp"
-#include "sim/sim_world.hpp"
 #include "daemon/config.hpp"
 #include "daemon/run_store.hpp"
+#include "sim/sim_world.hpp"
 
 namespace handeye {
 namespace {
@@ -59,7 +59,7 @@ TEST_F(RunStoreTest, CapturesAreOnDiskAndARunningRunIsInterruptedAfterARestart) 
   ASSERT_TRUE(again.open());
   const auto runs = again.list();
   ASSERT_EQ(runs.size(), 1u);
-  EXPECT_EQ(runs[0].state, "interrupted");
+  EXPECT_EQ(runs[0].state, RunState::interrupted);
   auto loaded = again.load(runs[0].id);
   ASSERT_TRUE(loaded) << loaded.error().message;
   ASSERT_EQ(loaded->record().plan.size(), 2u);

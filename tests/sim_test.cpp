@@ -49,8 +49,8 @@ TEST(SimDevices, TheCameraSeesWhatThePoseAndTheLaserMake) {
   ModbusLaser laser(lc);
   AravisCameraConfig cc;
   cc.id = o.camera_address;
-  cc.width = world.sensor.image_width;
-  cc.height = world.sensor.image_height;
+  cc.settings.width = world.sensor.image_width;
+  cc.settings.height = world.sensor.image_height;
   AravisCamera camera(cc);
   ASSERT_TRUE(robot.connect());
   ASSERT_TRUE(camera.open());

@@ -362,8 +362,8 @@ class FakeDevice : public V4l2Io {
 V4l2CameraConfig config_for(FakeDevice& device, int width = 32, int height = 24) {
   V4l2CameraConfig c;
   c.device = device.path;
-  c.width = width;
-  c.height = height;
+  c.settings.width = width;
+  c.settings.height = height;
   c.io = &device;
   return c;
 }

@@ -137,20 +137,20 @@ Result<void> AravisCamera::open_device() {
   camera_ = arv_camera_new(config_.id.c_str(), &error);
   if (!camera_) return arv_fail("cannot open", config_.id, error);
   const ArvPixelFormat format =
-      config_.format == PixelFormat::mono8 ? ARV_PIXEL_FORMAT_MONO_8 : ARV_PIXEL_FORMAT_MONO_16;
+      config_.settings.format == PixelFormat::mono8 ? ARV_PIXEL_FORMAT_MONO_8 : ARV_PIXEL_FORMAT_MONO_16;
   gint min_w = 0, max_w = 0, min_h = 0, max_h = 0;
   arv_camera_get_width_bounds(camera_, &min_w, &max_w, &error);
   if (!error) arv_camera_get_height_bounds(camera_, &min_h, &max_h, &error);
   if (!error)
-    arv_camera_set_region(camera_, 0, 0, config_.width ? config_.width : max_w,
-                          config_.height ? config_.height : max_h, &error);
+    arv_camera_set_region(camera_, 0, 0, config_.settings.width ? config_.settings.width : max_w,
+                          config_.settings.height ? config_.settings.height : max_h, &error);
   if (!error) arv_camera_set_pixel_format(camera_, format, &error);
   if (!error) arv_camera_set_acquisition_mode(camera_, ARV_ACQUISITION_MODE_CONTINUOUS, &error);
   // Software trigger: one frame for each grab, taken when asked for (after the laser has settled).
   if (!error) arv_camera_set_trigger(camera_, "Software", &error);
   if (error) return arv_fail("cannot configure", config_.id, error);
-  if (auto ok = set_exposure_us(config_.exposure_us); !ok) return ok;
-  if (auto ok = set_gain(config_.gain); !ok) return ok;
+  if (auto ok = set_exposure_us(config_.settings.exposure_us); !ok) return ok;
+  if (auto ok = set_gain(config_.settings.gain); !ok) return ok;
 
   gint x, y, w, h;
   arv_camera_get_region(camera_, &x, &y, &w, &h, nullptr);

@@ -23,10 +23,7 @@ namespace handeye {
 struct AravisCameraConfig {
   std::string id = "127.0.0.1";  // numeric address (GigE Vision) or, with allow_discovery, a serial or name
   bool allow_discovery = false;
-  PixelFormat format = PixelFormat::mono8;
-  int width = 0, height = 0;  // 0: the sensor's full size
-  double exposure_us = 2000.0;
-  double gain = 0.0;
+  CameraSettings settings;
   int retries = 3;  // incomplete frames tried again this many times, within grab()'s timeout
   std::chrono::milliseconds reopen_backoff{500};  // after a failed (re)open; doubles up to 8 times this
 };

@@ -125,8 +125,8 @@ Result<void> V4l2Camera::set_format() {
     tried.push_back(code(wanted).name);
     v4l2_format format = current;
     v4l2_pix_format& pix = format.fmt.pix;
-    if (config_.width > 0) pix.width = static_cast<std::uint32_t>(config_.width);
-    if (config_.height > 0) pix.height = static_cast<std::uint32_t>(config_.height);
+    if (config_.settings.width > 0) pix.width = static_cast<std::uint32_t>(config_.settings.width);
+    if (config_.settings.height > 0) pix.height = static_cast<std::uint32_t>(config_.settings.height);
     pix.pixelformat = code(wanted).fourcc;
     pix.field = V4L2_FIELD_NONE;
     pix.bytesperline = 0;  // the driver's choice

@@ -28,7 +28,8 @@ enum class V4l2Format { grey, y16, yuyv, mjpeg };
 
 struct V4l2CameraConfig {
   std::string device = "/dev/video0";
-  int width = 0, height = 0;  // asked for; 0: the size the device is set to now
+  CameraSettings settings;  // its size is asked for (0: the size the device is set to now); exposure and
+                            // gain are set through the Camera interface
   // The first of these the device accepts is used.
   std::vector<V4l2Format> formats = {V4l2Format::grey, V4l2Format::y16, V4l2Format::yuyv, V4l2Format::mjpeg};
   int buffer_count = 4;            // asked for; the device may give fewer

@@ -1,0 +1,42 @@
+#pragma once
+// The policy of a calibration run, as pure functions: whether the robot may start from where it stands,
+// where to take a capture again when the laser misses the circle's centre, and whether a result is
+// good enough to become the active one. The daemon's run engine asks these; it decides nothing itself.
+
+#include <Eigen/Geometry>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "calib/capture.hpp"
+#include "calib/epson_pose.hpp"
+#include "calib/error.hpp"
+#include "calib/solve.hpp"
+
+namespace handeye {
+
+// A run starts only with the flange within max_approach_mm of the taught pose: a taught pose left at its
+// placeholder, or a robot parked elsewhere, must not send the robot across the cell. Refused otherwise.
+Result<void> check_approach(const EpsonPose& here, const EpsonPose& taught, double max_approach_mm);
+
+// Re-centring. A capture whose centre was measured but missed by the laser (Rejection::miss) is taken
+// again with the sensor moved across the laser plane by the measured miss, under the nominal X, so that
+// the centre then lies on the plane; at most `nudges` times per pose. Nothing: keep this take.
+struct RecentreOptions {
+  int nudges = 2;
+  Eigen::Isometry3d nominal_X = Eigen::Isometry3d::Identity();  // T_flange_sensor from the drawing
+};
+std::optional<EpsonPose> recentred_pose(const EpsonPose& flange, const CaptureMeasurement& m, int attempt,
+                                        const RecentreOptions& options);
+
+// What an accepted result must meet.
+struct ValidationLimits {
+  int min_used = 10;         // captures the solve must use
+  double max_K_mm = 0.5;     // the repeatability K of the result
+  double max_std_mm = 0.2;   // each translation standard deviation
+  double max_std_deg = 0.2;  // each rotation standard deviation
+};
+// Why the result may not be accepted; empty when it may.
+std::vector<std::string> validation_problems(const SolveReport& report, const ValidationLimits& limits);
+
+}  // namespace handeye

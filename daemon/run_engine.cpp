@@ -1,0 +1,111 @@
+#include "daemon/run_engine.hpp"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <thread>
+
+namespace handeye {
+
+RunEngine::RunEngine(Devices devices, EngineSettings settings)
+    : devices_(std::move(devices)), settings_(settings) {}
+
+std::string RunEngine::plan_capture_id(size_t i) {
+  return fmt::format("{:04d}", i + 1);
+}
+
+// Whatever failed, connect again before the next command.
+template <typename T>
+Result<T> RunEngine::device_failed(const Error& error) {
+  connected_ = false;
+  return std::unexpected(error);
+}
+
+Result<void> RunEngine::connect() {
+  if (connected_) return {};
+  if (auto ok = devices_.robot->connect(); !ok) return fail(ok.error(), "robot: ");
+  if (auto ok = devices_.camera->open(); !ok) return std::unexpected(ok.error());
+  // Aravis applies them at open; a V4L2 device gets them here, or says it has no such control.
+  for (auto ok :
+       {devices_.camera->set_exposure_us(settings_.exposure_us), devices_.camera->set_gain(settings_.gain)})
+    if (!ok) spdlog::warn("{}", ok.error().message);
+  connected_ = true;
+  return {};
+}
+
+Result<EpsonPose> RunEngine::pose() {
+  if (auto ok = connect(); !ok) return std::unexpected(ok.error());
+  auto p = devices_.robot->flange_pose();
+  if (!p) return device_failed<EpsonPose>(fail(p.error(), "robot: ").error());
+  hooks_.pose(*p);
+  return p;
+}
+
+Result<void> RunEngine::set_laser(bool on) {
+  return devices_.laser->set(on);
+}
+
+Result<std::pair<Frame, Frame>> RunEngine::grab_pair() {
+  std::pair<Frame, Frame> frames;
+  for (const bool on : {true, false}) {
+    if (auto ok = devices_.laser->set(on); !ok) return std::unexpected(ok.error());
+    std::this_thread::sleep_for(devices_.laser->settle_time());
+    auto frame = devices_.camera->grab(settings_.grab_timeout);
+    if (!frame) return std::unexpected(frame.error());
+    (on ? frames.first : frames.second) = std::move(*frame);
+  }
+  return frames;
+}
+
+Result<CaptureOutcome> RunEngine::capture_here(RunDir& run, const std::string& id, const RunTarget& target) {
+  if (auto ok = connect(); !ok) return std::unexpected(ok.error());
+  hooks_.phase(RunPhase::grabbing);
+  auto frames = grab_pair();
+  (void)devices_.laser->set(false);  // whatever happened, the laser is not left on
+  if (!frames) return device_failed<CaptureOutcome>(frames.error());
+  auto pose = devices_.robot->flange_pose();
+  if (!pose) return device_failed<CaptureOutcome>(fail(pose.error(), "robot: ").error());
+  hooks_.pose(*pose);
+  hooks_.phase(RunPhase::processing);
+  CaptureOutcome out{id, *pose, target.measure(frames->first.image, frames->second.image)};
+  if (auto ok = run.add_capture(id, *pose, frames->first, frames->second); !ok)
+    return std::unexpected(ok.error());
+  return out;
+}
+
+Result<CaptureOutcome> RunEngine::capture_at(RunDir& run, const std::string& id, EpsonPose planned,
+                                             const RunTarget& target) {
+  for (int attempt = 0;; ++attempt) {
+    if (hooks_.stop()) return fail(ErrorKind::refused, "stopped by request");
+    if (auto ok = connect(); !ok) return std::unexpected(ok.error());
+    hooks_.phase(RunPhase::moving);
+    if (auto ok = devices_.robot->move_to(planned, settings_.move_timeout); !ok)
+      return device_failed<CaptureOutcome>(fail(ok.error(), "robot: ").error());
+    hooks_.phase(RunPhase::settling);
+    std::this_thread::sleep_for(settings_.settle);
+    auto c = capture_here(run, id, target);
+    if (!c) return c;
+    auto again = target.retake(planned, c->measurement, attempt);
+    if (!again) return c;
+    planned = *again;
+  }
+}
+
+Result<void> RunEngine::capture_plan(RunDir& run, const RunTarget& target,
+                                     const std::function<void(size_t, const CaptureOutcome*)>& done) {
+  const std::vector<EpsonPose> plan = run.record().plan;
+  for (size_t i = 0; i < plan.size(); ++i) {
+    const std::string id = plan_capture_id(i);
+    if (run.has_capture(id)) {
+      done(i, nullptr);
+      continue;
+    }
+    auto c = capture_at(run, id, plan[i], target);
+    if (!c) return std::unexpected(c.error());
+    done(i, &*c);
+  }
+  hooks_.phase(RunPhase::idle);
+  return {};
+}
+
+}  // namespace handeye

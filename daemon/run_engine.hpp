@@ -1,0 +1,87 @@
+#pragma once
+// The steps of every run, in order: move, settle, laser on + grab, laser off + grab, read the pose,
+// measure, take again while the target asks, record. What a capture measures and where to go next are
+// the target's (calib/run_target); what is made of the captures is the evaluation's (daemon/evaluation);
+// the run's state and the acceptance are the calibrator's. The engine only drives the devices and writes
+// each take to the run before it says it is done.
+//
+// Threading: one thread (the daemon's device worker); every device call has its timeout.
+
+#include <chrono>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "calib/capture.hpp"
+#include "calib/epson_pose.hpp"
+#include "calib/run_state.hpp"
+#include "calib/run_target.hpp"
+#include "daemon/run_store.hpp"
+#include "drivers/camera.hpp"
+#include "drivers/laser.hpp"
+#include "drivers/robot.hpp"
+
+namespace handeye {
+
+struct Devices {
+  std::unique_ptr<Robot> robot;
+  std::unique_ptr<Laser> laser;
+  std::unique_ptr<Camera> camera;
+};
+
+struct EngineSettings {
+  std::chrono::milliseconds settle{200};          // after a move, before the first frame
+  std::chrono::milliseconds move_timeout{60000};  // one move
+  std::chrono::milliseconds grab_timeout{2000};   // one frame
+  double exposure_us = 2000.0;                    // applied once the camera is open
+  double gain = 0.0;
+};
+
+// What the engine tells while it works (on its own thread) and asks before each move.
+struct EngineHooks {
+  std::function<void(RunPhase)> phase = [](RunPhase) {};
+  std::function<void(const EpsonPose&)> pose = [](const EpsonPose&) {};  // every flange pose read
+  std::function<bool()> stop = [] { return false; };                     // stop before the next move
+};
+
+struct CaptureOutcome {
+  std::string id;
+  EpsonPose pose;
+  CaptureMeasurement measurement;
+};
+
+class RunEngine {
+ public:
+  RunEngine(Devices devices, EngineSettings settings);
+
+  void set_hooks(EngineHooks hooks) { hooks_ = std::move(hooks); }
+  // Connects robot and camera on first use, and again after any failure.
+  Result<void> connect();
+  Result<EpsonPose> pose();
+  Result<void> set_laser(bool on);
+
+  // One capture where the robot stands, recorded in `run` under `id`.
+  Result<CaptureOutcome> capture_here(RunDir& run, const std::string& id, const RunTarget& target);
+  // Moves to `planned` and captures; takes it again while the target asks. The last take is recorded.
+  Result<CaptureOutcome> capture_at(RunDir& run, const std::string& id, EpsonPose planned,
+                                    const RunTarget& target);
+  // Every pose of the run's plan whose capture is not yet recorded, in order; done(i, c) after pose i
+  // (c: nothing when it was recorded before). A stop request ends it before the next move (refused).
+  Result<void> capture_plan(RunDir& run, const RunTarget& target,
+                            const std::function<void(size_t, const CaptureOutcome*)>& done);
+
+  // The id of capture i of a plan.
+  static std::string plan_capture_id(size_t i);
+
+ private:
+  Result<std::pair<Frame, Frame>> grab_pair();
+  template <typename T>
+  Result<T> device_failed(const Error& error);
+
+  Devices devices_;
+  EngineSettings settings_;
+  EngineHooks hooks_;
+  bool connected_ = false;
+};
+
+}  // namespace handeye

@@ -1,0 +1,245 @@
+// The run engine and the calibrator in-process, against a fake cell: a robot that stands where it is
+// told, a laser that is on or off, and a camera that renders the simulated world's view at the robot's
+// true pose and the laser's state at the grab. Truth is the world's X; no sockets, no threads.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <functional>
+#include <random>
+
+#include "daemon/calibrator.hpp"
+#include "sim/scene_render.hpp"
+#include "sim/sim_devices.hpp"
+#include "sim/sim_world.hpp"
+
+namespace handeye {
+namespace {
+
+namespace fs = std::filesystem;
+
+// What the fake devices share: the world, where the robot stands, the laser, and the faults to inject.
+struct FakeCell {
+  SimWorld world = default_sim_world();
+  SceneRenderer renderer{world.sensor};
+  EpsonPose pose;
+  bool laser_on = false;
+  int moves = 0;
+  int grabs = 0;
+  int fail_move = -1;  // this move (0-based) fails, as an e-stop would
+  bool camera_times_out = false;
+  std::function<void()> on_grab = [] {};
+  std::mt19937_64 rng{7};
+};
+
+class FakeRobot final : public Robot {
+ public:
+  explicit FakeRobot(FakeCell& cell) : cell_(cell) {}
+  Result<void> connect() override { return {}; }
+  Result<RobotStatus> status() override {
+    return RobotStatus{.ready = true, .running = true, .motors_on = true};
+  }
+  // As a real controller reports it: within its repeatability of where it stands.
+  Result<EpsonPose> flange_pose() override {
+    return EpsonPose::from_isometry(reported_pose(cell_.pose.to_isometry(), cell_.world.robot_noise_mm,
+                                                  cell_.world.robot_noise_deg, cell_.rng));
+  }
+  Result<void> move_to(const EpsonPose& target, std::chrono::milliseconds) override {
+    if (cell_.moves++ == cell_.fail_move) return fail(ErrorKind::device, "emergency stop");
+    cell_.pose = target;
+    return {};
+  }
+  Result<void> stop() override { return {}; }
+
+ private:
+  FakeCell& cell_;
+};
+
+class FakeLaser final : public Laser {
+ public:
+  explicit FakeLaser(FakeCell& cell) : cell_(cell) {}
+  Result<void> set(bool on) override {
+    cell_.laser_on = on;
+    return {};
+  }
+  Result<bool> state() override { return cell_.laser_on; }
+  std::chrono::milliseconds settle_time() const override { return std::chrono::milliseconds(0); }
+
+ private:
+  FakeCell& cell_;
+};
+
+class FakeCamera final : public Camera {
+ public:
+  explicit FakeCamera(FakeCell& cell) : cell_(cell) {}
+  Result<void> open() override { return {}; }
+  Result<void> set_exposure_us(double) override { return {}; }
+  Result<void> set_gain(double) override { return {}; }
+  Result<Frame> grab(std::chrono::milliseconds) override {
+    cell_.on_grab();
+    if (cell_.camera_times_out) return fail(ErrorKind::timeout, "camera: no frame within 2000 ms");
+    const Eigen::Isometry3d T_sensor_target =
+        (cell_.pose.to_isometry() * cell_.world.T_flange_sensor).inverse() * cell_.world.T_base_target;
+    Frame f;
+    f.image = cell_.renderer.render(cell_.world.sensor.T_camera_laser * T_sensor_target, cell_.world.target,
+                                    cell_.world.light, cell_.laser_on, 1000 + cell_.grabs++);
+    return f;
+  }
+  CameraInfo info() const override { return {}; }
+
+ private:
+  FakeCell& cell_;
+};
+
+class RunEngineTest : public ::testing::Test {
+ protected:
+  static fs::path test_dir() {
+    return fs::temp_directory_path() / ("run_engine_" + std::to_string(::getpid()) +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+  }
+  void SetUp() override {
+    fs::remove_all(dir_);
+    ASSERT_TRUE(store_.open());
+    config_.sensor = cell_.world.sensor;
+    config_.target = cell_.world.target;
+    config_.run.taught_pose = SimDevices::taught_pose(cell_.world);
+    config_.run.nominal_X = cell_.world.T_flange_sensor;
+    config_.run.settle = std::chrono::milliseconds(0);
+    config_.run.plan.poses = 10;
+    config_.run.limits.min_used = 8;
+    cell_.pose = config_.run.taught_pose;
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  Devices devices() {
+    return {std::make_unique<FakeRobot>(cell_), std::make_unique<FakeLaser>(cell_),
+            std::make_unique<FakeCamera>(cell_)};
+  }
+  Result<RunOutcome> run(Calibrator& calibrator, const std::optional<std::string>& resume = {}) {
+    calibrator.arm();
+    return calibrator.run_auto(0, resume, [&](const std::string& id, int) { started_ = id; });
+  }
+  // The run's state as the store has it on disk.
+  RunState stored_state(const std::string& id) const {
+    auto r = store_.load(id);
+    return r ? r->record().state : RunState::error;
+  }
+
+  FakeCell cell_;
+  fs::path dir_ = test_dir();
+  RunStore store_{dir_};
+  DaemonConfig config_;
+  std::string started_;
+};
+
+double rotation_deg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+  return Eigen::AngleAxisd(a.transpose() * b).angle() * 180.0 / M_PI;
+}
+
+TEST_F(RunEngineTest, AnAutomaticRunFindsTheWorldsX) {
+  Calibrator calibrator(config_, devices(), store_);
+  auto outcome = run(calibrator);
+  ASSERT_TRUE(outcome) << outcome.error().message;
+  ASSERT_TRUE(outcome->hand_eye);
+  const SolveReport& r = *outcome->hand_eye;
+  EXPECT_EQ(r.used_count(), 10);
+  // 10 poses, robot noise 0.02 mm / 0.005 deg, image noise: the whole daemon reaches ~0.08 mm / 0.08 deg
+  // with 18; these bounds are about three times that for 10.
+  EXPECT_LT((r.T_flange_sensor_rigid.translation() - cell_.world.T_flange_sensor.translation()).norm(), 0.4);
+  EXPECT_LT(rotation_deg(r.T_flange_sensor_rigid.linear(), cell_.world.T_flange_sensor.linear()), 0.4);
+  EXPECT_TRUE(outcome->accepted) << outcome->brief();
+  EXPECT_EQ(stored_state(started_), RunState::done);
+  EXPECT_EQ(calibrator.status().state, RunState::done);
+  EXPECT_EQ(calibrator.status().progress, 10);
+  EXPECT_EQ(calibrator.status().result, started_);
+  EXPECT_EQ(cell_.moves, 10);  // planned with the true X: no re-centring
+  EXPECT_FALSE(cell_.laser_on);
+  EXPECT_TRUE(store_.active_result());
+}
+
+TEST_F(RunEngineTest, ALaserThatMissesTheCentreIsReCentredOnIt) {
+  // The drawing's X is 2 mm off across the laser plane, and the target's pose is known (target.pose): every
+  // planned line misses the centre by about 2 mm.
+  config_.run.nominal_X.translation() += cell_.world.T_flange_sensor.linear() * Eigen::Vector3d(0, 2.0, 0);
+  config_.run.target_pose = EpsonPose::from_isometry(cell_.world.T_base_target);
+  config_.run.plan.poses = 3;
+  config_.run.limits.min_used = 3;
+  Calibrator calibrator(config_, devices(), store_);
+  (void)run(calibrator);  // three captures do not make an accepted result; the captures are the point
+  auto run_dir = store_.load(started_);
+  ASSERT_TRUE(run_dir);
+  EXPECT_EQ(run_dir->index().captures.size(), 3u);
+  EXPECT_GT(cell_.moves, 3);  // at least one re-centring move
+  EXPECT_LE(cell_.moves, 3 * (1 + config_.run.nudges));
+  EXPECT_EQ(calibrator.status().captures, 3);  // each pose ends accepted
+}
+
+TEST_F(RunEngineTest, AFaultStopsTheRunWhichResumesWhereItStopped) {
+  cell_.fail_move = 4;
+  Calibrator calibrator(config_, devices(), store_);
+  auto failed = run(calibrator);
+  ASSERT_FALSE(failed);
+  EXPECT_EQ(failed.error().kind, ErrorKind::device);
+  EXPECT_EQ(stored_state(started_), RunState::error);
+  EXPECT_EQ(calibrator.status().state, RunState::error);
+  EXPECT_EQ(calibrator.status().progress, 4);
+  EXPECT_FALSE(cell_.laser_on);
+  // Back to the taught pose, as an operator would, and resume: only the six poses left are visited.
+  cell_.pose = config_.run.taught_pose;
+  cell_.fail_move = -1;
+  const int moves_before = cell_.moves;
+  auto resumed = run(calibrator, started_);
+  ASSERT_TRUE(resumed) << resumed.error().message;
+  EXPECT_EQ(cell_.moves - moves_before, 6);
+  EXPECT_EQ(resumed->hand_eye->used_count(), 10);
+  EXPECT_EQ(stored_state(started_), RunState::done);
+}
+
+TEST_F(RunEngineTest, AbortAndStopEndTheRunBeforeTheNextMove) {
+  for (const bool abort : {true, false}) {
+    Calibrator calibrator(config_, devices(), store_);
+    cell_.moves = 0;
+    cell_.pose = config_.run.taught_pose;
+    // The request arrives while pose 3 is grabbed, as from the io thread.
+    cell_.on_grab = [&] {
+      if (cell_.moves == 3) abort ? calibrator.request_abort() : calibrator.request_stop();
+    };
+    auto stopped = run(calibrator);
+    ASSERT_FALSE(stopped);
+    EXPECT_EQ(cell_.moves, 3) << "no move after the request";
+    const RunState expected = abort ? RunState::aborted : RunState::interrupted;
+    EXPECT_EQ(stored_state(started_), expected);
+    EXPECT_EQ(calibrator.status().state, expected);
+    EXPECT_EQ(store_.load(started_)->index().captures.size(), 3u) << "the capture in hand is kept";
+    EXPECT_FALSE(cell_.laser_on);
+  }
+}
+
+TEST_F(RunEngineTest, NoMoveWhenTheRobotIsFarFromTheTaughtPose) {
+  cell_.pose.x_mm += 400.0;
+  Calibrator calibrator(config_, devices(), store_);
+  auto refused = run(calibrator);
+  ASSERT_FALSE(refused);
+  EXPECT_EQ(refused.error().kind, ErrorKind::refused);
+  EXPECT_EQ(cell_.moves, 0);
+  EXPECT_TRUE(store_.list().empty());  // nothing was started
+  EXPECT_FALSE(calibrator.status().state);
+  EXPECT_NE(calibrator.status().error.find("plan.max_approach_mm"), std::string::npos);
+}
+
+TEST_F(RunEngineTest, ACameraTimeoutIsATimeoutAndTheCaptureIsNotRecorded) {
+  cell_.camera_times_out = true;
+  Calibrator calibrator(config_, devices(), store_);
+  auto c = calibrator.capture(std::nullopt);
+  ASSERT_FALSE(c);
+  EXPECT_EQ(c.error().kind, ErrorKind::timeout);
+  EXPECT_FALSE(cell_.laser_on);
+  const auto runs = store_.list();
+  ASSERT_EQ(runs.size(), 1u);
+  auto run_dir = store_.load(runs[0].id);
+  ASSERT_TRUE(run_dir);
+  EXPECT_TRUE(run_dir->index().captures.empty());
+}
+
+}  // namespace
+}  // namespace handeye
