@@ -15,10 +15,9 @@ std::string RunEngine::plan_capture_id(size_t i) {
 }
 
 // Whatever failed, connect again before the next command.
-template <typename T>
-Result<T> RunEngine::device_failed(const Error& error) {
+std::unexpected<Error> RunEngine::lost(const Error& error, std::string_view context) {
   connected_ = false;
-  return std::unexpected(error);
+  return fail(error, context);
 }
 
 Result<void> RunEngine::connect() {
@@ -36,7 +35,7 @@ Result<void> RunEngine::connect() {
 Result<EpsonPose> RunEngine::pose() {
   if (auto ok = connect(); !ok) return std::unexpected(ok.error());
   auto p = devices_.robot->flange_pose();
-  if (!p) return device_failed<EpsonPose>(fail(p.error(), "robot: ").error());
+  if (!p) return lost(p.error(), "robot: ");
   hooks_.pose(*p);
   return p;
 }
@@ -62,9 +61,9 @@ Result<CaptureOutcome> RunEngine::capture_here(RunDir& run, const std::string& i
   hooks_.phase(RunPhase::grabbing);
   auto frames = grab_pair();
   (void)devices_.laser->set(false);  // whatever happened, the laser is not left on
-  if (!frames) return device_failed<CaptureOutcome>(frames.error());
+  if (!frames) return lost(frames.error());
   auto pose = devices_.robot->flange_pose();
-  if (!pose) return device_failed<CaptureOutcome>(fail(pose.error(), "robot: ").error());
+  if (!pose) return lost(pose.error(), "robot: ");
   hooks_.pose(*pose);
   hooks_.phase(RunPhase::processing);
   CaptureOutcome out{id, *pose, target.measure(frames->first.image, frames->second.image)};
@@ -80,7 +79,7 @@ Result<CaptureOutcome> RunEngine::capture_at(RunDir& run, const std::string& id,
     if (auto ok = connect(); !ok) return std::unexpected(ok.error());
     hooks_.phase(RunPhase::moving);
     if (auto ok = devices_.robot->move_to(planned, settings_.move_timeout); !ok)
-      return device_failed<CaptureOutcome>(fail(ok.error(), "robot: ").error());
+      return lost(ok.error(), "robot: ");
     hooks_.phase(RunPhase::settling);
     std::this_thread::sleep_for(settings_.settle);
     auto c = capture_here(run, id, target);

@@ -75,8 +75,7 @@ class RunEngine {
 
  private:
   Result<std::pair<Frame, Frame>> grab_pair();
-  template <typename T>
-  Result<T> device_failed(const Error& error);
+  std::unexpected<Error> lost(const Error& error, std::string_view context = "");
 
   Devices devices_;
   EngineSettings settings_;

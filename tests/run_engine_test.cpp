@@ -175,6 +175,8 @@ TEST_F(RunEngineTest, ALaserThatMissesTheCentreIsReCentredOnIt) {
 }
 
 TEST_F(RunEngineTest, AFaultStopsTheRunWhichResumesWhereItStopped) {
+  config_.run.plan.poses = 7;
+  config_.run.limits.min_used = 7;
   cell_.fail_move = 4;
   Calibrator calibrator(config_, devices(), store_);
   auto failed = run(calibrator);
@@ -184,14 +186,15 @@ TEST_F(RunEngineTest, AFaultStopsTheRunWhichResumesWhereItStopped) {
   EXPECT_EQ(calibrator.status().state, RunState::error);
   EXPECT_EQ(calibrator.status().progress, 4);
   EXPECT_FALSE(cell_.laser_on);
-  // Back to the taught pose, as an operator would, and resume: only the six poses left are visited.
+  // Back to the taught pose, as an operator would, and resume: only the three poses left are visited.
   cell_.pose = config_.run.taught_pose;
   cell_.fail_move = -1;
   const int moves_before = cell_.moves;
   auto resumed = run(calibrator, started_);
   ASSERT_TRUE(resumed) << resumed.error().message;
-  EXPECT_EQ(cell_.moves - moves_before, 6);
-  EXPECT_EQ(resumed->hand_eye->used_count(), 10);
+  EXPECT_EQ(cell_.moves - moves_before, 3);
+  EXPECT_EQ(resumed->hand_eye->used_count(), 7);
+  EXPECT_EQ(calibrator.status().progress, 7);
   EXPECT_EQ(stored_state(started_), RunState::done);
 }
 
