@@ -80,6 +80,7 @@ Result<CaptureOutcome> RunEngine::capture_at(RunDir& run, const std::string& id,
     hooks_.phase(RunPhase::moving);
     if (auto ok = devices_.robot->move_to(planned, settings_.move_timeout); !ok)
       return lost(ok.error(), "robot: ");
+    if (auto p = pose(); !p) return std::unexpected(p.error());  // for POSE while the run holds the robot
     hooks_.phase(RunPhase::settling);
     std::this_thread::sleep_for(settings_.settle);
     auto c = capture_here(run, id, target);
