@@ -2,14 +2,15 @@
 # store, the calibrator (device worker), the PLC server and systemd notification.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
 find_package(spdlog REQUIRED)
 
 add_library(handeye_daemon config.cpp run_store.cpp run_engine.cpp evaluation.cpp calibrator.cpp devices.cpp service.cpp server.cpp
-            notify.cpp)
+            notify.cpp modbus_server.cpp)
 target_include_directories(handeye_daemon PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(handeye_daemon PRIVATE HANDEYE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(handeye_daemon PUBLIC handeye_calib handeye_drivers handeye_proto handeye_io handeye_sim spdlog::spdlog
-                      PRIVATE PkgConfig::SYSTEMD handeye_warnings)
+                      PRIVATE PkgConfig::SYSTEMD PkgConfig::MODBUS handeye_warnings)
 
 add_executable(handeyed main.cpp)
 target_link_libraries(handeyed PRIVATE handeye_daemon CLI11::CLI11 handeye_warnings)

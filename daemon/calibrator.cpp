@@ -72,7 +72,8 @@ void Calibrator::begin(RunDir run, int total) {
   current_ = std::move(run);
   const RunRecord& r = current_->record();
   update([&](CalibStatus& s) {
-    s = {r.state, RunPhase::idle, 0, total, r.id, static_cast<int>(accepted_.size()), s.result, "", s.pose};
+    s = {r.state,   RunPhase::idle, 0,     total, r.id, static_cast<int>(accepted_.size()), s.result,
+         s.results, std::nullopt,   s.pose};
   });
 }
 
@@ -96,7 +97,7 @@ void Calibrator::count(const CaptureOutcome& c) {
 
 // A run that could not begin: nothing was moved; the state stays, the error is said.
 std::unexpected<Error> Calibrator::refuse_start(const Error& error) {
-  update([&](CalibStatus& s) { s.error = error.message; });
+  update([&](CalibStatus& s) { s.error = error; });
   return std::unexpected(error);
 }
 
@@ -112,7 +113,7 @@ std::unexpected<Error> Calibrator::stop_run(const Error& error) {
                                        : RunEvent::fault);
   update([&](CalibStatus& s) {
     s.phase = RunPhase::idle;
-    s.error = said.message;
+    s.error = said;
   });
   return std::unexpected(said);
 }
@@ -186,10 +187,17 @@ Result<RunOutcome> Calibrator::solve_run() {
     written = ok;
   update([&](CalibStatus& s) {
     s.phase = RunPhase::idle;
-    if (accepted) s.result = id;
-    s.error = !written   ? written.error().message
-              : accepted ? ""
-                         : fmt::format("result not accepted: {}", fmt::join(outcome->problems, "; "));
+    if (accepted) {
+      s.result = id;
+      ++s.results;
+    }
+    if (!written)
+      s.error = written.error();
+    else if (accepted)
+      s.error.reset();
+    else
+      s.error = Error{ErrorKind::invalid,
+                      fmt::format("result not accepted: {}", fmt::join(outcome->problems, "; "))};
   });
   if (!written) return std::unexpected(written.error());
   return outcome;

@@ -31,7 +31,8 @@ struct CalibStatus {
   std::string run;                // the current run's id, empty when none
   int captures = 0;               // accepted captures in the current run
   std::string result;             // run id of the accepted result, empty when none
-  std::string error;              // the last error, empty when none
+  int results = 0;                // results accepted since the daemon started
+  std::optional<Error> error;     // the last error
   std::optional<EpsonPose> pose;  // the last flange pose read
   bool busy() const { return state == RunState::running || state == RunState::solving; }
 };

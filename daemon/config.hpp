@@ -40,6 +40,7 @@ struct DaemonConfig {
   std::string source;  // the file it came from
   std::string listen = "0.0.0.0";
   std::uint16_t port = 5020;
+  std::uint16_t modbus_port = 5021;  // the Modbus TCP interface for PLCs; 0: off
   std::filesystem::path data_dir = "/var/lib/handeyed";
   std::string log_level = "info";
 

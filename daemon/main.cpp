@@ -15,6 +15,7 @@
 #include "daemon/calibrator.hpp"
 #include "daemon/config.hpp"
 #include "daemon/devices.hpp"
+#include "daemon/modbus_server.hpp"
 #include "daemon/notify.hpp"
 #include "daemon/server.hpp"
 #include "daemon/service.hpp"
@@ -34,6 +35,7 @@ struct Args {
   std::string world;
   std::string data_dir;
   int port = -1;
+  int modbus_port = -1;
   std::string listen;
   std::string log_level;
 };
@@ -72,6 +74,9 @@ Result<DaemonConfig> configure(const Args& args, std::unique_ptr<SimDevices>& si
   if (!config) return config;
   if (!args.data_dir.empty()) config->data_dir = args.data_dir;
   if (args.port >= 0) config->port = static_cast<std::uint16_t>(args.port);
+  // The simulated cell serves Modbus only when asked: two of them must not contend for 5021.
+  if (args.modbus_port >= 0 || args.sim)
+    config->modbus_port = static_cast<std::uint16_t>(std::max(args.modbus_port, 0));
   if (!args.listen.empty()) config->listen = args.listen;
   if (!args.log_level.empty()) config->log_level = args.log_level;
   return config;
@@ -118,6 +123,16 @@ int serve(const DaemonConfig& config) {
     return 1;
   }
   spdlog::info("listening on {}:{}, data in {}", config.listen, (*server)->port(), config.data_dir.string());
+  std::unique_ptr<ModbusServer> modbus;
+  if (config.modbus_port != 0) {
+    auto started = ModbusServer::start({io, service, calibrator, store}, config.listen, config.modbus_port);
+    if (!started) {
+      spdlog::critical("{}", started.error().message);
+      return 1;
+    }
+    modbus = std::move(*started);
+    spdlog::info("Modbus TCP on {}:{}", config.listen, modbus->port());
+  }
   asio::signal_set signals(io, SIGINT, SIGTERM);
   signals.async_wait([&](const asio::error_code&, int signal) {
     spdlog::info("signal {}: stopping", signal);
@@ -148,6 +163,10 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   app.add_option("--data-dir", args.data_dir, "Where runs and results are kept (overrides daemon.data_dir)");
   app.add_option("--port", args.port, "PLC port (overrides daemon.port; 0: any free port)")
+      ->check(CLI::Range(0, 65535));
+  app.add_option(
+         "--modbus-port", args.modbus_port,
+         "Modbus TCP port for PLCs (overrides daemon.modbus_port; 0: off; with --sim off unless given)")
       ->check(CLI::Range(0, 65535));
   app.add_option("--listen", args.listen, "PLC address to listen on (overrides daemon.listen)");
   app.add_option("--log-level", args.log_level, "trace, debug, info, warn or error")

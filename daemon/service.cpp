@@ -24,20 +24,8 @@ std::string json_numbers(const nlohmann::json& a, int decimals) {
   return proto::format_numbers(v, decimals);
 }
 
-// The reply to an error, by its kind (never by its text).
 std::string error_reply(const Error& e) {
-  switch (e.kind) {
-    case ErrorKind::timeout:
-      return proto::format_err(Code::timeout, e.message);
-    case ErrorKind::refused:
-      return proto::format_err(Code::busy, e.message);
-    case ErrorKind::not_found:
-      return proto::format_err(Code::not_found, e.message);
-    case ErrorKind::invalid:
-      return proto::format_err(Code::rejected, e.message);
-    default:
-      return proto::format_err(Code::unavailable, e.message);
-  }
+  return proto::format_err(protocol_code(e.kind), e.message);
 }
 
 // A capture whose centre was measured is OK, accepted or missed; one that could not be measured is 422.
@@ -67,6 +55,24 @@ std::string solve_reply(const RunOutcome& o) {
 }
 
 }  // namespace
+
+proto::Code protocol_code(ErrorKind kind) {
+  switch (kind) {
+    case ErrorKind::timeout:
+      return Code::timeout;
+    case ErrorKind::refused:
+      return Code::busy;
+    case ErrorKind::not_found:
+      return Code::not_found;
+    case ErrorKind::invalid:
+      return Code::rejected;
+    case ErrorKind::io:
+    case ErrorKind::unavailable:
+    case ErrorKind::device:
+      return Code::unavailable;
+  }
+  return Code::internal;
+}
 
 Worker::Worker() : thread_([this] { loop(); }) {}
 
@@ -245,7 +251,7 @@ std::string Service::status() const {
                               .add("phase", to_string(s.phase))
                               .add("captures", s.captures)
                               .add("result", s.result.empty() ? "-" : s.result)
-                              .add("error", s.error.empty() ? "-" : s.error));
+                              .add("error", s.error ? s.error->message : "-"));
 }
 
 std::string Service::status_line() const {

@@ -16,6 +16,9 @@
 
 namespace handeye {
 
+// The one place an error's kind becomes a protocol code (line protocol and Modbus alike).
+proto::Code protocol_code(ErrorKind kind);
+
 // One thread that runs jobs in the order posted.
 class Worker {
  public:

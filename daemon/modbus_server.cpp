@@ -1,0 +1,201 @@
+#include "daemon/modbus_server.hpp"
+
+#include <arpa/inet.h>
+#include <modbus.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <spdlog/spdlog.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <asio/post.hpp>
+#include <atomic>
+#include <cerrno>
+#include <cstring>
+#include <memory>
+#include <thread>
+#include <vector>
+
+#include "proto/modbus_map.hpp"
+
+namespace handeye {
+namespace {
+
+namespace mb = proto::modbus;
+
+constexpr int kMaxClients = 8;  // libmodbus' listen backlog; more wait in the kernel's queue
+
+std::uint16_t be16(const std::uint8_t* p) {
+  return static_cast<std::uint16_t>((p[0] << 8) | p[1]);
+}
+
+}  // namespace
+
+struct ModbusServer::Impl {
+  Parts parts;
+  modbus_t* ctx = nullptr;
+  modbus_mapping_t* map = nullptr;
+  int listen_fd = -1;
+  std::uint16_t port = 0;
+  std::vector<int> clients;
+  std::atomic<bool> stopping{false};
+  // A command's reply code, set on the io thread (-1: none since last read). Shared: a reply may come
+  // after the server is gone.
+  std::shared_ptr<std::atomic<int>> command_error = std::make_shared<std::atomic<int>>(-1);
+  std::string last_run_error;  // the run's error last shown (server thread)
+  int error_code = 0;          // what register 4 shows (server thread)
+  std::thread thread;
+
+  // The active result, read again only when another is published.
+  int cached_results = -1;
+  std::string cached_run;
+  std::optional<double> K_mm;
+  std::optional<std::array<double, 6>> tool;
+
+  explicit Impl(Parts p) : parts(p) {}
+
+  ~Impl() {
+    stopping = true;
+    if (thread.joinable()) thread.join();
+    for (int fd : clients) ::close(fd);
+    if (listen_fd >= 0) ::close(listen_fd);
+    if (map) modbus_mapping_free(map);
+    if (ctx) modbus_free(ctx);
+  }
+
+  Result<void> listen(const std::string& address, std::uint16_t wanted) {
+    ctx = modbus_new_tcp(address.c_str(), wanted);
+    map = modbus_mapping_new(0, 0, mb::kRegisterCount, 0);
+    if (!ctx || !map) return fail(ErrorKind::invalid, fmt::format("Modbus server: cannot serve {}", address));
+    listen_fd = modbus_tcp_listen(ctx, kMaxClients);
+    if (listen_fd < 0)
+      return fail(ErrorKind::unavailable, fmt::format("Modbus server: cannot listen on {}:{}: {}", address,
+                                                      wanted, modbus_strerror(errno)));
+    sockaddr_in bound{};
+    socklen_t len = sizeof bound;
+    ::getsockname(listen_fd, reinterpret_cast<sockaddr*>(&bound), &len);
+    port = ntohs(bound.sin_port);
+    return {};
+  }
+
+  void refresh_result(const CalibStatus& s) {
+    if (s.results == cached_results && s.result == cached_run) return;
+    cached_results = s.results;
+    cached_run = s.result;
+    K_mm.reset();
+    tool.reset();
+    const auto r = parts.store.active_result();
+    if (!r) return;
+    if (const auto k = r->find("K_mm"); k != r->end() && k->is_number()) K_mm = k->get<double>();
+    if (const auto t = r->find("tool_xyzuvw"); t != r->end() && t->is_array() && t->size() == 6) {
+      std::array<double, 6> v{};
+      for (size_t i = 0; i < 6; ++i) v[i] = (*t)[i].is_number() ? (*t)[i].get<double>() : 0.0;
+      tool = v;
+    }
+  }
+
+  // The registers as they stand now; register 0 is left as the PLC wrote it.
+  void refresh() {
+    const CalibStatus s = parts.calibrator.status();
+    refresh_result(s);
+    const std::string run_error = s.error ? s.error->message : "";
+    if (run_error != last_run_error) {  // the run's own fault, or a new run that clears it
+      last_run_error = run_error;
+      error_code = s.error ? static_cast<int>(protocol_code(s.error->kind)) : 0;
+    }
+    if (const int c = command_error->exchange(-1); c >= 0) error_code = c;
+    const mb::Registers r = mb::encode({status_word(s.state), s.progress, s.total, error_code, K_mm, tool,
+                                        static_cast<std::uint16_t>(s.results)});
+    for (int i = 1; i < mb::kRegisterCount; ++i) map->tab_registers[i] = r[i];
+  }
+
+  // Hands a command to the service on the io thread; its reply's code goes to register 4.
+  void take_command(std::uint16_t value) {
+    auto request = mb::command_request(value);
+    if (!request) {
+      *command_error = static_cast<int>(request.error().code);
+      spdlog::warn("modbus: {}", request.error().message);
+      return;
+    }
+    if (!*request) return;
+    spdlog::info("modbus: command {} ({})", value, proto::name(**request));
+    asio::post(parts.io, [&service = parts.service, r = **request, code = command_error] {
+      service.handle(r, [code](std::string line) {
+        const auto reply = proto::parse_reply(line);
+        *code = reply && !reply->ok ? static_cast<int>(reply->code) : 0;
+      });
+    });
+  }
+
+  // One request of a client: registers 1..19 are read-only, register 0 takes a command.
+  bool answer(int fd) {
+    modbus_set_socket(ctx, fd);
+    std::uint8_t query[MODBUS_TCP_MAX_ADU_LENGTH];
+    const int n = modbus_receive(ctx, query);
+    if (n < 0) return false;  // the client went away, or sent garbage
+    if (n == 0) return true;
+    const int h = modbus_get_header_length(ctx);
+    const int function = query[h];
+    const int address = be16(query + h + 1);
+    const int count = function == MODBUS_FC_WRITE_MULTIPLE_REGISTERS ? be16(query + h + 3) : 1;
+    const bool writes = function == MODBUS_FC_WRITE_SINGLE_REGISTER ||
+                        function == MODBUS_FC_WRITE_MULTIPLE_REGISTERS ||
+                        function == MODBUS_FC_WRITE_AND_READ_REGISTERS;
+    if (writes && (address != mb::kCommand || count != 1))
+      return modbus_reply_exception(ctx, query, MODBUS_EXCEPTION_ILLEGAL_DATA_ADDRESS) >= 0;
+    refresh();
+    if (modbus_reply(ctx, query, n, map) < 0) return false;
+    if (const std::uint16_t command = map->tab_registers[mb::kCommand]; command != 0) {
+      map->tab_registers[mb::kCommand] = 0;  // taken
+      take_command(command);
+    }
+    return true;
+  }
+
+  void serve() {
+    while (!stopping) {
+      std::vector<pollfd> fds{{listen_fd, POLLIN, 0}};
+      for (int fd : clients) fds.push_back({fd, POLLIN, 0});
+      if (::poll(fds.data(), fds.size(), 200) <= 0) continue;  // a timeout wakes us to see `stopping`
+      if (fds[0].revents & POLLIN) accept_client();
+      for (size_t i = 1; i < fds.size(); ++i)
+        if (fds[i].revents && !answer(fds[i].fd)) drop(fds[i].fd);
+    }
+  }
+
+  void accept_client() {
+    int fd = listen_fd;
+    if (modbus_tcp_accept(ctx, &fd) < 0) return;
+    const int client = modbus_get_socket(ctx);
+    if (clients.size() >= kMaxClients) {
+      spdlog::warn("modbus: more than {} clients, closing the newest", kMaxClients);
+      ::close(client);
+      return;
+    }
+    clients.push_back(client);
+  }
+
+  void drop(int fd) {
+    ::close(fd);
+    std::erase(clients, fd);
+  }
+};
+
+Result<std::unique_ptr<ModbusServer>> ModbusServer::start(Parts parts, const std::string& listen,
+                                                          std::uint16_t port) {
+  auto impl = std::make_unique<Impl>(parts);
+  if (auto ok = impl->listen(listen, port); !ok) return std::unexpected(ok.error());
+  Impl* raw = impl.get();
+  impl->thread = std::thread([raw] { raw->serve(); });
+  return std::unique_ptr<ModbusServer>(new ModbusServer(std::move(impl)));
+}
+
+ModbusServer::ModbusServer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+
+ModbusServer::~ModbusServer() = default;
+
+std::uint16_t ModbusServer::port() const {
+  return impl_->port;
+}
+
+}  // namespace handeye

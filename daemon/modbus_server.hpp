@@ -1,0 +1,44 @@
+#pragma once
+// The Modbus TCP interface for PLCs (register map: proto/modbus_map.hpp, DESIGN.md section 11). A command
+// written to register 0 becomes the line protocol's request and goes through the same Service (same
+// state, same busy rules); the registers show the same STATUS and the active result. Register 4 holds the
+// code of the last error: a command's refusal (its ERR code; an OK clears it), or the current run's fault.
+//
+// libmodbus answers on its own thread (it blocks on sockets): it reads the daemon's state through the
+// thread-safe Calibrator::status() and RunStore, and hands commands to the io thread.
+
+#include <asio/io_context.hpp>
+#include <memory>
+#include <string>
+
+#include "calib/error.hpp"
+#include "daemon/calibrator.hpp"
+#include "daemon/run_store.hpp"
+#include "daemon/service.hpp"
+
+namespace handeye {
+
+class ModbusServer {
+ public:
+  struct Parts {
+    asio::io_context& io;
+    Service& service;
+    const Calibrator& calibrator;
+    const RunStore& store;
+  };
+  // Listens on listen:port (numeric IPv4; port 0: any free one) and serves until destroyed.
+  static Result<std::unique_ptr<ModbusServer>> start(Parts parts, const std::string& listen,
+                                                     std::uint16_t port);
+  ~ModbusServer();
+  ModbusServer(const ModbusServer&) = delete;
+  ModbusServer& operator=(const ModbusServer&) = delete;
+
+  std::uint16_t port() const;
+
+ private:
+  struct Impl;
+  explicit ModbusServer(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace handeye

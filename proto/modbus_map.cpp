@@ -1,0 +1,75 @@
+#include "proto/modbus_map.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <iterator>
+#include <limits>
+
+namespace handeye::proto::modbus {
+namespace {
+
+constexpr std::string_view kStates[] = {"idle", "running", "solving", "done", "error", "aborted"};
+
+// Rounded to the nearest unit, clamped to int32 (no real value comes near; a NaN is 0).
+std::int32_t fixed(double value, double units_per_one) {
+  const double v = std::round(value * units_per_one);
+  if (!std::isfinite(v)) return 0;
+  return static_cast<std::int32_t>(std::clamp(v, double(std::numeric_limits<std::int32_t>::min()),
+                                              double(std::numeric_limits<std::int32_t>::max())));
+}
+
+void put_int32(Registers& r, int at, std::int32_t value) {
+  const auto u = static_cast<std::uint32_t>(value);
+  r[at] = static_cast<std::uint16_t>(u >> 16);
+  r[at + 1] = static_cast<std::uint16_t>(u & 0xffff);
+}
+
+}  // namespace
+
+std::uint16_t state_code(std::string_view state) {
+  for (std::uint16_t i = 0; i < std::size(kStates); ++i)
+    if (kStates[i] == state) return i;
+  return 0;
+}
+
+std::int32_t int32_at(const Registers& r, int at) {
+  return static_cast<std::int32_t>((std::uint32_t(r[at]) << 16) | r[at + 1]);
+}
+
+Registers encode(const Snapshot& s) {
+  Registers r{};
+  r[kState] = state_code(s.state);
+  r[kProgressDone] = static_cast<std::uint16_t>(std::clamp(s.progress_done, 0, 65535));
+  r[kProgressTotal] = static_cast<std::uint16_t>(std::clamp(s.progress_total, 0, 65535));
+  r[kErrorCode] = static_cast<std::uint16_t>(std::clamp(s.error_code, 0, 65535));
+  if (s.K_mm) put_int32(r, kK, fixed(*s.K_mm, 1000.0));
+  if (s.tool)
+    for (int i = 0; i < 6; ++i) put_int32(r, kTool + 2 * i, fixed((*s.tool)[i], 1000.0));  // um, mdeg
+  r[kResultCounter] = s.result_counter;
+  return r;
+}
+
+std::expected<std::optional<Request>, ProtoError> command_request(std::uint16_t command) {
+  switch (static_cast<Command>(command)) {
+    case Command::none:
+      return std::nullopt;
+    case Command::calib_start:
+      return Request{CalibStart{}};
+    case Command::calib_abort:
+      return Request{CalibAbort{}};
+    case Command::laser_on:
+      return Request{Laser{true}};
+    case Command::laser_off:
+      return Request{Laser{false}};
+    case Command::verify_start:
+    case Command::sensor_start:
+      return std::unexpected(
+          ProtoError{Code::not_found, fmt::format("command {}: not in this version of handeyed", command)});
+  }
+  return std::unexpected(
+      ProtoError{Code::bad_request, fmt::format("command {}: not in the register map", command)});
+}
+
+}  // namespace handeye::proto::modbus
