@@ -249,10 +249,10 @@ Eigen::Vector3d plate_normal(const Eigen::Matrix3d& C, const std::vector<Eigen::
 
 Result<void> CaptureOptions::validate() const {
   if (auto s = stripe.validate(); !s) return s;
-  if (!(max_miss_mm > 0.0)) return fail("capture max_miss_mm must be > 0");
-  if (!(max_edge_rms_px > 0.0)) return fail("capture max_edge_rms_px must be > 0");
-  if (min_stripe_points < 2) return fail("capture min_stripe_points must be >= 2");
-  if (edge_rays < 36) return fail("capture edge_rays must be >= 36");
+  if (!(max_miss_mm > 0.0)) return fail(ErrorKind::invalid, "capture max_miss_mm must be > 0");
+  if (!(max_edge_rms_px > 0.0)) return fail(ErrorKind::invalid, "capture max_edge_rms_px must be > 0");
+  if (min_stripe_points < 2) return fail(ErrorKind::invalid, "capture min_stripe_points must be >= 2");
+  if (edge_rays < 36) return fail(ErrorKind::invalid, "capture edge_rays must be >= 36");
   return {};
 }
 

@@ -11,9 +11,10 @@ using nlohmann::json;
 
 // Each accessor names the field it wanted and what it expected, for the operator.
 Result<const json*> member(const json& object, std::string_view key, std::string_view where) {
-  if (!object.is_object()) return fail(fmt::format("{}: expected an object", where));
+  if (!object.is_object()) return fail(ErrorKind::invalid, fmt::format("{}: expected an object", where));
   const auto it = object.find(key);
-  if (it == object.end()) return fail(fmt::format("{}: field '{}' is missing", where, key));
+  if (it == object.end())
+    return fail(ErrorKind::invalid, fmt::format("{}: field '{}' is missing", where, key));
   return &*it;
 }
 
@@ -21,14 +22,15 @@ Result<std::string> string_field(const json& object, std::string_view key, std::
   auto m = member(object, key, where);
   if (!m) return std::unexpected(m.error());
   if (!(*m)->is_string() || (*m)->get<std::string>().empty())
-    return fail(fmt::format("{}: field '{}' must be a non-empty string", where, key));
+    return fail(ErrorKind::invalid, fmt::format("{}: field '{}' must be a non-empty string", where, key));
   return (*m)->get<std::string>();
 }
 
 Result<double> number_field(const json& object, std::string_view key, std::string_view where) {
   auto m = member(object, key, where);
   if (!m) return std::unexpected(m.error());
-  if (!(*m)->is_number()) return fail(fmt::format("{}: field '{}' must be a number", where, key));
+  if (!(*m)->is_number())
+    return fail(ErrorKind::invalid, fmt::format("{}: field '{}' must be a number", where, key));
   return (*m)->get<double>();
 }
 
@@ -40,11 +42,11 @@ Result<DatasetCapture> parse_capture(const json& c, const std::string& where) {
   auto pose = member(c, "pose", where);
   if (!pose) return std::unexpected(pose.error());
   if (!(*pose)->is_array() || (*pose)->size() != 6)
-    return fail(fmt::format("{}: field 'pose' must be [X, Y, Z, U, V, W]", where));
+    return fail(ErrorKind::invalid, fmt::format("{}: field 'pose' must be [X, Y, Z, U, V, W]", where));
   double v[6];
   for (int i = 0; i < 6; ++i) {
     if (!(**pose)[i].is_number())
-      return fail(fmt::format("{}: field 'pose' element {} is not a number", where, i));
+      return fail(ErrorKind::invalid, fmt::format("{}: field 'pose' element {} is not a number", where, i));
     v[i] = (**pose)[i].get<double>();
   }
   out.pose = EpsonPose{v[0], v[1], v[2], v[3], v[4], v[5]};
@@ -63,11 +65,12 @@ Result<TargetSpec> parse_target(const json& root, std::string_view source) {
   if (!t) return std::unexpected(t.error());
   auto kind = string_field(**t, "kind", where);
   if (!kind) return std::unexpected(kind.error());
-  if (*kind != "circle") return fail(fmt::format("{}: kind is '{}', expected 'circle'", where, *kind));
+  if (*kind != "circle")
+    return fail(ErrorKind::invalid, fmt::format("{}: kind is '{}', expected 'circle'", where, *kind));
   TargetSpec spec;
   auto d = number_field(**t, "diameter_mm", where);
   if (!d) return std::unexpected(d.error());
-  if (!(*d > 0)) return fail(fmt::format("{}: diameter_mm must be > 0", where));
+  if (!(*d > 0)) return fail(ErrorKind::invalid, fmt::format("{}: diameter_mm must be > 0", where));
   spec.diameter_mm = *d;
   if ((*t)->contains("guide_lines")) {
     auto g = number_field(**t, "guide_lines", where);
@@ -84,17 +87,19 @@ Result<Dataset> parse_dataset_json(std::string_view text, std::string_view sourc
   try {
     root = json::parse(text);
   } catch (const json::parse_error& e) {
-    return fail(fmt::format("{}: not JSON: {}", source, e.what()));
+    return fail(ErrorKind::invalid, fmt::format("{}: not JSON: {}", source, e.what()));
   }
   auto format = string_field(root, "format", source);
   if (!format) return std::unexpected(format.error());
   if (*format != kDatasetFormat)
-    return fail(fmt::format("{}: format is '{}', expected '{}'", source, *format, kDatasetFormat));
+    return fail(ErrorKind::invalid,
+                fmt::format("{}: format is '{}', expected '{}'", source, *format, kDatasetFormat));
   if (auto robot = member(root, "robot", source); robot) {
     auto convention = string_field(**robot, "convention", fmt::format("{}: robot", source));
     if (!convention) return std::unexpected(convention.error());
     if (*convention != "epson-xyzuvw")
-      return fail(fmt::format("{}: robot convention is '{}', expected 'epson-xyzuvw'", source, *convention));
+      return fail(ErrorKind::invalid,
+                  fmt::format("{}: robot convention is '{}', expected 'epson-xyzuvw'", source, *convention));
   }
   Dataset ds;
   auto sensor = string_field(root, "sensor", source);
@@ -105,13 +110,15 @@ Result<Dataset> parse_dataset_json(std::string_view text, std::string_view sourc
   ds.target = *target;
   auto captures = member(root, "captures", source);
   if (!captures) return std::unexpected(captures.error());
-  if (!(*captures)->is_array()) return fail(fmt::format("{}: field 'captures' must be an array", source));
+  if (!(*captures)->is_array())
+    return fail(ErrorKind::invalid, fmt::format("{}: field 'captures' must be an array", source));
   std::set<std::string> ids;
   for (size_t i = 0; i < (*captures)->size(); ++i) {
     auto c = parse_capture((**captures)[i], fmt::format("{}: captures[{}]", source, i));
     if (!c) return std::unexpected(c.error());
     if (!ids.insert(c->id).second)
-      return fail(fmt::format("{}: captures[{}]: id '{}' appears twice", source, i, c->id));
+      return fail(ErrorKind::invalid,
+                  fmt::format("{}: captures[{}]: id '{}' appears twice", source, i, c->id));
     ds.captures.push_back(std::move(*c));
   }
   return ds;

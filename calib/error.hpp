@@ -38,12 +38,6 @@ inline std::unexpected<Error> fail(const Error& cause, std::string_view context)
   return std::unexpected(Error{cause.kind, std::string(context) + cause.message});
 }
 
-// Transitional: an error without a kind is bad input. Every caller names its kind once issue 9's typed
-// errors are in; then this overload goes.
-inline std::unexpected<Error> fail(std::string message) {
-  return fail(ErrorKind::invalid, std::move(message));
-}
-
 inline std::string_view to_string(ErrorKind kind) {
   switch (kind) {
     case ErrorKind::invalid:

@@ -18,8 +18,8 @@ Result<Eigen::VectorXd> solve_full_rank(Eigen::MatrixXd A, const Eigen::VectorXd
   Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(A);
   qr.setThreshold(1e-10);
   if (qr.rank() < A.cols()) {
-    return fail(
-        fmt::format("{} has rank {} of {}: the captures do not determine X", what, qr.rank(), A.cols()));
+    return fail(ErrorKind::invalid, fmt::format("{} has rank {} of {}: the captures do not determine X", what,
+                                                qr.rank(), A.cols()));
   }
   return Eigen::VectorXd(scale.asDiagonal() * qr.solve(b));
 }

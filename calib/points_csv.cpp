@@ -55,14 +55,16 @@ class Parser {
       header_seen = true;
     }
     if (!header_seen)
-      return fail(fmt::format("{}: no header line (empty file); expected '{}'", source_, kHeader));
-    if (out_.empty()) return fail(fmt::format("{}: no captures after the header", source_));
+      return fail(ErrorKind::invalid,
+                  fmt::format("{}: no header line (empty file); expected '{}'", source_, kHeader));
+    if (out_.empty())
+      return fail(ErrorKind::invalid, fmt::format("{}: no captures after the header", source_));
     return std::move(out_);
   }
 
  private:
   std::unexpected<Error> error(std::string_view what) const {
-    return fail(fmt::format("{}:{}: {}", source_, line_, what));
+    return fail(ErrorKind::invalid, fmt::format("{}:{}: {}", source_, line_, what));
   }
 
   Result<void> header(std::string_view line) {

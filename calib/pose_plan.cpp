@@ -37,12 +37,14 @@ bool circle_in_view(const SensorModel& sensor, const Eigen::Isometry3d& T_camera
 }  // namespace
 
 Result<void> PosePlanOptions::validate() const {
-  if (poses < 4 || poses > 1000) return fail("pose plan: poses must be in [4, 1000]");
-  if (!(x_half_range_mm >= 0.0)) return fail("pose plan: x_half_range_mm must be >= 0");
-  if (!(z_min_mm > 0.0 && z_max_mm >= z_min_mm)) return fail("pose plan: need 0 < z_min_mm <= z_max_mm");
+  if (poses < 4 || poses > 1000) return fail(ErrorKind::invalid, "pose plan: poses must be in [4, 1000]");
+  if (!(x_half_range_mm >= 0.0)) return fail(ErrorKind::invalid, "pose plan: x_half_range_mm must be >= 0");
+  if (!(z_min_mm > 0.0 && z_max_mm >= z_min_mm))
+    return fail(ErrorKind::invalid, "pose plan: need 0 < z_min_mm <= z_max_mm");
   if (!(max_tilt_deg >= 0.0 && max_tilt_deg <= 45.0))
-    return fail("pose plan: max_tilt_deg must be in [0, 45]");
-  if (!(std::abs(guide_offset_deg) < 90.0)) return fail("pose plan: guide_offset_deg must be in (-90, 90)");
+    return fail(ErrorKind::invalid, "pose plan: max_tilt_deg must be in [0, 45]");
+  if (!(std::abs(guide_offset_deg) < 90.0))
+    return fail(ErrorKind::invalid, "pose plan: guide_offset_deg must be in (-90, 90)");
   return {};
 }
 

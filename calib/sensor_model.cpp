@@ -14,27 +14,30 @@ Result<cv::Mat> read_matrix(const cv::FileStorage& fs, const char* key, int rows
                             std::string_view source) {
   const cv::FileNode node = fs[key];
   if (node.empty())
-    return fail(fmt::format("{}: key '{}' is missing (expected a {}x{} matrix)", source, key, rows, cols));
+    return fail(ErrorKind::invalid,
+                fmt::format("{}: key '{}' is missing (expected a {}x{} matrix)", source, key, rows, cols));
   cv::Mat m;
   try {
     node >> m;
   } catch (const cv::Exception&) {
-    return fail(fmt::format("{}: key '{}' is not a matrix (expected {}x{})", source, key, rows, cols));
+    return fail(ErrorKind::invalid,
+                fmt::format("{}: key '{}' is not a matrix (expected {}x{})", source, key, rows, cols));
   }
   if (m.empty() || m.total() != static_cast<size_t>(rows * cols))
-    return fail(
-        fmt::format("{}: key '{}' is {}x{}, expected {}x{}", source, key, m.rows, m.cols, rows, cols));
+    return fail(ErrorKind::invalid, fmt::format("{}: key '{}' is {}x{}, expected {}x{}", source, key, m.rows,
+                                                m.cols, rows, cols));
   m = m.reshape(1, rows);
   m.convertTo(m, CV_64F);
   if (!cv::checkRange(m))
-    return fail(fmt::format("{}: key '{}' has a value that is not a finite number", source, key));
+    return fail(ErrorKind::invalid,
+                fmt::format("{}: key '{}' has a value that is not a finite number", source, key));
   return m;
 }
 
 Result<int> read_positive_int(const cv::FileStorage& fs, const char* key, std::string_view source) {
   const cv::FileNode node = fs[key];
   if (node.empty() || !node.isInt() || static_cast<int>(node) <= 0)
-    return fail(fmt::format("{}: key '{}' must be a positive integer", source, key));
+    return fail(ErrorKind::invalid, fmt::format("{}: key '{}' must be a positive integer", source, key));
   return static_cast<int>(node);
 }
 
@@ -55,9 +58,9 @@ Result<SensorModel> SensorModel::parse_yaml(const std::string& text, std::string
   try {
     fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
   } catch (const cv::Exception& e) {
-    return fail(fmt::format("{}: not OpenCV FileStorage YAML ({})", source, e.err));
+    return fail(ErrorKind::invalid, fmt::format("{}: not OpenCV FileStorage YAML ({})", source, e.err));
   }
-  if (!fs.isOpened()) return fail(fmt::format("{}: not OpenCV FileStorage YAML", source));
+  if (!fs.isOpened()) return fail(ErrorKind::invalid, fmt::format("{}: not OpenCV FileStorage YAML", source));
   SensorModel s;
   auto w = read_positive_int(fs, "image_width", source);
   if (!w) return std::unexpected(w.error());
@@ -78,11 +81,14 @@ Result<SensorModel> SensorModel::parse_yaml(const std::string& text, std::string
   const Eigen::Matrix3d R = T_e.topLeftCorner<3, 3>();
   if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0 ||
       (T_e.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-12)
-    return fail(fmt::format(
-        "{}: key 'T_camera_laser' is not a rigid transform (rotation and last row 0 0 0 1)", source));
+    return fail(
+        ErrorKind::invalid,
+        fmt::format("{}: key 'T_camera_laser' is not a rigid transform (rotation and last row 0 0 0 1)",
+                    source));
   s.T_camera_laser.matrix() = T_e;
   if (s.camera_matrix(0, 0) <= 0 || s.camera_matrix(1, 1) <= 0 || s.camera_matrix(2, 2) != 1.0)
     return fail(
+        ErrorKind::invalid,
         fmt::format("{}: key 'camera_matrix' must be [fx 0 cx; 0 fy cy; 0 0 1] with fx, fy > 0", source));
   return s;
 }

@@ -75,15 +75,20 @@ Result<Prepared> prepare(const std::vector<Observation>& observations, const Sol
   std::set<std::string> ids;
   int max_target = -1;
   for (const Observation& o : observations) {
-    if (!ids.insert(o.id).second) return fail(fmt::format("capture id '{}' appears twice", o.id));
-    if (!finite(o)) return fail(fmt::format("capture '{}' has a value that is not a finite number", o.id));
+    if (!ids.insert(o.id).second)
+      return fail(ErrorKind::invalid, fmt::format("capture id '{}' appears twice", o.id));
+    if (!finite(o))
+      return fail(ErrorKind::invalid,
+                  fmt::format("capture '{}' has a value that is not a finite number", o.id));
     if (o.target < 0)
-      return fail(fmt::format("capture '{}' has target {} (targets count from 0)", o.id, o.target));
+      return fail(ErrorKind::invalid,
+                  fmt::format("capture '{}' has target {} (targets count from 0)", o.id, o.target));
     max_target = std::max(max_target, o.target);
   }
   const std::set<std::string> excluded(options.exclude.begin(), options.exclude.end());
   for (const std::string& id : excluded)
-    if (!ids.contains(id)) return fail(fmt::format("excluded capture id '{}' is not in the data", id));
+    if (!ids.contains(id))
+      return fail(ErrorKind::invalid, fmt::format("excluded capture id '{}' is not in the data", id));
 
   prep.targets = max_target + 1;
   std::vector<int> used_per_target(prep.targets, 0);
@@ -96,13 +101,14 @@ Result<Prepared> prepare(const std::vector<Observation>& observations, const Sol
   }
   const int n_used = static_cast<int>(std::count(prep.used.begin(), prep.used.end(), true));
   if (n_used < kMinCaptures)
-    return fail(fmt::format("{} captures used; the solve needs at least {}", n_used, kMinCaptures));
+    return fail(ErrorKind::invalid,
+                fmt::format("{} captures used; the solve needs at least {}", n_used, kMinCaptures));
   for (int k = 0; k < prep.targets; ++k)
     if (used_per_target[k] < 2)
-      return fail(
-          fmt::format("target {} has {} used captures; each target needs at least 2 (targets are "
-                      "numbered 0..m-1 without gaps)",
-                      k, used_per_target[k]));
+      return fail(ErrorKind::invalid,
+                  fmt::format("target {} has {} used captures; each target needs at least 2 (targets are "
+                              "numbered 0..m-1 without gaps)",
+                              k, used_per_target[k]));
   return prep;
 }
 
@@ -329,12 +335,13 @@ std::optional<LossKind> parse_loss_kind(std::string_view text) {
 }
 
 Result<void> SolveOptions::validate() const {
-  if (!(loss_scale_mm >= 0.0)) return fail("loss_scale_mm must be >= 0 (0 picks it from the data)");
+  if (!(loss_scale_mm >= 0.0))
+    return fail(ErrorKind::invalid, "loss_scale_mm must be >= 0 (0 picks it from the data)");
   if (!(outlier_threshold_mm >= 0.0))
-    return fail("outlier_threshold_mm must be >= 0 (0 picks it from the data)");
-  if (max_iterations < 1) return fail("max_iterations must be >= 1");
+    return fail(ErrorKind::invalid, "outlier_threshold_mm must be >= 0 (0 picks it from the data)");
+  if (max_iterations < 1) return fail(ErrorKind::invalid, "max_iterations must be >= 1");
   if (!(min_singular_ratio > 0.0 && min_singular_ratio < 1.0))
-    return fail("min_singular_ratio must be in (0, 1)");
+    return fail(ErrorKind::invalid, "min_singular_ratio must be in (0, 1)");
   return {};
 }
 
@@ -368,6 +375,7 @@ Result<SolveReport> solve(const std::vector<Observation>& observations, const So
   const Eigen::VectorXd& sv = cond.observability.singular_values;
   if (sv(sv.size() - 1) < options.min_singular_ratio * sv(0))
     return fail(
+        ErrorKind::invalid,
         fmt::format("the captures do not determine X: {} is free (singular value ratio {:.1e}); the "
                     "poses need rotations about two axes and the fixed point spread over the laser plane",
                     cond.weakest, sv(sv.size() - 1) / sv(0)));

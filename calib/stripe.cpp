@@ -269,9 +269,11 @@ void accept(StripeProfile& out, int c, int row, float s) {
 }  // namespace
 
 Result<void> StripeOptions::validate() const {
-  if (!(sigma_px >= 0.5 && sigma_px <= 20.0)) return fail("stripe sigma_px must be in [0.5, 20]");
-  if (ridge_offset_px < 0 || ridge_offset_px > 100) return fail("stripe ridge_offset_px must be in [0, 100]");
-  if (!(min_contrast > 0.0)) return fail("stripe min_contrast must be > 0");
+  if (!(sigma_px >= 0.5 && sigma_px <= 20.0))
+    return fail(ErrorKind::invalid, "stripe sigma_px must be in [0.5, 20]");
+  if (ridge_offset_px < 0 || ridge_offset_px > 100)
+    return fail(ErrorKind::invalid, "stripe ridge_offset_px must be in [0, 100]");
+  if (!(min_contrast > 0.0)) return fail(ErrorKind::invalid, "stripe min_contrast must be > 0");
   return {};
 }
 

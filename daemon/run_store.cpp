@@ -28,13 +28,13 @@ Result<RunRecord> parse_record(const fs::path& file) {
   RunRecord r;
   try {
     if (!j.is_object() || j.value("format", "") != kRunFormat)
-      return fail(fmt::format("{}: not a {} document", file.string(), kRunFormat));
+      return fail(ErrorKind::invalid, fmt::format("{}: not a {} document", file.string(), kRunFormat));
     r.id = j.at("id").get<std::string>();
     r.kind = j.at("kind").get<std::string>();
     r.state = j.at("state").get<std::string>();
     for (const auto& p : j.at("plan")) r.plan.push_back({p[0], p[1], p[2], p[3], p[4], p[5]});
   } catch (const nlohmann::json::exception& e) {
-    return fail(fmt::format("{}: {}", file.string(), e.what()));
+    return fail(ErrorKind::invalid, fmt::format("{}: {}", file.string(), e.what()));
   }
   return r;
 }
@@ -91,7 +91,7 @@ Result<void> RunDir::write_record() const {
 Result<void> RunStore::open() {
   std::error_code ec;
   fs::create_directories(runs_dir(), ec);
-  if (ec) return fail(fmt::format("data directory {}: {}", runs_dir().string(), ec.message()));
+  if (ec) return fail(ErrorKind::io, fmt::format("data directory {}: {}", runs_dir().string(), ec.message()));
   for (const RunRecord& r : list()) {
     if (r.state != "running") continue;
     auto run = load(r.id);
@@ -117,7 +117,7 @@ Result<RunDir> RunStore::create(const std::string& kind, std::vector<EpsonPose> 
   run.index_.target = target;
   std::error_code ec;
   fs::create_directories(run.dir_ / "images", ec);
-  if (ec) return fail(fmt::format("{}: {}", run.dir_.string(), ec.message()));
+  if (ec) return fail(ErrorKind::io, fmt::format("{}: {}", run.dir_.string(), ec.message()));
   if (auto ok = write_dataset_index(run.dir_, run.index_, sensor); !ok) return std::unexpected(ok.error());
   if (auto ok = run.write_record(); !ok) return std::unexpected(ok.error());
   return run;
@@ -128,7 +128,7 @@ Result<RunDir> RunStore::load(const std::string& id) const {
   run.dir_ = runs_dir() / id;
   std::error_code ec;
   if (!fs::is_directory(run.dir_, ec))
-    return fail(fmt::format("no run \"{}\" in {}", id, runs_dir().string()));
+    return fail(ErrorKind::not_found, fmt::format("no run \"{}\" in {}", id, runs_dir().string()));
   auto record = parse_record(run.dir_ / "run.json");
   if (!record) return std::unexpected(record.error());
   run.record_ = std::move(*record);

@@ -90,13 +90,14 @@ Result<std::unique_ptr<Server>> Server::start(asio::io_context& io, Service& ser
   std::unique_ptr<Server> server(new Server(io, service));
   asio::error_code ec;
   const auto ip = asio::ip::make_address(address, ec);
-  if (ec) return fail(fmt::format("daemon.listen: \"{}\" is not a numeric address", address));
+  if (ec)
+    return fail(ErrorKind::invalid, fmt::format("daemon.listen: \"{}\" is not a numeric address", address));
   const tcp::endpoint endpoint(ip, port);
   server->acceptor_.open(endpoint.protocol(), ec);
   if (!ec) server->acceptor_.set_option(tcp::acceptor::reuse_address(true), ec);
   if (!ec) server->acceptor_.bind(endpoint, ec);
   if (!ec) server->acceptor_.listen(asio::socket_base::max_listen_connections, ec);
-  if (ec) return fail(fmt::format("PLC port {}:{}: {}", address, port, ec.message()));
+  if (ec) return fail(ErrorKind::unavailable, fmt::format("PLC port {}:{}: {}", address, port, ec.message()));
   server->accept();
   return server;
 }

@@ -85,8 +85,8 @@ Result<ConfigFile> ConfigFile::parse(std::string_view text, std::string source) 
   try {
     impl->table = toml::parse(text, impl->source);
   } catch (const toml::parse_error& e) {
-    return fail(fmt::format("{}:{}:{}: {}", impl->source, e.source().begin.line, e.source().begin.column,
-                            e.description()));
+    return fail(ErrorKind::invalid, fmt::format("{}:{}:{}: {}", impl->source, e.source().begin.line,
+                                                e.source().begin.column, e.description()));
   }
   return ConfigFile(std::move(impl));
 }
@@ -178,7 +178,7 @@ Result<void> ConfigFile::finish() const {
   std::vector<std::string> problems = impl_->problems;
   impl_->unknown(impl_->table, "", problems);
   if (problems.empty()) return {};
-  return fail(fmt::format("{}", fmt::join(problems, "\n")));
+  return fail(ErrorKind::invalid, fmt::format("{}", fmt::join(problems, "\n")));
 }
 
 const std::string& ConfigFile::source() const {

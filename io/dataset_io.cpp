@@ -9,7 +9,8 @@
 namespace handeye {
 
 Result<LoadedDataset> load_dataset(const std::filesystem::path& dir) {
-  if (!std::filesystem::is_directory(dir)) return fail(fmt::format("{}: not a directory", dir.string()));
+  if (!std::filesystem::is_directory(dir))
+    return fail(ErrorKind::io, fmt::format("{}: not a directory", dir.string()));
   const std::filesystem::path index_path = dir / "dataset.json";
   auto text = read_text_file(index_path);
   if (!text) return std::unexpected(text.error());
@@ -24,11 +25,13 @@ Result<LoadedDataset> load_dataset(const std::filesystem::path& dir) {
 }
 
 Result<cv::Mat> load_image(const std::filesystem::path& path) {
-  if (!std::filesystem::exists(path)) return fail(fmt::format("{}: no such image", path.string()));
+  if (!std::filesystem::exists(path))
+    return fail(ErrorKind::io, fmt::format("{}: no such image", path.string()));
   cv::Mat image = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
-  if (image.empty()) return fail(fmt::format("{}: not a readable image", path.string()));
+  if (image.empty()) return fail(ErrorKind::invalid, fmt::format("{}: not a readable image", path.string()));
   if (image.channels() != 1 || (image.depth() != CV_8U && image.depth() != CV_16U))
-    return fail(fmt::format("{}: {} channel(s) of depth {}; expected 8- or 16-bit grayscale", path.string(),
+    return fail(ErrorKind::invalid,
+                fmt::format("{}: {} channel(s) of depth {}; expected 8- or 16-bit grayscale", path.string(),
                             image.channels(),
                             image.depth() == CV_8U    ? 8
                             : image.depth() == CV_16U ? 16
@@ -38,7 +41,8 @@ Result<cv::Mat> load_image(const std::filesystem::path& path) {
 
 Result<void> write_image(const std::filesystem::path& path, const cv::Mat& image) {
   std::vector<uchar> png;
-  if (!cv::imencode(".png", image, png)) return fail(fmt::format("{}: cannot encode PNG", path.string()));
+  if (!cv::imencode(".png", image, png))
+    return fail(ErrorKind::invalid, fmt::format("{}: cannot encode PNG", path.string()));
   return write_file_atomic(path, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
 }
 

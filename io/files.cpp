@@ -13,7 +13,7 @@ namespace handeye {
 namespace {
 
 std::unexpected<Error> os_error(std::string_view what, const std::filesystem::path& path) {
-  return fail(fmt::format("{} {}: {}", what, path.string(), std::strerror(errno)));
+  return fail(ErrorKind::io, fmt::format("{} {}: {}", what, path.string(), std::strerror(errno)));
 }
 
 // Closes the descriptor on every path out of write_file_atomic().
@@ -28,7 +28,8 @@ struct Fd {
 
 Result<std::string> read_text_file(const std::filesystem::path& path) {
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) return fail(fmt::format("{}: is a directory", path.string()));
+  if (std::filesystem::is_directory(path, ec))
+    return fail(ErrorKind::io, fmt::format("{}: is a directory", path.string()));
   std::ifstream in(path, std::ios::binary);
   if (!in) return os_error("cannot open", path);
   std::ostringstream text;

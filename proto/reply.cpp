@@ -27,7 +27,7 @@ std::string sanitize(std::string_view text) {
 }
 
 Result<Reply> malformed(std::string_view line, std::string_view what) {
-  return fail(fmt::format("malformed reply \"{}\": {}", sanitize(line), what));
+  return fail(ErrorKind::invalid, fmt::format("malformed reply \"{}\": {}", sanitize(line), what));
 }
 
 Result<Reply> parse_ok(std::string_view line, std::string_view items) {

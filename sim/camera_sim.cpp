@@ -68,7 +68,8 @@ Result<std::unique_ptr<CameraSim>> CameraSim::start(const std::string& address, 
   auto impl = std::make_unique<Impl>();
   impl->fake = arv_gv_fake_camera_new(address.c_str(), serial.c_str());
   if (!impl->fake || !arv_gv_fake_camera_is_running(impl->fake))
-    return fail(fmt::format("simulated camera: cannot serve GigE Vision on {} (UDP 3956 in use?)", address));
+    return fail(ErrorKind::unavailable,
+                fmt::format("simulated camera: cannot serve GigE Vision on {} (UDP 3956 in use?)", address));
   arv_fake_camera_set_fill_pattern(arv_gv_fake_camera_get_fake_camera(impl->fake), &Impl::fill, impl.get());
   return std::unique_ptr<CameraSim>(new CameraSim(std::move(impl), address));
 }

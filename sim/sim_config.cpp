@@ -133,7 +133,7 @@ settle_ms = 20
       pose(EpsonPose::from_isometry(nominal_tool(o.world))));
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  if (ec) return fail(fmt::format("{}: {}", dir.string(), ec.message()));
+  if (ec) return fail(ErrorKind::io, fmt::format("{}: {}", dir.string(), ec.message()));
   if (auto ok = write_file_atomic(dir / "sensor.yaml", o.world.sensor.to_yaml()); !ok)
     return std::unexpected(ok.error());
   if (auto ok = write_file_atomic(dir / "handeyed.toml", toml); !ok) return std::unexpected(ok.error());

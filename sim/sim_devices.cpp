@@ -33,7 +33,7 @@ Result<std::unique_ptr<SimDevices>> SimDevices::start(SimDevicesOptions options)
     robot.on_arrival = [s = sim.get()](const EpsonPose& pose) { s->render_view(pose); };
     sim->robot_ = std::make_unique<EpsonSim>(std::move(robot));
   } catch (const std::exception& e) {  // a port in use
-    return fail(fmt::format("simulated devices: {}", e.what()));
+    return fail(ErrorKind::unavailable, fmt::format("simulated devices: {}", e.what()));
   }
   sim->camera_->set_laser([laser = sim->laser_.get()] { return laser->is_on(); });
   sim->render_view(sim->robot_->pose());

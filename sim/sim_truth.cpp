@@ -37,13 +37,15 @@ Result<Eigen::Isometry3d> read_truth(const std::filesystem::path& path) {
       truth.is_object() && truth.contains("T_flange_sensor") ? &truth["T_flange_sensor"] : nullptr;
   if (!T || !T->is_array() || T->size() != 4)
     return fail(
+        ErrorKind::invalid,
         fmt::format("{}: expected a handeye-truth/1 document with T_flange_sensor (4x4)", path.string()));
   Eigen::Matrix4d M;
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c) {
       const nlohmann::json& v = (*T)[r].is_array() && (*T)[r].size() == 4 ? (*T)[r][c] : nlohmann::json();
       if (!v.is_number())
-        return fail(fmt::format("{}: T_flange_sensor[{}][{}]: expected a number", path.string(), r, c));
+        return fail(ErrorKind::invalid,
+                    fmt::format("{}: T_flange_sensor[{}][{}]: expected a number", path.string(), r, c));
       M(r, c) = v.get<double>();
     }
   return Eigen::Isometry3d(M);

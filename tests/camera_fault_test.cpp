@@ -86,6 +86,7 @@ TEST(AravisCameraFaults, MoreIncompleteFramesThanRetriesIsAnErrorSayingSo) {
   EXPECT_NE(m.find("camera 127.0.0.1"), std::string::npos) << m;
   EXPECT_NE(m.find("4 incomplete frames"), std::string::npos) << m;  // the first try and 3 retries
   EXPECT_NE(m.find("packets lost; last buffer status: timeout"), std::string::npos) << m;
+  EXPECT_EQ(r.error().kind, ErrorKind::device);  // it sent frames, broken ones
   EXPECT_EQ(rig.camera.stats().incomplete, 4);
   // Over: the driver reopened the camera and grabs again.
   rig.sim->fail_next_frames(0);
@@ -118,6 +119,7 @@ TEST(AravisCameraFaults, FrameNotThereInTimeIsLostNotIncomplete) {
   ASSERT_FALSE(r);
   const std::string& m = r.error().message;
   EXPECT_NE(m.find("camera 127.0.0.1: frame lost: none within 40 ms"), std::string::npos) << m;
+  EXPECT_EQ(r.error().kind, ErrorKind::timeout);
   EXPECT_EQ(rig.camera.stats().timeouts, 1);
   EXPECT_EQ(rig.camera.stats().incomplete, 0);
   // The late, incomplete frame does not come back as the next grab's: that one is on a new stream.
@@ -140,6 +142,7 @@ TEST(AravisCameraFaults, CablePulledThenCameraBack) {
   const std::string& m = r.error().message;
   EXPECT_NE(m.find("camera 127.0.0.1: lost"), std::string::npos) << m;
   EXPECT_NE(m.find("timeout"), std::string::npos) << m;
+  EXPECT_EQ(r.error().kind, ErrorKind::timeout);  // the software trigger's GVCP command went unanswered
   EXPECT_EQ(rig.camera.stats().lost, 1);
 
   auto s = CameraSim::start(kAddress, "HE-FAULT-2");  // back, at the same address
@@ -148,7 +151,7 @@ TEST(AravisCameraFaults, CablePulledThenCameraBack) {
   const cv::Mat next = noise(3);
   rig.sim->set_frame(next);
   const auto t0 = Clock::now();
-  Result<Frame> grabbed = fail("not tried");
+  Result<Frame> grabbed = fail(ErrorKind::unavailable, "not tried");
   while (!grabbed && Clock::now() - t0 < 2s) {
     grabbed = rig.camera.grab(1000ms);
     if (!grabbed) std::this_thread::sleep_for(100ms);
@@ -167,6 +170,7 @@ TEST(AravisCameraFaults, NoCameraBacksOffBeforeTheNextAttempt) {
   auto r = camera.open();  // nothing serves GigE Vision at this address now
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().message.find("camera 127.0.0.1: cannot open"), std::string::npos) << r.error().message;
+  EXPECT_EQ(r.error().kind, ErrorKind::unavailable) << r.error().message;
   const auto t0 = Clock::now();
   auto g = camera.grab(200ms);
   ASSERT_FALSE(g);
@@ -174,6 +178,7 @@ TEST(AravisCameraFaults, NoCameraBacksOffBeforeTheNextAttempt) {
   EXPECT_NE(g.error().message.find("camera 127.0.0.1: not connected; next reopen attempt in"),
             std::string::npos)
       << g.error().message;
+  EXPECT_EQ(g.error().kind, ErrorKind::unavailable);
 }
 
 }  // namespace

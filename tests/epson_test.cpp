@@ -1,7 +1,9 @@
-// The Epson driver (the production client) against the simulated controller on 127.0.0.1, with faults.
+// The Epson driver (the production client) against the simulated controller on 127.0.0.1, with faults, and
+// the kind of each fault's error (what the daemon's reply code follows).
 
 #include <gtest/gtest.h>
 
+#include <memory>
 #include <thread>
 
 #include "drivers/epson/epson_robot.hpp"
@@ -77,6 +79,7 @@ TEST(Epson, WrongPasswordIsNamed) {
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().message.find("error 13 (Login password is wrong)"), std::string::npos)
       << r.error().message;
+  EXPECT_EQ(r.error().kind, ErrorKind::device);  // the controller answered, with an error code
 }
 
 TEST(Epson, EmergencyStopRefusesConnectAndMotion) {
@@ -88,12 +91,14 @@ TEST(Epson, EmergencyStopRefusesConnectAndMotion) {
     auto moved = robot.move_to({0, 400, 480, 0, 0, 180}, 2s);
     ASSERT_FALSE(moved);
     EXPECT_NE(moved.error().message.find("emergency stop"), std::string::npos) << moved.error().message;
+    EXPECT_EQ(moved.error().kind, ErrorKind::device);  // the pose server's ERR reply
   }  // Remote Ethernet takes one client: the first one leaves
   std::this_thread::sleep_for(50ms);
   EpsonRobot again(config_for(sim));
   auto r = again.connect();
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().message.find("emergency stop"), std::string::npos);
+  EXPECT_EQ(r.error().kind, ErrorKind::unavailable);  // $GetStatus shows it: not ready, nothing refused yet
 }
 
 TEST(Epson, ControllerErrorIsResetOnConnect) {
@@ -115,6 +120,7 @@ TEST(Epson, SlowReplyTimesOutThenRecovers) {
   auto pose = robot.flange_pose();
   ASSERT_FALSE(pose);
   EXPECT_NE(pose.error().message.find("timed out after 500 ms"), std::string::npos) << pose.error().message;
+  EXPECT_EQ(pose.error().kind, ErrorKind::timeout);
   sim.set_reply_delay(0ms);
   std::this_thread::sleep_for(900ms);  // the late reply goes to the closed connection, not the next request
   pose = robot.flange_pose();
@@ -142,6 +148,7 @@ TEST(Epson, MoveErrorCarriesTheControllersReason) {
   auto moved = robot.move_to({0, 900, 480, 0, 0, 180}, 2s);
   ASSERT_FALSE(moved);
   EXPECT_NE(moved.error().message.find("GO failed: 4003"), std::string::npos);
+  EXPECT_EQ(moved.error().kind, ErrorKind::device);
   EXPECT_NE(moved.error().message.find("target out of range"), std::string::npos) << moved.error().message;
   EXPECT_TRUE(robot.move_to({0, 410, 480, 0, 0, 180}, 2s));  // the next one goes
 }
@@ -153,6 +160,21 @@ TEST(Epson, MoveTakesTimeAndTimesOut) {
   auto moved = robot.move_to({0, 400, 450, 0, 0, 180}, 100ms);  // 50 mm at 100 mm/s: 500 ms
   ASSERT_FALSE(moved);
   EXPECT_NE(moved.error().message.find("timed out"), std::string::npos);
+  EXPECT_EQ(moved.error().kind, ErrorKind::timeout);
+}
+
+// The controller goes away under a connected client: the request fails, and so does the reconnect.
+TEST(Epson, ControllerGoneIsUnavailable) {
+  auto sim = std::make_unique<EpsonSim>(sim_options());
+  EpsonRobot robot(config_for(*sim));
+  ASSERT_TRUE(robot.connect());
+  sim.reset();
+  auto pose = robot.flange_pose();
+  ASSERT_FALSE(pose);
+  EXPECT_EQ(pose.error().kind, ErrorKind::unavailable) << pose.error().message;
+  auto st = robot.status();
+  ASSERT_FALSE(st);
+  EXPECT_EQ(st.error().kind, ErrorKind::unavailable) << st.error().message;
 }
 
 TEST(Epson, NoControllerIsAClearError) {
@@ -163,10 +185,12 @@ TEST(Epson, NoControllerIsAClearError) {
   auto r = robot.connect();
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().message.find("127.0.0.1:1"), std::string::npos) << r.error().message;
+  EXPECT_EQ(r.error().kind, ErrorKind::unavailable);  // connection refused
   c.host = "controller.local";
   auto named = EpsonRobot(c).connect();
   ASSERT_FALSE(named);
   EXPECT_NE(named.error().message.find("not a numeric IP address"), std::string::npos);
+  EXPECT_EQ(named.error().kind, ErrorKind::invalid);  // the configuration
 }
 
 }  // namespace

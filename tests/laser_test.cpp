@@ -1,5 +1,6 @@
 // The Modbus laser driver (real libmodbus client) against the simulated laser's real libmodbus server on
 // 127.0.0.1 (TCP) and on a pseudo-terminal (RTU); the GPIO driver's failure on a machine without the chip.
+// Each failure also has its kind, which the daemon's reply code follows.
 
 #include <gtest/gtest.h>
 
@@ -32,11 +33,14 @@ void expect_switches(ModbusLaser& laser, const LaserSim& sim) {
   EXPECT_EQ(laser.state().value_or(true), false);
 }
 
-// A request whose connection the simulator drops fails; the next one reconnects and lands.
-void expect_recovers_from_a_drop(ModbusLaser& laser, LaserSim& sim) {
+// A request whose connection the simulator drops fails (TCP: closed, unavailable; RTU: no answer, timeout);
+// the next one reconnects and lands.
+void expect_recovers_from_a_drop(ModbusLaser& laser, LaserSim& sim, ErrorKind kind) {
   ASSERT_TRUE(laser.set(true));
   sim.drop_next_request();
-  EXPECT_FALSE(laser.set(false));
+  auto r = laser.set(false);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().kind, kind) << r.error().message;
   EXPECT_TRUE(sim.is_on());
   ASSERT_TRUE(laser.set(false));
   EXPECT_FALSE(sim.is_on());
@@ -50,6 +54,7 @@ void expect_late_reply_is_not_taken(ModbusLaser& laser, LaserSim& sim) {
   auto r = laser.set(true);
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().message.find("switching on"), std::string::npos) << r.error().message;
+  EXPECT_EQ(r.error().kind, ErrorKind::timeout);
   sim.set_reply_delay(0ms);
   std::this_thread::sleep_for(500ms);
   auto s = laser.state();
@@ -82,7 +87,7 @@ TEST(ModbusLaser, TimeoutThenReconnectAnswersTheRightRequest) {
 TEST(ModbusLaser, DroppedConnectionIsAnErrorThenRecovers) {
   LaserSim sim;
   ModbusLaser laser(tcp_config(sim));
-  expect_recovers_from_a_drop(laser, sim);
+  expect_recovers_from_a_drop(laser, sim, ErrorKind::unavailable);
 }
 
 TEST(ModbusLaser, NoServerNamesTheAddress) {
@@ -92,6 +97,18 @@ TEST(ModbusLaser, NoServerNamesTheAddress) {
   auto r = laser.set(true);
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().message.find("Modbus TCP 127.0.0.1:1 unit 1"), std::string::npos) << r.error().message;
+  EXPECT_EQ(r.error().kind, ErrorKind::unavailable);  // connection refused
+}
+
+// A coil the simulator does not have: it answers with a Modbus exception (illegal data address).
+TEST(ModbusLaser, ExceptionReplyIsTheDevicesError) {
+  LaserSim sim(0, 0);
+  ModbusLaser laser(tcp_config(sim, 5));
+  auto r = laser.set(true);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("switching on (address 5)"), std::string::npos) << r.error().message;
+  EXPECT_EQ(r.error().kind, ErrorKind::device) << r.error().message;
+  EXPECT_FALSE(sim.is_on());
 }
 
 ModbusLaserConfig rtu_config(const LaserSim& sim, int unit_id = 1) {
@@ -134,6 +151,7 @@ TEST(ModbusLaserRtu, AnotherUnitIdTimesOutNamingTheDevice) {
   EXPECT_NE(r.error().message.find(expected), std::string::npos) << r.error().message;
   EXPECT_NE(r.error().message.find("switching on"), std::string::npos) << r.error().message;
   EXPECT_NE(r.error().message.find("timed out"), std::string::npos) << r.error().message;
+  EXPECT_EQ(r.error().kind, ErrorKind::timeout);
   EXPECT_GE(took, 150ms);
   EXPECT_LT(took, 1500ms);
 }
@@ -150,7 +168,7 @@ TEST(ModbusLaserRtu, LateReplyDoesNotAnswerTheNextRequest) {
 TEST(ModbusLaserRtu, UnansweredRequestIsAnErrorThenRecovers) {
   LaserSim sim(LaserSim::RtuOverPty{.unit_id = 1});
   ModbusLaser laser(rtu_config(sim));
-  expect_recovers_from_a_drop(laser, sim);
+  expect_recovers_from_a_drop(laser, sim, ErrorKind::timeout);
 }
 
 TEST(GpioLaser, MissingChipIsNamed) {
@@ -162,7 +180,10 @@ TEST(GpioLaser, MissingChipIsNamed) {
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().message.find("chip 'gpiochip-handeye-test' not found"), std::string::npos)
       << r.error().message;
-  EXPECT_FALSE(laser.set(true));
+  EXPECT_EQ(r.error().kind, ErrorKind::unavailable);
+  auto set = laser.set(true);
+  ASSERT_FALSE(set);
+  EXPECT_EQ(set.error().kind, ErrorKind::unavailable);
 }
 
 }  // namespace

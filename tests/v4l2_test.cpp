@@ -483,6 +483,7 @@ TEST(V4l2Camera, MissingNodeSaysSo) {
   auto r = camera.open();
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().message, "camera /dev/video0: no such device node");
+  EXPECT_EQ(r.error().kind, ErrorKind::unavailable);
 }
 
 TEST(V4l2Camera, BusyNodeSaysSo) {
@@ -547,6 +548,7 @@ TEST(V4l2Camera, TimesOutWhenNoFrameComes) {
   auto frame = camera.grab(50ms);
   ASSERT_FALSE(frame);
   EXPECT_EQ(frame.error().message, "camera /dev/video0: no frame within 50 ms (1 incomplete)");
+  EXPECT_EQ(frame.error().kind, ErrorKind::timeout);
   EXPECT_GE(device.last_poll_timeout_ms, 0);
   EXPECT_LE(device.last_poll_timeout_ms, 50);
 }
@@ -618,6 +620,7 @@ TEST(V4l2Camera, UnpluggedThenReopened) {
   auto frame = camera.grab(100ms);
   ASSERT_FALSE(frame);
   EXPECT_EQ(frame.error().message, "camera /dev/video0: device went away (unplugged?)");
+  EXPECT_EQ(frame.error().kind, ErrorKind::unavailable);
   EXPECT_FALSE(device.open_now());
   EXPECT_EQ(device.mapped, 0);
   frame = camera.grab(100ms);  // still unplugged: the node is gone

@@ -13,11 +13,29 @@
 namespace handeye {
 namespace {
 
+// What Aravis' error code says: no answer in time, no camera to talk to, or the camera's own refusal.
+ErrorKind arv_error_kind(const GError* error) {
+  if (!error || error->domain != ARV_DEVICE_ERROR) return ErrorKind::unavailable;
+  switch (error->code) {
+    case ARV_DEVICE_ERROR_TIMEOUT:
+      return ErrorKind::timeout;
+    case ARV_DEVICE_ERROR_NOT_CONNECTED:
+    case ARV_DEVICE_ERROR_NOT_FOUND:
+    case ARV_DEVICE_ERROR_TRANSFER_ERROR:
+    case ARV_DEVICE_ERROR_NOT_CONTROLLER:  // another program holds the control channel
+    case ARV_DEVICE_ERROR_PROTOCOL_ERROR_BUSY:
+      return ErrorKind::unavailable;
+    default:
+      return ErrorKind::device;
+  }
+}
+
 // Takes a GError out parameter's message and frees it.
 std::unexpected<Error> arv_fail(std::string_view what, const std::string& id, GError* error) {
+  const ErrorKind kind = arv_error_kind(error);
   std::string message = fmt::format("camera {}: {}: {}", id, what, error ? error->message : "failed");
   g_clear_error(&error);
-  return fail(std::move(message));
+  return fail(kind, std::move(message));
 }
 
 std::string text(const char* s) {
@@ -90,7 +108,8 @@ Result<void> AravisCamera::reopen() {
   using namespace std::chrono;
   const auto now = steady_clock::now();
   if (now < next_open_)
-    return fail(fmt::format("camera {}: not connected; next reopen attempt in {} ms", config_.id,
+    return fail(ErrorKind::unavailable,
+                fmt::format("camera {}: not connected; next reopen attempt in {} ms", config_.id,
                             duration_cast<milliseconds>(next_open_ - now).count() + 1));
   if (abandoned_camera_) {
     // Ask through the old connection first. A camera that is back answers at once, and the old
@@ -112,10 +131,10 @@ Result<void> AravisCamera::reopen() {
 Result<void> AravisCamera::open() {
   close();
   if (!numeric_address(config_.id) && !config_.allow_discovery)
-    return fail(
-        fmt::format("camera '{}': not a numeric address, and discovery (which broadcasts on every "
-                    "interface) is not allowed by the configuration",
-                    config_.id));
+    return fail(ErrorKind::invalid,
+                fmt::format("camera '{}': not a numeric address, and discovery (which broadcasts on every "
+                            "interface) is not allowed by the configuration",
+                            config_.id));
   if (auto ok = open_device(); !ok) {
     close();
     back_off();
@@ -167,7 +186,7 @@ Result<void> AravisCamera::open_device() {
 }
 
 Result<void> AravisCamera::set_exposure_us(double exposure_us) {
-  if (!camera_) return fail(fmt::format("camera {}: not open", config_.id));
+  if (!camera_) return fail(ErrorKind::unavailable, fmt::format("camera {}: not open", config_.id));
   GError* error = nullptr;
   // arv_camera_set_exposure_time finds ExposureTime or ExposureTimeAbs, whichever the device has.
   arv_camera_set_exposure_time(camera_, exposure_us, &error);
@@ -176,7 +195,7 @@ Result<void> AravisCamera::set_exposure_us(double exposure_us) {
 }
 
 Result<void> AravisCamera::set_gain(double gain) {
-  if (!camera_) return fail(fmt::format("camera {}: not open", config_.id));
+  if (!camera_) return fail(ErrorKind::unavailable, fmt::format("camera {}: not open", config_.id));
   GError* error = nullptr;
   arv_camera_set_gain(camera_, gain, &error);
   if (error) return arv_fail("cannot set gain", config_.id, error);
@@ -203,7 +222,8 @@ Result<Frame> AravisCamera::grab(std::chrono::milliseconds timeout) {
     if (!buffer) {
       ++stats_.timeouts;
       close();  // the frame may still come: a new stream will not take it for the next grab's
-      return fail(fmt::format("camera {}: frame lost: none within {} ms ({} incomplete before)", config_.id,
+      return fail(ErrorKind::timeout,
+                  fmt::format("camera {}: frame lost: none within {} ms ({} incomplete before)", config_.id,
                               timeout.count(), incomplete));
     }
     status = arv_buffer_get_status(buffer);
@@ -224,6 +244,7 @@ Result<Frame> AravisCamera::grab(std::chrono::milliseconds timeout) {
   }
   close();  // the next grab reopens the device
   return fail(
+      ErrorKind::device,  // it answered, with broken frames only
       fmt::format("camera {}: {} incomplete frames (packets lost; last buffer status: {}), none complete "
                   "within {} ms",
                   config_.id, incomplete, status_text(status), timeout.count()));

@@ -37,17 +37,21 @@ const FormatCode& code(V4l2Format format) {
   return kFormatCodes[static_cast<int>(format)];
 }
 
-// The operator's message for a failed system call: the errors with a known cause say it.
+// The operator's message for a failed system call: the errors with a known cause say it. A device that is
+// not there (or not for us) is unavailable; any other refusal is the device's own error.
 std::unexpected<Error> sys_fail(const std::string& device, std::string_view what, int error) {
   switch (error) {
     case ENOENT:
-      return fail(fmt::format("camera {}: no such device node", device));
+      return fail(ErrorKind::unavailable, fmt::format("camera {}: no such device node", device));
     case EBUSY:
-      return fail(fmt::format("camera {}: device is busy (another program has it open)", device));
+      return fail(ErrorKind::unavailable,
+                  fmt::format("camera {}: device is busy (another program has it open)", device));
     case ENODEV:
-      return fail(fmt::format("camera {}: device went away (unplugged?)", device));
+      return fail(ErrorKind::unavailable, fmt::format("camera {}: device went away (unplugged?)", device));
     default:
-      return fail(fmt::format("camera {}: {}: {}", device, what, std::strerror(error)));
+      const bool absent = error == ENXIO || error == EACCES || error == EPERM;
+      return fail(absent ? ErrorKind::unavailable : ErrorKind::device,
+                  fmt::format("camera {}: {}: {}", device, what, std::strerror(error)));
   }
 }
 
@@ -108,10 +112,11 @@ Result<void> V4l2Camera::query_capabilities() {
   // capabilities covers every node of the physical device, device_caps this node (where the driver tells).
   const std::uint32_t caps = cap.capabilities & V4L2_CAP_DEVICE_CAPS ? cap.device_caps : cap.capabilities;
   if (!(caps & V4L2_CAP_VIDEO_CAPTURE))
-    return fail(fmt::format("camera {}: not a video capture device ({}, driver {})", config_.device,
-                            info_.model, info_.vendor));
+    return fail(ErrorKind::device, fmt::format("camera {}: not a video capture device ({}, driver {})",
+                                               config_.device, info_.model, info_.vendor));
   if (!(caps & V4L2_CAP_STREAMING))
-    return fail(fmt::format("camera {}: cannot stream (no V4L2 streaming I/O; {}, driver {})", config_.device,
+    return fail(ErrorKind::device,
+                fmt::format("camera {}: cannot stream (no V4L2 streaming I/O; {}, driver {})", config_.device,
                             info_.model, info_.vendor));
   return {};
 }
@@ -142,8 +147,8 @@ Result<void> V4l2Camera::set_format() {
     info_.height = static_cast<int>(pix.height);
     return {};
   }
-  return fail(fmt::format("camera {}: the device offers none of the formats {}", config_.device,
-                          fmt::join(tried, ", ")));
+  return fail(ErrorKind::device, fmt::format("camera {}: the device offers none of the formats {}",
+                                             config_.device, fmt::join(tried, ", ")));
 }
 
 Result<void> V4l2Camera::start_streaming() {
@@ -153,7 +158,8 @@ Result<void> V4l2Camera::start_streaming() {
   request.memory = V4L2_MEMORY_MMAP;
   if (xioctl(VIDIOC_REQBUFS, &request) < 0)
     return sys_fail(config_.device, "cannot allocate memory-mapped buffers", errno);
-  if (request.count == 0) return fail(fmt::format("camera {}: the device gave no buffers", config_.device));
+  if (request.count == 0)
+    return fail(ErrorKind::device, fmt::format("camera {}: the device gave no buffers", config_.device));
   for (std::uint32_t i = 0; i < request.count; ++i) {
     v4l2_buffer buffer{};
     buffer.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
@@ -171,7 +177,7 @@ Result<void> V4l2Camera::start_streaming() {
 }
 
 Result<void> V4l2Camera::set_exposure_us(double exposure_us) {
-  if (fd_ < 0) return fail(fmt::format("camera {}: not open", config_.device));
+  if (fd_ < 0) return fail(ErrorKind::unavailable, fmt::format("camera {}: not open", config_.device));
   // Where the device has automatic exposure, the absolute exposure only counts once it is off.
   v4l2_queryctrl automatic{};
   automatic.id = V4L2_CID_EXPOSURE_AUTO;
@@ -186,7 +192,7 @@ Result<void> V4l2Camera::set_exposure_us(double exposure_us) {
 }
 
 Result<void> V4l2Camera::set_gain(double gain) {
-  if (fd_ < 0) return fail(fmt::format("camera {}: not open", config_.device));
+  if (fd_ < 0) return fail(ErrorKind::unavailable, fmt::format("camera {}: not open", config_.device));
   return set_control(V4L2_CID_GAIN, "gain", gain, 1, "");
 }
 
@@ -197,10 +203,12 @@ Result<void> V4l2Camera::set_control(std::uint32_t id, std::string_view name, do
   const int r = xioctl(VIDIOC_QUERYCTRL, &query);
   if (r < 0 && errno != EINVAL) return sys_fail(config_.device, fmt::format("cannot query {}", name), errno);
   if (r < 0 || query.flags & V4L2_CTRL_FLAG_DISABLED)
-    return fail(fmt::format("camera {}: the device has no {} control", config_.device, name));
+    return fail(ErrorKind::device,
+                fmt::format("camera {}: the device has no {} control", config_.device, name));
   const double steps = std::round(value / unit);
-  if (!(steps >= query.minimum && steps <= query.maximum))  // NaN too
-    return fail(fmt::format("camera {}: {} {:.10g}{} is outside the device's range {} to {}{}",
+  if (!(steps >= query.minimum && steps <= query.maximum))  // NaN too; the value is the configuration's
+    return fail(ErrorKind::invalid,
+                fmt::format("camera {}: {} {:.10g}{} is outside the device's range {} to {}{}",
                             config_.device, name, value, unit_name, std::int64_t{query.minimum} * unit,
                             std::int64_t{query.maximum} * unit, unit_name));
   v4l2_control control{};
@@ -286,7 +294,8 @@ Result<Frame> V4l2Camera::grab(std::chrono::milliseconds timeout) {
     if (ready < 0 && errno == EINTR) continue;
     if (ready < 0) return stream_failed("poll", errno);
     if (ready == 0)
-      return fail(fmt::format("camera {}: no frame within {} ms ({} incomplete)", config_.device,
+      return fail(ErrorKind::timeout,
+                  fmt::format("camera {}: no frame within {} ms ({} incomplete)", config_.device,
                               timeout.count(), incomplete_ - incomplete_before));
     // V4L2 stamps in microseconds: a frame stamped within the microsecond of the call is not stale.
     auto frame = dequeue(std::chrono::floor<std::chrono::microseconds>(called));

@@ -94,7 +94,7 @@ static Result<std::string> request_with_retry(LineClient& client, std::string_vi
     if (auto ok = reconnect(); !ok) return std::unexpected(ok.error());
   }
   auto reply = client.request(line, timeout);
-  if (reply || client.timed_out()) return reply;
+  if (reply || reply.error().kind == ErrorKind::timeout) return reply;
   if (auto ok = reconnect(); !ok) return std::unexpected(ok.error());
   return client.request(line, timeout);
 }
@@ -107,7 +107,8 @@ Result<void> EpsonRobot::open_remote() {
     remote_.close();
     int code = 0;
     if (login->starts_with("!Login,")) number(std::string_view(*login).substr(7), code);
-    return fail(fmt::format("Epson $Login: error {} ({})", code, epson_remote_error(code)));
+    return fail(ErrorKind::device,
+                fmt::format("Epson $Login: error {} ({})", code, epson_remote_error(code)));
   }
   return {};
 }
@@ -120,10 +121,11 @@ Result<std::string> EpsonRobot::remote(std::string_view command, std::string_vie
   if (reply->starts_with(err_prefix)) {
     int code = 0;
     number(std::string_view(*reply).substr(err_prefix.size()), code);
-    return fail(fmt::format("Epson ${}: error {} ({})", command, code, epson_remote_error(code)));
+    return fail(ErrorKind::device,
+                fmt::format("Epson ${}: error {} ({})", command, code, epson_remote_error(code)));
   }
   if (!reply->starts_with(ok_prefix))
-    return fail(fmt::format("Epson ${}: unexpected reply '{}'", command, *reply));
+    return fail(ErrorKind::device, fmt::format("Epson ${}: unexpected reply '{}'", command, *reply));
   std::string fields = reply->substr(ok_prefix.size());
   if (!fields.empty() && fields.front() == ',') fields.erase(0, 1);
   return fields;
@@ -144,16 +146,21 @@ Result<void> EpsonRobot::start_server() {
     std::this_thread::sleep_for(pause);
     pause = std::min(pause * 2, std::chrono::milliseconds(500));
   }
-  return fail(fmt::format("Epson pose server did not accept within {} ms: {}",
-                          config_.server_start_timeout.count(), last.message));
+  // Refused until the deadline (unavailable), or the last attempt timed out.
+  return fail(last, fmt::format("Epson pose server did not accept within {} ms: ",
+                                config_.server_start_timeout.count()));
 }
 
 Result<void> EpsonRobot::connect() {
   remote_.close();
   auto st = status();
   if (!st) return std::unexpected(st.error());
-  if (st->estop) return fail("Epson controller is in emergency stop: release it, then connect again");
-  if (st->safeguard) return fail("Epson controller reports the safeguard open: close it, then connect again");
+  if (st->estop)
+    return fail(ErrorKind::unavailable,
+                "Epson controller is in emergency stop: release it, then connect again");
+  if (st->safeguard)
+    return fail(ErrorKind::unavailable,
+                "Epson controller reports the safeguard open: close it, then connect again");
   if (st->running) {  // an earlier session's pose server may still run: restart it cleanly
     if (auto stopped = remote("Stop"); !stopped) return std::unexpected(stopped.error());
   }
@@ -169,7 +176,7 @@ Result<RobotStatus> EpsonRobot::status() {
   auto fields = remote("GetStatus");
   if (!fields) return std::unexpected(fields.error());
   auto s = parse_epson_status(*fields);
-  if (!s) return fail(fmt::format("Epson $GetStatus: cannot parse '{}'", *fields));
+  if (!s) return fail(ErrorKind::device, fmt::format("Epson $GetStatus: cannot parse '{}'", *fields));
   s->motors_on = motors_on_;  // $GetStatus has no motor flag: the last $SetMotorsOn that succeeded
   return *s;
 }
@@ -180,7 +187,8 @@ Result<std::string> EpsonRobot::server(std::string_view line, std::chrono::milli
   if (!reply) return reply;
   const auto t = tokens(*reply);
   if (!t.empty() && t[0] == "ERR") {
-    return fail(fmt::format("Epson pose server: {} failed: {}", line.substr(0, line.find(' ')),
+    return fail(ErrorKind::device,
+                fmt::format("Epson pose server: {} failed: {}", line.substr(0, line.find(' ')),
                             reply->size() > 4 ? reply->substr(4) : std::string("no reason given")));
   }
   return reply;
@@ -192,17 +200,19 @@ Result<EpsonPose> EpsonRobot::flange_pose() {
   const auto t = tokens(*reply);
   double v[6];
   if (t.size() != 7 || t[0] != "POSE")
-    return fail(fmt::format("Epson pose server: bad POSE reply '{}'", *reply));
+    return fail(ErrorKind::device, fmt::format("Epson pose server: bad POSE reply '{}'", *reply));
   for (int i = 0; i < 6; ++i)
     if (!number(t[i + 1], v[i]))
-      return fail(fmt::format("Epson pose server: bad number '{}' in POSE reply", t[i + 1]));
+      return fail(ErrorKind::device,
+                  fmt::format("Epson pose server: bad number '{}' in POSE reply", t[i + 1]));
   return EpsonPose{v[0], v[1], v[2], v[3], v[4], v[5]};
 }
 
 Result<void> EpsonRobot::move_to(const EpsonPose& T_base_flange, std::chrono::milliseconds timeout) {
   auto reply = server("GO " + pose_args(T_base_flange), timeout);
   if (!reply) return std::unexpected(reply.error());
-  if (*reply != "OK") return fail(fmt::format("Epson pose server: unexpected GO reply '{}'", *reply));
+  if (*reply != "OK")
+    return fail(ErrorKind::device, fmt::format("Epson pose server: unexpected GO reply '{}'", *reply));
   return {};
 }
 

@@ -6,6 +6,18 @@
 #include <cerrno>
 
 namespace handeye {
+namespace {
+
+// libmodbus says what went wrong in errno: its own codes (from MODBUS_ENOBASE) for an exception the device
+// answered with or a reply it garbled, the system's for the link.
+ErrorKind modbus_error_kind(int error) {
+  if (error == ETIMEDOUT) return ErrorKind::timeout;
+  if (error >= MODBUS_ENOBASE) return ErrorKind::device;
+  if (error == EINVAL) return ErrorKind::invalid;  // the configuration: unit id, serial settings
+  return ErrorKind::unavailable;                   // refused, reset, no such serial port, port busy
+}
+
+}  // namespace
 
 ModbusLaser::ModbusLaser(ModbusLaserConfig config) : config_(std::move(config)) {
   name_ = config_.transport == ModbusLaserConfig::Transport::tcp
@@ -21,13 +33,14 @@ ModbusLaser::~ModbusLaser() {
 }
 
 std::unexpected<Error> ModbusLaser::failed(std::string_view what) {
-  const std::string reason = modbus_strerror(errno);
+  const int error = errno;
+  const std::string reason = modbus_strerror(error);
   if (ctx_) {
     modbus_close(ctx_);
     modbus_free(ctx_);
     ctx_ = nullptr;
   }
-  return fail(fmt::format("laser ({}): {}: {}", name_, what, reason));
+  return fail(modbus_error_kind(error), fmt::format("laser ({}): {}: {}", name_, what, reason));
 }
 
 Result<void> ModbusLaser::ensure_connected() {

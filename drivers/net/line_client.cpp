@@ -14,15 +14,15 @@ Result<void> LineClient::wait(const asio::error_code& ec, std::chrono::milliseco
                               std::string_view what) {
   io_.restart();
   io_.run_for(timeout);
-  timed_out_ = !io_.stopped();
-  if (timed_out_) {  // still pending: give up on it
+  if (!io_.stopped()) {  // still pending: give up on it
     close();
     io_.run();  // let the cancelled handler run
-    return fail(fmt::format("{}: {} timed out after {} ms", name_, what, timeout.count()));
+    return fail(ErrorKind::timeout,
+                fmt::format("{}: {} timed out after {} ms", name_, what, timeout.count()));
   }
-  if (ec) {
+  if (ec) {  // refused, reset, closed by the peer, unreachable
     close();
-    return fail(fmt::format("{}: {} failed: {}", name_, what, ec.message()));
+    return fail(ErrorKind::unavailable, fmt::format("{}: {} failed: {}", name_, what, ec.message()));
   }
   return {};
 }
@@ -31,14 +31,14 @@ Result<void> LineClient::connect(std::chrono::milliseconds timeout) {
   close();
   asio::error_code ec;
   const asio::ip::address address = asio::ip::make_address(host_, ec);
-  if (ec) return fail(fmt::format("{}: '{}' is not a numeric IP address", name_, host_));
+  if (ec) return fail(ErrorKind::invalid, fmt::format("{}: '{}' is not a numeric IP address", name_, host_));
   ec = asio::error::would_block;
   socket_.async_connect({address, port_}, [&](const asio::error_code& e) { ec = e; });
   return wait(ec, timeout, "connect");
 }
 
 Result<std::string> LineClient::request(std::string_view line, std::chrono::milliseconds timeout) {
-  if (!socket_.is_open()) return fail(fmt::format("{}: not connected", name_));
+  if (!socket_.is_open()) return fail(ErrorKind::unavailable, fmt::format("{}: not connected", name_));
   const std::string out = std::string(line) + terminator_;
   asio::error_code ec = asio::error::would_block;
   asio::async_write(socket_, asio::buffer(out), [&](const asio::error_code& e, size_t) { ec = e; });

@@ -1,7 +1,8 @@
 #pragma once
 // A TCP client for line protocols (one request line, one reply line), with a timeout on every step.
 // After a timeout or an error the connection is closed: a reply that arrives late would otherwise be
-// taken as the answer to the next request.
+// taken as the answer to the next request. Errors: timeout (no answer in time), unavailable (refused,
+// reset, closed), invalid (a host that is not a numeric address).
 
 #include <asio.hpp>
 #include <chrono>
@@ -23,7 +24,6 @@ class LineClient {
   Result<std::string> request(std::string_view line, std::chrono::milliseconds timeout);
   void close();
   bool is_open() const { return socket_.is_open(); }
-  bool timed_out() const { return timed_out_; }  // the last failure was a timeout (not a refusal or drop)
   const std::string& endpoint() const { return name_; }
 
  private:
@@ -37,7 +37,6 @@ class LineClient {
   asio::io_context io_;
   asio::ip::tcp::socket socket_{io_};
   asio::streambuf input_;
-  bool timed_out_ = false;
 };
 
 }  // namespace handeye
