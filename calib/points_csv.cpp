@@ -3,10 +3,11 @@
 #include <fmt/format.h>
 
 #include <array>
-#include <charconv>
 #include <cmath>
 #include <map>
 #include <string>
+
+#include "calib/parse_number.hpp"
 
 namespace handeye {
 namespace {
@@ -30,13 +31,6 @@ std::vector<std::string_view> split(std::string_view line) {
     if (comma == std::string_view::npos) return fields;
     start = comma + 1;
   }
-}
-
-template <typename T>
-bool parse_number(std::string_view field, T& value) {
-  if (field.starts_with('+')) field.remove_prefix(1);  // from_chars takes no leading '+'
-  const auto [end, ec] = std::from_chars(field.data(), field.data() + field.size(), value);
-  return !field.empty() && ec == std::errc() && end == field.data() + field.size();
 }
 
 class Parser {
@@ -88,13 +82,20 @@ class Parser {
     if (auto [it, inserted] = first_line_.try_emplace(o.id, line_); !inserted)
       return error(fmt::format("field 'id': '{}' already used on line {}", o.id, it->second));
     double v[9];
-    for (size_t j = 1; j < kColumns.size(); ++j)
-      if (!parse_number(f[j], v[j - 1]) || !std::isfinite(v[j - 1]))
+    for (size_t j = 1; j < kColumns.size(); ++j) {
+      const std::optional<double> x = parse_number<double>(f[j], LeadingPlus::accepted);
+      if (!x || !std::isfinite(*x))
         return error(fmt::format("field '{}': expected a number, got '{}'", kColumns[j], f[j]));
+      v[j - 1] = *x;
+    }
     o.pose = EpsonPose{v[0], v[1], v[2], v[3], v[4], v[5]};
     o.p_sensor = Eigen::Vector3d(v[6], v[7], v[8]);
-    if (has_target_ && (!parse_number(f.back(), o.target) || o.target < 0))
-      return error(fmt::format("field 'target': expected a whole number >= 0, got '{}'", f.back()));
+    if (has_target_) {
+      const std::optional<int> target = parse_number<int>(f.back(), LeadingPlus::accepted);
+      if (!target || *target < 0)
+        return error(fmt::format("field 'target': expected a whole number >= 0, got '{}'", f.back()));
+      o.target = *target;
+    }
     out_.push_back(std::move(o));
     return {};
   }

@@ -3,9 +3,9 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <charconv>
 #include <initializer_list>
 
+#include "calib/parse_number.hpp"
 #include "proto/protocol.hpp"
 #include "proto/tokens.hpp"
 
@@ -86,13 +86,11 @@ std::expected<std::optional<std::string>, ProtoError> id_value(std::string_view 
 
 std::expected<std::optional<int>, ProtoError> poses_value(const std::optional<std::string>& value) {
   if (!value) return std::nullopt;
-  int poses = 0;
-  const char* end = value->data() + value->size();
-  const auto [stop, ec] = std::from_chars(value->data(), end, poses);
-  if (ec != std::errc() || stop != end || poses < kMinPoses || poses > kMaxPoses)
+  const std::optional<int> poses = parse_number<int>(*value);
+  if (!poses || *poses < kMinPoses || *poses > kMaxPoses)
     return bad_request(
         fmt::format("poses: expected an integer {}..{}, got \"{}\"", kMinPoses, kMaxPoses, *value));
-  return poses;
+  return *poses;
 }
 
 Parsed capture(Args args) {

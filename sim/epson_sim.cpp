@@ -3,7 +3,6 @@
 #include <fmt/format.h>
 
 #include <asio.hpp>
-#include <charconv>
 #include <cmath>
 #include <mutex>
 #include <numbers>
@@ -13,6 +12,7 @@
 #include <utility>
 #include <vector>
 
+#include "calib/parse_number.hpp"
 #include "sim/sim_world.hpp"
 
 namespace handeye {
@@ -35,9 +35,9 @@ bool parse_pose(const std::vector<std::string>& t, size_t first, EpsonPose& p) {
   if (t.size() != first + 6) return false;
   double v[6];
   for (int i = 0; i < 6; ++i) {
-    const std::string& s = t[first + i];
-    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v[i]);
-    if (ec != std::errc() || end != s.data() + s.size()) return false;
+    const std::optional<double> x = parse_number<double>(t[first + i]);
+    if (!x) return false;
+    v[i] = *x;
   }
   p = EpsonPose{v[0], v[1], v[2], v[3], v[4], v[5]};
   return true;

@@ -1,10 +1,13 @@
-// The points CSV parser: the paper's Table 2 as shipped, and every kind of bad input with its location.
+// The points CSV parser: the paper's Table 2 as shipped, and every kind of bad input with its location;
+// parse_number, which it and the protocol, the Epson driver and its simulator read numbers with.
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
+#include "calib/parse_number.hpp"
 #include "calib/points_csv.hpp"
 
 namespace handeye {
@@ -80,6 +83,10 @@ TEST(PointsCsv, NotANumber) {
             "pts.csv:2: field 'x': expected a number, got 'nan'");
   EXPECT_EQ(error_of(std::string(kHeader) + "1,1,2,3,4,5,6,7,8,9mm\n"),
             "pts.csv:2: field 'z': expected a number, got '9mm'");
+  EXPECT_EQ(error_of(std::string(kHeader) + "1,+-1,2,3,4,5,6,7,8,9\n"),
+            "pts.csv:2: field 'X': expected a number, got '+-1'");
+  EXPECT_EQ(error_of(std::string(kHeader) + "1,1,2,3,4,5,6,7,8,+\n"),
+            "pts.csv:2: field 'z': expected a number, got '+'");
 }
 
 TEST(PointsCsv, BadTarget) {
@@ -93,6 +100,55 @@ TEST(PointsCsv, DuplicateAndEmptyId) {
   EXPECT_EQ(error_of(std::string(kHeader) + "7,1,2,3,4,5,6,7,8,9\n# c\n7,1,2,3,4,5,6,7,8,9\n"),
             "pts.csv:4: field 'id': '7' already used on line 2");
   EXPECT_EQ(error_of(std::string(kHeader) + ",1,2,3,4,5,6,7,8,9\n"), "pts.csv:2: field 'id' is empty");
+}
+
+TEST(ParseNumber, TheWholeStringOrNothing) {
+  EXPECT_EQ(parse_number<int>("517"), 517);
+  EXPECT_EQ(parse_number<int>("0517"), 517);
+  EXPECT_EQ(parse_number<int>("-18"), -18);
+  EXPECT_EQ(parse_number<double>("2e1"), 20.0);
+  EXPECT_EQ(parse_number<double>("-9.5"), -9.5);
+  for (const char* bad : {"18a", "18 ", " 18", "1.5", "0x12", "1e2", "--1", "a"})
+    EXPECT_EQ(parse_number<int>(bad), std::nullopt) << bad;
+  for (const char* bad : {"4.5.1", "9mm", "1,5", " 1", "1 ", "."})
+    EXPECT_EQ(parse_number<double>(bad), std::nullopt) << bad;
+}
+
+TEST(ParseNumber, EmptyIsNoNumber) {
+  EXPECT_EQ(parse_number<int>(""), std::nullopt);
+  EXPECT_EQ(parse_number<double>(""), std::nullopt);
+  EXPECT_EQ(parse_number<int>("", LeadingPlus::accepted), std::nullopt);
+  EXPECT_EQ(parse_number<double>(std::string_view()), std::nullopt);
+}
+
+TEST(ParseNumber, LeadingPlusOnlyWhereAccepted) {
+  EXPECT_EQ(parse_number<int>("+18"), std::nullopt);
+  EXPECT_EQ(parse_number<double>("+1"), std::nullopt);
+  EXPECT_EQ(parse_number<int>("+18", LeadingPlus::accepted), 18);
+  EXPECT_EQ(parse_number<double>("+1.5", LeadingPlus::accepted), 1.5);
+  EXPECT_EQ(parse_number<int>("-18", LeadingPlus::accepted), -18);
+  for (const char* bad : {"+", "+-1", "++1", "+ 1"}) {
+    EXPECT_EQ(parse_number<int>(bad, LeadingPlus::accepted), std::nullopt) << bad;
+    EXPECT_EQ(parse_number<double>(bad, LeadingPlus::accepted), std::nullopt) << bad;
+  }
+}
+
+TEST(ParseNumber, OutOfRangeIsNoNumber) {
+  EXPECT_EQ(parse_number<int>("2147483647"), 2147483647);
+  EXPECT_EQ(parse_number<int>("2147483648"), std::nullopt);
+  EXPECT_EQ(parse_number<int>("99999999999999999999"), std::nullopt);
+  EXPECT_EQ(parse_number<unsigned>("4294967295"), 4294967295u);
+  EXPECT_EQ(parse_number<unsigned>("4294967296"), std::nullopt);
+  EXPECT_EQ(parse_number<unsigned>("-1"), std::nullopt);
+  EXPECT_EQ(parse_number<double>("1e999"), std::nullopt);
+  EXPECT_EQ(parse_number<double>("-1e999"), std::nullopt);
+}
+
+// from_chars' own words for the non-finite values: callers that need a finite number check for one.
+TEST(ParseNumber, InfinityAndNanAreNumbers) {
+  EXPECT_EQ(parse_number<double>("inf"), INFINITY);
+  EXPECT_TRUE(std::isnan(parse_number<double>("nan").value_or(0.0)));
+  EXPECT_EQ(parse_number<int>("inf"), std::nullopt);
 }
 
 }  // namespace

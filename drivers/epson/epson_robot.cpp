@@ -2,10 +2,11 @@
 
 #include <fmt/format.h>
 
-#include <charconv>
 #include <functional>
 #include <thread>
 #include <vector>
+
+#include "calib/parse_number.hpp"
 
 namespace handeye {
 namespace {
@@ -24,10 +25,9 @@ std::vector<std::string_view> tokens(std::string_view s, std::string_view separa
   return out;
 }
 
-template <typename T>
-bool number(std::string_view s, T& value) {
-  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
-  return ec == std::errc() && end == s.data() + s.size();
+// The code of an error reply ("!Cmd,13"); 0 (unknown error) when it is not a number.
+int reply_code(std::string_view digits) {
+  return parse_number<int>(digits).value_or(0);
 }
 
 std::string pose_args(const EpsonPose& p) {
@@ -70,8 +70,10 @@ std::optional<RobotStatus> parse_epson_status(std::string_view fields) {
   const std::string_view f = t[0].substr(t[0].size() - 10);  // Teach .. Ready, with or without Test
   for (char c : f)
     if (c != '0' && c != '1') return std::nullopt;
+  const std::optional<int> code = parse_number<int>(t[1]);
+  if (!code) return std::nullopt;
   RobotStatus s;
-  if (!number(t[1], s.code)) return std::nullopt;
+  s.code = *code;
   s.safeguard = f[4] == '1';
   s.estop = f[5] == '1';
   s.error = f[6] == '1' || f[3] == '1';  // Error or SError
@@ -105,8 +107,7 @@ Result<void> EpsonRobot::open_remote() {
   if (!login) return std::unexpected(login.error());
   if (*login != "#Login,0") {
     remote_.close();
-    int code = 0;
-    if (login->starts_with("!Login,")) number(std::string_view(*login).substr(7), code);
+    const int code = login->starts_with("!Login,") ? reply_code(std::string_view(*login).substr(7)) : 0;
     return fail(ErrorKind::device,
                 fmt::format("Epson $Login: error {} ({})", code, epson_remote_error(code)));
   }
@@ -119,8 +120,7 @@ Result<std::string> EpsonRobot::remote(std::string_view command, std::string_vie
   if (!reply) return reply;
   const std::string ok_prefix = fmt::format("#{}", command), err_prefix = fmt::format("!{},", command);
   if (reply->starts_with(err_prefix)) {
-    int code = 0;
-    number(std::string_view(*reply).substr(err_prefix.size()), code);
+    const int code = reply_code(std::string_view(*reply).substr(err_prefix.size()));
     return fail(ErrorKind::device,
                 fmt::format("Epson ${}: error {} ({})", command, code, epson_remote_error(code)));
   }
@@ -201,10 +201,13 @@ Result<EpsonPose> EpsonRobot::flange_pose() {
   double v[6];
   if (t.size() != 7 || t[0] != "POSE")
     return fail(ErrorKind::device, fmt::format("Epson pose server: bad POSE reply '{}'", *reply));
-  for (int i = 0; i < 6; ++i)
-    if (!number(t[i + 1], v[i]))
+  for (int i = 0; i < 6; ++i) {
+    const std::optional<double> x = parse_number<double>(t[i + 1]);
+    if (!x)
       return fail(ErrorKind::device,
                   fmt::format("Epson pose server: bad number '{}' in POSE reply", t[i + 1]));
+    v[i] = *x;
+  }
   return EpsonPose{v[0], v[1], v[2], v[3], v[4], v[5]};
 }
 

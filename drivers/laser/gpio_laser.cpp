@@ -4,8 +4,9 @@
 #include <gpiod.h>
 
 #include <cerrno>
-#include <charconv>
 #include <cstring>
+
+#include "calib/parse_number.hpp"
 
 namespace handeye {
 
@@ -24,11 +25,8 @@ Result<void> GpioLaser::open() {
         fmt::format("laser GPIO: chip '{}' not found ({}); check the chip name and that this machine has "
                     "a GPIO subsystem (ls /dev/gpiochip*)",
                     config_.chip, std::strerror(errno)));
-  unsigned offset = 0;
-  const auto [end, ec] =
-      std::from_chars(config_.line.data(), config_.line.data() + config_.line.size(), offset);
-  const bool numeric = ec == std::errc() && end == config_.line.data() + config_.line.size();
-  line_ = numeric ? gpiod_chip_get_line(chip_, offset) : gpiod_chip_find_line(chip_, config_.line.c_str());
+  const std::optional<unsigned> offset = parse_number<unsigned>(config_.line);  // else the line's name
+  line_ = offset ? gpiod_chip_get_line(chip_, *offset) : gpiod_chip_find_line(chip_, config_.line.c_str());
   if (!line_)
     return fail(ErrorKind::unavailable,
                 fmt::format("laser GPIO: line '{}' not found on chip '{}'", config_.line, config_.chip));
