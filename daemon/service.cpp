@@ -7,6 +7,8 @@
 
 #include <future>
 
+#include "daemon/codes.hpp"
+
 namespace handeye {
 namespace {
 
@@ -24,11 +26,9 @@ std::string json_numbers(const nlohmann::json& a, int decimals) {
   return proto::format_numbers(v, decimals);
 }
 
-// A device error: 504 when it timed out, else 503.
-std::string device_error(const Error& e) {
-  const bool timeout =
-      e.message.find("timed out") != std::string::npos || e.message.find("timeout") != std::string::npos;
-  return proto::format_err(timeout ? Code::timeout : Code::unavailable, e.message);
+// The ERR reply for an error: its code follows the kind (daemon/codes.hpp), never the message.
+std::string error_reply(const Error& e) {
+  return proto::format_err(protocol_code(e.kind), e.message);
 }
 
 // A capture whose centre was measured is OK, accepted or missed; one that could not be measured is 422.
@@ -157,7 +157,7 @@ void Service::on(const proto::Laser& r, Reply reply) {
   on_worker(
       [this, on = r.on] {
         auto ok = calibrator_.set_laser(on);
-        return ok ? proto::format_ok(Fields().add("laser", on ? "on" : "off")) : device_error(ok.error());
+        return ok ? proto::format_ok(Fields().add("laser", on ? "on" : "off")) : error_reply(ok.error());
       },
       reply);
 }
@@ -167,7 +167,7 @@ void Service::on(const proto::Pose&, Reply reply) {
   on_worker(
       [this] {
         auto p = calibrator_.pose();
-        return p ? proto::format_ok(Fields().add("pose", pose_text(*p))) : device_error(p.error());
+        return p ? proto::format_ok(Fields().add("pose", pose_text(*p))) : error_reply(p.error());
       },
       reply);
 }
@@ -176,7 +176,7 @@ void Service::on(const proto::Capture& r, Reply reply) {
   on_worker(
       [this, id = r.id] {
         auto c = calibrator_.capture(id);
-        return c ? capture_reply(*c, calibrator_.status().captures) : device_error(c.error());
+        return c ? capture_reply(*c, calibrator_.status().captures) : error_reply(c.error());
       },
       reply);
 }
@@ -192,7 +192,7 @@ void Service::on(const proto::CalibSolve&, Reply reply) {
   on_worker(
       [this] {
         auto o = calibrator_.solve_current();
-        return o ? solve_reply(*o) : proto::format_err(Code::rejected, o.error().message);
+        return o ? solve_reply(*o) : error_reply(o.error());
       },
       reply);
 }
@@ -279,7 +279,7 @@ std::string Service::runs() const {
 void Service::start(const proto::CalibStart& start, Reply reply) {
   if (start.resume) {
     auto run = store_.load(*start.resume);
-    if (!run) return reply(proto::format_err(Code::not_found, run.error().message));
+    if (!run) return reply(error_reply(run.error()));
     const RunRecord& r = run->record();
     if (r.kind != "auto" || r.state == "done")
       return reply(proto::format_err(
@@ -308,7 +308,7 @@ void Service::start(const proto::CalibStart& start, Reply reply) {
 std::string Service::run_calibration(const proto::CalibStart& start,
                                      const std::function<void(std::string)>& post) {
   if (auto ready = calibrator_.ready_to_run(); !ready)
-    return ready.error().device ? device_error(ready.error().error)
+    return ready.error().device ? error_reply(ready.error().error)
                                 : proto::format_err(Code::busy, ready.error().error.message);
   auto started = [&](const std::string& id, int total) {
     spdlog::info("run {}: started, {} poses", id, total);
@@ -317,7 +317,7 @@ std::string Service::run_calibration(const proto::CalibStart& start,
   auto outcome = calibrator_.run_auto(start.poses.value_or(0), start.resume, started);
   if (!outcome) {
     spdlog::error("run: {}", outcome.error().message);
-    return device_error(outcome.error());
+    return error_reply(outcome.error());
   }
   spdlog::info("run {}: {}", outcome->run, outcome->report.brief());
   return {};

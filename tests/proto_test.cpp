@@ -1,6 +1,7 @@
 // The PLC line protocol: every command and its case variants, every documented error with its code and the
 // field its message names, reply formatting and parsing round trips, and the line splitter on hostile
-// streams (byte-at-a-time, CRLF split across reads, overlong lines, binary garbage).
+// streams (byte-at-a-time, CRLF split across reads, overlong lines, binary garbage); the code each kind of
+// error gets.
 
 #include <gtest/gtest.h>
 
@@ -11,6 +12,7 @@
 #include <random>
 #include <set>
 
+#include "daemon/codes.hpp"
 #include "proto/protocol.hpp"
 
 namespace handeye::proto {
@@ -210,6 +212,24 @@ TEST(Codes, NumbersAndNames) {
   }
   EXPECT_EQ(names.size(), codes.size());
   EXPECT_EQ(to_string(static_cast<Code>(429)), "error");
+}
+
+// PROTOCOL.md's error table: 422 a capture or solve the data cannot support, 503 a device unavailable
+// (also one that refuses: e-stop, not ready), 504 a device timeout, 409 the state forbids it, 404 no such
+// run, 500 the daemon's own failure (its files).
+TEST(Codes, EachErrorKindHasOneCode) {
+  const std::vector<std::pair<ErrorKind, Code>> table = {
+      {ErrorKind::invalid, Code::rejected},   {ErrorKind::io, Code::internal},
+      {ErrorKind::timeout, Code::timeout},    {ErrorKind::unavailable, Code::unavailable},
+      {ErrorKind::device, Code::unavailable}, {ErrorKind::refused, Code::busy},
+      {ErrorKind::not_found, Code::not_found}};
+  std::set<std::string_view> kinds;
+  for (const auto& [kind, code] : table) {
+    EXPECT_EQ(protocol_code(kind), code) << to_string(kind);
+    kinds.insert(to_string(kind));
+  }
+  EXPECT_EQ(kinds.size(), table.size());                                   // each kind once
+  EXPECT_EQ(kinds.size(), static_cast<size_t>(ErrorKind::not_found) + 1);  // and every kind
 }
 
 TEST(RoundTrip, FormattedFieldsParseBackEqual) {
