@@ -96,8 +96,8 @@ void Calibrator::update(F&& f) {
 
 Result<void> Calibrator::ensure_connected() {
   if (connected_) return {};
-  if (auto ok = devices_.robot->connect(); !ok) return fail("robot: " + ok.error().message);
-  if (auto ok = devices_.camera->open(); !ok) return fail(ok.error().message);
+  if (auto ok = devices_.robot->connect(); !ok) return fail(ok.error(), "robot: ");
+  if (auto ok = devices_.camera->open(); !ok) return std::unexpected(ok.error());
   // Aravis applies them at open; a V4L2 device gets them here, or says it has no such control.
   for (auto ok : {devices_.camera->set_exposure_us(config_.camera.exposure_us),
                   devices_.camera->set_gain(config_.camera.gain)})
@@ -124,7 +124,7 @@ Result<CaptureOutcome> Calibrator::capture_at(RunDir& run, const std::string& id
   auto frames = grab_pair();
   if (!frames) return std::unexpected(frames.error());
   auto pose = devices_.robot->flange_pose();
-  if (!pose) return fail("robot: " + pose.error().message);
+  if (!pose) return fail(pose.error(), "robot: ");
   update([&](CalibStatus& s) {
     s.phase = "processing";
     s.pose = *pose;
@@ -163,6 +163,7 @@ Result<void> Calibrator::check_approach(const EpsonPose& here) const {
       (here.to_isometry().translation() - config_.run.taught_pose.to_isometry().translation()).norm();
   if (mm <= config_.run.max_approach_mm) return {};
   return fail(
+      ErrorKind::refused,
       fmt::format("the robot is {:.0f} mm from target.taught_pose (limit plan.max_approach_mm = {:.0f}): "
                   "teach the target, or jog the robot near it, before CALIB START",
                   mm, config_.run.max_approach_mm));
@@ -191,7 +192,7 @@ Result<CaptureOutcome> Calibrator::capture_planned(RunDir& run, const std::strin
   for (int attempt = 0;; ++attempt) {
     update([](CalibStatus& s) { s.phase = "moving"; });
     if (auto ok = devices_.robot->move_to(target, config_.run.move_timeout); !ok)
-      return fail("robot: " + ok.error().message);
+      return fail(ok.error(), "robot: ");
     if (auto ok = pose(); !ok) return std::unexpected(ok.error());  // for POSE meanwhile
     update([](CalibStatus& s) { s.phase = "settling"; });
     std::this_thread::sleep_for(config_.run.settle);
@@ -278,7 +279,7 @@ Result<CaptureOutcome> Calibrator::capture(const std::optional<std::string>& id)
 }
 
 Result<SolveOutcome> Calibrator::solve_current() {
-  if (!current_) return fail("no run to solve: CAPTURE at some poses, or CALIB START");
+  if (!current_) return fail(ErrorKind::not_found, "no run to solve: CAPTURE at some poses, or CALIB START");
   return solve_run(*current_);
 }
 
@@ -330,7 +331,7 @@ Result<EpsonPose> Calibrator::pose() {
   auto p = devices_.robot->flange_pose();
   if (!p) {
     connected_ = false;
-    return fail("robot: " + p.error().message);
+    return fail(p.error(), "robot: ");
   }
   update([&](CalibStatus& s) { s.pose = *p; });
   return p;
