@@ -16,6 +16,7 @@
 #include <thread>
 #include <vector>
 
+#include "daemon/codes.hpp"
 #include "proto/modbus_map.hpp"
 
 namespace handeye {

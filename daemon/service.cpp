@@ -7,6 +7,8 @@
 
 #include <future>
 
+#include "daemon/codes.hpp"
+
 namespace handeye {
 namespace {
 
@@ -24,6 +26,7 @@ std::string json_numbers(const nlohmann::json& a, int decimals) {
   return proto::format_numbers(v, decimals);
 }
 
+// The ERR reply for an error: its code follows the kind (daemon/codes.hpp), never the message.
 std::string error_reply(const Error& e) {
   return proto::format_err(protocol_code(e.kind), e.message);
 }
@@ -55,24 +58,6 @@ std::string solve_reply(const RunOutcome& o) {
 }
 
 }  // namespace
-
-proto::Code protocol_code(ErrorKind kind) {
-  switch (kind) {
-    case ErrorKind::timeout:
-      return Code::timeout;
-    case ErrorKind::refused:
-      return Code::busy;
-    case ErrorKind::not_found:
-      return Code::not_found;
-    case ErrorKind::invalid:
-      return Code::rejected;
-    case ErrorKind::io:
-    case ErrorKind::unavailable:
-    case ErrorKind::device:
-      return Code::unavailable;
-  }
-  return Code::internal;
-}
 
 Worker::Worker() : thread_([this] { loop(); }) {}
 
