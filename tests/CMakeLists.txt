@@ -1,4 +1,6 @@
 find_package(GTest REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
 include(GoogleTest)
 
 # Synthetic scenes with known truth, shared by the tests and the benchmarks.
@@ -48,12 +50,12 @@ handeye_test(camera_fault_test LIBS handeye_drivers handeye_sim LOCK gvcp_127_0_
 handeye_test(sim_test LIBS handeye_drivers handeye_sim LOCK gvcp_127_0_0_1)
 # handeyed as a process against the simulated cell (its camera on 127.0.0.1 too). Whole runs render dozens
 # of views: seconds here, many minutes under the sanitizers.
-handeye_test(daemon_test LIBS handeye_drivers handeye_proto handeye_io handeye_sim LOCK gvcp_127_0_0_1)
+handeye_test(daemon_test LIBS PkgConfig::MODBUS handeye_drivers handeye_proto handeye_io handeye_sim LOCK gvcp_127_0_0_1)
 handeye_test(run_policy_test)
 handeye_test(run_store_test LIBS handeye_daemon)
 # The run engine and the calibrator in-process against a fake cell that renders the simulated world.
 handeye_test(run_engine_test LIBS handeye_daemon handeye_sim)
-handeye_test(daemon_run_test LIBS handeye_drivers handeye_proto handeye_io handeye_sim LOCK gvcp_127_0_0_1 LABEL slow)
+handeye_test(daemon_run_test LIBS PkgConfig::MODBUS handeye_drivers handeye_proto handeye_io handeye_sim LOCK gvcp_127_0_0_1 LABEL slow)
 # The V4L2 driver against an in-memory fake device behind its system-call seam.
 handeye_test(v4l2_test LIBS handeye_drivers)
 # Renders and solves whole datasets: seconds here, minutes under the sanitizers (which skip label slow).

@@ -1,6 +1,7 @@
 // Whole runs of handeyed against the simulated cell: an automatic calibration with `handeye sim` as a
 // second process, checked against the simulator's truth and re-solved offline; SIGKILL in the middle of a
-// run, restart, resume; control refused while busy, and abort; manual captures.
+// run, restart, resume; control refused while busy, and abort; manual captures; a calibration through the
+// Modbus register map, started and read back with mbpoll.
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -9,6 +10,7 @@
 #include <map>
 
 #include "tests/support/daemon_fixture.hpp"
+#include "tests/support/modbus_plc.hpp"
 
 namespace handeye::testing {
 namespace {
@@ -148,6 +150,50 @@ TEST_F(Daemon, ManualCapturesThenSolve) {
   const proto::Reply solved = plc.ask("CALIB SOLVE");
   EXPECT_FALSE(solved.ok);
   EXPECT_EQ(solved.code, proto::Code::rejected);
+}
+
+// A PLC on registers: mbpoll starts the run and reads the result back as 32-bit integers; the libmodbus
+// client watches the state and finds a second start refused with the line protocol's 409.
+TEST_F(Daemon, MbpollCalibratesThroughTheRegisterMap) {
+  namespace mb = proto::modbus;
+  const auto modbus_port = static_cast<std::uint16_t>(free_tcp_port());
+  auto daemon = start_sim_daemon({}, {"--modbus-port", std::to_string(modbus_port)});
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  ModbusPlc registers(modbus_port);
+  ASSERT_TRUE(registers.connect());
+  mbpoll(modbus_port, "-r 0 -t 4 127.0.0.1 1");  // CALIB START
+  auto r =
+      registers.wait_for([](const auto& x) { return x[mb::kState] == 1 && x[mb::kProgressTotal] > 0; }, 60s);
+  ASSERT_EQ(r[mb::kState], 1) << "running";
+  EXPECT_EQ(r[mb::kProgressTotal], 18);
+  ASSERT_EQ(registers.write(mb::kCommand, 1), 0);  // again, while it runs
+  r = registers.wait_for([](const auto& x) { return x[mb::kErrorCode] != 0; }, 10s);
+  EXPECT_EQ(r[mb::kErrorCode], 409);
+  r = registers.wait_for([](const auto& x) { return x[mb::kState] != 1 && x[mb::kState] != 2; }, 300s);
+  ASSERT_EQ(r[mb::kState], 3) << plc.get("STATUS", "error");
+  EXPECT_EQ(r[mb::kProgressDone], 18);
+  EXPECT_EQ(r[mb::kResultCounter], 1);
+
+  // The result as mbpoll reads it (int32, high word first) is the line protocol's, to the micrometre.
+  const auto k = mbpoll(modbus_port, "-r 5 -c 7 -t 4:int -B 127.0.0.1");
+  const proto::Reply result = plc.ask("CALIB RESULT");
+  ASSERT_TRUE(result.ok) << result.message;
+  EXPECT_NEAR(k.at(5) / 1000.0, std::stod(std::string(result.get("K").value_or("nan"))), 0.0006);
+  const auto tool_values = mbpoll(modbus_port, "-r 7 -c 6 -t 4:int -B 127.0.0.1");
+  std::string tool;
+  for (int i = 0; i < 6; ++i) tool += (i ? "," : "") + std::to_string(tool_values.at(7 + 2 * i) / 1000.0);
+  double line_tool[6], reg_tool[6];
+  std::sscanf(std::string(result.get("tool").value_or("")).c_str(), "%lf,%lf,%lf,%lf,%lf,%lf", &line_tool[0],
+              &line_tool[1], &line_tool[2], &line_tool[3], &line_tool[4], &line_tool[5]);
+  std::sscanf(tool.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf", &reg_tool[0], &reg_tool[1], &reg_tool[2], &reg_tool[3],
+              &reg_tool[4], &reg_tool[5]);
+  for (int i = 0; i < 6; ++i) EXPECT_NEAR(reg_tool[i], line_tool[i], 0.0006) << "tool value " << i;
+  proto::Reply from_registers;
+  from_registers.fields.add("tool", tool);
+  const auto [mm, deg] = error_against_truth(from_registers, dir_ / "data" / "sim-truth.json");
+  EXPECT_LT(mm, 0.2);
+  EXPECT_LT(deg, 0.2);
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <csignal>
 
 #include "tests/support/daemon_fixture.hpp"
+#include "tests/support/modbus_plc.hpp"
 
 namespace handeye::testing {
 namespace {
@@ -128,6 +129,35 @@ TEST_F(Daemon, TellsSystemdReadyWatchdogAndStopping) {
   const auto status = daemon->wait(30s);
   ASSERT_TRUE(status);
   EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0);
+}
+
+// The Modbus interface without a run: read-only registers refuse writes, commands are taken (register 0
+// back to 0) and answered through the same service, a command this daemon lacks is 404.
+TEST_F(Daemon, ModbusRegistersTakeCommandsAndRefuseWrites) {
+  const auto modbus_port = static_cast<std::uint16_t>(free_tcp_port());
+  auto daemon = start_sim_daemon({}, {"--modbus-port", std::to_string(modbus_port)});
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  ModbusPlc registers(modbus_port);
+  ASSERT_TRUE(registers.connect());
+  const auto idle = registers.read();
+  EXPECT_EQ(idle[proto::modbus::kState], 0);
+  EXPECT_EQ(idle[proto::modbus::kResultCounter], 0);
+  EXPECT_EQ(idle[proto::modbus::kErrorCode], 0);
+  EXPECT_EQ(registers.write(proto::modbus::kState, 3), EMBXILADD);  // state is the daemon's
+  EXPECT_EQ(registers.write(proto::modbus::kK + 1, 7), EMBXILADD);
+  ASSERT_EQ(registers.write(proto::modbus::kCommand, 5), 0);  // LASER ON
+  auto r = registers.wait_for([&](const auto&) { return plc.get("STATUS", "state") == "idle"; }, 5s);
+  EXPECT_EQ(r[proto::modbus::kCommand], 0) << "taken";
+  EXPECT_EQ(registers.write(proto::modbus::kCommand, 3), 0);  // VERIFY START: not in this version
+  r = registers.wait_for([](const auto& x) { return x[proto::modbus::kErrorCode] != 0; }, 5s);
+  EXPECT_EQ(r[proto::modbus::kErrorCode], 404);
+  EXPECT_EQ(registers.write(proto::modbus::kCommand, 6), 0);  // LASER OFF: OK clears the error
+  r = registers.wait_for([](const auto& x) { return x[proto::modbus::kErrorCode] == 0; }, 5s);
+  EXPECT_EQ(r[proto::modbus::kErrorCode], 0);
+  EXPECT_EQ(registers.write(proto::modbus::kCommand, 99), 0);  // not in the map
+  r = registers.wait_for([](const auto& x) { return x[proto::modbus::kErrorCode] != 0; }, 5s);
+  EXPECT_EQ(r[proto::modbus::kErrorCode], 400);
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include <set>
 
 #include "daemon/codes.hpp"
+#include "proto/modbus_map.hpp"
 #include "proto/protocol.hpp"
 
 namespace handeye::proto {
@@ -441,6 +442,61 @@ TEST(LineSplitter, RandomStreamsInRandomFeeds) {
       EXPECT_FALSE(line.find_first_not_of(" \t") == std::string::npos);
     }
   }
+}
+
+// ---- The Modbus register map (DESIGN.md section 11), against values worked out by hand.
+
+TEST(ModbusMap, RegistersHoldTheSnapshotAsTheDesignSays) {
+  namespace mb = modbus;
+  const mb::Registers r = mb::encode({.state = "solving",
+                                      .progress_done = 18,
+                                      .progress_total = 18,
+                                      .error_code = 409,
+                                      .K_mm = 0.0474,
+                                      .tool = std::array<double, 6>{15.4467, -30.750, 330.218, 5.572, -1.3614, 180.0},
+                                      .result_counter = 3});
+  EXPECT_EQ(r[0], 0);  // the command register is the PLC's
+  EXPECT_EQ(r[1], 2);
+  EXPECT_EQ(r[2], 18);
+  EXPECT_EQ(r[3], 18);
+  EXPECT_EQ(r[4], 409);
+  EXPECT_EQ(r[5], 0);  // K = 47 um, high word first
+  EXPECT_EQ(r[6], 47);
+  EXPECT_EQ(r[7], 0);  // X = 15447 um (15.4467 rounded)
+  EXPECT_EQ(r[8], 15447);
+  EXPECT_EQ(r[9], 0xFFFF);  // Y = -30750 um: two's complement 0xFFFF87E2
+  EXPECT_EQ(r[10], 0x87E2);
+  EXPECT_EQ(r[11], 0x0005);  // Z = 330218 um = 0x509EA
+  EXPECT_EQ(r[12], 0x09EA);
+  EXPECT_EQ(mb::int32_at(r, 13), 5572);  // U, V, W in millidegrees
+  EXPECT_EQ(mb::int32_at(r, 15), -1361);
+  EXPECT_EQ(mb::int32_at(r, 17), 180000);
+  EXPECT_EQ(r[19], 3);
+}
+
+TEST(ModbusMap, StatesAndAnUnknownResultAreZeroWhereTheyMustBe) {
+  namespace mb = modbus;
+  const char* states[] = {"idle", "running", "solving", "done", "error", "aborted"};
+  for (std::uint16_t i = 0; i < 6; ++i) EXPECT_EQ(mb::state_code(states[i]), i);
+  EXPECT_EQ(mb::state_code("manual"), 0);
+  const mb::Registers r = mb::encode({});  // no result yet
+  for (int i = 0; i < mb::kRegisterCount; ++i) EXPECT_EQ(r[i], 0) << i;
+  mb::Snapshot not_a_number;
+  not_a_number.K_mm = std::nan("");
+  EXPECT_EQ(mb::int32_at(mb::encode(not_a_number), mb::kK), 0);
+}
+
+TEST(ModbusMap, CommandsAreTheLineProtocolsRequests) {
+  namespace mb = modbus;
+  EXPECT_EQ(mb::command_request(0).value(), std::nullopt);
+  EXPECT_EQ(mb::command_request(1).value(), Request{CalibStart{}});
+  EXPECT_EQ(mb::command_request(2).value(), Request{CalibAbort{}});
+  EXPECT_EQ(mb::command_request(5).value(), Request{Laser{true}});
+  EXPECT_EQ(mb::command_request(6).value(), Request{Laser{false}});
+  EXPECT_EQ(mb::command_request(3).error().code, Code::not_found);  // VERIFY START: a later issue
+  EXPECT_EQ(mb::command_request(4).error().code, Code::not_found);  // SENSOR START: a later issue
+  EXPECT_EQ(mb::command_request(7).error().code, Code::bad_request);
+  EXPECT_EQ(mb::command_request(0xFFFF).error().code, Code::bad_request);
 }
 
 }  // namespace
