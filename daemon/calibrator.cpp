@@ -118,6 +118,11 @@ std::unexpected<Error> Calibrator::stop_run(const Error& error) {
   return std::unexpected(said);
 }
 
+Result<void> Calibrator::resumable(const std::string& id) {
+  if (auto run = store_.load_resumable(id); !run) return refuse_start(run.error());
+  return {};
+}
+
 Result<void> Calibrator::ready_to_run() {
   update([](CalibStatus& s) { s.pose.reset(); });  // POSE waits for this run's first reading
   auto here = pose();                              // connects

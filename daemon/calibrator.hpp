@@ -4,9 +4,9 @@
 // and the state every client sees. Each run's state moves only through next_state (calib/run_state), on
 // disk and in memory alike.
 //
-// Threading: every member except status(), request_abort() and request_stop() is called on one thread
-// (the daemon's device worker); they block on the devices, each call with its timeout. Those three are
-// safe from any thread.
+// Threading: every member except status(), request_abort(), request_stop() and resumable() is called on
+// one thread (the daemon's device worker); they block on the devices, each call with its timeout. Those
+// four are safe from any thread.
 
 #include <atomic>
 #include <functional>
@@ -48,6 +48,9 @@ class Calibrator {
   void request_abort();
   void request_stop();
 
+  // Whether CALIB START resume=<id> may continue run `id` (it reads only the run's files); a refusal is
+  // also STATUS's error.
+  Result<void> resumable(const std::string& id);
   // Whether a run may begin now: the devices answer and the flange is near the taught pose. A refusal
   // (ErrorKind::refused, or the device's error) is also STATUS's error.
   Result<void> ready_to_run();

@@ -96,6 +96,7 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file) {
   c.listen = f->string("daemon.listen", c.listen);
   c.port = port(*f, "daemon.port", c.port);
   c.modbus_port = static_cast<std::uint16_t>(f->integer("daemon.modbus_port", c.modbus_port, 0, 65535));
+  c.line_end = *proto::parse_line_end(f->choice("daemon.line_end", "any", {"any", "lf", "cr"}));
   c.data_dir = f->string("daemon.data_dir", c.data_dir.string());
   c.log_level = f->choice("daemon.log_level", c.log_level, {"trace", "debug", "info", "warn", "error"});
   read_sensor(*f, c);

@@ -17,6 +17,7 @@
 #include "calib/sensor_model.hpp"
 #include "calib/target.hpp"
 #include "daemon/devices.hpp"
+#include "proto/protocol.hpp"
 
 namespace handeye {
 
@@ -40,7 +41,8 @@ struct DaemonConfig {
   std::string source;  // the file it came from
   std::string listen = "0.0.0.0";
   std::uint16_t port = 5020;
-  std::uint16_t modbus_port = 5021;  // the Modbus TCP interface for PLCs; 0: off
+  std::uint16_t modbus_port = 5021;               // the Modbus TCP interface for PLCs; 0: off
+  proto::LineEnd line_end = proto::LineEnd::any;  // how the PLC ends its request lines
   std::filesystem::path data_dir = "/var/lib/handeyed";
   std::string log_level = "info";
 

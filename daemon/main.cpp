@@ -117,7 +117,7 @@ int serve(const DaemonConfig& config) {
   Calibrator calibrator(config, std::move(*devices), store);
   asio::io_context io;
   Service service(io, calibrator, store);
-  auto server = Server::start(io, service, config.listen, config.port);
+  auto server = Server::start(io, service, config.listen, config.port, config.line_end);
   if (!server) {
     spdlog::critical("{}", server.error().message);
     return 1;

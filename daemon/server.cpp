@@ -16,8 +16,8 @@ using asio::ip::tcp;
 
 class Session : public std::enable_shared_from_this<Session> {
  public:
-  Session(tcp::socket socket, Service& service, std::shared_ptr<bool> stopped)
-      : socket_(std::move(socket)), service_(service), stopped_(std::move(stopped)) {
+  Session(tcp::socket socket, Service& service, proto::LineEnd line_end, std::shared_ptr<bool> stopped)
+      : socket_(std::move(socket)), service_(service), stopped_(std::move(stopped)), splitter_(line_end) {
     asio::error_code ec;
     const auto peer = socket_.remote_endpoint(ec);
     peer_ = ec ? "?" : fmt::format("{}:{}", peer.address().to_string(), peer.port());
@@ -45,18 +45,24 @@ class Session : public std::enable_shared_from_this<Session> {
   void next() {
     proto::LineSplitter::Line line = std::move(lines_.front());
     lines_.pop_front();
-    if (!line) return send(proto::format_err(line.error().code, line.error().message), false);
-    auto request = proto::parse_request(*line);
-    if (!request) return send(proto::format_err(request.error().code, request.error().message), false);
+    if (!line) return send({}, proto::format_err(line.error().code, line.error().message), false);
+    const auto tagged = proto::split_tag(*line);
+    if (!tagged) return send({}, proto::format_err(tagged.error().code, tagged.error().message), false);
+    auto request = proto::parse_request(tagged->request);
+    if (!request)
+      return send(tagged->tag, proto::format_err(request.error().code, request.error().message), false);
     spdlog::debug("{}: {}", peer_, *line);
     const bool quit = std::holds_alternative<proto::Quit>(*request);
-    service_.handle(*request, [self = shared_from_this(), quit](std::string reply) {
-      self->send(std::move(reply), quit);
+    service_.handle(*request, [self = shared_from_this(), tag = tagged->tag, quit](std::string reply) {
+      self->send(tag, std::move(reply), quit);
     });
   }
 
-  void send(std::string reply, bool then_close) {
-    auto out = std::make_shared<std::string>(std::move(reply) + std::string(proto::kReplyTerminator));
+  void send(const std::optional<std::string>& tag, std::string reply, bool then_close) {
+    if (reply.size() > proto::kMaxReplyBody) spdlog::warn("{}: reply cut to fit: {}", peer_, reply);
+    auto out = std::make_shared<std::string>((tag ? *tag + " " : std::string()) +
+                                             proto::fit_reply(std::move(reply)) +
+                                             std::string(proto::kReplyTerminator));
     asio::async_write(socket_, asio::buffer(*out),
                       [self = shared_from_this(), out, then_close](const asio::error_code& ec, size_t) {
                         if (ec || then_close) return self->close();
@@ -83,11 +89,13 @@ class Session : public std::enable_shared_from_this<Session> {
 
 }  // namespace
 
-Server::Server(asio::io_context& io, Service& service) : io_(io), service_(service), acceptor_(io) {}
+Server::Server(asio::io_context& io, Service& service, proto::LineEnd line_end)
+    : io_(io), service_(service), line_end_(line_end), acceptor_(io) {}
 
 Result<std::unique_ptr<Server>> Server::start(asio::io_context& io, Service& service,
-                                              const std::string& address, std::uint16_t port) {
-  std::unique_ptr<Server> server(new Server(io, service));
+                                              const std::string& address, std::uint16_t port,
+                                              proto::LineEnd line_end) {
+  std::unique_ptr<Server> server(new Server(io, service, line_end));
   asio::error_code ec;
   const auto ip = asio::ip::make_address(address, ec);
   if (ec)
@@ -118,7 +126,7 @@ void Server::accept() {
     // A PLC that lost power never closes its side: keepalive finds such sessions and ends them.
     asio::error_code ignored;
     socket.set_option(asio::socket_base::keep_alive(true), ignored);
-    std::make_shared<Session>(std::move(socket), service_, stopped_)->start();
+    std::make_shared<Session>(std::move(socket), service_, line_end_, stopped_)->start();
     accept();
   });
 }

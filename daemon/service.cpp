@@ -204,8 +204,8 @@ void Service::on(const proto::CalibAbort&, Reply reply) {
   abort(reply);
 }
 
-void Service::on(const proto::Runs&, Reply reply) {
-  reply(runs());
+void Service::on(const proto::Runs& r, Reply reply) {
+  reply(runs(r.from));
 }
 
 void Service::on(const proto::Help&, Reply reply) {
@@ -227,16 +227,24 @@ void Service::run_pose(Reply reply, std::chrono::steady_clock::time_point deadli
   timer->async_wait([this, timer, reply, deadline](const asio::error_code&) { run_pose(reply, deadline); });
 }
 
+// The error text is cut to what the line has room for.
 std::string Service::status() const {
   const CalibStatus s = calibrator_.status();
-  return proto::format_ok(Fields()
-                              .add("state", status_word(s.state))
-                              .add("progress", fmt::format("{}/{}", s.progress, s.total))
-                              .add("run", s.run.empty() ? "-" : s.run)
-                              .add("phase", to_string(s.phase))
-                              .add("captures", s.captures)
-                              .add("result", s.result.empty() ? "-" : s.result)
-                              .add("error", s.error ? s.error->message : "-"));
+  const auto line = [&](std::string_view error) {
+    return proto::format_ok(Fields()
+                                .add("state", status_word(s.state))
+                                .add("progress", fmt::format("{}/{}", s.progress, s.total))
+                                .add("run", s.run.empty() ? "-" : s.run)
+                                .add("phase", to_string(s.phase))
+                                .add("captures", s.captures)
+                                .add("result", s.result.empty() ? "-" : s.result)
+                                .add("error", error));
+  };
+  if (!s.error) return line("-");
+  std::string out = line(s.error->message);
+  for (size_t room = s.error->message.size(); out.size() > proto::kMaxReplyBody && room > 0;)
+    out = line(proto::shorten(s.error->message, room -= std::min(room, out.size() - proto::kMaxReplyBody)));
+  return out;
 }
 
 std::string Service::status_line() const {
@@ -269,15 +277,28 @@ std::string Service::result() const {
   }
 }
 
-std::string Service::runs() const {
-  std::vector<std::string> items;
-  for (const RunRecord& r : store_.list()) items.push_back(fmt::format("{}:{}", r.id, to_string(r.state)));
-  return proto::format_ok(Fields().add("runs", fmt::format("{}", fmt::join(items, ","))));
+// As many runs from `from` on as fit in one reply line; next= says where the next page starts.
+std::string Service::runs(int from) const {
+  const std::vector<RunRecord> all = store_.list();
+  const auto page = [&](size_t first, size_t count) {
+    std::vector<std::string> items;
+    for (size_t i = first; i < first + count; ++i)
+      items.push_back(fmt::format("{}:{}", all[i].id, to_string(all[i].state)));
+    const size_t next = first + count;
+    return proto::format_ok(Fields()
+                                .add("runs", fmt::format("{}", fmt::join(items, ",")))
+                                .add("total", static_cast<int>(all.size()))
+                                .add("next", next < all.size() ? std::to_string(next) : "-"));
+  };
+  const size_t first = std::min(static_cast<size_t>(from), all.size());
+  size_t count = 0;
+  while (first + count < all.size() && page(first, count + 1).size() <= proto::kMaxReplyBody) ++count;
+  return page(first, count);
 }
 
 void Service::start(const proto::CalibStart& start, Reply reply) {
   if (start.resume)
-    if (auto run = store_.load_resumable(*start.resume); !run) return reply(error_reply(run.error()));
+    if (auto ok = calibrator_.resumable(*start.resume); !ok) return reply(error_reply(ok.error()));
   // The reply goes out once the run is on disk; the run goes on in the worker after it. Until then the
   // service counts as busy, so that POSE and CALIB ABORT meanwhile act on this run.
   starting_ = true;

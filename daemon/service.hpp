@@ -69,7 +69,7 @@ class Service {
   std::string status() const;
   void run_pose(Reply reply, std::chrono::steady_clock::time_point deadline);
   std::string result() const;
-  std::string runs() const;
+  std::string runs(int from) const;
   void start(const proto::CalibStart& start, Reply reply);
   void abort(Reply reply);
 

@@ -88,6 +88,7 @@ struct CalibAbort {
 };
 struct Runs {
   static constexpr std::string_view kName = "RUNS";
+  int from = 0;  // the page from this run on (0: the oldest); a reply lists what fits and where to go on
   bool operator==(const Runs&) const = default;
 };
 struct Help {
@@ -171,22 +172,56 @@ Result<Reply> parse_reply(std::string_view line);
 
 // ---- Framing
 
-// Cuts a TCP byte stream into request lines. A line ends at LF; a CR just before the LF is dropped (CR alone
-// ends nothing). Blank lines (only spaces and tabs) are dropped: they get no reply. A line longer than
-// kMaxLineBytes gives one too_long error as soon as it is known to be too long, and its bytes are discarded
-// up to the next LF, so at most kMaxLineBytes + 2 bytes are ever held. Bytes after the last LF wait for the
-// next feed; they are lost if the connection ends.
+// How a request line ends (daemon.line_end): a Rockwell socket ends lines with CR only, most clients with
+// LF or CR LF. NUL ends a line in every mode: a Siemens TSEND of fixed length pads the request with NULs.
+// CR LF is one ending in every mode.
+enum class LineEnd {
+  lf,   // LF (or CR LF); a CR alone stays in the line, for the parser to refuse
+  cr,   // CR (or CR LF); an LF alone stays in the line
+  any,  // LF, CR LF, CR (the default)
+};
+std::optional<LineEnd> parse_line_end(std::string_view text);  // "lf", "cr", "any"
+
+// Cuts a TCP byte stream into request lines, ended as `end` says (and by NUL). Blank lines (empty, or only
+// spaces and tabs), and so a run of NULs, are dropped: they get no reply. A line longer than kMaxLineBytes
+// gives one too_long error as soon as it is known to be too long, and its bytes are discarded up to the
+// next line end, so at most kMaxLineBytes + 1 bytes are ever held. Bytes after the last line end wait for
+// the next feed; they are lost if the connection ends.
 class LineSplitter {
  public:
   using Line = std::expected<std::string, ProtoError>;
 
+  explicit LineSplitter(LineEnd end = LineEnd::any) : end_(end) {}
   std::vector<Line> feed(std::string_view bytes);
 
  private:
-  void take(std::string_view chunk, bool ends_line, std::vector<Line>& out);
+  bool ends_line(char c) const;
+  void append(char c, std::vector<Line>& out);
+  void finish(std::vector<Line>& out);
 
+  LineEnd end_;
   std::string partial_;
-  bool discarding_ = false;  // inside an overlong line, until its LF
+  bool discarding_ = false;  // inside an overlong line, until its end
+  bool held_cr_ = false;     // lf mode: a CR that is part of the ending if an LF follows
+  bool after_cr_ = false;    // the last byte was a CR that ended a line: an LF now is part of that ending
 };
+
+// A request may start with a tag, `#` and 1 to 9 digits, then a space: its reply starts with the same tag
+// (`#7 OK pong ...`), so a PLC that gave up on a slow reply can match the next one.
+struct Tagged {
+  std::optional<std::string> tag;  // "#7", when the line had one
+  std::string_view request;        // the rest, without the tag and the spaces after it
+};
+std::expected<Tagged, ProtoError> split_tag(std::string_view line);
+
+// Reply lines are at most kMaxReplyBytes, CR LF and tag included (a PLC STRING holds 254 characters);
+// kMaxReplyBody leaves room for the longest tag ("#123456789 ").
+inline constexpr std::size_t kMaxReplyBytes = 254;
+inline constexpr std::size_t kMaxReplyBody = kMaxReplyBytes - kReplyTerminator.size() - 11;
+// A reply cut to kMaxReplyBody: an ERR's message is shortened (ending "..."); an OK that does not fit
+// is the daemon's mistake and becomes ERR 500.
+std::string fit_reply(std::string line);
+// Text shortened to at most max_bytes, ending "..." when it was cut.
+std::string shorten(std::string_view text, std::size_t max_bytes);
 
 }  // namespace handeye::proto

@@ -113,6 +113,16 @@ Parsed calib_start(Args args) {
   return CalibStart{.poses = *poses, .resume = std::move(*resume)};
 }
 
+Parsed runs(Args args) {
+  const auto values = parameters(Runs::kName, args, {"from"});
+  if (!values) return std::unexpected(values.error());
+  if (!(*values)[0]) return Runs{};
+  const std::optional<int> from = parse_number<int>(*(*values)[0]);
+  if (!from || *from < 0)
+    return bad_request(fmt::format("from: expected an integer >= 0, got \"{}\"", *(*values)[0]));
+  return Runs{.from = *from};
+}
+
 struct Command {
   std::string_view name;  // upper case, as in kName
   Parsed (*parse)(Args);
@@ -128,7 +138,7 @@ constexpr Command kCommands[] = {
     {CalibSolve::kName, no_parameters<CalibSolve>},
     {CalibResult::kName, no_parameters<CalibResult>},
     {CalibAbort::kName, no_parameters<CalibAbort>},
-    {Runs::kName, no_parameters<Runs>},
+    {Runs::kName, runs},
     {Help::kName, no_parameters<Help>},
     {Quit::kName, no_parameters<Quit>},
 };

@@ -6,7 +6,13 @@
 #include <sys/un.h>
 #include <sys/wait.h>
 
+#include <arpa/inet.h>
+#include <fmt/format.h>
+#include <netinet/in.h>
+#include <unistd.h>
+
 #include <csignal>
+#include <set>
 
 #include "tests/support/daemon_fixture.hpp"
 #include "tests/support/modbus_plc.hpp"
@@ -129,6 +135,110 @@ TEST_F(Daemon, TellsSystemdReadyWatchdogAndStopping) {
   const auto status = daemon->wait(30s);
   ASSERT_TRUE(status);
   EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0);
+}
+
+// A PLC socket that sends raw bytes and reads reply lines (CR LF), as a Siemens or Rockwell PLC does.
+class RawPlc {
+ public:
+  explicit RawPlc(std::uint16_t port) : fd_(::socket(AF_INET, SOCK_STREAM, 0)) {
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(port);
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    connected_ = ::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+    timeval tv{5, 0};
+    ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  }
+  ~RawPlc() { ::close(fd_); }
+  bool connected() const { return connected_; }
+  void send(std::string_view bytes) {
+    ASSERT_EQ(::send(fd_, bytes.data(), bytes.size(), 0), ssize_t(bytes.size()));
+  }
+  // The next reply line with its CR LF; empty on timeout.
+  std::string line() {
+    while (buffer_.find("\r\n") == std::string::npos) {
+      char b[512];
+      const ssize_t n = ::recv(fd_, b, sizeof b, 0);
+      if (n <= 0) return {};
+      buffer_.append(b, n);
+    }
+    const size_t end = buffer_.find("\r\n") + 2;
+    std::string l = buffer_.substr(0, end);
+    buffer_.erase(0, end);
+    return l;
+  }
+
+ private:
+  int fd_;
+  bool connected_ = false;
+  std::string buffer_;
+};
+
+// What PLCs send (DESIGN.md section 11): NUL padding, CR only, tags; every reply within 254 bytes.
+TEST_F(Daemon, NulPaddedCrOnlyAndTaggedRequestsAreAnswered) {
+  auto daemon = start_sim_daemon();
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  RawPlc raw(port_);
+  ASSERT_TRUE(raw.connected());
+  raw.send("PING" + std::string(28, '\0'));  // a TSEND of fixed length
+  EXPECT_TRUE(raw.line().starts_with("OK pong"));
+  raw.send("PING" + std::string(28, '\0'));  // and the next one too (it got ERR 400 byte 0x00)
+  EXPECT_TRUE(raw.line().starts_with("OK pong"));
+  raw.send("STATUS\r");  // Rockwell
+  EXPECT_TRUE(raw.line().starts_with("OK state=idle"));
+  raw.send("#42 PING\r\n#7 FROB\n#x PING\n");
+  EXPECT_TRUE(raw.line().starts_with("#42 OK pong"));
+  EXPECT_TRUE(raw.line().starts_with("#7 ERR 404"));
+  EXPECT_TRUE(raw.line().starts_with("ERR 400 a tag is"));
+  // An unknown run to resume: 404, and STATUS says why, in a reply that fits a PLC STRING.
+  raw.send("#123456789 CALIB START resume=" + std::string(64, 'r') + "\n");
+  const std::string refused = raw.line();
+  EXPECT_TRUE(refused.starts_with("#123456789 ERR 404")) << refused;
+  EXPECT_LE(refused.size(), proto::kMaxReplyBytes);
+  raw.send("#123456789 STATUS\n");
+  const std::string status = raw.line();
+  EXPECT_LE(status.size(), proto::kMaxReplyBytes) << status;
+  EXPECT_NE(status.find("error=\"no run"), std::string::npos) << status;
+}
+
+// RUNS pages: with thirty runs of 64-character ids on disk, each page fits, and the pages list them all.
+TEST_F(Daemon, RunsArePagedAndEveryPageFits) {
+  std::set<std::string> ids;
+  for (int i = 0; i < 30; ++i) {
+    const std::string id = fmt::format("{:02d}", i) + std::string(62, 'x');
+    fs::create_directories(dir_ / "data" / "runs" / id);
+    std::ofstream(dir_ / "data" / "runs" / id / "run.json") << nlohmann::json{
+        {"format", "handeyed-run/1"},
+        {"id", id},
+        {"kind", "auto"},
+        {"state", "failed"},
+        {"plan", nlohmann::json::array()}}.dump();
+    ids.insert(id);
+  }
+  auto daemon = start_sim_daemon();
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  std::set<std::string> listed;
+  std::string next = "0";
+  for (int pages = 0; next != "-" && pages < 40; ++pages) {
+    auto text = plc.line().request("RUNS from=" + next, 10s);
+    ASSERT_TRUE(text);
+    EXPECT_LE(text->size(), proto::kMaxReplyBody);
+    const auto reply = proto::parse_reply(*text);
+    ASSERT_TRUE(reply && reply->ok) << *text;
+    EXPECT_EQ(reply->get("total").value_or(""), "30");
+    const std::string runs(reply->get("runs").value_or(""));
+    for (size_t at = 0; at < runs.size();) {
+      const size_t comma = std::min(runs.find(',', at), runs.size());
+      const std::string item = runs.substr(at, comma - at);
+      EXPECT_TRUE(item.ends_with(":failed")) << item;
+      listed.insert(item.substr(0, item.find(':')));
+      at = comma + 1;
+    }
+    next = std::string(reply->get("next").value_or("-"));
+  }
+  EXPECT_EQ(listed, ids);
 }
 
 // The Modbus interface without a run: read-only registers refuse writes, commands are taken (register 0

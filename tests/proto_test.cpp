@@ -321,8 +321,8 @@ std::vector<std::string> lines_of(LineSplitter& splitter, std::string_view bytes
   return out;
 }
 
-std::vector<std::string> byte_at_a_time(std::string_view bytes) {
-  LineSplitter splitter;
+std::vector<std::string> byte_at_a_time(std::string_view bytes, LineEnd end = LineEnd::lf) {
+  LineSplitter splitter(end);
   std::vector<std::string> out;
   for (const char c : bytes)
     for (auto& line : lines_of(splitter, std::string_view(&c, 1))) out.push_back(std::move(line));
@@ -331,8 +331,10 @@ std::vector<std::string> byte_at_a_time(std::string_view bytes) {
 
 using Lines = std::vector<std::string>;
 
+// ---- daemon.line_end = "lf": LF or CR LF; a CR alone stays in the line.
+
 TEST(LineSplitter, LfCrlfAndSeveralLinesInOneFeed) {
-  LineSplitter s;
+  LineSplitter s(LineEnd::lf);
   EXPECT_EQ(lines_of(s, "PING\nSTATUS\r\nCALIB START poses=18\n"),
             (Lines{"PING", "STATUS", "CALIB START poses=18"}));
   EXPECT_EQ(lines_of(s, "a\rb\n"), (Lines{"a\rb"}));  // CR inside a line is the parser's to refuse
@@ -340,7 +342,7 @@ TEST(LineSplitter, LfCrlfAndSeveralLinesInOneFeed) {
 }
 
 TEST(LineSplitter, KeepsThePartialLineAndCrlfSplitAcrossFeeds) {
-  LineSplitter s;
+  LineSplitter s(LineEnd::lf);
   EXPECT_EQ(lines_of(s, "PI"), Lines{});
   EXPECT_EQ(lines_of(s, "NG\r"), Lines{});
   EXPECT_EQ(lines_of(s, "\nSTA"), Lines{"PING"});
@@ -351,13 +353,13 @@ TEST(LineSplitter, KeepsThePartialLineAndCrlfSplitAcrossFeeds) {
 }
 
 TEST(LineSplitter, BlankLinesGetNoReply) {
-  LineSplitter s;
+  LineSplitter s(LineEnd::lf);
   EXPECT_EQ(lines_of(s, "\n\r\n \t \r\n\t\nPING\n\n"), Lines{"PING"});
 }
 
 TEST(LineSplitter, LimitIsExact) {
   const std::string max(kMaxLineBytes, 'x');
-  LineSplitter s;
+  LineSplitter s(LineEnd::lf);
   EXPECT_EQ(lines_of(s, max + "\n"), Lines{max});
   EXPECT_EQ(lines_of(s, max + "\r\n"), Lines{max});
   EXPECT_EQ(lines_of(s, max + "y\n"), Lines{"413"});
@@ -367,14 +369,14 @@ TEST(LineSplitter, LimitIsExact) {
 
 TEST(LineSplitter, OverlongLineGivesOneEventThenTheNextLine) {
   const std::string stream = std::string(2000, 'A') + "\nPING\n";
-  LineSplitter s;
+  LineSplitter s(LineEnd::lf);
   EXPECT_EQ(lines_of(s, stream), (Lines{"413", "PING"}));
   EXPECT_EQ(byte_at_a_time(stream), (Lines{"413", "PING"}));
 }
 
 TEST(LineSplitter, OverlongLineIsReportedBeforeItsEnd) {
   // A peer that never sends LF still gets its answer, and its bytes are not kept.
-  LineSplitter s;
+  LineSplitter s(LineEnd::lf);
   EXPECT_EQ(lines_of(s, std::string(kMaxLineBytes + 1, 'A')), Lines{"413"});
   for (int i = 0; i < 1000; ++i) EXPECT_EQ(lines_of(s, std::string(1000, 'B')), Lines{});
   EXPECT_EQ(lines_of(s, "still the same line\nPING\n"), Lines{"PING"});
@@ -386,14 +388,92 @@ TEST(LineSplitter, OverlongLineIsReportedBeforeItsEnd) {
 }
 
 TEST(LineSplitter, BinaryGarbageBecomesBadRequestsNotCrashes) {
-  LineSplitter s;
-  const std::string garbage("\x00\xff\x1b[2J\xfe\x80", 8);
+  LineSplitter s(LineEnd::lf);
+  const std::string garbage("\x01\xff\x1b[2J\xfe\x80", 8);
   const Lines lines = lines_of(s, garbage + "\r\n");
   ASSERT_EQ(lines.size(), 1u);
   EXPECT_EQ(lines[0], garbage);
   const ProtoError e = refused(lines[0]);
   EXPECT_EQ(e.code, Code::bad_request);
-  EXPECT_EQ(e.message, "byte 0x00 at column 1 is not printable ASCII");
+  EXPECT_EQ(e.message, "byte 0x01 at column 1 is not printable ASCII");
+}
+
+// ---- NUL, CR only, and "any" (the default): what Siemens and Rockwell PLCs send.
+
+TEST(LineSplitter, NulPaddingOfAFixedLengthSendEndsTheRequest) {
+  // A TSEND of 32 bytes: the request, then NULs; twice in a row, with and without an LF.
+  const std::string ping = "PING" + std::string(28, '\0');
+  const std::string status = "STATUS\n" + std::string(25, '\0');
+  for (LineEnd end : {LineEnd::any, LineEnd::lf, LineEnd::cr}) {
+    LineSplitter s(end);
+    EXPECT_EQ(lines_of(s, ping + ping), (Lines{"PING", "PING"}));
+    EXPECT_EQ(lines_of(s, std::string(100, '\0')), Lines{}) << "a run of NULs is no request";
+    EXPECT_EQ(byte_at_a_time(ping + "POSE" + std::string(3, '\0'), end), (Lines{"PING", "POSE"}));
+  }
+  LineSplitter any;
+  EXPECT_EQ(lines_of(any, status + ping), (Lines{"STATUS", "PING"}));
+}
+
+TEST(LineSplitter, CrOnlyEndsLinesInCrAndAnyModes) {
+  for (LineEnd end : {LineEnd::any, LineEnd::cr}) {
+    LineSplitter s(end);
+    EXPECT_EQ(lines_of(s, "PING\rSTATUS\rPOSE\r\n"), (Lines{"PING", "STATUS", "POSE"}));
+    EXPECT_EQ(lines_of(s, "PI"), Lines{});
+    EXPECT_EQ(lines_of(s, "NG\r"), Lines{"PING"});
+    EXPECT_EQ(lines_of(s, "\nRUNS\r"), Lines{"RUNS"}) << "the LF of a CR LF split across feeds";
+    EXPECT_EQ(byte_at_a_time("PING\r\nPOSE\rRUNS\r\n", end), (Lines{"PING", "POSE", "RUNS"}));
+  }
+  LineSplitter cr(LineEnd::cr);
+  EXPECT_EQ(lines_of(cr, "a\nb\r"), Lines{"a\nb"}) << "an LF alone is the parser's to refuse";
+  LineSplitter any;
+  EXPECT_EQ(lines_of(any, "a\nb\rc\r\nd\n"), (Lines{"a", "b", "c", "d"}));
+  EXPECT_EQ(parse_line_end("cr"), LineEnd::cr);
+  EXPECT_EQ(parse_line_end("any"), LineEnd::any);
+  EXPECT_FALSE(parse_line_end("crlf"));
+}
+
+TEST(LineSplitter, LimitHoldsInEveryMode) {
+  const std::string max(kMaxLineBytes, 'x');
+  for (LineEnd end : {LineEnd::any, LineEnd::cr}) {
+    LineSplitter s(end);
+    EXPECT_EQ(lines_of(s, max + "\r"), Lines{max});
+    EXPECT_EQ(lines_of(s, max + "y\rPING\r"), (Lines{"413", "PING"}));
+    EXPECT_EQ(lines_of(s, max + "y" + std::string(4, '\0') + "PING" + std::string(1, '\0')),
+              (Lines{"413", "PING"}));
+  }
+}
+
+// ---- Tags and the reply limit.
+
+TEST(Tags, ATagIsHashAndOneToNineDigitsThenASpace) {
+  auto t = split_tag("#7 PING");
+  ASSERT_TRUE(t);
+  EXPECT_EQ(t->tag, "#7");
+  EXPECT_EQ(t->request, "PING");
+  t = split_tag("#123456789   CALIB START poses=12");
+  ASSERT_TRUE(t);
+  EXPECT_EQ(t->tag, "#123456789");
+  EXPECT_EQ(t->request, "CALIB START poses=12");
+  t = split_tag("PING");
+  ASSERT_TRUE(t);
+  EXPECT_FALSE(t->tag);
+  EXPECT_EQ(t->request, "PING");
+  for (const char* bad : {"#", "# PING", "#1234567890 PING", "#7PING", "#x PING", "#-1 PING"})
+    EXPECT_EQ(split_tag(bad).error().code, Code::bad_request) << bad;
+}
+
+TEST(ReplyLimit, ErrMessagesAreShortenedAndOverlongOksBecomeErr500) {
+  EXPECT_EQ(kMaxReplyBody + 11 + 2, kMaxReplyBytes);
+  const std::string fits = format_err(Code::unavailable, std::string(kMaxReplyBody - 8, 'm'));
+  EXPECT_EQ(fit_reply(fits), fits);
+  const std::string cut = fit_reply(format_err(Code::unavailable, std::string(2000, 'm')));
+  EXPECT_EQ(cut.size(), kMaxReplyBody);
+  EXPECT_TRUE(cut.starts_with("ERR 503 mmm"));
+  EXPECT_TRUE(cut.ends_with("..."));
+  const std::string ok = fit_reply(format_ok(Fields().add("runs", std::string(300, 'r'))));
+  EXPECT_TRUE(ok.starts_with("ERR 500 internal error"));
+  EXPECT_EQ(shorten("abcdef", 5), "ab...");
+  EXPECT_EQ(shorten("abc", 5), "abc");
 }
 
 // Property: on a random stream (printable text, CR, LF, tabs, binary, long runs), the lines do not depend
@@ -426,9 +506,10 @@ TEST(LineSplitter, RandomStreamsInRandomFeeds) {
           break;
       }
     }
-    LineSplitter whole;
+    const LineEnd end = std::array{LineEnd::lf, LineEnd::cr, LineEnd::any}[round % 3];
+    LineSplitter whole(end);
     const Lines expected = lines_of(whole, stream);
-    LineSplitter pieces;
+    LineSplitter pieces(end);
     Lines got;
     for (size_t pos = 0; pos < stream.size();) {
       const size_t n = std::min<size_t>(1 + rng() % 1500, stream.size() - pos);
@@ -438,7 +519,13 @@ TEST(LineSplitter, RandomStreamsInRandomFeeds) {
     ASSERT_EQ(got, expected) << "round " << round;
     for (const std::string& line : expected) {
       EXPECT_LE(line.size(), kMaxLineBytes);
-      EXPECT_EQ(line.find('\n'), std::string::npos);
+      if (end != LineEnd::cr) {
+        EXPECT_EQ(line.find('\n'), std::string::npos);
+      }
+      if (end != LineEnd::lf) {
+        EXPECT_EQ(line.find('\r'), std::string::npos);
+      }
+      EXPECT_EQ(line.find('\0'), std::string::npos);
       EXPECT_FALSE(line.find_first_not_of(" \t") == std::string::npos);
     }
   }
@@ -448,13 +535,14 @@ TEST(LineSplitter, RandomStreamsInRandomFeeds) {
 
 TEST(ModbusMap, RegistersHoldTheSnapshotAsTheDesignSays) {
   namespace mb = modbus;
-  const mb::Registers r = mb::encode({.state = "solving",
-                                      .progress_done = 18,
-                                      .progress_total = 18,
-                                      .error_code = 409,
-                                      .K_mm = 0.0474,
-                                      .tool = std::array<double, 6>{15.4467, -30.750, 330.218, 5.572, -1.3614, 180.0},
-                                      .result_counter = 3});
+  const mb::Registers r =
+      mb::encode({.state = "solving",
+                  .progress_done = 18,
+                  .progress_total = 18,
+                  .error_code = 409,
+                  .K_mm = 0.0474,
+                  .tool = std::array<double, 6>{15.4467, -30.750, 330.218, 5.572, -1.3614, 180.0},
+                  .result_counter = 3});
   EXPECT_EQ(r[0], 0);  // the command register is the PLC's
   EXPECT_EQ(r[1], 2);
   EXPECT_EQ(r[2], 18);

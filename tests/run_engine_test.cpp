@@ -227,7 +227,8 @@ TEST_F(RunEngineTest, NoMoveWhenTheRobotIsFarFromTheTaughtPose) {
   EXPECT_EQ(cell_.moves, 0);
   EXPECT_TRUE(store_.list().empty());  // nothing was started
   EXPECT_FALSE(calibrator.status().state);
-  EXPECT_NE(calibrator.status().error.value_or(Error{}).message.find("plan.max_approach_mm"), std::string::npos);
+  EXPECT_NE(calibrator.status().error.value_or(Error{}).message.find("plan.max_approach_mm"),
+            std::string::npos);
 }
 
 TEST_F(RunEngineTest, ACameraTimeoutIsATimeoutAndTheCaptureIsNotRecorded) {
