@@ -1,6 +1,7 @@
 #include "calib/dataset.hpp"
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include <set>
 

@@ -2,7 +2,6 @@
 // The dataset directory's index, dataset.json ("handeye-dataset/1", DESIGN.md section 5), as text in and
 // text out. Paths inside are relative to the dataset directory.
 
-#include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
 #include <vector>

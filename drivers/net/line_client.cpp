@@ -2,16 +2,64 @@
 
 #include <fmt/format.h>
 
+#include <asio.hpp>
+
 namespace handeye {
 
-LineClient::LineClient(std::string host, std::uint16_t port, std::string terminator)
-    : host_(std::move(host)),
-      port_(port),
-      terminator_(std::move(terminator)),
-      name_(fmt::format("{}:{}", host_, port_)) {}
+struct LineClient::Impl {
+  Impl(std::string host, std::uint16_t port, std::string terminator)
+      : host_(std::move(host)),
+        port_(port),
+        terminator_(std::move(terminator)),
+        name_(fmt::format("{}:{}", host_, port_)) {}
 
-Result<void> LineClient::wait(const asio::error_code& ec, std::chrono::milliseconds timeout,
-                              std::string_view what) {
+  Result<void> connect(std::chrono::milliseconds timeout);
+  Result<std::string> request(std::string_view line, std::chrono::milliseconds timeout);
+  void close();
+  // Runs the io_context until the operation started before has finished, or the timeout.
+  Result<void> wait(const asio::error_code& ec, std::chrono::milliseconds timeout, std::string_view what);
+
+  std::string host_;
+  std::uint16_t port_;
+  std::string terminator_;
+  std::string name_;
+  asio::io_context io_;
+  asio::ip::tcp::socket socket_{io_};
+  asio::streambuf input_;
+  bool timed_out_ = false;
+};
+
+LineClient::LineClient(std::string host, std::uint16_t port, std::string terminator)
+    : impl_(std::make_unique<Impl>(std::move(host), port, std::move(terminator))) {}
+
+LineClient::~LineClient() = default;
+
+Result<void> LineClient::connect(std::chrono::milliseconds timeout) {
+  return impl_->connect(timeout);
+}
+
+Result<std::string> LineClient::request(std::string_view line, std::chrono::milliseconds timeout) {
+  return impl_->request(line, timeout);
+}
+
+void LineClient::close() {
+  impl_->close();
+}
+
+bool LineClient::is_open() const {
+  return impl_->socket_.is_open();
+}
+
+bool LineClient::timed_out() const {
+  return impl_->timed_out_;
+}
+
+const std::string& LineClient::endpoint() const {
+  return impl_->name_;
+}
+
+Result<void> LineClient::Impl::wait(const asio::error_code& ec, std::chrono::milliseconds timeout,
+                                    std::string_view what) {
   io_.restart();
   io_.run_for(timeout);
   timed_out_ = !io_.stopped();
@@ -27,7 +75,7 @@ Result<void> LineClient::wait(const asio::error_code& ec, std::chrono::milliseco
   return {};
 }
 
-Result<void> LineClient::connect(std::chrono::milliseconds timeout) {
+Result<void> LineClient::Impl::connect(std::chrono::milliseconds timeout) {
   close();
   asio::error_code ec;
   const asio::ip::address address = asio::ip::make_address(host_, ec);
@@ -37,7 +85,7 @@ Result<void> LineClient::connect(std::chrono::milliseconds timeout) {
   return wait(ec, timeout, "connect");
 }
 
-Result<std::string> LineClient::request(std::string_view line, std::chrono::milliseconds timeout) {
+Result<std::string> LineClient::Impl::request(std::string_view line, std::chrono::milliseconds timeout) {
   if (!socket_.is_open()) return fail(fmt::format("{}: not connected", name_));
   const std::string out = std::string(line) + terminator_;
   asio::error_code ec = asio::error::would_block;
@@ -57,7 +105,7 @@ Result<std::string> LineClient::request(std::string_view line, std::chrono::mill
   return reply;
 }
 
-void LineClient::close() {
+void LineClient::Impl::close() {
   asio::error_code ignored;
   socket_.close(ignored);
   input_.consume(input_.size());

@@ -1,11 +1,11 @@
 #pragma once
 // A TCP client for line protocols (one request line, one reply line), with a timeout on every step.
 // After a timeout or an error the connection is closed: a reply that arrives late would otherwise be
-// taken as the answer to the next request.
+// taken as the answer to the next request. (Asio stays in line_client.cpp.)
 
-#include <asio.hpp>
 #include <chrono>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <string_view>
 
@@ -17,27 +17,21 @@ class LineClient {
  public:
   // host must be a numeric address (no name lookups from the sensor PC's service).
   LineClient(std::string host, std::uint16_t port, std::string terminator = "\r\n");
+  ~LineClient();
+  LineClient(const LineClient&) = delete;
+  LineClient& operator=(const LineClient&) = delete;
 
   Result<void> connect(std::chrono::milliseconds timeout);
   // Sends `line` plus the terminator and returns the reply without its terminator.
   Result<std::string> request(std::string_view line, std::chrono::milliseconds timeout);
   void close();
-  bool is_open() const { return socket_.is_open(); }
-  bool timed_out() const { return timed_out_; }  // the last failure was a timeout (not a refusal or drop)
-  const std::string& endpoint() const { return name_; }
+  bool is_open() const;
+  bool timed_out() const;  // the last failure was a timeout (not a refusal or drop)
+  const std::string& endpoint() const;
 
  private:
-  // Runs the io_context until the operation started before has finished, or the timeout.
-  Result<void> wait(const asio::error_code& ec, std::chrono::milliseconds timeout, std::string_view what);
-
-  std::string host_;
-  std::uint16_t port_;
-  std::string terminator_;
-  std::string name_;
-  asio::io_context io_;
-  asio::ip::tcp::socket socket_{io_};
-  asio::streambuf input_;
-  bool timed_out_ = false;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
 };
 
 }  // namespace handeye
