@@ -20,6 +20,7 @@
 #include "daemon/service.hpp"
 #include "io/files.hpp"
 #include "sim/sim_config.hpp"
+#include "sim/sim_ports.hpp"
 #include "sim/sim_truth.hpp"
 
 namespace handeye {
@@ -53,6 +54,12 @@ Result<DaemonConfig> start_sim(const Args& args, std::unique_ptr<SimDevices>& si
   if (!options) return std::unexpected(options.error());
   options->robot.remote_port = options->robot.server_port = options->laser_port = 0;  // free ports
   options->robot.speed_mm_s = 2000.0;
+  const std::uint16_t port = args.port >= 0 ? static_cast<std::uint16_t>(args.port) : proto::kDefaultPort;
+  // Another cell on this machine: refuse rather than share its camera (the PLC listens where the generated
+  // configuration says, 127.0.0.1, unless --listen).
+  const std::string listen = args.listen.empty() ? "127.0.0.1" : args.listen;
+  if (auto free = check_sim_ports(*options, {{"PLC", listen, port}}); !free)
+    return std::unexpected(free.error());
   auto started = SimDevices::start(*options);
   if (!started) return std::unexpected(started.error());
   sim = std::move(*started);
@@ -61,7 +68,6 @@ Result<DaemonConfig> start_sim(const Args& args, std::unique_ptr<SimDevices>& si
   fs::create_directories(data_dir, ec);
   if (auto ok = write_file_atomic(data_dir / "sim-truth.json", truth_json(sim->world()).dump(2) + "\n"); !ok)
     return std::unexpected(ok.error());
-  const std::uint16_t port = args.port >= 0 ? static_cast<std::uint16_t>(args.port) : proto::kDefaultPort;
   auto file = write_daemon_config(*sim, data_dir / "sim", port == 0 ? 1 : port, data_dir);
   if (!file) return std::unexpected(file.error());
   return load_daemon_config(*file);
@@ -157,7 +163,9 @@ int main(int argc, char** argv) {
   std::unique_ptr<SimDevices> sim;
   auto config = configure(args, sim);
   if (!config) {
-    std::fprintf(stderr, "handeyed: configuration error:\n%s\n", config.error().message.c_str());
+    const bool in_use = config.error().kind == ErrorKind::refused;  // --sim: a port is taken
+    std::fprintf(stderr, "handeyed: %s:\n%s\n", in_use ? "cannot start" : "configuration error",
+                 config.error().message.c_str());
     return 1;
   }
   if (args.check_config) {

@@ -15,6 +15,7 @@ add_library(handeye_sim
   sim_devices.cpp
   sim_config.cpp
   sim_truth.cpp
+  sim_ports.cpp
 )
 target_include_directories(handeye_sim PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(handeye_sim PRIVATE ASIO_STANDALONE ASIO_NO_DEPRECATED ASIO_DISABLE_STD_ALIGNED_ALLOC)

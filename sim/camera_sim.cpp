@@ -7,6 +7,8 @@
 #include <cstring>
 #include <mutex>
 
+#include "sim/sim_ports.hpp"
+
 namespace handeye {
 
 struct CameraSim::Impl {
@@ -65,6 +67,8 @@ CameraSim::CameraSim(std::unique_ptr<Impl> impl, std::string address)
 CameraSim::~CameraSim() = default;
 
 Result<std::unique_ptr<CameraSim>> CameraSim::start(const std::string& address, const std::string& serial) {
+  if (auto free = udp_port_free(address, kGvcpPort); !free)
+    return fail(free.error(), "simulated camera (GigE Vision GVCP): ");
   auto impl = std::make_unique<Impl>();
   impl->fake = arv_gv_fake_camera_new(address.c_str(), serial.c_str());
   if (!impl->fake || !arv_gv_fake_camera_is_running(impl->fake))

@@ -4,6 +4,7 @@
 // driver. Frames are rendered beforehand and handed over with set_frame() or set_frames(): the fake
 // camera's fill callback runs under its control lock, so it only copies.
 
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <opencv2/core.hpp>
@@ -13,9 +14,12 @@
 
 namespace handeye {
 
+inline constexpr std::uint16_t kGvcpPort = 3956;  // GigE Vision control (GVCP), UDP
+
 class CameraSim {
  public:
-  // GVCP listens on UDP 3956 of the address: one fake camera per address (127.0.0.1, 127.0.0.2, ...).
+  // GVCP listens on UDP 3956 of the address: one fake camera per address (127.0.0.1, 127.0.0.2, ...). Fails
+  // when something else holds that port (see sim/sim_ports.hpp), rather than share it.
   static Result<std::unique_ptr<CameraSim>> start(const std::string& address, const std::string& serial);
   ~CameraSim();
   CameraSim(const CameraSim&) = delete;

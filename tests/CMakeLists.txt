@@ -7,8 +7,30 @@ target_link_libraries(handeye_test_support PUBLIC handeye_calib handeye_sim PRIV
 
 set(HANDEYE_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
 
+# Tests that bind loopback ports (NETNS below) run each in a network namespace of its own
+# (support/netns.sh): their own 127.0.0.1, every port free whatever else runs on the machine (another
+# simulated cell, another build's tests), so they run side by side and need no lock. Where namespaces
+# cannot be made (unshare -n needs root), they run in the machine's namespace and take their LOCK in turn.
+option(HANDEYE_TEST_NETNS "Run the tests that bind ports in network namespaces of their own where possible" ON)
+set(HANDEYE_NETNS_WRAPPER ${CMAKE_CURRENT_SOURCE_DIR}/support/netns.sh)
+set(HANDEYE_NETNS OFF)
+if(HANDEYE_TEST_NETNS)
+  execute_process(COMMAND sh ${HANDEYE_NETNS_WRAPPER} --check RESULT_VARIABLE netns_check)
+  if(netns_check EQUAL 0)
+    set(HANDEYE_NETNS ON)
+  endif()
+endif()
+if(HANDEYE_NETNS)
+  message(STATUS "Tests that bind ports: each in a network namespace of its own")
+else()
+  message(STATUS "Tests that bind ports: in the machine's network namespace, one simulated camera at a time")
+endif()
+
+# handeye_test(name [NETNS] [LOCK resource] [LABEL label] [LIBS lib...]): tests/name.cpp as a GoogleTest
+# program, each test a CTest test. NETNS: it binds loopback ports; LOCK: what it takes in turn with others
+# where it cannot have a namespace of its own.
 function(handeye_test name)
-  cmake_parse_arguments(T "" "LOCK;LABEL" "LIBS" ${ARGN})
+  cmake_parse_arguments(T "NETNS" "LOCK;LABEL" "LIBS" ${ARGN})
   if(T_LABEL STREQUAL "slow" AND NOT HANDEYE_SLOW_TESTS)
     return()
   endif()
@@ -21,7 +43,10 @@ function(handeye_test name)
   if(T_LABEL)
     list(APPEND properties LABELS ${T_LABEL})
   endif()
-  if(T_LOCK)
+  if(T_NETNS AND HANDEYE_NETNS)
+    # gtest_discover_tests runs the listing and each test through the emulator.
+    set_target_properties(${name} PROPERTIES CROSSCOMPILING_EMULATOR "sh;${HANDEYE_NETNS_WRAPPER}")
+  elseif(T_LOCK)
     list(APPEND properties RESOURCE_LOCK ${T_LOCK})
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${properties})
@@ -39,18 +64,22 @@ handeye_test(solve_test)
 handeye_test(stripe_test)
 handeye_test(capture_test)
 handeye_test(geometry_test)
-handeye_test(epson_test LIBS handeye_drivers handeye_sim)
-handeye_test(laser_test LIBS handeye_drivers handeye_sim)
+handeye_test(epson_test NETNS LIBS handeye_drivers handeye_sim)
+handeye_test(laser_test NETNS LIBS handeye_drivers handeye_sim)
 # One GigE Vision fake camera per interface address, and loopback has only 127.0.0.1 (Aravis binds to an
-# interface's address): every test with a simulated camera takes 127.0.0.1's GVCP port in turn.
-handeye_test(camera_test LIBS handeye_drivers handeye_sim LOCK gvcp_127_0_0_1)
-handeye_test(camera_fault_test LIBS handeye_drivers handeye_sim LOCK gvcp_127_0_0_1)
-handeye_test(sim_test LIBS handeye_drivers handeye_sim LOCK gvcp_127_0_0_1)
+# interface's address): in the machine's namespace, every test with a simulated camera takes 127.0.0.1's
+# GVCP port in turn.
+handeye_test(camera_test NETNS LIBS handeye_drivers handeye_sim LOCK gvcp_127_0_0_1)
+handeye_test(camera_fault_test NETNS LIBS handeye_drivers handeye_sim LOCK gvcp_127_0_0_1)
+handeye_test(sim_test NETNS LIBS handeye_drivers handeye_sim LOCK gvcp_127_0_0_1)
+# A second simulated cell refuses to start (handeyed --sim, handeye sim) rather than share the ports.
+handeye_test(sim_ports_test NETNS LIBS handeye_sim LOCK gvcp_127_0_0_1)
 # handeyed as a process against the simulated cell (its camera on 127.0.0.1 too). Whole runs render dozens
 # of views: seconds here, many minutes under the sanitizers.
-handeye_test(daemon_test LIBS handeye_drivers handeye_proto handeye_io handeye_sim LOCK gvcp_127_0_0_1)
+handeye_test(daemon_test NETNS LIBS handeye_drivers handeye_proto handeye_io handeye_sim LOCK gvcp_127_0_0_1)
 handeye_test(run_store_test LIBS handeye_daemon)
-handeye_test(daemon_run_test LIBS handeye_drivers handeye_proto handeye_io handeye_sim LOCK gvcp_127_0_0_1 LABEL slow)
+handeye_test(daemon_run_test NETNS LIBS handeye_drivers handeye_proto handeye_io handeye_sim LOCK gvcp_127_0_0_1
+             LABEL slow)
 # The V4L2 driver against an in-memory fake device behind its system-call seam.
 handeye_test(v4l2_test LIBS handeye_drivers)
 # Renders and solves whole datasets: seconds here, minutes under the sanitizers (which skip label slow).
@@ -69,3 +98,11 @@ if(HANDEYE_BENCHMARKS)
   target_compile_options(stripe_bench PRIVATE -O3)
   add_test(NAME stripe_bench_smoke COMMAND stripe_bench --no-accuracy --benchmark_min_time=0.01)
 endif()
+
+# The proof of the isolation above, on one program with a simulated camera (tools/isolation_check.sh does
+# it with the whole suite beside a cell in the machine's namespace).
+add_test(NAME netns_isolation
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/support/isolation_test.sh ${HANDEYE_NETNS_WRAPPER}
+                 $<TARGET_FILE:handeyed> $<TARGET_FILE:sim_test> SimDevices.TheCameraSeesWhatThePoseAndTheLaserMake
+                 ${CMAKE_CURRENT_BINARY_DIR}/netns-isolation)
+set_tests_properties(netns_isolation PROPERTIES SKIP_RETURN_CODE 77)

@@ -9,6 +9,7 @@
 
 #include "io/files.hpp"
 #include "sim/sim_config.hpp"
+#include "sim/sim_ports.hpp"
 #include "sim/sim_truth.hpp"
 #include "tools/handeye/commands.hpp"
 
@@ -46,6 +47,10 @@ int run(const SimArgs& args) {
       fmt::print(stderr, "handeye sim: error: {}\n", ok.error().message);
       return 1;
     }
+  }
+  if (auto free = check_sim_ports(*options); !free) {  // rather than share them with another cell
+    fmt::print(stderr, "handeye sim: error: {}\n", free.error().message);
+    return 1;
   }
   auto sim = SimDevices::start(*options);
   if (!sim) {
