@@ -4,6 +4,7 @@
 #include <fcntl.h>
 #include <modbus.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <pty.h>
 #include <sys/socket.h>
 #include <termios.h>
@@ -15,6 +16,7 @@
 #include <stdexcept>
 #include <thread>
 #include <utility>
+#include <vector>
 
 namespace handeye {
 
@@ -23,7 +25,6 @@ struct LaserSim::Impl {
   modbus_mapping_t* map = nullptr;
   bool rtu = false;
   int listen_fd = -1;                 // TCP
-  std::atomic<int> client_fd{-1};     // TCP
   int master_fd = -1, slave_fd = -1;  // RTU: served on the master; the slave is held open so that the pty
                                       // keeps its settings and never hangs up between client connections
   std::string device;
@@ -33,10 +34,13 @@ struct LaserSim::Impl {
   std::atomic<bool> stopping{false};
   std::thread thread;
 
-  mutable std::mutex mutex;  // guards map, delay, drop, requests
+  mutable std::mutex mutex;  // guards map, delay, drops, requests, unit_id, connections
   std::chrono::milliseconds delay{0};
-  bool drop = false;
+  int drops = 0;
   int requests = 0;
+  int unit_id = 1;  // TCP: the unit behind the gateway (RTU: the context's slave id)
+  int connections = 0;
+  std::atomic<std::chrono::milliseconds> idle_close{std::chrono::milliseconds(0)};
 
   Impl(std::uint16_t p, int a, std::uint16_t on) : address(a), on_value(on) {
     ctx = modbus_new_tcp("127.0.0.1", p);
@@ -71,8 +75,7 @@ struct LaserSim::Impl {
   ~Impl() {
     stopping = true;
     if (!rtu) {
-      ::shutdown(listen_fd, SHUT_RDWR);                                         // wakes accept
-      if (const int fd = client_fd.load(); fd >= 0) ::shutdown(fd, SHUT_RDWR);  // wakes receive
+      ::shutdown(listen_fd, SHUT_RDWR);
     }
     thread.join();
     if (rtu) {
@@ -86,42 +89,83 @@ struct LaserSim::Impl {
   }
 
   void serve() {
-    while (!stopping) {
-      if (!rtu) {
-        int fd = listen_fd;
-        if (modbus_tcp_accept(ctx, &fd) < 0) return;  // the listening socket was shut down
-        client_fd = modbus_get_socket(ctx);
-      }
-      answer_requests();
-      if (!rtu) {
-        ::close(client_fd.exchange(-1));
-        modbus_set_socket(ctx, -1);
-      }
-    }
+    if (rtu)
+      while (!stopping) answer_rtu();
+    else
+      serve_tcp();
   }
 
-  // Until the TCP client goes away or the simulator stops.
-  void answer_requests() {
-    uint8_t query[MODBUS_TCP_MAX_ADU_LENGTH];
+  // The fault settings for the request in hand: how late to answer, and whether to drop it.
+  std::pair<std::chrono::milliseconds, bool> faults() {
+    std::lock_guard lock(mutex);
+    const bool drop_now = drops > 0;
+    if (drop_now) --drops;
+    return {delay, drop_now};
+  }
+
+  // One request on the pty; requests for another unit are ignored, as on a shared RS-485 line.
+  void answer_rtu() {
+    uint8_t query[MODBUS_RTU_MAX_ADU_LENGTH];
+    const int n = modbus_receive(ctx, query);
+    if (n <= 0) return;  // the indication timeout (nothing asked), or another unit's request
+    const auto [wait, drop_now] = faults();
+    if (drop_now) return;
+    std::this_thread::sleep_for(wait);
+    std::lock_guard lock(mutex);
+    modbus_reply(ctx, query, n, map);
+    ++requests;
+  }
+
+  // TCP, as a gateway serves it: several masters at once, each closed when idle longer than idle_close,
+  // and a request for a unit behind it that is not there answered with exception 0x0B.
+  void serve_tcp() {
+    using clock = std::chrono::steady_clock;
+    std::vector<std::pair<int, clock::time_point>> clients;  // fd, last request
     while (!stopping) {
-      const int n = modbus_receive(ctx, query);
-      if (n < 0 && rtu && errno == ETIMEDOUT) continue;  // the indication timeout: nothing asked
-      if (n < 0) break;                                  // the client went away
-      if (n == 0) continue;                              // RTU: a request for another unit
-      std::chrono::milliseconds wait;
-      bool drop_now;
-      {
-        std::lock_guard lock(mutex);
-        wait = delay;
-        drop_now = std::exchange(drop, false);
+      std::vector<pollfd> fds{{listen_fd, POLLIN, 0}};
+      for (const auto& c : clients) fds.push_back({c.first, POLLIN, 0});
+      ::poll(fds.data(), fds.size(), 50);
+      if (fds[0].revents & POLLIN) {
+        const int fd = ::accept(listen_fd, nullptr, nullptr);
+        if (fd >= 0) {
+          clients.emplace_back(fd, clock::now());
+          std::lock_guard lock(mutex);
+          ++connections;
+        }
       }
-      if (drop_now && rtu) continue;
-      if (drop_now) break;
-      std::this_thread::sleep_for(wait);
-      std::lock_guard lock(mutex);
-      modbus_reply(ctx, query, n, map);
-      ++requests;
+      for (size_t i = 1; i < fds.size(); ++i) {
+        auto& [fd, last] = clients[i - 1];
+        if (fds[i].revents && answer_tcp(fd))
+          last = clock::now();
+        else if (fds[i].revents)
+          fd = close_fd(fd);
+      }
+      const auto idle = idle_close.load();
+      for (auto& [fd, last] : clients)
+        if (fd >= 0 && idle.count() > 0 && clock::now() - last > idle) fd = close_fd(fd);
+      std::erase_if(clients, [](const auto& c) { return c.first < 0; });
     }
+    for (const auto& c : clients) ::close(c.first);
+  }
+
+  static int close_fd(int fd) {
+    ::close(fd);
+    return -1;
+  }
+
+  // False when the client went away (or its request is dropped: the connection is closed instead).
+  bool answer_tcp(int fd) {
+    uint8_t query[MODBUS_TCP_MAX_ADU_LENGTH];
+    modbus_set_socket(ctx, fd);
+    const int n = modbus_receive(ctx, query);
+    if (n <= 0) return n == 0;
+    const auto [wait, drop_now] = faults();
+    if (drop_now) return false;
+    std::this_thread::sleep_for(wait);
+    std::lock_guard lock(mutex);
+    if (query[6] != unit_id) return modbus_reply_exception(ctx, query, MODBUS_EXCEPTION_GATEWAY_TARGET) >= 0;
+    ++requests;
+    return modbus_reply(ctx, query, n, map) >= 0;
   }
 };
 
@@ -155,9 +199,23 @@ void LaserSim::set_reply_delay(std::chrono::milliseconds delay) {
   impl_->delay = delay;
 }
 
-void LaserSim::drop_next_request() {
+void LaserSim::drop_next_requests(int n) {
   std::lock_guard lock(impl_->mutex);
-  impl_->drop = true;
+  impl_->drops = n;
+}
+
+void LaserSim::set_idle_close(std::chrono::milliseconds after) {
+  impl_->idle_close = after;
+}
+
+void LaserSim::set_unit_id(int unit_id) {
+  std::lock_guard lock(impl_->mutex);
+  impl_->unit_id = unit_id;
+}
+
+int LaserSim::connections() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->connections;
 }
 
 }  // namespace handeye

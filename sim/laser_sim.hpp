@@ -1,8 +1,8 @@
 #pragma once
 // The simulated laser: a Modbus server (libmodbus) whose coils and holding registers are the laser's
-// switch, over TCP on 127.0.0.1 or RTU on a pseudo-terminal it owns. The camera simulator reads is_on();
-// faults delay or drop replies. Runs its own thread (one receive/reply loop for both transports); public
-// members are thread-safe.
+// switch, over TCP on 127.0.0.1 (a gateway: several masters, idle connections closed, one unit behind
+// it) or RTU on a pseudo-terminal it owns. The camera simulator reads is_on(); faults delay or drop
+// replies. Runs its own thread; public members are thread-safe.
 
 #include <chrono>
 #include <cstdint>
@@ -33,7 +33,14 @@ class LaserSim {
   int requests() const;  // requests answered
 
   void set_reply_delay(std::chrono::milliseconds delay);  // every reply that much late
-  void drop_next_request();  // once: TCP closes the connection instead of answering, RTU stays silent
+  // The next n requests: TCP closes the connection instead of answering, RTU stays silent.
+  void drop_next_requests(int n = 1);
+  // TCP: a connection idle this long is closed, as Modbus gateways do (0: never).
+  void set_idle_close(std::chrono::milliseconds after);
+  // TCP: the unit behind the gateway; a request for another gets exception 0x0B (gateway target device
+  // failed to respond). Default 1.
+  void set_unit_id(int unit_id);
+  int connections() const;  // TCP connections accepted
 
  private:
   struct Impl;

@@ -61,6 +61,9 @@ Result<SimDevicesOptions> load_sim_options(const std::filesystem::path& world_fi
   if (auto p = file->pose("robot.start")) o.start = *p;
   o.laser_port = port(*file, "laser.port", o.laser_port);
   o.laser_coil = file->integer("laser.coil", 0, 0, 65535);
+  o.laser_unit_id = file->integer("laser.unit_id", o.laser_unit_id, 0, 247);
+  o.laser_idle_close = std::chrono::milliseconds(static_cast<long>(
+      1000.0 * file->number("laser.idle_close_s", o.laser_idle_close.count() / 1000.0, 0.0, 86400.0)));
   o.camera_address = file->string("camera.address", o.camera_address);
   o.camera_serial = file->string("camera.serial", o.camera_serial);
   if (!o.camera_address.starts_with("127."))
@@ -110,6 +113,7 @@ driver = "modbus"
 host = "127.0.0.1"
 port = {}
 address = {}
+unit_id = {}
 settle_ms = 20
 
 [camera]
@@ -128,7 +132,7 @@ nominal_tool = {}
 settle_ms = 20
 )",
       plc_port, data_dir.string(), sim.robot().remote_port(), sim.robot().server_port(), o.robot.password,
-      sim.laser().port(), o.laser_coil, o.camera_address, o.world.target.diameter_mm,
+      sim.laser().port(), o.laser_coil, o.laser_unit_id, o.camera_address, o.world.target.diameter_mm,
       o.world.target.guide_lines, pose(SimDevices::taught_pose(o.world)),
       pose(EpsonPose::from_isometry(nominal_tool(o.world))));
   std::error_code ec;

@@ -25,6 +25,8 @@ Result<std::unique_ptr<SimDevices>> SimDevices::start(SimDevicesOptions options)
   sim->camera_ = std::move(*camera);
   try {
     sim->laser_ = std::make_unique<LaserSim>(o.laser_port, o.laser_coil);
+    sim->laser_->set_unit_id(o.laser_unit_id);
+    sim->laser_->set_idle_close(o.laser_idle_close);
     EpsonSimOptions robot = o.robot;
     robot.pose_noise_mm = o.world.robot_noise_mm;
     robot.pose_noise_deg = o.world.robot_noise_deg;

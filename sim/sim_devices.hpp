@@ -5,6 +5,7 @@
 // exposure. Clients reach the devices only over their real protocols on loopback.
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -25,6 +26,8 @@ struct SimDevicesOptions {
   std::optional<EpsonPose> start;  // where the flange starts; default: start_pose()
   std::uint16_t laser_port = 0;    // Modbus TCP; 0: any free port
   int laser_coil = 0;
+  int laser_unit_id = 1;                        // the unit behind the simulated gateway
+  std::chrono::milliseconds laser_idle_close{60000};  // the gateway closes idle connections (0: never)
   std::string camera_address = "127.0.0.1";  // GVCP on UDP 3956 of this loopback address
   std::string camera_serial = "HE-SIM-0001";
   std::uint64_t seed = 1;  // of the image noise and of the poses the controller reports

@@ -137,6 +137,19 @@ TEST_F(Daemon, TellsSystemdReadyWatchdogAndStopping) {
   EXPECT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0);
 }
 
+// A Modbus gateway that closes idle connections: the first LASER after it is answered OK, not 503.
+TEST_F(Daemon, TheLaserGatewaysIdleCloseIsNotAnError) {
+  const fs::path world = dir_ / "world.toml";
+  std::ofstream(world) << "[laser]\nidle_close_s = 0.5\n";
+  auto daemon = start_sim_daemon({}, {"--world", world.string()});
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  ASSERT_TRUE(plc.ask("LASER ON").ok);
+  std::this_thread::sleep_for(1500ms);
+  const proto::Reply off = plc.ask("LASER OFF");
+  EXPECT_TRUE(off.ok) << off.message;
+}
+
 // A PLC socket that sends raw bytes and reads reply lines (CR LF), as a Siemens or Rockwell PLC does.
 class RawPlc {
  public:

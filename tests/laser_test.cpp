@@ -33,11 +33,11 @@ void expect_switches(ModbusLaser& laser, const LaserSim& sim) {
   EXPECT_EQ(laser.state().value_or(true), false);
 }
 
-// A request whose connection the simulator drops fails (TCP: closed, unavailable; RTU: no answer, timeout);
-// the next one reconnects and lands.
-void expect_recovers_from_a_drop(ModbusLaser& laser, LaserSim& sim, ErrorKind kind) {
+// A request the simulator drops `drops` times in a row fails (TCP: closed twice, the driver having tried
+// once more on a new connection, unavailable; RTU: no answer, timeout); the next one reconnects and lands.
+void expect_recovers_from_a_drop(ModbusLaser& laser, LaserSim& sim, ErrorKind kind, int drops) {
   ASSERT_TRUE(laser.set(true));
-  sim.drop_next_request();
+  sim.drop_next_requests(drops);
   auto r = laser.set(false);
   ASSERT_FALSE(r);
   EXPECT_EQ(r.error().kind, kind) << r.error().message;
@@ -87,7 +87,53 @@ TEST(ModbusLaser, TimeoutThenReconnectAnswersTheRightRequest) {
 TEST(ModbusLaser, DroppedConnectionIsAnErrorThenRecovers) {
   LaserSim sim;
   ModbusLaser laser(tcp_config(sim));
-  expect_recovers_from_a_drop(laser, sim, ErrorKind::unavailable);
+  expect_recovers_from_a_drop(laser, sim, ErrorKind::unavailable, 2);
+}
+
+// A gateway that closes idle connections: the first switch after it is still done, on a new connection.
+TEST(ModbusLaser, AnIdleCloseIsReconnectedTransparently) {
+  LaserSim sim;
+  sim.set_idle_close(200ms);
+  ModbusLaser laser(tcp_config(sim));
+  ASSERT_TRUE(laser.set(true));
+  std::this_thread::sleep_for(500ms);  // the gateway has closed it
+  auto off = laser.set(false);
+  ASSERT_TRUE(off) << off.error().message;
+  EXPECT_FALSE(sim.is_on());
+  EXPECT_EQ(sim.connections(), 2);
+  sim.drop_next_requests(1);  // a single lost link mid-use: the same
+  ASSERT_TRUE(laser.set(true));
+  EXPECT_TRUE(sim.is_on());
+  EXPECT_EQ(sim.connections(), 3);
+}
+
+// Several masters at once (the daemon and, say, a commissioning tool), as a gateway serves them.
+TEST(ModbusLaser, TwoMastersAtOnce) {
+  LaserSim sim;
+  ModbusLaser a(tcp_config(sim)), b(tcp_config(sim));
+  ASSERT_TRUE(a.set(true));
+  ASSERT_TRUE(b.state().value_or(false));
+  ASSERT_TRUE(b.set(false));
+  EXPECT_EQ(a.state().value_or(true), false);
+  EXPECT_EQ(sim.connections(), 2);
+}
+
+// A unit id that is not behind the gateway: its exception, named, not a silent success.
+TEST(ModbusLaser, AnotherUnitIdGetsTheGatewaysException) {
+  LaserSim sim;
+  sim.set_unit_id(3);
+  ModbusLaserConfig c = tcp_config(sim);
+  c.unit_id = 1;
+  ModbusLaser laser(c);
+  auto r = laser.set(true);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().kind, ErrorKind::device);
+  EXPECT_NE(r.error().message.find("unit 1"), std::string::npos) << r.error().message;
+  EXPECT_FALSE(sim.is_on());
+  c.unit_id = 3;
+  ModbusLaser right(c);
+  EXPECT_TRUE(right.set(true));
+  EXPECT_TRUE(sim.is_on());
 }
 
 TEST(ModbusLaser, NoServerNamesTheAddress) {
@@ -168,7 +214,7 @@ TEST(ModbusLaserRtu, LateReplyDoesNotAnswerTheNextRequest) {
 TEST(ModbusLaserRtu, UnansweredRequestIsAnErrorThenRecovers) {
   LaserSim sim(LaserSim::RtuOverPty{.unit_id = 1});
   ModbusLaser laser(rtu_config(sim));
-  expect_recovers_from_a_drop(laser, sim, ErrorKind::timeout);
+  expect_recovers_from_a_drop(laser, sim, ErrorKind::timeout, 1);
 }
 
 TEST(GpioLaser, MissingChipIsNamed) {

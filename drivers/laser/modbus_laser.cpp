@@ -59,28 +59,43 @@ Result<void> ModbusLaser::ensure_connected() {
   return {};
 }
 
+// A gateway closes a connection that was idle for a while (60 s is common), and the first request after
+// that finds it reset. Both requests are idempotent (a switch to a state, a read): on a connection that
+// was open before, a lost link is tried once more on a new one before it is reported.
+template <typename Op>
+auto ModbusLaser::with_reconnect(Op op) -> decltype(op()) {
+  const bool reused = ctx_ != nullptr;
+  auto r = op();
+  if (!r && reused && r.error().kind == ErrorKind::unavailable) r = op();
+  return r;
+}
+
 Result<void> ModbusLaser::set(bool on) {
-  if (auto ok = ensure_connected(); !ok) return ok;
-  const int rc =
-      config_.kind == ModbusLaserConfig::Register::coil
-          ? modbus_write_bit(ctx_, config_.address, on ? 1 : 0)
-          : modbus_write_register(ctx_, config_.address, on ? config_.on_value : config_.off_value);
-  if (rc != 1) return failed(fmt::format("switching {} (address {})", on ? "on" : "off", config_.address));
-  return {};
+  return with_reconnect([&]() -> Result<void> {
+    if (auto ok = ensure_connected(); !ok) return ok;
+    const int rc =
+        config_.kind == ModbusLaserConfig::Register::coil
+            ? modbus_write_bit(ctx_, config_.address, on ? 1 : 0)
+            : modbus_write_register(ctx_, config_.address, on ? config_.on_value : config_.off_value);
+    if (rc != 1) return failed(fmt::format("switching {} (address {})", on ? "on" : "off", config_.address));
+    return {};
+  });
 }
 
 Result<bool> ModbusLaser::state() {
-  if (auto ok = ensure_connected(); !ok) return std::unexpected(ok.error());
-  if (config_.kind == ModbusLaserConfig::Register::coil) {
-    uint8_t bit = 0;
-    if (modbus_read_bits(ctx_, config_.address, 1, &bit) != 1)
-      return failed(fmt::format("reading coil {}", config_.address));
-    return bit != 0;
-  }
-  uint16_t value = 0;
-  if (modbus_read_registers(ctx_, config_.address, 1, &value) != 1)
-    return failed(fmt::format("reading register {}", config_.address));
-  return value == config_.on_value;
+  return with_reconnect([&]() -> Result<bool> {
+    if (auto ok = ensure_connected(); !ok) return std::unexpected(ok.error());
+    if (config_.kind == ModbusLaserConfig::Register::coil) {
+      uint8_t bit = 0;
+      if (modbus_read_bits(ctx_, config_.address, 1, &bit) != 1)
+        return failed(fmt::format("reading coil {}", config_.address));
+      return bit != 0;
+    }
+    uint16_t value = 0;
+    if (modbus_read_registers(ctx_, config_.address, 1, &value) != 1)
+      return failed(fmt::format("reading register {}", config_.address));
+    return value == config_.on_value;
+  });
 }
 
 }  // namespace handeye

@@ -41,6 +41,8 @@ class ModbusLaser : public Laser {
 
  private:
   Result<void> ensure_connected();
+  template <typename Op>
+  auto with_reconnect(Op op) -> decltype(op());
   // After a failure the context is dropped: a reply that comes late would answer the next request (RTU
   // also flushes the port when it reopens it).
   std::unexpected<Error> failed(std::string_view what);
