@@ -216,4 +216,9 @@ Result<EpsonPose> Calibrator::pose() {
   return engine_.pose();
 }
 
+void Calibrator::keep_alive() {
+  if (auto ok = engine_.keep_alive(); !ok)
+    spdlog::warn("keeping the robot's connection: {}", ok.error().message);
+}
+
 }  // namespace handeye

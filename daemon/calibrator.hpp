@@ -65,6 +65,8 @@ class Calibrator {
   Result<RunOutcome> solve_current();
   Result<void> set_laser(bool on);
   Result<EpsonPose> pose();
+  // While nothing else is asked: keeps the devices' idle connections open (the controller's).
+  void keep_alive();
 
  private:
   enum class Stop { none, abort, shutdown };

@@ -49,6 +49,8 @@ DeviceChoice<Robot> read_epson(ConfigFile& f, const CameraSettings&) {
   r.password = f.string("robot.password", r.password);
   r.program = f.integer("robot.program", r.program, 0, 63);
   r.timeout = ms(f, "robot.timeout_ms", r.timeout, 600000);
+  r.keepalive = std::chrono::milliseconds(
+      static_cast<long>(1000.0 * f.number("robot.keepalive_s", r.keepalive.count() / 1000.0, 0.0, 3600.0)));
   return choice<Robot, EpsonRobot>("epson", fmt::format("{}:{}", r.host, r.remote_port), r);
 }
 

@@ -40,6 +40,12 @@ Result<EpsonPose> RunEngine::pose() {
   return p;
 }
 
+Result<void> RunEngine::keep_alive() {
+  if (!connected_) return {};
+  if (auto ok = devices_.robot->keep_alive(); !ok) return lost(ok.error(), "robot: ");
+  return {};
+}
+
 Result<void> RunEngine::set_laser(bool on) {
   return devices_.laser->set(on);
 }

@@ -59,6 +59,8 @@ class RunEngine {
   Result<void> connect();
   Result<EpsonPose> pose();
   Result<void> set_laser(bool on);
+  // The robot's keep_alive() once connected (an unconnected robot has nothing to keep).
+  Result<void> keep_alive();
 
   // One capture where the robot stands, recorded in `run` under `id`.
   Result<CaptureOutcome> capture_here(RunDir& run, const std::string& id, const RunTarget& target);

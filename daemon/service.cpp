@@ -59,7 +59,8 @@ std::string solve_reply(const RunOutcome& o) {
 
 }  // namespace
 
-Worker::Worker() : thread_([this] { loop(); }) {}
+Worker::Worker(std::function<void()> on_idle, std::chrono::milliseconds interval)
+    : on_idle_(std::move(on_idle)), interval_(interval), thread_([this] { loop(); }) {}
 
 Worker::~Worker() {
   {
@@ -87,7 +88,12 @@ bool Worker::idle() const {
 void Worker::loop() {
   std::unique_lock lock(mutex_);
   while (true) {
-    wake_.wait(lock, [this] { return stopping_ || !jobs_.empty(); });
+    if (!wake_.wait_for(lock, interval_, [this] { return stopping_ || !jobs_.empty(); })) {
+      lock.unlock();
+      on_idle_();
+      lock.lock();
+      continue;
+    }
     if (stopping_) return;
     std::function<void()> job = std::move(jobs_.front());
     jobs_.pop_front();
@@ -100,7 +106,10 @@ void Worker::loop() {
 }
 
 Service::Service(asio::io_context& io, Calibrator& calibrator, RunStore& store)
-    : io_(io), calibrator_(calibrator), store_(store), worker_(std::make_unique<Worker>()) {}
+    : io_(io),
+      calibrator_(calibrator),
+      store_(store),
+      worker_(std::make_unique<Worker>([this] { calibrator_.keep_alive(); }, std::chrono::seconds(1))) {}
 
 Service::~Service() = default;
 

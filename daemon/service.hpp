@@ -16,10 +16,11 @@
 
 namespace handeye {
 
-// One thread that runs jobs in the order posted.
+// One thread that runs jobs in the order posted; after `interval` with none, on_idle() (which does not
+// count as a job: a command posted meanwhile waits for it, it is not refused).
 class Worker {
  public:
-  Worker();
+  Worker(std::function<void()> on_idle, std::chrono::milliseconds interval);
   ~Worker();  // finishes the job in hand, drops the rest
   void post(std::function<void()> job);
   bool idle() const;
@@ -31,6 +32,8 @@ class Worker {
   std::deque<std::function<void()>> jobs_;
   bool running_job_ = false;
   bool stopping_ = false;
+  std::function<void()> on_idle_;
+  std::chrono::milliseconds interval_;
   std::thread thread_;
 };
 

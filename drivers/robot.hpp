@@ -4,7 +4,9 @@
 //   status()       what the controller reports: motors, e-stop, safeguard, error, ready;
 //   flange_pose()  T_base_flange of Tool 0 (the flange), Epson convention, mm and degrees;
 //   move_to()      a joint-interpolated move to a flange pose, returning when the robot is there;
-//   stop()         stop motion now.
+//   stop()         stop motion now;
+//   keep_alive()   whatever keeps an idle connection to the controller open (the daemon calls it about
+//                  once a second while no command is in hand; a no-op when nothing is due).
 // Every call has a timeout; a failure comes back as an Error with the controller's reason.
 
 #include <chrono>
@@ -33,6 +35,7 @@ class Robot {
   virtual Result<EpsonPose> flange_pose() = 0;
   virtual Result<void> move_to(const EpsonPose& T_base_flange, std::chrono::milliseconds timeout) = 0;
   virtual Result<void> stop() = 0;
+  virtual Result<void> keep_alive() = 0;
 };
 
 }  // namespace handeye

@@ -63,6 +63,7 @@ struct EpsonSim::Impl {
   bool motors = false;
   bool running = false;
   bool remote_busy = false;  // Remote Ethernet takes one client
+  int remote_timeouts = 0;   // clients closed for silence
   std::chrono::milliseconds delay{0};
   std::string fail_move;
   std::mt19937_64 rng;
@@ -145,11 +146,35 @@ struct EpsonSim::Impl {
     });
   }
 
+  // The controller's Remote Ethernet timeout (Setup > Remote > Ethernet): a client silent for longer is
+  // closed, and the tasks it started are stopped.
+  void watch_silence(const std::shared_ptr<tcp::socket>& s,
+                     const std::shared_ptr<asio::steady_timer>& timer) {
+    if (options.remote_timeout.count() <= 0) return;
+    timer->expires_after(options.remote_timeout);
+    timer->async_wait([this, s, timer](const asio::error_code& ec) {
+      if (ec || !s->is_open()) return;  // a line came in time, or the client went
+      asio::error_code ignored;
+      s->close(ignored);
+      forget(s);
+      {
+        std::lock_guard lock(mutex);
+        running = false;
+        ++remote_timeouts;
+      }
+      close_server();
+    });
+  }
+
   void remote_session(std::shared_ptr<tcp::socket> s, std::shared_ptr<asio::streambuf> buf,
-                      std::shared_ptr<bool> logged_in) {
-    read_line(s, buf, [this, s, buf, logged_in](const std::string& line) {
+                      std::shared_ptr<bool> logged_in,
+                      std::shared_ptr<asio::steady_timer> silence = nullptr) {
+    if (!silence) silence = std::make_shared<asio::steady_timer>(io);
+    watch_silence(s, silence);
+    read_line(s, buf, [this, s, buf, logged_in, silence](const std::string& line) {
+      silence->cancel();
       reply(s, remote_command(line, *logged_in),
-            [this, s, buf, logged_in] { remote_session(s, buf, logged_in); });
+            [this, s, buf, logged_in, silence] { remote_session(s, buf, logged_in, silence); });
     });
   }
 
@@ -310,6 +335,11 @@ void EpsonSim::set_pose(const EpsonPose& pose) {
 int EpsonSim::moves() const {
   std::lock_guard lock(impl_->mutex);
   return impl_->moves;
+}
+
+int EpsonSim::remote_timeouts() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->remote_timeouts;
 }
 
 void EpsonSim::set_estop(bool on) {

@@ -25,6 +25,9 @@ struct EpsonSimOptions {
   double pose_noise_deg = 0.0;
   std::uint64_t seed = 1;
   EpsonPose start{0.0, 400.0, 500.0, 0.0, 0.0, 180.0};
+  // The controller's Remote Ethernet timeout: a client silent this long is closed and the program it
+  // started is stopped (RC+ default 60 s; 0: never).
+  std::chrono::milliseconds remote_timeout{60000};
   // Called with the exact pose each time the robot arrives (a GO or set_pose()), before GO is answered:
   // what depends on the pose (the camera's view) is in place when the client learns the move is done.
   std::function<void(const EpsonPose&)> on_arrival;
@@ -42,7 +45,8 @@ class EpsonSim {
 
   EpsonPose pose() const;  // where the flange is (exact; what it reports carries the noise)
   void set_pose(const EpsonPose& pose);
-  int moves() const;  // GO commands completed
+  int moves() const;            // GO commands completed
+  int remote_timeouts() const;  // Remote Ethernet clients closed for silence
 
   // Faults.
   void set_estop(bool on);                                // e-stop: motion refused, status shows it

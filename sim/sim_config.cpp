@@ -58,6 +58,9 @@ Result<SimDevicesOptions> load_sim_options(const std::filesystem::path& world_fi
   o.robot.password = file->string("robot.password", "");
   o.robot.speed_mm_s = file->number("robot.speed_mm_s", o.robot.speed_mm_s, 1.0, kBig);
   o.robot.speed_deg_s = file->number("robot.speed_deg_s", o.robot.speed_deg_s, 1.0, kBig);
+  o.robot.remote_timeout = std::chrono::milliseconds(
+      static_cast<long>(1000.0 * file->number("robot.remote_timeout_s",
+                                              o.robot.remote_timeout.count() / 1000.0, 0.0, 86400.0)));
   if (auto p = file->pose("robot.start")) o.start = *p;
   o.laser_port = port(*file, "laser.port", o.laser_port);
   o.laser_coil = file->integer("laser.coil", 0, 0, 65535);
@@ -78,6 +81,17 @@ std::string sim_endpoints(SimDevices& sim) {
       "{}:3956\n",
       sim.robot().remote_port(), sim.robot().server_port(), sim.laser().port(), sim.camera().address());
 }
+
+namespace {
+
+// The keep-alive an integrator sets for a controller with this Remote Ethernet timeout: a third of it,
+// at most the default 20 s (0: the controller never times out, the default stands).
+double keepalive_for(std::chrono::milliseconds remote_timeout) {
+  const double timeout_s = remote_timeout.count() / 1000.0;
+  return timeout_s > 0 ? std::min(20.0, timeout_s / 3.0) : 20.0;
+}
+
+}  // namespace
 
 Eigen::Isometry3d nominal_tool(const SimWorld& world) {
   const Eigen::Isometry3d error =
@@ -107,6 +121,7 @@ host = "127.0.0.1"
 remote_port = {}
 server_port = {}
 password = "{}"
+keepalive_s = {}
 
 [laser]
 driver = "modbus"
@@ -132,9 +147,9 @@ nominal_tool = {}
 settle_ms = 20
 )",
       plc_port, data_dir.string(), sim.robot().remote_port(), sim.robot().server_port(), o.robot.password,
-      sim.laser().port(), o.laser_coil, o.laser_unit_id, o.camera_address, o.world.target.diameter_mm,
-      o.world.target.guide_lines, pose(SimDevices::taught_pose(o.world)),
-      pose(EpsonPose::from_isometry(nominal_tool(o.world))));
+      keepalive_for(o.robot.remote_timeout), sim.laser().port(), o.laser_coil, o.laser_unit_id,
+      o.camera_address, o.world.target.diameter_mm, o.world.target.guide_lines,
+      pose(SimDevices::taught_pose(o.world)), pose(EpsonPose::from_isometry(nominal_tool(o.world))));
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) return fail(ErrorKind::io, fmt::format("{}: {}", dir.string(), ec.message()));

@@ -12,11 +12,11 @@
 #include <string>
 
 #include "calib/error.hpp"
-#include "sim/scene_render.hpp"
-#include "sim/sim_world.hpp"
 #include "sim/camera_sim.hpp"
 #include "sim/epson_sim.hpp"
 #include "sim/laser_sim.hpp"
+#include "sim/scene_render.hpp"
+#include "sim/sim_world.hpp"
 
 namespace handeye {
 
@@ -26,9 +26,9 @@ struct SimDevicesOptions {
   std::optional<EpsonPose> start;  // where the flange starts; default: start_pose()
   std::uint16_t laser_port = 0;    // Modbus TCP; 0: any free port
   int laser_coil = 0;
-  int laser_unit_id = 1;                        // the unit behind the simulated gateway
+  int laser_unit_id = 1;                              // the unit behind the simulated gateway
   std::chrono::milliseconds laser_idle_close{60000};  // the gateway closes idle connections (0: never)
-  std::string camera_address = "127.0.0.1";  // GVCP on UDP 3956 of this loopback address
+  std::string camera_address = "127.0.0.1";           // GVCP on UDP 3956 of this loopback address
   std::string camera_serial = "HE-SIM-0001";
   std::uint64_t seed = 1;  // of the image noise and of the poses the controller reports
 };

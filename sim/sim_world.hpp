@@ -7,9 +7,9 @@
 #include <opencv2/core.hpp>
 #include <random>
 
-#include "sim/scene_render.hpp"
 #include "calib/sensor_model.hpp"
 #include "calib/target.hpp"
+#include "sim/scene_render.hpp"
 
 namespace handeye {
 

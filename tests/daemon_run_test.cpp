@@ -152,6 +152,25 @@ TEST_F(Daemon, ManualCapturesThenSolve) {
   EXPECT_EQ(solved.code, proto::Code::rejected);
 }
 
+// A controller that closes a Remote Ethernet client silent for 5 s: the daemon sits idle for 15 s, then
+// a whole run goes through (keep-alive, DESIGN.md section 11).
+TEST_F(Daemon, ARunCompletesAfterIdlingPastTheControllersRemoteTimeout) {
+  const fs::path world = dir_ / "world.toml";
+  std::ofstream(world) << "[robot]\nremote_timeout_s = 5\n";
+  auto daemon = start_sim_daemon({}, {"--world", world.string()});
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  ASSERT_TRUE(plc.ask("POSE").ok);  // connected to the controller
+  std::this_thread::sleep_for(15s);
+  const proto::Reply pose = plc.ask("POSE");
+  EXPECT_TRUE(pose.ok) << pose.message;
+  const proto::Reply started = plc.ask("CALIB START poses=6");
+  ASSERT_TRUE(started.ok) << started.message;
+  const proto::Reply end = plc.wait_run();
+  EXPECT_EQ(end.get("state").value_or(""), "done") << end.get("error").value_or("");
+  EXPECT_EQ(end.get("progress").value_or(""), "6/6");
+}
+
 // A PLC on registers: mbpoll starts the run and reads the result back as 32-bit integers; the libmodbus
 // client watches the state and finds a second start refused with the line protocol's 409.
 TEST_F(Daemon, MbpollCalibratesThroughTheRegisterMap) {

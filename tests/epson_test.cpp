@@ -46,6 +46,44 @@ TEST(EpsonStatus, ParsesTenAndElevenFlags) {
   EXPECT_FALSE(parse_epson_status("001,0000"));
 }
 
+// A controller whose Remote Ethernet timeout is 600 ms, and a run that talks only to the pose server for
+// 2 s: without keep-alive the controller closes Remote Ethernet and stops the program (the pose server
+// goes); with it every pose is read.
+TEST(Epson, KeepAliveHoldsRemoteEthernetOpenWhileOnlyThePoseServerIsAsked) {
+  for (const auto keepalive : {0ms, 200ms}) {
+    EpsonSimOptions o = sim_options();
+    o.remote_timeout = 600ms;
+    EpsonSim sim(o);
+    EpsonConfig c = config_for(sim);
+    c.keepalive = keepalive;
+    EpsonRobot robot(c);
+    ASSERT_TRUE(robot.connect());
+    int read = 0;
+    for (int i = 0; i < 20; ++i, std::this_thread::sleep_for(100ms)) read += robot.flange_pose() ? 1 : 0;
+    if (keepalive.count() == 0) {
+      EXPECT_EQ(sim.remote_timeouts(), 1);
+      EXPECT_LT(read, 20) << "the program was stopped with Remote Ethernet";
+    } else {
+      EXPECT_EQ(sim.remote_timeouts(), 0);
+      EXPECT_EQ(read, 20);
+    }
+  }
+}
+
+// Idle: nothing asked at all; keep_alive(), as the daemon calls it, is what keeps the channel.
+TEST(Epson, KeepAliveWhileIdleSendsGetStatusWhenDue) {
+  EpsonSimOptions o = sim_options();
+  o.remote_timeout = 600ms;
+  EpsonSim sim(o);
+  EpsonConfig c = config_for(sim);
+  c.keepalive = 200ms;
+  EpsonRobot robot(c);
+  ASSERT_TRUE(robot.connect());
+  for (int i = 0; i < 15; ++i, std::this_thread::sleep_for(100ms)) ASSERT_TRUE(robot.keep_alive());
+  EXPECT_EQ(sim.remote_timeouts(), 0);
+  EXPECT_TRUE(robot.flange_pose());
+}
+
 TEST(Epson, ConnectsReadsThePoseAndMoves) {
   EpsonSim sim(sim_options(2000.0, "pw"));
   EpsonRobot robot(config_for(sim, "pw"));

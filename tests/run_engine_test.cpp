@@ -50,6 +50,7 @@ class FakeRobot final : public Robot {
     return {};
   }
   Result<void> stop() override { return {}; }
+  Result<void> keep_alive() override { return {}; }
 
  private:
   FakeCell& cell_;

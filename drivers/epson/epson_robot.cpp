@@ -117,6 +117,7 @@ Result<void> EpsonRobot::open_remote() {
 Result<std::string> EpsonRobot::remote(std::string_view command, std::string_view args) {
   const std::string line = args.empty() ? fmt::format("${}", command) : fmt::format("${},{}", command, args);
   auto reply = request_with_retry(remote_, line, config_.timeout, [this] { return open_remote(); });
+  last_remote_ = std::chrono::steady_clock::now();
   if (!reply) return reply;
   const std::string ok_prefix = fmt::format("#{}", command), err_prefix = fmt::format("!{},", command);
   if (reply->starts_with(err_prefix)) {
@@ -181,7 +182,10 @@ Result<RobotStatus> EpsonRobot::status() {
   return *s;
 }
 
+// During a run only the pose server is asked: Remote Ethernet is kept alive on the way. A failure there
+// is not this request's (the next Remote Ethernet command reconnects).
 Result<std::string> EpsonRobot::server(std::string_view line, std::chrono::milliseconds timeout) {
+  (void)keep_alive();
   auto reply =
       request_with_retry(server_, line, timeout, [this] { return server_.connect(config_.timeout); });
   if (!reply) return reply;
@@ -216,6 +220,14 @@ Result<void> EpsonRobot::move_to(const EpsonPose& T_base_flange, std::chrono::mi
   if (!reply) return std::unexpected(reply.error());
   if (*reply != "OK")
     return fail(ErrorKind::device, fmt::format("Epson pose server: unexpected GO reply '{}'", *reply));
+  return {};
+}
+
+Result<void> EpsonRobot::keep_alive() {
+  if (config_.keepalive.count() <= 0 || !remote_.is_open()) return {};
+  if (std::chrono::steady_clock::now() - last_remote_ < config_.keepalive) return {};
+  auto status = remote("GetStatus");
+  if (!status) return std::unexpected(status.error());
   return {};
 }
 

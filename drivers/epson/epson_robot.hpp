@@ -24,6 +24,9 @@ struct EpsonConfig {
   int program = 0;                          // $Start's program number (function main of the project)
   std::chrono::milliseconds timeout{2000};  // every request on either channel
   std::chrono::milliseconds server_start_timeout{5000};  // $Start until the pose server accepts
+  // $GetStatus on Remote Ethernet after this much silence (0: never): the controller closes a client
+  // silent longer than its Remote Ethernet timeout (default 60 s) and may stop the program it started.
+  std::chrono::milliseconds keepalive{20000};
 };
 
 // The message for a Remote Ethernet error code (EPSON RC+ User's Guide, "Remote Control").
@@ -38,6 +41,7 @@ class EpsonRobot : public Robot {
   Result<EpsonPose> flange_pose() override;
   Result<void> move_to(const EpsonPose& T_base_flange, std::chrono::milliseconds timeout) override;
   Result<void> stop() override;
+  Result<void> keep_alive() override;
 
  private:
   // One Remote Ethernet command: "$Cmd[,args]" -> the fields after "#Cmd," or the mapped error.
@@ -51,6 +55,7 @@ class EpsonRobot : public Robot {
   LineClient remote_;
   LineClient server_;
   bool motors_on_ = false;
+  std::chrono::steady_clock::time_point last_remote_{};  // the last Remote Ethernet request
 };
 
 // Parses "#GetStatus,aaaaaaaaaaa,bbbb" fields (10 or 11 flags: [Test,] Teach, Auto, Warning, SError,
