@@ -14,10 +14,13 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 # ccache where the machine has it: a rebuild of unchanged sources (another build tree, a clean clone) is a
-# cache hit. CCACHE_BASEDIR makes hits independent of where the tree is checked out.
+# cache hit. CCACHE_BASEDIR and CCACHE_NOHASHDIR make hits independent of where the tree is checked out
+# (with -g, ccache would otherwise hash the build directory); the debug info then names sources relative
+# to the tree.
 find_program(HANDEYE_CCACHE ccache)
 if(HANDEYE_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
-  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${PROJECT_SOURCE_DIR} ${HANDEYE_CCACHE})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${PROJECT_SOURCE_DIR} CCACHE_NOHASHDIR=1
+                                  ${HANDEYE_CCACHE})
 endif()
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -155,9 +155,7 @@ TEST_F(Daemon, ManualCapturesThenSolve) {
 // A controller that closes a Remote Ethernet client silent for 5 s: the daemon sits idle for 15 s, then
 // a whole run goes through (keep-alive, DESIGN.md section 11).
 TEST_F(Daemon, ARunCompletesAfterIdlingPastTheControllersRemoteTimeout) {
-  const fs::path world = dir_ / "world.toml";
-  std::ofstream(world) << "[robot]\nremote_timeout_s = 5\n";
-  auto daemon = start_sim_daemon({}, {"--world", world.string()});
+  auto daemon = start_sim_daemon_in("[robot]\nremote_timeout_s = 5\n");
   Plc plc(port_);
   ASSERT_TRUE(plc.connect());
   ASSERT_TRUE(plc.ask("POSE").ok);  // connected to the controller

@@ -41,10 +41,8 @@ TEST_F(Daemon, HostileLinesGetErrAndTheSessionGoesOn) {
 }
 
 TEST_F(Daemon, ARobotFarFromTheTaughtPoseDoesNotStartARun) {
-  const fs::path world = dir_ / "world.toml";
-  std::ofstream(world)
-      << "[robot]\nstart = [600.0, -200.0, 700.0, 0.0, 0.0, 180.0]\n[noise]\nrobot_mm = 0.0\n";
-  auto daemon = start_sim_daemon({}, {"--world", world.string()});
+  auto daemon = start_sim_daemon_in(
+      "[robot]\nstart = [600.0, -200.0, 700.0, 0.0, 0.0, 180.0]\n[noise]\nrobot_mm = 0.0\n");
   Plc plc(port_);
   ASSERT_TRUE(plc.connect());
   const proto::Reply refused = plc.ask("CALIB START");
@@ -139,9 +137,7 @@ TEST_F(Daemon, TellsSystemdReadyWatchdogAndStopping) {
 
 // A Modbus gateway that closes idle connections: the first LASER after it is answered OK, not 503.
 TEST_F(Daemon, TheLaserGatewaysIdleCloseIsNotAnError) {
-  const fs::path world = dir_ / "world.toml";
-  std::ofstream(world) << "[laser]\nidle_close_s = 0.5\n";
-  auto daemon = start_sim_daemon({}, {"--world", world.string()});
+  auto daemon = start_sim_daemon_in("[laser]\nidle_close_s = 0.5\n");
   Plc plc(port_);
   ASSERT_TRUE(plc.connect());
   ASSERT_TRUE(plc.ask("LASER ON").ok);

@@ -17,8 +17,8 @@
 #include "calib/epson_pose.hpp"
 #include "drivers/net/line_client.hpp"
 #include "proto/protocol.hpp"
-#include "tests/support/process.hpp"
 #include "sim/sim_truth.hpp"
+#include "tests/support/process.hpp"
 
 namespace handeye::testing {
 
@@ -90,6 +90,13 @@ class Daemon : public ::testing::Test {
                                   (dir_ / "data").string(), "--port", std::to_string(port_)};
     args.insert(args.end(), extra_args.begin(), extra_args.end());
     return std::make_unique<ChildProcess>(std::move(args), (dir_ / "handeyed.log").string(), std::move(env));
+  }
+
+  // The same, in a world of its own: `world` is the world file's TOML (handeye sim's format).
+  std::unique_ptr<ChildProcess> start_sim_daemon_in(const std::string& world) {
+    const fs::path file = dir_ / "world.toml";
+    std::ofstream(file) << world;
+    return start_sim_daemon({}, {"--world", file.string()});
   }
 
   // The tool of a CALIB RESULT against the truth file: (translation mm, rotation deg).
