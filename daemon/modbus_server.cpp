@@ -13,7 +13,9 @@
 #include <cerrno>
 #include <cstring>
 #include <memory>
+#include <mutex>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "daemon/codes.hpp"
@@ -40,9 +42,29 @@ struct ModbusServer::Impl {
   std::uint16_t port = 0;
   std::vector<int> clients;
   std::atomic<bool> stopping{false};
-  // A command's reply code, set on the io thread (-1: none since last read). Shared: a reply may come
-  // after the server is gone.
-  std::shared_ptr<std::atomic<int>> command_error = std::make_shared<std::atomic<int>>(-1);
+  // The reply code of the latest command taken. Commands that reach the robot, laser or camera are
+  // answered by the worker, later than those the service answers at once, so replies can come out of
+  // order: only the latest command's reply is shown (a late OK of LASER ON must not clear the 400 of the
+  // command written after it). Shared: a reply may come after the server is gone.
+  struct CommandReply {
+    std::mutex mutex;
+    unsigned latest = 0;  // the number of the latest command taken
+    int code = -1;        // its reply's code, -1 until it comes or once shown
+    void set(unsigned command, int c) {
+      std::lock_guard lock(mutex);
+      if (command == latest) code = c;
+    }
+    unsigned next() {
+      std::lock_guard lock(mutex);
+      code = -1;
+      return ++latest;
+    }
+    int take() {
+      std::lock_guard lock(mutex);
+      return std::exchange(code, -1);
+    }
+  };
+  std::shared_ptr<CommandReply> command_reply = std::make_shared<CommandReply>();
   std::string last_run_error;  // the run's error last shown (server thread)
   int error_code = 0;          // what register 4 shows (server thread)
   std::thread thread;
@@ -104,7 +126,7 @@ struct ModbusServer::Impl {
       last_run_error = run_error;
       error_code = s.error ? static_cast<int>(protocol_code(s.error->kind)) : 0;
     }
-    if (const int c = command_error->exchange(-1); c >= 0) error_code = c;
+    if (const int c = command_reply->take(); c >= 0) error_code = c;
     const mb::Registers r = mb::encode({status_word(s.state), s.progress, s.total, error_code, K_mm, tool,
                                         static_cast<std::uint16_t>(s.results)});
     for (int i = 1; i < mb::kRegisterCount; ++i) map->tab_registers[i] = r[i];
@@ -113,17 +135,18 @@ struct ModbusServer::Impl {
   // Hands a command to the service on the io thread; its reply's code goes to register 4.
   void take_command(std::uint16_t value) {
     auto request = mb::command_request(value);
+    if (request && !*request) return;
+    const unsigned number = command_reply->next();
     if (!request) {
-      *command_error = static_cast<int>(request.error().code);
+      command_reply->set(number, static_cast<int>(request.error().code));
       spdlog::warn("modbus: {}", request.error().message);
       return;
     }
-    if (!*request) return;
     spdlog::info("modbus: command {} ({})", value, proto::name(**request));
-    asio::post(parts.io, [&service = parts.service, r = **request, code = command_error] {
-      service.handle(r, [code](std::string line) {
+    asio::post(parts.io, [&service = parts.service, r = **request, reply_to = command_reply, number] {
+      service.handle(r, [reply_to, number](std::string line) {
         const auto reply = proto::parse_reply(line);
-        *code = reply && !reply->ok ? static_cast<int>(reply->code) : 0;
+        reply_to->set(number, reply && !reply->ok ? static_cast<int>(reply->code) : 0);
       });
     });
   }
