@@ -48,9 +48,10 @@ DeviceChoice<Robot> read_epson(ConfigFile& f, const CameraSettings&) {
   r.server_port = port(f, "robot.server_port", r.server_port);
   r.password = f.string("robot.password", r.password);
   r.program = f.integer("robot.program", r.program, 0, 63);
+  r.terminator = f.terminator("robot.terminator", r.terminator);
   r.timeout = ms(f, "robot.timeout_ms", r.timeout, 600000);
-  r.keepalive = std::chrono::milliseconds(
-      static_cast<long>(1000.0 * f.number("robot.keepalive_s", r.keepalive.count() / 1000.0, 0.0, 3600.0)));
+  r.start_timeout = f.seconds("robot.start_timeout_s", r.start_timeout, 600.0);
+  r.keepalive = f.seconds("robot.keepalive_s", r.keepalive, 3600.0);
   return choice<Robot, EpsonRobot>("epson", fmt::format("{}:{}", r.host, r.remote_port), r);
 }
 

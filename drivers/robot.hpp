@@ -18,8 +18,9 @@
 namespace handeye {
 
 struct RobotStatus {
-  bool ready = false;    // accepts commands (no task error, controller started)
-  bool running = false;  // a program (the pose server) is running
+  bool ready = false;      // started, and no program running
+  bool automatic = false;  // in the mode that takes remote commands (Epson: Auto, not Teach)
+  bool running = false;    // a program (the pose server) is running
   bool motors_on = false;
   bool estop = false;
   bool safeguard = false;  // safety door open

@@ -4,6 +4,7 @@
 
 #include <toml++/toml.h>
 #include <array>
+#include <cmath>
 #include <set>
 
 #include "io/files.hpp"
@@ -153,6 +154,21 @@ std::string ConfigFile::choice(std::string_view key, std::string fallback,
   impl_->problems.push_back(fmt::format("{}: {}: expected one of {}, got \"{}\"", impl_->where(node), key,
                                         fmt::join(choices, ", "), v));
   return fallback;
+}
+
+std::chrono::milliseconds ConfigFile::seconds(std::string_view key, std::chrono::milliseconds fallback,
+                                              double max_s) {
+  return std::chrono::milliseconds(
+      std::llround(1000.0 * number(key, static_cast<double>(fallback.count()) / 1000.0, 0.0, max_s)));
+}
+
+std::string ConfigFile::terminator(std::string_view key, std::string_view fallback) {
+  const std::vector<std::string> names = {"crlf", "cr", "lf"};
+  const std::vector<std::string> bytes = {"\r\n", "\r", "\n"};
+  const auto known = std::ranges::find(bytes, fallback);
+  const std::string name =
+      choice(key, known == bytes.end() ? "crlf" : names[static_cast<size_t>(known - bytes.begin())], names);
+  return bytes[static_cast<size_t>(std::ranges::find(names, name) - names.begin())];
 }
 
 std::optional<EpsonPose> ConfigFile::pose(std::string_view key) {

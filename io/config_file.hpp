@@ -4,6 +4,7 @@
 // reported as unknown (a misspelt key must not silently fall back to its default). Getters never fail:
 // they record the problem and return the fallback, and finish() reports everything at once.
 
+#include <chrono>
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -33,6 +34,10 @@ class ConfigFile {
   std::string string(std::string_view key, std::string fallback);
   // One of `choices`; the error lists them.
   std::string choice(std::string_view key, std::string fallback, const std::vector<std::string>& choices);
+  // A duration written in seconds ("keepalive_s = 20"), checked against [0, max_s].
+  std::chrono::milliseconds seconds(std::string_view key, std::chrono::milliseconds fallback, double max_s);
+  // A line terminator by name: "crlf", "cr" or "lf"; returns its bytes.
+  std::string terminator(std::string_view key, std::string_view fallback);
   // An array of six numbers: an Epson pose X, Y, Z, U, V, W (mm, deg).
   std::optional<EpsonPose> pose(std::string_view key);
   // Records a problem the caller found in a value it read (a cross-field check).

@@ -2,10 +2,14 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <asio.hpp>
+#include <cctype>
+#include <charconv>
 #include <cmath>
 #include <mutex>
 #include <numbers>
+#include <optional>
 #include <random>
 #include <set>
 #include <thread>
@@ -19,6 +23,13 @@ namespace handeye {
 namespace {
 
 using asio::ip::tcp;
+using std::chrono::milliseconds;
+
+std::string lower(std::string_view s) {
+  std::string out(s);
+  for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return out;
+}
 
 std::vector<std::string> split(const std::string& s, char separator) {
   std::vector<std::string> out;
@@ -43,9 +54,74 @@ bool parse_pose(const std::vector<std::string>& t, size_t first, EpsonPose& p) {
   return true;
 }
 
+// A Remote Ethernet request: "$Name[,arg[,arg...]]"; a comma inside double quotes does not split.
+struct RemoteRequest {
+  std::string name;  // as the client spelled it: replies echo it
+  std::vector<std::string> args;
+};
+
+RemoteRequest parse_remote(std::string_view body) {
+  RemoteRequest r;
+  std::string field;
+  bool quoted = false, in_args = false;
+  for (char c : body) {
+    if (c == '"') quoted = !quoted;
+    if (c == ',' && !quoted) {
+      (in_args ? r.args.push_back(field) : void(r.name = field));
+      in_args = true;
+      field.clear();
+    } else {
+      field += c;
+    }
+  }
+  (in_args ? r.args.push_back(field) : void(r.name = field));
+  return r;
+}
+
+// Each command's input acceptance conditions, as the Remote Ethernet reference lists them.
+enum Need : unsigned {
+  kLogin = 1u << 0,  // every command but Login needs a login first (error 11)
+  kAuto = 1u << 1,   // Auto mode: Remote Ethernet is the control device, the pendant not in Teach
+  kReady = 1u << 2,  // started, no task running
+  kNoError = 1u << 3,
+  kNoEStop = 1u << 4,
+  kNoSafeguard = 1u << 5,
+  kRunning = 1u << 6,
+  kPaused = 1u << 7,
+};
+constexpr unsigned kMotion = kLogin | kAuto | kReady | kNoError | kNoEStop | kNoSafeguard;
+
+constexpr int kIoBits = 1024;  // standard plus expansion I/O, and as many memory I/O bits
+
+// "&HA5", "0xA5" or "165".
+std::optional<int> parse_io_value(std::string_view s) {
+  if (s.size() > 2 && (lower(s.substr(0, 2)) == "&h" || lower(s.substr(0, 2)) == "0x")) {
+    int v = 0;
+    const auto r = std::from_chars(s.data() + 2, s.data() + s.size(), v, 16);
+    if (r.ec != std::errc() || r.ptr != s.data() + s.size()) return std::nullopt;
+    return v;
+  }
+  return parse_number<int>(s);
+}
+
 }  // namespace
 
 struct EpsonSim::Impl {
+  struct Reply {
+    Reply(std::string t, milliseconds a = milliseconds(0), std::optional<EpsonPose> to = std::nullopt)
+        : text(std::move(t)), after(a), arrive(to) {}
+    std::string text;
+    milliseconds after;               // besides the configured reply delay
+    std::optional<EpsonPose> arrive;  // a move (Home) that ends when the reply goes
+  };
+  using Handler = Reply (Impl::*)(const RemoteRequest&);
+  struct Command {
+    std::string_view name;  // canonical spelling; matched without case
+    unsigned needs;
+    size_t min_args, max_args;
+    Handler run;
+  };
+
   EpsonSimOptions options;
   asio::io_context io;
   tcp::acceptor remote_acceptor{io};
@@ -53,22 +129,29 @@ struct EpsonSim::Impl {
   std::uint16_t server_port = 0;
   std::set<std::shared_ptr<tcp::socket>> sockets;  // to drop them on request
   std::shared_ptr<tcp::socket> remote_client;      // the one Remote Ethernet client
+  std::shared_ptr<tcp::socket> server_client;      // the pose server's one client
   std::thread thread;
 
   mutable std::mutex mutex;  // guards what the public members touch
   EpsonPose pose;
   int moves = 0;
-  bool estop = false;
+  bool estop = false, safeguard = false, teach = false, motors = false, running = false, paused = false;
   int controller_error = 0;
-  bool motors = false;
-  bool running = false;
+  int login_refusal = 0;
   bool remote_busy = false;  // Remote Ethernet takes one client
   int remote_timeouts = 0;   // clients closed for silence
-  std::chrono::milliseconds delay{0};
+  int server_clients = 0;
+  std::vector<bool> io_bits = std::vector<bool>(kIoBits), mem_bits = std::vector<bool>(kIoBits);
+  milliseconds delay{0};
   std::string fail_move;
   std::mt19937_64 rng;
 
-  explicit Impl(EpsonSimOptions o) : options(std::move(o)), pose(options.start), rng(options.seed) {
+  explicit Impl(EpsonSimOptions o)
+      : options(std::move(o)),
+        pose(options.start),
+        teach(options.teach_mode),
+        delay(options.reply_delay),
+        rng(options.seed) {
     const auto loopback = asio::ip::make_address("127.0.0.1");
     remote_acceptor = tcp::acceptor(io, {loopback, options.remote_port});
     server_acceptor = tcp::acceptor(io, {loopback, options.server_port});
@@ -83,34 +166,38 @@ struct EpsonSim::Impl {
     thread.join();
   }
 
-  // Replies after the configured delay, then reads the next request.
+  // Replies after the configured delay (and `after`), then reads the next request.
   template <typename Next>
-  void reply(std::shared_ptr<tcp::socket> s, std::string text, Next next) {
-    auto out = std::make_shared<std::string>(text + "\r\n");
-    auto timer = std::make_shared<asio::steady_timer>(io, delay_now());
-    timer->async_wait([this, s, out, timer, next](const asio::error_code&) {
+  void reply(std::shared_ptr<tcp::socket> s, Reply r, const std::string& terminator, Next next) {
+    auto out = std::make_shared<std::string>(r.text + terminator);
+    auto timer = std::make_shared<asio::steady_timer>(io, delay_now() + r.after);
+    timer->async_wait([this, s, out, timer, next, arrive = r.arrive](const asio::error_code&) {
+      if (arrive) arrived(*arrive);
       asio::async_write(*s, asio::buffer(*out), [s, out, next](const asio::error_code& ec, size_t) {
         if (!ec) next();
       });
     });
   }
 
-  std::chrono::milliseconds delay_now() {
+  milliseconds delay_now() {
     std::lock_guard lock(mutex);
     return delay;
   }
 
   template <typename Handler>
-  void read_line(std::shared_ptr<tcp::socket> s, std::shared_ptr<asio::streambuf> buf, Handler handler) {
-    asio::async_read_until(*s, *buf, "\r\n", [this, s, buf, handler](const asio::error_code& ec, size_t n) {
-      if (ec) {
-        forget(s);
-        return;
-      }
-      std::string line(asio::buffers_begin(buf->data()), asio::buffers_begin(buf->data()) + n - 2);
-      buf->consume(n);
-      handler(line);
-    });
+  void read_line(std::shared_ptr<tcp::socket> s, std::shared_ptr<asio::streambuf> buf,
+                 const std::string& terminator, Handler handler) {
+    asio::async_read_until(
+        *s, *buf, terminator,
+        [this, s, buf, handler, n_end = terminator.size()](const asio::error_code& ec, size_t n) {
+          if (ec) {
+            forget(s);
+            return;
+          }
+          std::string line(asio::buffers_begin(buf->data()), asio::buffers_begin(buf->data()) + n - n_end);
+          buf->consume(n);
+          handler(line);
+        });
   }
 
   void forget(const std::shared_ptr<tcp::socket>& s) {
@@ -120,6 +207,28 @@ struct EpsonSim::Impl {
       std::lock_guard lock(mutex);
       remote_busy = false;
     }
+    if (s == server_client) {  // the program's Line Input fails: it closes the port and waits again
+      server_client.reset();
+      auto timer = std::make_shared<asio::steady_timer>(io, options.server_reopen);
+      timer->async_wait([this, timer](const asio::error_code&) { open_server(); });
+    }
+  }
+
+  void arrived(const EpsonPose& target) {
+    {
+      std::lock_guard lock(mutex);
+      pose = target;
+    }
+    if (options.on_arrival) options.on_arrival(target);
+  }
+
+  milliseconds move_time(const EpsonPose& from, const EpsonPose& to) const {
+    const Eigen::Isometry3d a = from.to_isometry(), b = to.to_isometry();
+    const double mm = (b.translation() - a.translation()).norm();
+    const double deg =
+        Eigen::AngleAxisd(b.linear() * a.linear().transpose()).angle() * 180.0 / std::numbers::pi;
+    return milliseconds(
+        static_cast<int>(1000.0 * std::max(mm / options.speed_mm_s, deg / options.speed_deg_s)));
   }
 
   // --- Remote Ethernet ---------------------------------------------------------------------------------
@@ -139,8 +248,8 @@ struct EpsonSim::Impl {
       } else {
         sockets.insert(s);
         remote_client = s;
-        auto logged_in = std::make_shared<bool>(false);
-        remote_session(s, std::make_shared<asio::streambuf>(), logged_in);
+        remote_session(s, std::make_shared<asio::streambuf>(), std::make_shared<bool>(false),
+                       std::make_shared<asio::steady_timer>(io));
       }
       accept_remote();
     });
@@ -159,7 +268,7 @@ struct EpsonSim::Impl {
       forget(s);
       {
         std::lock_guard lock(mutex);
-        running = false;
+        running = paused = false;
         ++remote_timeouts;
       }
       close_server();
@@ -167,104 +276,254 @@ struct EpsonSim::Impl {
   }
 
   void remote_session(std::shared_ptr<tcp::socket> s, std::shared_ptr<asio::streambuf> buf,
-                      std::shared_ptr<bool> logged_in,
-                      std::shared_ptr<asio::steady_timer> silence = nullptr) {
-    if (!silence) silence = std::make_shared<asio::steady_timer>(io);
+                      std::shared_ptr<bool> logged_in, std::shared_ptr<asio::steady_timer> silence) {
     watch_silence(s, silence);
-    read_line(s, buf, [this, s, buf, logged_in, silence](const std::string& line) {
+    read_line(s, buf, options.terminator, [this, s, buf, logged_in, silence](const std::string& line) {
       silence->cancel();
-      reply(s, remote_command(line, *logged_in),
+      reply(s, remote_command(line, *logged_in), options.terminator,
             [this, s, buf, logged_in, silence] { remote_session(s, buf, logged_in, silence); });
     });
   }
 
-  std::string remote_command(const std::string& line, bool& logged_in) {
-    if (line.empty() || line[0] != '$') return fmt::format("!{},10", line);
-    const std::vector<std::string> t = split(line.substr(1), ',');
-    const std::string& cmd = t[0];
-    auto refuse = [&](int code) { return fmt::format("!{},{}", cmd, code); };
-    if (cmd == "Login") {
-      if ((t.size() > 1 ? t[1] : "") != options.password) return refuse(13);
-      logged_in = true;
-      return "#Login,0";
-    }
-    if (!logged_in) return refuse(11);
-    std::lock_guard lock(mutex);
-    if (cmd == "GetStatus") {
-      // Test Teach Auto Warning SError Safeguard EStop Error Paused Running Ready
-      const bool ready = !estop && controller_error == 0 && !running;
-      return fmt::format("#GetStatus,001000{}{}0{}{},{:04d}", estop ? 1 : 0, controller_error ? 1 : 0,
-                         running ? 1 : 0, ready ? 1 : 0, controller_error);
-    }
-    if (cmd == "Reset") {
-      if (estop) return refuse(20);
-      controller_error = 0;
-      return "#Reset,0";
-    }
-    if (cmd == "SetMotorsOn" || cmd == "SetMotorsOff") {
-      if (estop || controller_error) return refuse(20);
-      motors = cmd == "SetMotorsOn";
-      return fmt::format("#{},0", cmd);
-    }
-    if (cmd == "Start") {
-      if (t.size() != 2) return refuse(12);
-      if (running) return refuse(21);
-      if (estop || controller_error) return refuse(20);
-      running = true;
-      asio::post(io, [this] { open_server(); });
-      return "#Start,0";
-    }
-    if (cmd == "Stop") {
-      running = false;
-      asio::post(io, [this] { close_server(); });
-      return "#Stop,0";
-    }
-    if (cmd == "Execute") return running ? refuse(21) : "#Execute,0";
-    return refuse(11);
+  static const std::vector<Command>& commands() {
+    static const std::vector<Command> table = {
+        {"Login", 0, 0, 1, &Impl::login},
+        {"Logout", kLogin, 0, 0, &Impl::logout},
+        {"Start", kMotion, 1, 1, &Impl::start},
+        {"Stop", kLogin | kAuto, 0, 1, &Impl::stop},
+        {"Pause", kLogin | kAuto | kRunning, 0, 0, &Impl::pause},
+        {"Continue", kLogin | kAuto | kPaused, 0, 0, &Impl::resume},
+        {"Reset", kLogin | kAuto | kReady, 0, 1, &Impl::reset},
+        {"SetMotorsOn", kLogin | kAuto | kReady | kNoEStop | kNoSafeguard, 1, 1, &Impl::motors_on},
+        {"SetMotorsOff", kLogin | kAuto | kReady, 1, 1, &Impl::motors_off},
+        {"SetCurRobot", kLogin | kAuto | kReady, 1, 1, &Impl::set_robot},
+        {"GetCurRobot", kLogin, 0, 0, &Impl::get_robot},
+        {"Home", kMotion, 1, 1, &Impl::home},
+        {"GetIO", kLogin, 1, 1, &Impl::io_get},
+        {"GetIOByte", kLogin, 1, 1, &Impl::io_get},
+        {"GetIOWord", kLogin, 1, 1, &Impl::io_get},
+        {"GetMemIO", kLogin, 1, 1, &Impl::io_get},
+        {"GetMemIOByte", kLogin, 1, 1, &Impl::io_get},
+        {"GetMemIOWord", kLogin, 1, 1, &Impl::io_get},
+        {"SetIO", kLogin | kReady, 2, 2, &Impl::io_set},
+        {"SetIOByte", kLogin | kReady, 2, 2, &Impl::io_set},
+        {"SetIOWord", kLogin | kReady, 2, 2, &Impl::io_set},
+        {"SetMemIO", kLogin | kReady, 2, 2, &Impl::io_set},
+        {"SetMemIOByte", kLogin | kReady, 2, 2, &Impl::io_set},
+        {"SetMemIOWord", kLogin | kReady, 2, 2, &Impl::io_set},
+        {"GetVariable", kLogin, 1, 4, &Impl::get_variable},
+        {"SetVariable", kLogin | kReady, 2, 3, &Impl::set_variable},
+        {"GetStatus", kLogin, 0, 1, &Impl::get_status},
+        {"Execute", kMotion, 1, 1, &Impl::execute},
+        {"Abort", kLogin | kAuto, 0, 0, &Impl::abort},
+        {"GetAlm", kLogin, 0, 0, &Impl::get_alarms},
+        {"ResetAlm", kLogin | kAuto | kReady, 1, 1, &Impl::reset_alarm},
+    };
+    return table;
   }
+
+  Reply remote_command(const std::string& line, bool& logged_in) {
+    if (line.empty() || line[0] != '$') return {fmt::format("!{},10", line.substr(0, line.find(',')))};
+    const RemoteRequest req = parse_remote(std::string_view(line).substr(1));
+    const std::string key = lower(req.name);
+    const auto& table = commands();
+    const auto cmd =
+        std::find_if(table.begin(), table.end(), [&](const Command& c) { return lower(c.name) == key; });
+    if (cmd == table.end()) return refuse(req, 11);
+    if ((cmd->needs & kLogin) && !logged_in) return refuse(req, 11);
+    if (req.args.size() < cmd->min_args || req.args.size() > cmd->max_args) return refuse(req, 12);
+    std::lock_guard lock(mutex);
+    if (!accepts(cmd->needs)) return refuse(req, 20);
+    Reply r = (this->*cmd->run)(req);
+    if (r.text.starts_with('#') && (key == "login" || key == "logout")) logged_in = key == "login";
+    return r;
+  }
+
+  // Ready, as the reference defines it: started, and no task executing (errors have flags of their own).
+  bool ready() const { return !running && !paused; }
+
+  bool accepts(unsigned needs) const {
+    return !((needs & kAuto) && teach) && !((needs & kReady) && !ready()) &&
+           !((needs & kNoError) && controller_error) && !((needs & kNoEStop) && estop) &&
+           !((needs & kNoSafeguard) && safeguard) && !((needs & kRunning) && !running) &&
+           !((needs & kPaused) && !paused);
+  }
+
+  static Reply refuse(const RemoteRequest& req, int code) { return {fmt::format("!{},{}", req.name, code)}; }
+  static Reply done(const RemoteRequest& req) { return {fmt::format("#{},0", req.name)}; }
+  static std::optional<int> number(const std::string& s) { return parse_number<int>(s); }
+
+  Reply login(const RemoteRequest& req) {
+    if (login_refusal) return refuse(req, login_refusal);
+    if ((req.args.empty() ? "" : req.args[0]) != options.password) return refuse(req, 13);
+    return done(req);
+  }
+  Reply logout(const RemoteRequest& req) { return running ? refuse(req, 20) : done(req); }
+
+  Reply start(const RemoteRequest& req) {
+    const auto n = number(req.args[0]);
+    if (!n || *n < 0 || *n > 63) return refuse(req, 15);
+    if (*n != options.program) return refuse(req, 15);  // no such function in the project
+    running = true;
+    asio::post(io, [this] { open_server(); });
+    return {done(req).text, options.start_time};
+  }
+  Reply stop(const RemoteRequest& req) {
+    running = paused = false;
+    asio::post(io, [this] { close_server(); });
+    return done(req);
+  }
+  Reply pause(const RemoteRequest& req) {
+    paused = true;
+    running = false;
+    return done(req);
+  }
+  Reply resume(const RemoteRequest& req) {
+    paused = false;
+    running = true;
+    return done(req);
+  }
+  Reply reset(const RemoteRequest& req) {
+    if (estop) return refuse(req, 20);  // the e-stop switch is still pressed
+    controller_error = 0;
+    return done(req);
+  }
+  // Robot 0 is every robot; this controller has one.
+  static bool robot_number(const std::string& s) {
+    const auto n = number(s);
+    return n && (*n == 0 || *n == 1);
+  }
+  Reply motors_on(const RemoteRequest& req) {
+    if (!robot_number(req.args[0])) return refuse(req, 15);
+    motors = true;
+    return {done(req).text, options.motors_on_time};
+  }
+  Reply motors_off(const RemoteRequest& req) {
+    if (!robot_number(req.args[0])) return refuse(req, 15);
+    motors = false;
+    return done(req);
+  }
+  Reply set_robot(const RemoteRequest& req) { return number(req.args[0]) == 1 ? done(req) : refuse(req, 15); }
+  Reply get_robot(const RemoteRequest& req) { return {fmt::format("#{},1", req.name)}; }
+  Reply home(const RemoteRequest& req) {
+    if (!robot_number(req.args[0])) return refuse(req, 15);
+    if (!motors) return refuse(req, 20);
+    return {done(req).text, move_time(pose, options.start), options.start};
+  }
+
+  // GetIO / GetIOByte / GetIOWord and their MemIO twins: the name says the space and the width.
+  struct IoPort {
+    std::vector<bool>* bits;
+    int width;
+  };
+  IoPort io_port(const RemoteRequest& req) {
+    const std::string n = lower(req.name);
+    return {n.find("mem") != std::string::npos ? &mem_bits : &io_bits, n.ends_with("byte")   ? 8
+                                                                       : n.ends_with("word") ? 16
+                                                                                             : 1};
+  }
+  Reply io_get(const RemoteRequest& req) {
+    const IoPort p = io_port(req);
+    const auto port = number(req.args[0]);
+    if (!port || *port < 0 || (*port + 1) * p.width > kIoBits) return refuse(req, 15);
+    int v = 0;
+    for (int i = 0; i < p.width; ++i) v |= (*p.bits)[*port * p.width + i] ? 1 << i : 0;
+    if (p.width == 1) return {fmt::format("#{},{}", req.name, v)};
+    return {fmt::format("#{},{:0{}X}", req.name, v, p.width / 4)};
+  }
+  Reply io_set(const RemoteRequest& req) {
+    const IoPort p = io_port(req);
+    const auto port = number(req.args[0]);
+    const auto v = parse_io_value(req.args[1]);
+    if (!port || *port < 0 || (*port + 1) * p.width > kIoBits || !v || *v < 0 || *v >= (1 << p.width))
+      return refuse(req, 15);
+    for (int i = 0; i < p.width; ++i) (*p.bits)[*port * p.width + i] = (*v >> i) & 1;
+    return done(req);
+  }
+
+  std::map<std::string, std::string>::iterator variable(const std::string& name) {
+    return std::find_if(options.variables.begin(), options.variables.end(),
+                        [&](const auto& kv) { return lower(kv.first) == lower(name); });
+  }
+  Reply get_variable(const RemoteRequest& req) {
+    const auto it = variable(req.args[0]);
+    if (it == options.variables.end()) return refuse(req, 15);
+    return {fmt::format("#{},{}", req.name, it->second)};
+  }
+  Reply set_variable(const RemoteRequest& req) {
+    const auto it = variable(req.args[0]);
+    if (it == options.variables.end()) return refuse(req, 15);
+    it->second = req.args[1];
+    return done(req);
+  }
+
+  Reply get_status(const RemoteRequest& req) {
+    // Test Teach Auto Warning SError Safeguard EStop Error Paused Running Ready, then the code
+    const bool flags[] = {false,  teach,   !teach, false, false, safeguard, estop, controller_error != 0,
+                          paused, running, ready()};
+    std::string f;
+    for (bool b : flags) f += b ? '1' : '0';
+    return {fmt::format("#{},{},{:04d}", req.name, f, controller_error)};
+  }
+
+  // The command must come in double quotes; this controller runs nothing of it.
+  Reply execute(const RemoteRequest& req) {
+    const std::string& c = req.args[0];
+    if (c.size() < 2 || c.front() != '"' || c.back() != '"') return refuse(req, 12);
+    return done(req);
+  }
+  Reply abort(const RemoteRequest& req) { return done(req); }
+  Reply get_alarms(const RemoteRequest& req) { return {fmt::format("#{},0", req.name)}; }
+  Reply reset_alarm(const RemoteRequest& req) { return number(req.args[0]) ? done(req) : refuse(req, 15); }
 
   // --- the pose server (handeye_server.prg) ------------------------------------------------------------
 
+  // WaitNet: listen for one client while the program runs.
   void open_server() {
+    {
+      std::lock_guard lock(mutex);
+      if (!running) return;
+    }
+    if (server_acceptor.is_open() || server_client) return;
     asio::error_code ec;
     server_acceptor.open(tcp::v4(), ec);
     server_acceptor.set_option(tcp::acceptor::reuse_address(true), ec);
     server_acceptor.bind({asio::ip::make_address("127.0.0.1"), server_port}, ec);
-    server_acceptor.listen(asio::socket_base::max_listen_connections, ec);
-    accept_server();
+    server_acceptor.listen(1, ec);
+    server_acceptor.async_accept([this](const asio::error_code& e, tcp::socket socket) {
+      if (e) return;
+      asio::error_code ignored;
+      server_acceptor.close(ignored);  // one client: others are refused until it goes
+      auto s = std::make_shared<tcp::socket>(std::move(socket));
+      sockets.insert(s);
+      server_client = s;
+      {
+        std::lock_guard lock(mutex);
+        ++server_clients;
+      }
+      server_session(s, std::make_shared<asio::streambuf>());
+    });
   }
 
   void close_server() {
     asio::error_code ec;
     server_acceptor.close(ec);
-    for (auto it = sockets.begin(); it != sockets.end();) {
-      if ((*it)->local_endpoint(ec).port() == server_port) {
-        (*it)->close(ec);
-        it = sockets.erase(it);
-      } else {
-        ++it;
-      }
+    if (server_client) {
+      server_client->close(ec);
+      sockets.erase(server_client);
+      server_client.reset();  // before its read fails: the program is gone, nothing reopens
     }
   }
 
-  void accept_server() {
-    server_acceptor.async_accept([this](const asio::error_code& ec, tcp::socket socket) {
-      if (ec) return;
-      auto s = std::make_shared<tcp::socket>(std::move(socket));
-      sockets.insert(s);
-      server_session(s, std::make_shared<asio::streambuf>());
-      accept_server();
-    });
-  }
-
   void server_session(std::shared_ptr<tcp::socket> s, std::shared_ptr<asio::streambuf> buf) {
-    read_line(s, buf, [this, s, buf](const std::string& line) {
+    read_line(s, buf, "\r\n", [this, s, buf](const std::string& line) {
       auto next = [this, s, buf] { server_session(s, buf); };
       const std::vector<std::string> t = split(line, ' ');
-      if (t[0] == "POSE" && t.size() == 1) return reply(s, report_pose(), next);
+      const std::string request = lower(t[0]);  // the program compares UCase$ of the request
+      if (request == "pose" && t.size() == 1) return reply(s, {report_pose()}, "\r\n", next);
       EpsonPose target;
-      if (t[0] == "GO" && parse_pose(t, 1, target)) return go(s, target, next);
-      reply(s, "ERR 12 unknown request", next);
+      if (request == "go" && parse_pose(t, 1, target)) return go(s, target, next);
+      reply(s, {"ERR 12 unknown request"}, "\r\n", next);
     });
   }
 
@@ -276,35 +535,33 @@ struct EpsonSim::Impl {
                        reported.z_mm, reported.u_deg, reported.v_deg, reported.w_deg);
   }
 
+  // Exactly one reply: ERR with the reason, or OK on arrival.
   template <typename Next>
   void go(std::shared_ptr<tcp::socket> s, const EpsonPose& target, Next next) {
-    std::chrono::milliseconds duration{0};
     std::string refusal;
+    milliseconds duration{0};
     {
       std::lock_guard lock(mutex);
       if (estop)
         refusal = "ERR 4001 emergency stop";
+      else if (safeguard)
+        refusal = "ERR 4004 safeguard open";
       else if (!motors)
         refusal = "ERR 4002 motors are off";
       else if (!fail_move.empty())
         refusal = "ERR 4003 " + std::exchange(fail_move, {});
-      const Eigen::Isometry3d a = pose.to_isometry(), b = target.to_isometry();
-      const double mm = (b.translation() - a.translation()).norm();
-      const double deg =
-          Eigen::AngleAxisd(b.linear() * a.linear().transpose()).angle() * 180.0 / std::numbers::pi;
-      duration = std::chrono::milliseconds(
-          static_cast<int>(1000.0 * std::max(mm / options.speed_mm_s, deg / options.speed_deg_s)));
+      else
+        duration = move_time(pose, target);
     }
-    if (!refusal.empty()) return reply(s, refusal, next);
+    if (!refusal.empty()) return reply(s, {refusal}, "\r\n", next);
     auto timer = std::make_shared<asio::steady_timer>(io, duration);
     timer->async_wait([this, s, target, timer, next](const asio::error_code&) {
       {
         std::lock_guard lock(mutex);
-        pose = target;
         ++moves;
       }
-      if (options.on_arrival) options.on_arrival(target);
-      reply(s, "OK", next);
+      arrived(target);  // before OK: what depends on the pose is in place when the client hears of it
+      reply(s, {"OK"}, "\r\n", next);
     });
   }
 };
@@ -325,11 +582,7 @@ EpsonPose EpsonSim::pose() const {
 }
 
 void EpsonSim::set_pose(const EpsonPose& pose) {
-  {
-    std::lock_guard lock(impl_->mutex);
-    impl_->pose = pose;
-  }
-  if (impl_->options.on_arrival) impl_->options.on_arrival(pose);
+  impl_->arrived(pose);
 }
 
 int EpsonSim::moves() const {
@@ -342,9 +595,24 @@ int EpsonSim::remote_timeouts() const {
   return impl_->remote_timeouts;
 }
 
+int EpsonSim::server_clients() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->server_clients;
+}
+
 void EpsonSim::set_estop(bool on) {
   std::lock_guard lock(impl_->mutex);
   impl_->estop = on;
+}
+
+void EpsonSim::set_safeguard(bool open) {
+  std::lock_guard lock(impl_->mutex);
+  impl_->safeguard = open;
+}
+
+void EpsonSim::set_teach_mode(bool teach) {
+  std::lock_guard lock(impl_->mutex);
+  impl_->teach = teach;
 }
 
 void EpsonSim::set_error(int code) {
@@ -357,14 +625,17 @@ void EpsonSim::set_reply_delay(std::chrono::milliseconds delay) {
   impl_->delay = delay;
 }
 
+void EpsonSim::refuse_login(int code) {
+  std::lock_guard lock(impl_->mutex);
+  impl_->login_refusal = code;
+}
+
+// Every socket closes; each session's failing read then does what the controller does when its client
+// goes (Remote Ethernet takes a new client, the program waits for one again).
 void EpsonSim::drop_connections() {
   asio::post(impl_->io, [impl = impl_.get()] {
     asio::error_code ec;
     for (const auto& s : impl->sockets) s->close(ec);
-    impl->sockets.clear();
-    impl->remote_client.reset();
-    std::lock_guard lock(impl->mutex);
-    impl->remote_busy = false;
   });
 }
 

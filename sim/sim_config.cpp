@@ -58,15 +58,17 @@ Result<SimDevicesOptions> load_sim_options(const std::filesystem::path& world_fi
   o.robot.password = file->string("robot.password", "");
   o.robot.speed_mm_s = file->number("robot.speed_mm_s", o.robot.speed_mm_s, 1.0, kBig);
   o.robot.speed_deg_s = file->number("robot.speed_deg_s", o.robot.speed_deg_s, 1.0, kBig);
-  o.robot.remote_timeout = std::chrono::milliseconds(
-      static_cast<long>(1000.0 * file->number("robot.remote_timeout_s",
-                                              o.robot.remote_timeout.count() / 1000.0, 0.0, 86400.0)));
+  o.robot.terminator = file->terminator("robot.terminator", o.robot.terminator);
+  o.robot.remote_timeout = file->seconds("robot.remote_timeout_s", o.robot.remote_timeout, 86400.0);
+  o.robot.motors_on_time = file->seconds("robot.motors_on_s", o.robot.motors_on_time, 60.0);
+  o.robot.start_time = file->seconds("robot.start_s", o.robot.start_time, 60.0);
+  o.robot.teach_mode = file->choice("robot.mode", "auto", {"auto", "teach"}) == "teach";
+  o.robot.reply_delay = file->seconds("robot.reply_delay_s", o.robot.reply_delay, 600.0);
   if (auto p = file->pose("robot.start")) o.start = *p;
   o.laser_port = port(*file, "laser.port", o.laser_port);
   o.laser_coil = file->integer("laser.coil", 0, 0, 65535);
   o.laser_unit_id = file->integer("laser.unit_id", o.laser_unit_id, 0, 247);
-  o.laser_idle_close = std::chrono::milliseconds(static_cast<long>(
-      1000.0 * file->number("laser.idle_close_s", o.laser_idle_close.count() / 1000.0, 0.0, 86400.0)));
+  o.laser_idle_close = file->seconds("laser.idle_close_s", o.laser_idle_close, 86400.0);
   o.camera_address = file->string("camera.address", o.camera_address);
   o.camera_serial = file->string("camera.serial", o.camera_serial);
   if (!o.camera_address.starts_with("127."))
@@ -89,6 +91,10 @@ namespace {
 double keepalive_for(std::chrono::milliseconds remote_timeout) {
   const double timeout_s = remote_timeout.count() / 1000.0;
   return timeout_s > 0 ? std::min(20.0, timeout_s / 3.0) : 20.0;
+}
+
+std::string_view terminator_name(std::string_view bytes) {
+  return bytes == "\r" ? "cr" : bytes == "\n" ? "lf" : "crlf";
 }
 
 }  // namespace
@@ -121,6 +127,7 @@ host = "127.0.0.1"
 remote_port = {}
 server_port = {}
 password = "{}"
+terminator = "{}"
 keepalive_s = {}
 
 [laser]
@@ -147,8 +154,8 @@ nominal_tool = {}
 settle_ms = 20
 )",
       plc_port, data_dir.string(), sim.robot().remote_port(), sim.robot().server_port(), o.robot.password,
-      keepalive_for(o.robot.remote_timeout), sim.laser().port(), o.laser_coil, o.laser_unit_id,
-      o.camera_address, o.world.target.diameter_mm, o.world.target.guide_lines,
+      terminator_name(o.robot.terminator), keepalive_for(o.robot.remote_timeout), sim.laser().port(),
+      o.laser_coil, o.laser_unit_id, o.camera_address, o.world.target.diameter_mm, o.world.target.guide_lines,
       pose(SimDevices::taught_pose(o.world)), pose(EpsonPose::from_isometry(nominal_tool(o.world))));
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);

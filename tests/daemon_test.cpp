@@ -146,6 +146,25 @@ TEST_F(Daemon, TheLaserGatewaysIdleCloseIsNotAnError) {
   EXPECT_TRUE(off.ok) << off.message;
 }
 
+// The controller's failures reach the PLC with the code of their kind: a controller too slow to answer
+// (2.5 s against robot.timeout_ms 2000) is 504, a controller in Teach mode is 503 (not ready).
+TEST_F(Daemon, TheControllersFailuresKeepTheirCodes) {
+  {
+    auto daemon = start_sim_daemon_in("[robot]\nreply_delay_s = 2.5\n");
+    Plc plc(port_);
+    ASSERT_TRUE(plc.connect());
+    const proto::Reply pose = plc.ask("POSE");
+    EXPECT_EQ(pose.code, proto::Code::timeout) << pose.message;
+    EXPECT_NE(pose.message.find("timed out"), std::string::npos) << pose.message;
+  }
+  auto daemon = start_sim_daemon_in("[robot]\nmode = \"teach\"\n");
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  const proto::Reply pose = plc.ask("POSE");
+  EXPECT_EQ(pose.code, proto::Code::unavailable) << pose.message;
+  EXPECT_NE(pose.message.find("AUTO"), std::string::npos) << pose.message;
+}
+
 // A PLC socket that sends raw bytes and reads reply lines (CR LF), as a Siemens or Rockwell PLC does.
 class RawPlc {
  public:

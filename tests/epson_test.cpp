@@ -19,6 +19,7 @@ EpsonSimOptions sim_options(double speed_mm_s = 500.0, std::string password = ""
   o.speed_mm_s = speed_mm_s;
   o.speed_deg_s = 1000.0;
   o.password = std::move(password);
+  o.motors_on_time = o.start_time = 0ms;  // see SlowMotorsOnAndStartAreWaitedFor
   return o;
 }
 
@@ -28,13 +29,153 @@ EpsonConfig config_for(const EpsonSim& sim, std::string password = "") {
   c.server_port = sim.server_port();
   c.password = std::move(password);
   c.timeout = 500ms;
+  c.server_accept_timeout = 500ms;
   return c;
+}
+
+// A Remote Ethernet client that sends lines as written and returns the replies as they come.
+class RemoteClient {
+ public:
+  explicit RemoteClient(const EpsonSim& sim, std::string terminator = "\r\n")
+      : line_("127.0.0.1", sim.remote_port(), std::move(terminator)) {
+    EXPECT_TRUE(line_.connect(1s));
+  }
+  std::string ask(const std::string& request) {
+    auto reply = line_.request(request, 2s);
+    return reply ? *reply : "(" + reply.error().message + ")";
+  }
+
+ private:
+  LineClient line_;
+};
+
+// The simulated controller answers as the RC+ Remote Ethernet reference says (the expected lines are
+// written from the reference, not from the simulator): names without case and echoed as sent, the
+// argument counts, quotes for $Execute, the I/O replies in hex, the acceptance conditions (Ready for
+// $Start, Auto for every command that controls), and the eleven status flags.
+TEST(EpsonSim, RemoteEthernetFollowsTheReference) {
+  EpsonSimOptions o = sim_options(500.0, "pw");
+  o.variables = {{"gCount", "7"}};
+  EpsonSim sim(o);
+  RemoteClient c(sim);
+  EXPECT_EQ(c.ask("$GetStatus"), "!GetStatus,11");  // no login yet
+  EXPECT_EQ(c.ask("$Login,nope"), "!Login,13");
+  EXPECT_EQ(c.ask("$login,pw"), "#login,0");
+  EXPECT_EQ(c.ask("GetStatus"), "!GetStatus,10");  // no $
+  EXPECT_EQ(c.ask("$Frobnicate"), "!Frobnicate,11");
+  EXPECT_EQ(c.ask("$GETSTATUS"), "#GETSTATUS,00100000001,0000");  // Auto, Ready
+  EXPECT_EQ(c.ask("$SetMotorsOn"), "!SetMotorsOn,12");            // the robot number is required
+  EXPECT_EQ(c.ask("$SetMotorsOn,7"), "!SetMotorsOn,15");          // one robot here
+  EXPECT_EQ(c.ask("$SetMotorsOn,1"), "#SetMotorsOn,0");
+  EXPECT_EQ(c.ask("$Execute,Motor On"), "!Execute,12");  // the command goes in double quotes
+  EXPECT_EQ(c.ask("$Execute,\"Speed 20, 20\""), "#Execute,0");
+  EXPECT_EQ(c.ask("$SetIOByte,1,&HA5"), "#SetIOByte,0");
+  EXPECT_EQ(c.ask("$GetIOByte,1"), "#GetIOByte,A5");
+  EXPECT_EQ(c.ask("$GetIO,8"), "#GetIO,1");  // bit 0 of port 1
+  EXPECT_EQ(c.ask("$GetIO,9"), "#GetIO,0");
+  EXPECT_EQ(c.ask("$GetMemIOWord,0"), "#GetMemIOWord,0000");
+  EXPECT_EQ(c.ask("$GetVariable,gcount,Integer"), "#GetVariable,7");
+  EXPECT_EQ(c.ask("$GetVariable,gNone,Integer"), "!GetVariable,15");
+  EXPECT_EQ(c.ask("$GetCurRobot"), "#GetCurRobot,1");
+  EXPECT_EQ(c.ask("$Start,5"), "!Start,15");  // no such function
+  EXPECT_EQ(c.ask("$Start,0"), "#Start,0");
+  EXPECT_EQ(c.ask("$Start,0"), "!Start,20");                      // a task runs: not Ready
+  EXPECT_EQ(c.ask("$GetStatus"), "#GetStatus,00100000010,0000");  // Auto, Running
+  EXPECT_EQ(c.ask("$Logout"), "!Logout,20");                      // not while a task runs
+  sim.set_teach_mode(true);
+  EXPECT_EQ(c.ask("$Stop"), "!Stop,20");                          // Auto needed
+  EXPECT_EQ(c.ask("$GetStatus"), "#GetStatus,01000000010,0000");  // Teach, Running
+  sim.set_teach_mode(false);
+  EXPECT_EQ(c.ask("$Stop"), "#Stop,0");
+  sim.set_safeguard(true);
+  EXPECT_EQ(c.ask("$Start,0"), "!Start,20");
+  EXPECT_EQ(c.ask("$GetStatus"), "#GetStatus,00100100001,0000");  // Auto, Safeguard, Ready
+  EXPECT_EQ(c.ask("$Logout"), "#Logout,0");
+  EXPECT_EQ(c.ask("$GetStatus"), "!GetStatus,11");
+}
+
+// The terminator is a controller setting: the driver set to the same one works with each, and a driver
+// set to another one fails clearly instead of hanging (a controller waiting for CR LF never sees LF end a
+// line: the request times out).
+TEST(Epson, TerminatorIsASettingOfBothSides) {
+  for (const std::string t : {"\r\n", "\r", "\n"}) {
+    EpsonSimOptions o = sim_options();
+    o.terminator = t;
+    EpsonSim sim(o);
+    EpsonConfig c = config_for(sim);
+    c.terminator = t;
+    EpsonRobot robot(c);
+    auto r = robot.connect();
+    ASSERT_TRUE(r) << r.error().message;
+    EXPECT_TRUE(robot.flange_pose());
+  }
+  EpsonSim sim(sim_options());
+  EpsonConfig c = config_for(sim);
+  c.terminator = "\n";
+  auto r = EpsonRobot(c).connect();
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().kind, ErrorKind::timeout) << r.error().message;
+}
+
+// Motor power and program start take seconds on a controller; the driver waits start_timeout for them,
+// not the 500 ms of every other request.
+TEST(Epson, SlowMotorsOnAndStartAreWaitedFor) {
+  EpsonSimOptions o = sim_options();
+  o.motors_on_time = 1200ms;
+  o.start_time = 700ms;
+  EpsonSim sim(o);
+  EpsonConfig c = config_for(sim);
+  auto r = EpsonRobot(c).connect();
+  ASSERT_TRUE(r) << r.error().message;
+  std::this_thread::sleep_for(100ms);
+  c.start_timeout = 600ms;  // less than motor power takes
+  r = EpsonRobot(c).connect();
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().kind, ErrorKind::timeout) << r.error().message;
+  EXPECT_NE(r.error().message.find("SetMotorsOn"), std::string::npos) << r.error().message;
+}
+
+TEST(Epson, TeachModeAndARefusedLoginAreNamed) {
+  EpsonSim sim(sim_options());
+  sim.set_teach_mode(true);
+  auto r = EpsonRobot(config_for(sim)).connect();
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("not in AUTO mode"), std::string::npos) << r.error().message;
+  EXPECT_EQ(r.error().kind, ErrorKind::unavailable);
+  sim.set_teach_mode(false);
+  sim.refuse_login(98);
+  std::this_thread::sleep_for(50ms);
+  r = EpsonRobot(config_for(sim)).connect();
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("error 98 (login refused"), std::string::npos) << r.error().message;
+}
+
+// The program serves one client: a second connection is refused while the driver holds it. When the
+// driver's connection drops, the program listens again after a short gap, and the driver's next request
+// waits for it rather than failing on the first refused connect.
+TEST(Epson, ThePoseServerServesOneClientAndAcceptsAgain) {
+  EpsonSim sim(sim_options());
+  EpsonRobot robot(config_for(sim));
+  ASSERT_TRUE(robot.connect());
+  LineClient other("127.0.0.1", sim.server_port());
+  auto second = other.connect(300ms);
+  EXPECT_FALSE(second) << "a second client was accepted";
+  EXPECT_EQ(sim.server_clients(), 1);
+  for (int drop = 0; drop < 3; ++drop) {
+    sim.drop_connections();
+    std::this_thread::sleep_for(20ms);  // within the program's 100 ms gap
+    auto pose = robot.flange_pose();
+    ASSERT_TRUE(pose) << pose.error().message;
+  }
+  EXPECT_EQ(sim.server_clients(), 4);
 }
 
 TEST(EpsonStatus, ParsesTenAndElevenFlags) {
   auto s = parse_epson_status("00100000001,0000");  // RC+ 7: Test first; Auto and Ready
   ASSERT_TRUE(s);
   EXPECT_TRUE(s->ready);
+  EXPECT_TRUE(s->automatic);
+  EXPECT_FALSE(parse_epson_status("01000000001,0000")->automatic);  // Teach
   EXPECT_FALSE(s->estop);
   s = parse_epson_status("0100111010,0517");  // RC+ 5: Teach first; Auto, Safeguard, EStop, Error, Running
   ASSERT_TRUE(s);
@@ -56,6 +197,7 @@ TEST(Epson, KeepAliveHoldsRemoteEthernetOpenWhileOnlyThePoseServerIsAsked) {
     EpsonSim sim(o);
     EpsonConfig c = config_for(sim);
     c.keepalive = keepalive;
+    c.server_accept_timeout = 150ms;  // a stopped program does not listen again: fail soon
     EpsonRobot robot(c);
     ASSERT_TRUE(robot.connect());
     int read = 0;

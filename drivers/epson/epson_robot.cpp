@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cctype>
 #include <functional>
 #include <thread>
 #include <vector>
@@ -28,6 +30,27 @@ std::vector<std::string_view> tokens(std::string_view s, std::string_view separa
 // The code of an error reply ("!Cmd,13"); 0 (unknown error) when it is not a number.
 int reply_code(std::string_view digits) {
   return parse_number<int>(digits).value_or(0);
+}
+
+// Remote Ethernet command names are matched without case, and a controller may echo them as sent.
+bool starts_with_nocase(std::string_view s, std::string_view prefix) {
+  return s.size() >= prefix.size() && std::equal(prefix.begin(), prefix.end(), s.begin(), [](char a, char b) {
+           return std::tolower(static_cast<unsigned char>(a)) == std::tolower(static_cast<unsigned char>(b));
+         });
+}
+
+// What a Remote Ethernet error code means to the daemon's client (its protocol code follows the kind).
+ErrorKind remote_error_kind(int code) {
+  switch (code) {
+    case 19:
+      return ErrorKind::timeout;
+    case 20:
+      return ErrorKind::unavailable;
+    case 21:
+      return ErrorKind::refused;
+    default:
+      return ErrorKind::device;
+  }
 }
 
 std::string pose_args(const EpsonPose& p) {
@@ -57,6 +80,8 @@ std::string epson_remote_error(int code) {
       return "controller is not ready";
     case 21:
       return "cannot execute while Execute (or a task) is running";
+    case 98:
+      return "login refused: the controller requires a login from a global IP address";
     case 99:
       return "system or communication error";
     default:
@@ -78,13 +103,14 @@ std::optional<RobotStatus> parse_epson_status(std::string_view fields) {
   s.estop = f[5] == '1';
   s.error = f[6] == '1' || f[3] == '1';  // Error or SError
   s.running = f[8] == '1';
+  s.automatic = f[1] == '1';
   s.ready = f[9] == '1';
   return s;
 }
 
 EpsonRobot::EpsonRobot(EpsonConfig config)
     : config_(std::move(config)),
-      remote_(config_.host, config_.remote_port),
+      remote_(config_.host, config_.remote_port, config_.terminator),
       server_(config_.host, config_.server_port) {}
 
 // A request that failed on a dropped connection (not a timeout: that one's reply may still come) is sent
@@ -105,27 +131,33 @@ Result<void> EpsonRobot::open_remote() {
   if (auto ok = remote_.connect(config_.timeout); !ok) return ok;
   auto login = remote_.request("$Login," + config_.password, config_.timeout);
   if (!login) return std::unexpected(login.error());
-  if (*login != "#Login,0") {
+  if (!starts_with_nocase(*login, "#Login,0")) {
     remote_.close();
-    const int code = login->starts_with("!Login,") ? reply_code(std::string_view(*login).substr(7)) : 0;
-    return fail(ErrorKind::device,
+    const int code =
+        starts_with_nocase(*login, "!Login,") ? reply_code(std::string_view(*login).substr(7)) : 0;
+    return fail(remote_error_kind(code),
                 fmt::format("Epson $Login: error {} ({})", code, epson_remote_error(code)));
   }
   return {};
 }
 
 Result<std::string> EpsonRobot::remote(std::string_view command, std::string_view args) {
+  return remote(command, args, config_.timeout);
+}
+
+Result<std::string> EpsonRobot::remote(std::string_view command, std::string_view args,
+                                       std::chrono::milliseconds timeout) {
   const std::string line = args.empty() ? fmt::format("${}", command) : fmt::format("${},{}", command, args);
-  auto reply = request_with_retry(remote_, line, config_.timeout, [this] { return open_remote(); });
+  auto reply = request_with_retry(remote_, line, timeout, [this] { return open_remote(); });
   last_remote_ = std::chrono::steady_clock::now();
   if (!reply) return reply;
   const std::string ok_prefix = fmt::format("#{}", command), err_prefix = fmt::format("!{},", command);
-  if (reply->starts_with(err_prefix)) {
+  if (starts_with_nocase(*reply, err_prefix)) {
     const int code = reply_code(std::string_view(*reply).substr(err_prefix.size()));
-    return fail(ErrorKind::device,
+    return fail(remote_error_kind(code),
                 fmt::format("Epson ${}: error {} ({})", command, code, epson_remote_error(code)));
   }
-  if (!reply->starts_with(ok_prefix))
+  if (!starts_with_nocase(*reply, ok_prefix))
     return fail(ErrorKind::device, fmt::format("Epson ${}: unexpected reply '{}'", command, *reply));
   std::string fields = reply->substr(ok_prefix.size());
   if (!fields.empty() && fields.front() == ',') fields.erase(0, 1);
@@ -134,10 +166,15 @@ Result<std::string> EpsonRobot::remote(std::string_view command, std::string_vie
 
 Result<void> EpsonRobot::start_server() {
   server_.close();
-  if (auto started = remote("Start", std::to_string(config_.program)); !started)
+  if (auto started = remote("Start", std::to_string(config_.program), config_.start_timeout); !started)
     return std::unexpected(started.error());
-  // The program opens its port shortly after it starts: retry with a growing pause until it accepts.
-  const auto deadline = std::chrono::steady_clock::now() + config_.server_start_timeout;
+  return connect_server();
+}
+
+// The program listens only while it waits for a client (its WaitNet): shortly after $Start, and shortly
+// after its last client went. Retry with a growing pause until it accepts.
+Result<void> EpsonRobot::connect_server() {
+  const auto deadline = std::chrono::steady_clock::now() + config_.server_accept_timeout;
   std::chrono::milliseconds pause{20};
   Error last{ErrorKind::unavailable, "not tried"};
   while (std::chrono::steady_clock::now() < deadline) {
@@ -149,7 +186,7 @@ Result<void> EpsonRobot::start_server() {
   }
   // Refused until the deadline (unavailable), or the last attempt timed out.
   return fail(last, fmt::format("Epson pose server did not accept within {} ms: ",
-                                config_.server_start_timeout.count()));
+                                config_.server_accept_timeout.count()));
 }
 
 Result<void> EpsonRobot::connect() {
@@ -162,13 +199,19 @@ Result<void> EpsonRobot::connect() {
   if (st->safeguard)
     return fail(ErrorKind::unavailable,
                 "Epson controller reports the safeguard open: close it, then connect again");
+  if (!st->automatic)
+    return fail(
+        ErrorKind::unavailable,
+        "Epson controller is not in AUTO mode (Teach on the pendant, or RC+ holds control): switch it "
+        "to AUTO with Remote Ethernet as the control device, then connect again");
   if (st->running) {  // an earlier session's pose server may still run: restart it cleanly
     if (auto stopped = remote("Stop"); !stopped) return std::unexpected(stopped.error());
   }
   if (st->error) {
     if (auto reset = remote("Reset"); !reset) return std::unexpected(reset.error());
   }
-  if (auto motors = remote("SetMotorsOn", "1"); !motors) return std::unexpected(motors.error());
+  if (auto motors = remote("SetMotorsOn", "1", config_.start_timeout); !motors)
+    return std::unexpected(motors.error());
   motors_on_ = true;
   return start_server();
 }
@@ -186,8 +229,7 @@ Result<RobotStatus> EpsonRobot::status() {
 // is not this request's (the next Remote Ethernet command reconnects).
 Result<std::string> EpsonRobot::server(std::string_view line, std::chrono::milliseconds timeout) {
   (void)keep_alive();
-  auto reply =
-      request_with_retry(server_, line, timeout, [this] { return server_.connect(config_.timeout); });
+  auto reply = request_with_retry(server_, line, timeout, [this] { return connect_server(); });
   if (!reply) return reply;
   const auto t = tokens(*reply);
   if (!t.empty() && t[0] == "ERR") {

@@ -1,7 +1,8 @@
 #pragma once
 // Epson RC+ controllers over two TCP channels:
 //  - Remote Ethernet (supervision; default port 5000): $Login, $GetStatus, $Reset, $SetMotorsOn, $Start,
-//    $Stop. Replies #Cmd,... or !Cmd,code; CRLF; one client at a time.
+//    $Stop. Replies #Cmd,... or !Cmd,code (command names without case); the terminator is a controller
+//    setting; one client at a time; $Start and motor power need Auto mode.
 //  - the pose server, drivers/epson/handeye_server.prg, a SPEL+ program started with $Start that serves
 //    POSE (Tool 0 RealPos) and GO (joint move) over its own port (OpenNet #201 As Server).
 // See drivers/epson/INSTALL.md for the controller set-up.
@@ -22,8 +23,14 @@ struct EpsonConfig {
   std::uint16_t server_port = 2001;         // the pose server's port (RC+ TCP/IP port #201)
   std::string password;                     // Remote Ethernet password, may be empty
   int program = 0;                          // $Start's program number (function main of the project)
-  std::chrono::milliseconds timeout{2000};  // every request on either channel
-  std::chrono::milliseconds server_start_timeout{5000};  // $Start until the pose server accepts
+  std::string terminator = "\r\n";          // Remote Ethernet's, as set on the controller (CR, LF, CR LF)
+  std::chrono::milliseconds timeout{2000};  // every request on either channel but these two:
+  // $SetMotorsOn and $Start take seconds on a controller (brakes, servos; loading the program): Epson's
+  // own client allows 20 s.
+  std::chrono::milliseconds start_timeout{20000};
+  // $Start until the pose server accepts, and a lost pose-server connection until it accepts again (the
+  // program listens again shortly after its client goes).
+  std::chrono::milliseconds server_accept_timeout{5000};
   // $GetStatus on Remote Ethernet after this much silence (0: never): the controller closes a client
   // silent longer than its Remote Ethernet timeout (default 60 s) and may stop the program it started.
   std::chrono::milliseconds keepalive{20000};
@@ -46,10 +53,13 @@ class EpsonRobot : public Robot {
  private:
   // One Remote Ethernet command: "$Cmd[,args]" -> the fields after "#Cmd," or the mapped error.
   Result<std::string> remote(std::string_view command, std::string_view args = {});
+  Result<std::string> remote(std::string_view command, std::string_view args,
+                             std::chrono::milliseconds timeout);
   // One pose-server request; reconnects once if the connection had dropped.
   Result<std::string> server(std::string_view line, std::chrono::milliseconds timeout);
   Result<void> start_server();
-  Result<void> open_remote();  // connect and $Login
+  Result<void> connect_server();  // retried until server_accept_timeout while the program is not listening
+  Result<void> open_remote();     // connect and $Login
 
   EpsonConfig config_;
   LineClient remote_;
