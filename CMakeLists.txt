@@ -29,7 +29,9 @@ include(GNUInstallDirs)
 option(HANDEYE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(HANDEYE_WERROR "Treat warnings as errors" ON)
 option(HANDEYE_BENCHMARKS "Build the Google Benchmark programs" ON)
-option(HANDEYE_SLOW_TESTS "Build the tests labelled slow (whole rendered runs; minutes under the sanitizers)" ON)
+# Label slow is for a test too slow to run under the sanitizers (the asan preset skips it). None is, at
+# present: the whole rendered runs take about a minute there, and every test runs in both builds.
+option(HANDEYE_SLOW_TESTS "Build the tests labelled slow (too slow for the sanitizers)" ON)
 
 # Project-wide warnings apply to our own targets only (not to third-party headers, which are SYSTEM).
 add_library(handeye_warnings INTERFACE)

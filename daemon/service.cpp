@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 #include <asio/post.hpp>
 #include <asio/steady_timer.hpp>
+#include <nlohmann/json.hpp>
 
 #include <future>
 

@@ -21,3 +21,11 @@ target_include_directories(handeye_sim PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(handeye_sim PRIVATE ASIO_STANDALONE ASIO_NO_DEPRECATED ASIO_DISABLE_STD_ALIGNED_ALLOC)
 target_link_libraries(handeye_sim PUBLIC handeye_calib handeye_io fmt::fmt Threads::Threads
                       PRIVATE PkgConfig::MODBUS PkgConfig::ARAVIS handeye_warnings)
+
+# The renderer draws every pixel of every simulated view, supersampled at edges: under the sanitizers it
+# was most of the tests' time (a capture test 45 s, against 5 s in the default build). There it is built
+# at -O2 and without UBSan's checks on every arithmetic step (19 s); ASan stays, and the code under test
+# (calib/, drivers/, daemon/) keeps every check.
+if(HANDEYE_SANITIZE)
+  set_source_files_properties(scene_render.cpp PROPERTIES COMPILE_OPTIONS "-O2;-fno-sanitize=undefined")
+endif()

@@ -28,11 +28,13 @@ else()
   message(STATUS "Tests that bind ports: in the machine's network namespace, one simulated camera at a time")
 endif()
 
-# handeye_test(name [NETNS] [LOCK resource] [LABEL label] [LIBS lib...]): tests/name.cpp as a GoogleTest
-# program, each test a CTest test. NETNS: it binds loopback ports; LOCK: what it takes in turn with others
-# where it cannot have a namespace of its own.
+# handeye_test(name [NETNS] [LOCK resource] [LABEL label] [COST seconds] [LIBS lib...]): tests/name.cpp as a
+# GoogleTest program, each test a CTest test. NETNS: it binds loopback ports; LOCK: what it takes in turn
+# with others where it cannot have a namespace of its own. COST: roughly how long its longest tests take:
+# CTest starts the costly ones first (a fresh clone has no timings of its own, and a long test started
+# last keeps the other job idle).
 function(handeye_test name)
-  cmake_parse_arguments(T "NETNS" "LOCK;LABEL" "LIBS" ${ARGN})
+  cmake_parse_arguments(T "NETNS" "LOCK;LABEL;COST" "LIBS" ${ARGN})
   if(T_LABEL STREQUAL "slow" AND NOT HANDEYE_SLOW_TESTS)
     return()
   endif()
@@ -44,6 +46,9 @@ function(handeye_test name)
   set(properties "")
   if(T_LABEL)
     list(APPEND properties LABELS ${T_LABEL})
+  endif()
+  if(T_COST)
+    list(APPEND properties COST ${T_COST})
   endif()
   if(T_NETNS AND HANDEYE_NETNS)
     # gtest_discover_tests runs the listing and each test through the emulator.
@@ -64,7 +69,7 @@ handeye_test(epson_pose_test)
 handeye_test(points_csv_test)
 handeye_test(solve_test)
 handeye_test(stripe_test)
-handeye_test(capture_test)
+handeye_test(capture_test COST 20)
 handeye_test(geometry_test)
 handeye_test(epson_test NETNS LIBS handeye_drivers handeye_sim)
 handeye_test(laser_test NETNS LIBS handeye_drivers handeye_sim)
@@ -73,22 +78,23 @@ handeye_test(laser_test NETNS LIBS handeye_drivers handeye_sim)
 # GVCP port in turn.
 handeye_test(camera_test NETNS LIBS handeye_drivers handeye_sim LOCK gvcp_127_0_0_1)
 handeye_test(camera_fault_test NETNS LIBS handeye_drivers handeye_sim LOCK gvcp_127_0_0_1)
-handeye_test(sim_test NETNS LIBS handeye_drivers handeye_sim LOCK gvcp_127_0_0_1)
+handeye_test(sim_test NETNS LIBS handeye_drivers handeye_sim LOCK gvcp_127_0_0_1 COST 10)
 # A second simulated cell refuses to start (handeyed --sim, handeye sim) rather than share the ports.
-handeye_test(sim_ports_test NETNS LIBS handeye_sim LOCK gvcp_127_0_0_1)
-# handeyed as a process against the simulated cell (its camera on 127.0.0.1 too). Whole runs render dozens
-# of views: seconds here, many minutes under the sanitizers.
-handeye_test(daemon_test NETNS LIBS PkgConfig::MODBUS handeye_drivers handeye_proto handeye_io handeye_sim LOCK gvcp_127_0_0_1)
+handeye_test(sim_ports_test NETNS LIBS handeye_drivers handeye_proto handeye_sim LOCK gvcp_127_0_0_1)
+# handeyed as a process against the simulated cell (its camera on 127.0.0.1 too). Whole runs
+# (daemon_run_test) render dozens of views: half a minute here, a minute or so under the sanitizers.
+handeye_test(daemon_test NETNS LIBS PkgConfig::MODBUS handeye_drivers handeye_proto handeye_io handeye_sim
+             LOCK gvcp_127_0_0_1 COST 10)
 handeye_test(run_policy_test)
 handeye_test(run_store_test LIBS handeye_daemon)
 # The run engine and the calibrator in-process against a fake cell that renders the simulated world.
-handeye_test(run_engine_test LIBS handeye_daemon handeye_sim)
+handeye_test(run_engine_test LIBS handeye_daemon handeye_sim COST 10)
 handeye_test(daemon_run_test NETNS LIBS PkgConfig::MODBUS handeye_drivers handeye_proto handeye_io handeye_sim
-             LOCK gvcp_127_0_0_1 LABEL slow)
+             LOCK gvcp_127_0_0_1 COST 70)
 # The V4L2 driver against an in-memory fake device behind its system-call seam.
 handeye_test(v4l2_test LIBS handeye_drivers)
-# Renders and solves whole datasets: seconds here, minutes under the sanitizers (which skip label slow).
-handeye_test(dataset_cli_test LABEL slow)
+# Renders and solves whole datasets: 25 s here, a minute under the sanitizers.
+handeye_test(dataset_cli_test COST 50)
 handeye_test(cli_test)
 handeye_test(proto_test LIBS handeye_proto)
 
@@ -108,6 +114,6 @@ endif()
 # it with the whole suite beside a cell in the machine's namespace).
 add_test(NAME netns_isolation
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/support/isolation_test.sh ${HANDEYE_NETNS_WRAPPER}
-                 $<TARGET_FILE:handeyed> $<TARGET_FILE:sim_test> SimDevices.TheCameraSeesWhatThePoseAndTheLaserMake
+                 $<TARGET_FILE:handeyed> $<TARGET_FILE:camera_test> AravisCamera.GrabsTheFrameTheFakeCameraServes
                  ${CMAKE_CURRENT_BINARY_DIR}/netns-isolation)
-set_tests_properties(netns_isolation PROPERTIES SKIP_RETURN_CODE 77)
+set_tests_properties(netns_isolation PROPERTIES SKIP_RETURN_CODE 77 COST 10)

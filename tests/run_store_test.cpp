@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "calib/pose_plan.hpp"
 #include "daemon/config.hpp"

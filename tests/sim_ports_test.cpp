@@ -10,14 +10,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <csignal>
 #include <filesystem>
 #include <fstream>
 
 #include "sim/camera_sim.hpp"
 #include "sim/sim_config.hpp"
 #include "sim/sim_ports.hpp"
-#include "tests/support/process.hpp"
+#include "tests/support/daemon_fixture.hpp"
 
 namespace handeye {
 namespace {
@@ -112,45 +111,35 @@ TEST(SimPorts, ATakenTcpPortIsNamed) {
             std::string::npos);
 }
 
-class SecondCell : public ::testing::Test {
+// The daemon's fixture: a directory of its own, a free PLC port (port_), handeyed --sim as a process.
+class SecondCell : public testing::Daemon {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("sim_ports_" + std::to_string(::getpid()) +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    if (!HasFailure()) fs::remove_all(dir_);
-  }
-
-  // Runs the program to its exit; its exit code and stderr.
-  std::pair<int, std::string> run(std::vector<std::string> argv) {
-    const fs::path err = dir_ / "stderr.txt";
-    fs::remove(err);
-    testing::ChildProcess program(std::move(argv), err.string());
+  // Waits for the program to exit: its exit code (-1 if it did not) and what it wrote to `log`.
+  static std::pair<int, std::string> finish(testing::ChildProcess& program, const fs::path& log) {
     EXPECT_TRUE(program.started());
     const auto status = program.wait(60s);
     EXPECT_TRUE(status) << "still running";
-    std::ifstream in(err);
+    std::ifstream in(log);
     std::string text((std::istreambuf_iterator<char>(in)), {});
     return {status && WIFEXITED(*status) ? WEXITSTATUS(*status) : -1, text};
   }
-
-  fs::path dir_;
+  std::pair<int, std::string> handeye_sim() {
+    testing::ChildProcess sim({testing::kBin + "/handeye", "sim"}, (dir_ / "sim.log").string());
+    return finish(sim, dir_ / "sim.log");
+  }
 };
 
 TEST_F(SecondCell, RefusesToStartBesideARunningOne) {
   auto first = SimDevices::start(free_port_options());
   ASSERT_TRUE(first) << first.error().message;
 
-  auto [daemon_exit, daemon_err] =
-      run({HANDEYE_BIN_DIR "/handeyed", "--sim", "--data-dir", (dir_ / "data").string(), "--port", "0"});
+  auto daemon = start_sim_daemon();
+  auto [daemon_exit, daemon_err] = finish(*daemon, dir_ / "handeyed.log");
   EXPECT_EQ(daemon_exit, 1);
   EXPECT_NE(daemon_err.find("handeyed: cannot start:"), std::string::npos) << daemon_err;
   EXPECT_NE(daemon_err.find("UDP 127.0.0.1:3956 is in use"), std::string::npos) << daemon_err;
 
-  auto [sim_exit, sim_err] = run({HANDEYE_BIN_DIR "/handeye", "sim"});
+  auto [sim_exit, sim_err] = handeye_sim();
   EXPECT_EQ(sim_exit, 1);
   EXPECT_NE(
       sim_err.find("handeye sim: error: simulated camera (GigE Vision GVCP): UDP 127.0.0.1:3956 is in use"),
@@ -159,17 +148,17 @@ TEST_F(SecondCell, RefusesToStartBesideARunningOne) {
 }
 
 TEST_F(SecondCell, ATakenTcpPortIsNamedToo) {
-  HeldPort plc(SOCK_STREAM, 0, true);
+  HeldPort plc(SOCK_STREAM, port_, true);
   ASSERT_TRUE(plc.bound());
-  auto [daemon_exit, daemon_err] = run({HANDEYE_BIN_DIR "/handeyed", "--sim", "--data-dir",
-                                        (dir_ / "data").string(), "--port", std::to_string(plc.port())});
+  auto daemon = start_sim_daemon();
+  auto [daemon_exit, daemon_err] = finish(*daemon, dir_ / "handeyed.log");
   EXPECT_EQ(daemon_exit, 1);
-  EXPECT_NE(daemon_err.find(fmt::format("PLC: TCP 127.0.0.1:{} is in use", plc.port())), std::string::npos)
+  EXPECT_NE(daemon_err.find(fmt::format("PLC: TCP 127.0.0.1:{} is in use", port_)), std::string::npos)
       << daemon_err;
 
   HeldPort robot(SOCK_STREAM, default_sim_options().robot.remote_port, true);
   ASSERT_TRUE(robot.bound());
-  auto [sim_exit, sim_err] = run({HANDEYE_BIN_DIR "/handeye", "sim"});
+  auto [sim_exit, sim_err] = handeye_sim();
   EXPECT_EQ(sim_exit, 1);
   EXPECT_NE(sim_err.find("robot (Remote Ethernet): TCP 127.0.0.1:5000 is in use"), std::string::npos)
       << sim_err;

@@ -3,6 +3,9 @@
 # handeye: the offline tool (solve, render, sim).
 add_executable(handeye handeye/main.cpp handeye/solve_command.cpp handeye/render_command.cpp handeye/sim_command.cpp)
 target_link_libraries(handeye PRIVATE handeye_calib handeye_io handeye_sim CLI11::CLI11 handeye_warnings)
+# One translation unit: each file that includes CLI11 (2.1, header-only) compiles its code anew (9 s of
+# the 50 s of the four files at -O2, twice that under the sanitizers).
+set_target_properties(handeye PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
 
 # handeyectl: the PLC protocol from a shell.
 add_executable(handeyectl handeyectl/main.cpp)
