@@ -1,6 +1,7 @@
 # calib: the math and the vision. Pure: no sockets, no threads, no devices, no files.
 add_library(handeye_calib
   capture.cpp
+  chessboard.cpp
   conic.cpp
   dataset.cpp
   epson_pose.cpp
@@ -13,6 +14,7 @@ add_library(handeye_calib
   run_policy.cpp
   run_state.cpp
   run_target.cpp
+  sensor_calib.cpp
   sensor_model.cpp
   solve.cpp
   stripe.cpp

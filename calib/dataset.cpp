@@ -60,25 +60,54 @@ Result<DatasetCapture> parse_capture(const json& c, const std::string& where) {
   return out;
 }
 
-Result<TargetSpec> parse_target(const json& root, std::string_view source) {
+Result<ChessboardSpec> parse_chessboard(const json& t, const std::string& where) {
+  ChessboardSpec spec;
+  auto corners = member(t, "inner_corners", where);
+  if (!corners) return std::unexpected(corners.error());
+  if (!(*corners)->is_array() || (*corners)->size() != 2 || !(**corners)[0].is_number_integer() ||
+      !(**corners)[1].is_number_integer())
+    return fail(ErrorKind::invalid,
+                fmt::format("{}: field 'inner_corners' must be [cols, rows], two integers", where));
+  spec.cols = (**corners)[0].get<int>();
+  spec.rows = (**corners)[1].get<int>();
+  auto square = number_field(t, "square_mm", where);
+  if (!square) return std::unexpected(square.error());
+  spec.square_mm = *square;
+  if (t.contains("margin_mm")) {
+    auto margin = number_field(t, "margin_mm", where);
+    if (!margin) return std::unexpected(margin.error());
+    spec.margin_mm = *margin;
+  }
+  if (auto ok = spec.validate(); !ok) return fail(ok.error(), where + ": ");
+  return spec;
+}
+
+// The target: a circle (the hand-eye runs) or a chessboard (the sensor calibration).
+Result<void> parse_target(const json& root, std::string_view source, Dataset& ds) {
   const std::string where = fmt::format("{}: target", source);
   auto t = member(root, "target", source);
   if (!t) return std::unexpected(t.error());
   auto kind = string_field(**t, "kind", where);
   if (!kind) return std::unexpected(kind.error());
+  if (*kind == "chessboard") {
+    auto board = parse_chessboard(**t, where);
+    if (!board) return std::unexpected(board.error());
+    ds.chessboard = *board;
+    return {};
+  }
   if (*kind != "circle")
-    return fail(ErrorKind::invalid, fmt::format("{}: kind is '{}', expected 'circle'", where, *kind));
-  TargetSpec spec;
+    return fail(ErrorKind::invalid,
+                fmt::format("{}: kind is '{}', expected 'circle' or 'chessboard'", where, *kind));
   auto d = number_field(**t, "diameter_mm", where);
   if (!d) return std::unexpected(d.error());
   if (!(*d > 0)) return fail(ErrorKind::invalid, fmt::format("{}: diameter_mm must be > 0", where));
-  spec.diameter_mm = *d;
+  ds.target.diameter_mm = *d;
   if ((*t)->contains("guide_lines")) {
     auto g = number_field(**t, "guide_lines", where);
     if (!g) return std::unexpected(g.error());
-    spec.guide_lines = static_cast<int>(*g);
+    ds.target.guide_lines = static_cast<int>(*g);
   }
-  return spec;
+  return {};
 }
 
 }  // namespace
@@ -103,12 +132,14 @@ Result<Dataset> parse_dataset_json(std::string_view text, std::string_view sourc
                   fmt::format("{}: robot convention is '{}', expected 'epson-xyzuvw'", source, *convention));
   }
   Dataset ds;
-  auto sensor = string_field(root, "sensor", source);
-  if (!sensor) return std::unexpected(sensor.error());
-  ds.sensor = *sensor;
-  auto target = parse_target(root, source);
-  if (!target) return std::unexpected(target.error());
-  ds.target = *target;
+  if (auto target = parse_target(root, source, ds); !target) return std::unexpected(target.error());
+  if (ds.chessboard && !root.contains("sensor")) {
+    ds.sensor.clear();  // a sensor calibration's dataset makes the sensor
+  } else {
+    auto sensor = string_field(root, "sensor", source);
+    if (!sensor) return std::unexpected(sensor.error());
+    ds.sensor = *sensor;
+  }
   auto captures = member(root, "captures", source);
   if (!captures) return std::unexpected(captures.error());
   if (!(*captures)->is_array())
@@ -134,13 +165,17 @@ std::string dataset_json(const Dataset& ds) {
                         {"laser_on", c.laser_on},
                         {"laser_off", c.laser_off}});
   }
-  const json root = {
-      {"format", kDatasetFormat},
-      {"robot", {{"convention", "epson-xyzuvw"}}},
-      {"sensor", ds.sensor},
-      {"target",
-       {{"kind", "circle"}, {"diameter_mm", ds.target.diameter_mm}, {"guide_lines", ds.target.guide_lines}}},
-      {"captures", captures}};
+  const json target = ds.chessboard ? json{{"kind", "chessboard"},
+                                           {"inner_corners", {ds.chessboard->cols, ds.chessboard->rows}},
+                                           {"square_mm", ds.chessboard->square_mm},
+                                           {"margin_mm", ds.chessboard->margin_mm}}
+                                    : json{{"kind", "circle"},
+                                           {"diameter_mm", ds.target.diameter_mm},
+                                           {"guide_lines", ds.target.guide_lines}};
+  json root = {{"format", kDatasetFormat}, {"robot", {{"convention", "epson-xyzuvw"}}}};
+  if (!ds.sensor.empty()) root["sensor"] = ds.sensor;
+  root["target"] = target;
+  root["captures"] = captures;
   return root.dump(2) + "\n";
 }
 

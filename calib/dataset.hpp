@@ -2,10 +2,12 @@
 // The dataset directory's index, dataset.json ("handeye-dataset/1", DESIGN.md section 5), as text in and
 // text out. Paths inside are relative to the dataset directory.
 
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "calib/chessboard.hpp"
 #include "calib/epson_pose.hpp"
 #include "calib/error.hpp"
 #include "calib/target.hpp"
@@ -22,8 +24,9 @@ struct DatasetCapture {
 };
 
 struct Dataset {
-  std::string sensor = "sensor.yaml";
-  TargetSpec target;
+  std::string sensor = "sensor.yaml";        // may be empty for a chessboard dataset (it makes the sensor)
+  TargetSpec target;                         // target kind "circle"
+  std::optional<ChessboardSpec> chessboard;  // target kind "chessboard" (DESIGN.md 9): target unused
   std::vector<DatasetCapture> captures;
 };
 

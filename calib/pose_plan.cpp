@@ -89,4 +89,71 @@ std::vector<PlannedPose> plan_poses(const Eigen::Isometry3d& T_base_target,
   return plan;
 }
 
+Result<void> BoardPlanOptions::validate() const {
+  if (poses < 3 || poses > 500)
+    return fail(ErrorKind::invalid, fmt::format("board plan poses must be 3..500, got {}", poses));
+  if (!(z_min_mm > 0.0 && z_max_mm >= z_min_mm))
+    return fail(ErrorKind::invalid, "board plan needs 0 < z_min_mm <= z_max_mm");
+  if (!(x_half_range_mm >= 0.0 && y_half_range_mm >= 0.0 && max_tilt_deg >= 0.0 && max_tilt_deg < 80.0 &&
+        edge_margin_px >= 0.0))
+    return fail(ErrorKind::invalid, "board plan ranges must be >= 0 (tilt under 80 deg)");
+  return {};
+}
+
+namespace {
+
+// Element k of the van der Corput sequence in base b: the Halton sequence's coordinates, in [0, 1).
+double radical_inverse(int k, int b) {
+  double f = 1.0, r = 0.0;
+  for (int i = k; i > 0; i /= b) {
+    f /= b;
+    r += f * (i % b);
+  }
+  return r;
+}
+
+bool board_in_image(const Eigen::Isometry3d& T_camera_board, const ChessboardSpec& board,
+                    const SensorModel& sensor, double margin) {
+  for (const Eigen::Vector3d& c : board.corners()) {
+    const auto px = sensor.project(T_camera_board * c);
+    if (!px || px->x() < margin || px->y() < margin || px->x() > sensor.image_width - 1 - margin ||
+        px->y() > sensor.image_height - 1 - margin)
+      return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+std::vector<PlannedPose> plan_board_poses(const Eigen::Isometry3d& T_base_board,
+                                          const Eigen::Isometry3d& T_flange_sensor,
+                                          const ChessboardSpec& board, const BoardPlanOptions& o,
+                                          const SensorModel& sensor) {
+  // The board faces the camera (its z against the optical axis), then turns about its normal and tilts:
+  // a camera calibration wants views within some 30 deg of face-on, not the laser's 35 deg beside it.
+  const Eigen::Vector3d z = -(sensor.T_camera_laser.inverse().linear().col(2));
+  const Eigen::Vector3d x = (Eigen::Vector3d::UnitX() - z.x() * z).normalized();
+  Eigen::Matrix3d facing;
+  facing << x, z.cross(x), z;
+  std::vector<PlannedPose> plan;
+  const double tilt = o.max_tilt_deg * std::numbers::pi / 180.0;
+  for (int k = 1; static_cast<int>(plan.size()) < o.poses && k <= 50 * o.poses; ++k) {
+    const Eigen::Vector3d p((2.0 * radical_inverse(k, 2) - 1.0) * o.x_half_range_mm,
+                            (2.0 * radical_inverse(k, 3) - 1.0) * o.y_half_range_mm,
+                            o.z_min_mm + radical_inverse(k, 5) * (o.z_max_mm - o.z_min_mm));
+    const double phi = (2.0 * radical_inverse(k, 7) - 1.0) * std::numbers::pi / 2.0;
+    const double alpha = (2.0 * radical_inverse(k, 11) - 1.0) * tilt;
+    const double beta = (2.0 * radical_inverse(k, 13) - 1.0) * tilt;
+    Eigen::Isometry3d T_sensor_board = Eigen::Isometry3d::Identity();
+    T_sensor_board.linear() = facing * Eigen::AngleAxisd(alpha, Eigen::Vector3d::UnitX()) *
+                              Eigen::AngleAxisd(beta, Eigen::Vector3d::UnitY()) *
+                              Eigen::AngleAxisd(phi, Eigen::Vector3d::UnitZ());
+    T_sensor_board.translation() = p;
+    if (!board_in_image(sensor.T_camera_laser * T_sensor_board, board, sensor, o.edge_margin_px)) continue;
+    const Eigen::Isometry3d T = T_base_board * T_sensor_board.inverse() * T_flange_sensor.inverse();
+    plan.push_back({EpsonPose::from_isometry(T), p, phi * 180.0 / std::numbers::pi});
+  }
+  return plan;
+}
+
 }  // namespace handeye

@@ -11,6 +11,7 @@
 #include <optional>
 #include <vector>
 
+#include "calib/chessboard.hpp"
 #include "calib/epson_pose.hpp"
 #include "calib/error.hpp"
 #include "calib/sensor_model.hpp"
@@ -44,5 +45,28 @@ std::vector<PlannedPose> plan_poses(const Eigen::Isometry3d& T_base_target,
 // The flange pose that puts the centre at p_L with the laser line at phi and tilts alpha, beta (rad).
 Eigen::Isometry3d pose_for(const Eigen::Isometry3d& T_base_target, const Eigen::Isometry3d& T_flange_sensor,
                            const Eigen::Vector3d& p_sensor, double phi, double alpha, double beta);
+
+// Sensor calibration plan (DESIGN.md 9): flange poses that show the chessboard whole, spread over the
+// image and the measuring range in depth, facing the camera, turned about its normal and tilted up to
+// max_tilt_deg from there, with its centre near the laser plane so that the laser crosses it.
+struct BoardPlanOptions {
+  int poses = 20;
+  double x_half_range_mm = 15.0;  // the board centre's x_L within [-h, h]
+  double y_half_range_mm = 8.0;   // and its distance from the laser plane, y_L
+  double z_min_mm = 55.0;
+  double z_max_mm = 105.0;
+  double max_tilt_deg = 30.0;
+  double edge_margin_px = 20.0;  // every inner corner at least this far inside the image
+
+  Result<void> validate() const;
+};
+
+// Poses drawn from a low-discrepancy sequence over (x_L, y_L, z_L, turn, tilts); a pose whose board would
+// not lie wholly in the image (under the nominal X and sensor) is passed over. Fewer than options.poses
+// when the image cannot hold the board often enough.
+std::vector<PlannedPose> plan_board_poses(const Eigen::Isometry3d& T_base_board,
+                                          const Eigen::Isometry3d& T_flange_sensor,
+                                          const ChessboardSpec& board, const BoardPlanOptions& options,
+                                          const SensorModel& sensor);
 
 }  // namespace handeye

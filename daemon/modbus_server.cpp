@@ -117,7 +117,7 @@ struct ModbusServer::Impl {
     }
   }
 
-  // The registers as they stand now; register 0 is left as the PLC wrote it.
+  // The registers as they stand now; register 0 goes back to 0 once the command in it is answered.
   void refresh() {
     const CalibStatus s = parts.calibrator.status();
     refresh_result(s);
@@ -126,7 +126,10 @@ struct ModbusServer::Impl {
       last_run_error = run_error;
       error_code = s.error ? static_cast<int>(protocol_code(s.error->kind)) : 0;
     }
-    if (const int c = command_reply->take(); c >= 0) error_code = c;
+    if (const int c = command_reply->take(); c >= 0) {  // the latest command is answered
+      error_code = c;
+      map->tab_registers[mb::kCommand] = 0;
+    }
     const mb::Registers r = mb::encode({status_word(s.state), s.progress, s.total, error_code, K_mm, tool,
                                         static_cast<std::uint16_t>(s.results)});
     for (int i = 1; i < mb::kRegisterCount; ++i) map->tab_registers[i] = r[i];
@@ -135,7 +138,7 @@ struct ModbusServer::Impl {
   // Hands a command to the service on the io thread; its reply's code goes to register 4.
   void take_command(std::uint16_t value) {
     auto request = mb::command_request(value);
-    if (request && !*request) return;
+    if (request && !*request) return;  // 0: no command
     const unsigned number = command_reply->next();
     if (!request) {
       command_reply->set(number, static_cast<int>(request.error().code));
@@ -169,10 +172,8 @@ struct ModbusServer::Impl {
       return modbus_reply_exception(ctx, query, MODBUS_EXCEPTION_ILLEGAL_DATA_ADDRESS) >= 0;
     refresh();
     if (modbus_reply(ctx, query, n, map) < 0) return false;
-    if (const std::uint16_t command = map->tab_registers[mb::kCommand]; command != 0) {
-      map->tab_registers[mb::kCommand] = 0;  // taken
-      take_command(command);
-    }
+    if (const std::uint16_t command = map->tab_registers[mb::kCommand]; writes && command != 0)
+      take_command(command);  // register 0 keeps it until it is answered (refresh())
     return true;
   }
 

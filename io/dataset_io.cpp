@@ -16,6 +16,7 @@ Result<LoadedDataset> load_dataset(const std::filesystem::path& dir) {
   if (!text) return std::unexpected(text.error());
   auto index = parse_dataset_json(*text, index_path.string());
   if (!index) return std::unexpected(index.error());
+  if (index->sensor.empty()) return LoadedDataset{dir, std::move(*index), SensorModel{}};  // a chessboard's
   const std::filesystem::path sensor_path = dir / index->sensor;
   auto sensor_text = read_text_file(sensor_path);
   if (!sensor_text) return std::unexpected(sensor_text.error());
@@ -48,12 +49,38 @@ Result<void> write_image(const std::filesystem::path& path, const cv::Mat& image
 
 Result<void> write_dataset_index(const std::filesystem::path& dir, const Dataset& index,
                                  const SensorModel& sensor) {
-  if (auto ok = write_file_atomic(dir / index.sensor, sensor.to_yaml()); !ok) return ok;
+  if (!index.sensor.empty())
+    if (auto ok = write_file_atomic(dir / index.sensor, sensor.to_yaml()); !ok) return ok;
   return write_file_atomic(dir / "dataset.json", dataset_json(index));
+}
+
+Result<std::vector<SensorView>> load_sensor_views(const LoadedDataset& ds,
+                                                  const std::function<void(int, int)>& progress) {
+  if (!ds.index.chessboard)
+    return fail(ErrorKind::invalid,
+                fmt::format("{}: the target is not a chessboard: a sensor calibration needs target kind "
+                            "\"chessboard\" (DESIGN.md 9)",
+                            (ds.dir / "dataset.json").string()));
+  std::vector<SensorView> views;
+  const int n = static_cast<int>(ds.index.captures.size());
+  for (int i = 0; i < n; ++i) {
+    const DatasetCapture& c = ds.index.captures[i];
+    auto on = load_image(ds.dir / c.laser_on);
+    if (!on) return std::unexpected(on.error());
+    auto off = load_image(ds.dir / c.laser_off);
+    if (!off) return std::unexpected(off.error());
+    views.push_back({c.id, std::move(*on), std::move(*off), c.pose});
+    if (progress) progress(i + 1, n);
+  }
+  return views;
 }
 
 Result<DatasetMeasurement> measure_dataset(const LoadedDataset& ds, const CaptureOptions& options,
                                            const std::function<void(int, int)>& progress) {
+  if (ds.index.chessboard)
+    return fail(ErrorKind::invalid, fmt::format("{}: a chessboard dataset is a sensor calibration's "
+                                                "(handeye sensor-calib), not a hand-eye run's",
+                                                (ds.dir / "dataset.json").string()));
   const CapturePipeline pipeline(ds.sensor, ds.index.target, options);
   DatasetMeasurement out;
   const int n = static_cast<int>(ds.index.captures.size());

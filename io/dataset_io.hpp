@@ -11,6 +11,7 @@
 #include "calib/dataset.hpp"
 #include "calib/error.hpp"
 #include "calib/observation.hpp"
+#include "calib/sensor_calib.hpp"
 #include "calib/sensor_model.hpp"
 
 namespace handeye {
@@ -18,7 +19,7 @@ namespace handeye {
 struct LoadedDataset {
   std::filesystem::path dir;
   Dataset index;
-  SensorModel sensor;
+  SensorModel sensor;  // none (default) for a chessboard dataset without a sensor key
 };
 
 Result<LoadedDataset> load_dataset(const std::filesystem::path& dir);
@@ -27,7 +28,8 @@ Result<LoadedDataset> load_dataset(const std::filesystem::path& dir);
 Result<cv::Mat> load_image(const std::filesystem::path& path);
 Result<void> write_image(const std::filesystem::path& path, const cv::Mat& image);
 
-// Writes sensor.yaml and dataset.json (the images are the caller's, written before).
+// Writes sensor.yaml (unless index.sensor is empty) and dataset.json (the images are the caller's,
+// written before).
 Result<void> write_dataset_index(const std::filesystem::path& dir, const Dataset& index,
                                  const SensorModel& sensor);
 
@@ -35,6 +37,10 @@ struct DatasetMeasurement {
   std::vector<CaptureMeasurement> captures;  // in dataset order
   std::vector<Observation> observations;     // the accepted captures, for the solver
 };
+
+// The views of a chessboard dataset, images loaded, for calibrate_sensor(); progress(i, n) after each.
+Result<std::vector<SensorView>> load_sensor_views(const LoadedDataset& dataset,
+                                                  const std::function<void(int, int)>& progress = {});
 
 // Runs the capture pipeline on every capture; progress(i, n) is called after each.
 Result<DatasetMeasurement> measure_dataset(const LoadedDataset& dataset, const CaptureOptions& options,

@@ -17,7 +17,6 @@ struct SceneGeometry {
   double plane_d;
   Eigen::Vector3d laser_normal;  // laser plane in the camera frame: laser_normal . p = laser_d
   double laser_d;
-  std::vector<Eigen::Vector2d> guide_normals;  // unit normals of the guide lines in the target plane
 };
 
 struct Sample {
@@ -25,29 +24,51 @@ struct Sample {
   double laser;  // relative irradiance of the light sheet, 0..1
 };
 
-double albedo_at(const Eigen::Vector2d& g, const SceneGeometry& geo, const TargetSpec& t,
-                 const Illumination& l) {
-  const double half = t.plate_size_mm / 2.0;
-  if (std::abs(g.x()) > half || std::abs(g.y()) > half) return l.background;
-  if (g.squaredNorm() < t.radius_mm() * t.radius_mm()) return l.black;
-  for (const Eigen::Vector2d& n : geo.guide_normals)
-    if (std::abs(n.dot(g)) < t.guide_line_width_mm / 2.0) return l.black;
-  return l.white;
-}
+// The circle target's albedo at a point of its plane (target frame, mm).
+struct CircleAlbedo {
+  CircleAlbedo(const TargetSpec& target, const Illumination& light) : t(target), l(light) {
+    for (int k = 0; k < t.guide_lines; ++k) {
+      const double a = k * std::numbers::pi / t.guide_lines;
+      guide_normals.emplace_back(-std::sin(a), std::cos(a));
+    }
+  }
+  double operator()(const Eigen::Vector2d& g) const {
+    const double half = t.plate_size_mm / 2.0;
+    if (std::abs(g.x()) > half || std::abs(g.y()) > half) return l.background;
+    if (g.squaredNorm() < t.radius_mm() * t.radius_mm()) return l.black;
+    for (const Eigen::Vector2d& n : guide_normals)
+      if (std::abs(n.dot(g)) < t.guide_line_width_mm / 2.0) return l.black;
+    return l.white;
+  }
+  const TargetSpec& t;
+  const Illumination& l;
+  std::vector<Eigen::Vector2d> guide_normals;  // unit normals of the guide lines in the target plane
+};
+
+// The chessboard's: its squares, a white margin, then background.
+struct ChessboardAlbedo {
+  double operator()(const Eigen::Vector2d& g) const {
+    if (std::abs(g.x()) > board.half_width_mm() || std::abs(g.y()) > board.half_height_mm())
+      return l.background;
+    return board.black_at(g.x(), g.y()) ? l.black : l.white;
+  }
+  const ChessboardSpec& board;
+  const Illumination& l;
+};
 
 // The sample seen along a normalised ray; a ray that misses the plate sees background.
-Sample sample(const Eigen::Vector2d& ray2, const SceneGeometry& geo, const TargetSpec& t,
+template <typename Albedo>
+Sample sample(const Eigen::Vector2d& ray2, const SceneGeometry& geo, const Albedo& albedo,
               const Illumination& l) {
   auto p = SensorModel::intersect(ray2, geo.plane_normal, geo.plane_d);
   if (!p) return {l.background, 0.0};
   const Eigen::Vector3d g = geo.R_target_camera * *p + geo.t_target_camera;
   const double d = geo.laser_normal.dot(*p) - geo.laser_d;
   const double s = l.stripe_sigma_mm;
-  return {albedo_at(g.head<2>(), geo, t, l), std::exp(-0.5 * d * d / (s * s))};
+  return {albedo(Eigen::Vector2d(g.head<2>())), std::exp(-0.5 * d * d / (s * s))};
 }
 
-SceneGeometry geometry(const Eigen::Isometry3d& T_camera_target, const SensorModel& sensor,
-                       const TargetSpec& t) {
+SceneGeometry geometry(const Eigen::Isometry3d& T_camera_target, const SensorModel& sensor) {
   SceneGeometry geo;
   const Eigen::Isometry3d T_target_camera = T_camera_target.inverse();
   geo.R_target_camera = T_target_camera.linear();
@@ -55,10 +76,6 @@ SceneGeometry geometry(const Eigen::Isometry3d& T_camera_target, const SensorMod
   geo.plane_normal = T_camera_target.linear().col(2);
   geo.plane_d = geo.plane_normal.dot(T_camera_target.translation());
   std::tie(geo.laser_normal, geo.laser_d) = sensor.laser_plane_camera();
-  for (int k = 0; k < t.guide_lines; ++k) {
-    const double a = k * std::numbers::pi / t.guide_lines;
-    geo.guide_normals.emplace_back(-std::sin(a), std::cos(a));
-  }
   return geo;
 }
 
@@ -78,8 +95,21 @@ SceneRenderer::SceneRenderer(const SensorModel& sensor) : sensor_(sensor) {
 cv::Mat SceneRenderer::render(const Eigen::Isometry3d& T_camera_target, const TargetSpec& target,
                               const Illumination& light, bool laser_on, std::uint64_t noise_seed,
                               int depth) const {
+  return render_plane(T_camera_target, CircleAlbedo(target, light), light, laser_on, noise_seed, depth);
+}
+
+cv::Mat SceneRenderer::render(const Eigen::Isometry3d& T_camera_board, const ChessboardSpec& board,
+                              const Illumination& light, bool laser_on, std::uint64_t noise_seed,
+                              int depth) const {
+  return render_plane(T_camera_board, ChessboardAlbedo{board, light}, light, laser_on, noise_seed, depth);
+}
+
+template <typename Albedo>
+cv::Mat SceneRenderer::render_plane(const Eigen::Isometry3d& T_camera_target, const Albedo& albedo,
+                                    const Illumination& light, bool laser_on, std::uint64_t noise_seed,
+                                    int depth) const {
   const int w = sensor_.image_width, h = sensor_.image_height;
-  const SceneGeometry geo = geometry(T_camera_target, sensor_, target);
+  const SceneGeometry geo = geometry(T_camera_target, sensor_);
   auto corner = [&](int i, int j) {
     return corner_rays_[static_cast<size_t>(j) * (w + 1) + i].cast<double>();
   };
@@ -90,7 +120,7 @@ cv::Mat SceneRenderer::render(const Eigen::Isometry3d& T_camera_target, const Ta
   for (int j = 0; j <= h; ++j)
     for (int i = 0; i <= w; ++i)
       corner_albedo[static_cast<size_t>(j) * (w + 1) + i] =
-          static_cast<float>(sample(corner(i, j), geo, target, light).albedo);
+          static_cast<float>(sample(corner(i, j), geo, albedo, light).albedo);
 
   const double full = depth == 8 ? 255.0 : 65535.0, scale = depth == 8 ? 1.0 : 257.0;
   std::mt19937_64 rng(noise_seed);
@@ -107,7 +137,7 @@ cv::Mat SceneRenderer::render(const Eigen::Isometry3d& T_camera_target, const Ta
                            a00 == corner_albedo[static_cast<size_t>(v + 1) * (w + 1) + u + 1];
       double level = 0.0;
       if (uniform) {
-        const Sample s = sample(0.25 * (c00 + c10 + c01 + c11), geo, target, light);
+        const Sample s = sample(Eigen::Vector2d(0.25 * (c00 + c10 + c01 + c11)), geo, albedo, light);
         level = a00 * (light.ambient + laser * s.laser);
       } else {
         for (int sj = 0; sj < kSupersample; ++sj) {
@@ -116,7 +146,7 @@ cv::Mat SceneRenderer::render(const Eigen::Isometry3d& T_camera_target, const Ta
             const double fx = (si + 0.5) / kSupersample;
             const Eigen::Vector2d ray =
                 (1 - fy) * ((1 - fx) * c00 + fx * c10) + fy * ((1 - fx) * c01 + fx * c11);
-            const Sample s = sample(ray, geo, target, light);
+            const Sample s = sample(ray, geo, albedo, light);
             level += s.albedo * (light.ambient + laser * s.laser);
           }
         }

@@ -1,6 +1,7 @@
 #pragma once
-// Renders what the sensor's camera sees of the target: the laser-off image (plate, circle, guide lines
-// under ambient light) and the laser-on image (the same plus the laser stripe). Used by the tests, the
+// Renders what the sensor's camera sees of a planar target: the laser-off image (the circle target's plate,
+// circle and guide lines, or the chessboard, under ambient light) and the laser-on image (the same plus
+// the laser stripe). Used by the tests, the
 // simulated camera and `handeye render`.
 //
 // Geometry is exact: each sample is the intersection of a pixel ray (through the lens distortion) with
@@ -12,6 +13,7 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "calib/chessboard.hpp"
 #include "calib/sensor_model.hpp"
 #include "calib/target.hpp"
 
@@ -36,9 +38,17 @@ class SceneRenderer {
   cv::Mat render(const Eigen::Isometry3d& T_camera_target, const TargetSpec& target,
                  const Illumination& light, bool laser_on, std::uint64_t noise_seed, int depth = 8) const;
 
+  // The chessboard of the sensor calibration, with the same optics, light and noise.
+  cv::Mat render(const Eigen::Isometry3d& T_camera_board, const ChessboardSpec& board,
+                 const Illumination& light, bool laser_on, std::uint64_t noise_seed, int depth = 8) const;
+
   const SensorModel& sensor() const { return sensor_; }
 
  private:
+  template <typename Albedo>
+  cv::Mat render_plane(const Eigen::Isometry3d& T_camera_target, const Albedo& albedo,
+                       const Illumination& light, bool laser_on, std::uint64_t noise_seed, int depth) const;
+
   SensorModel sensor_;
   std::vector<Eigen::Vector2f> corner_rays_;  // normalised coordinates, (width + 1) x (height + 1)
 };

@@ -10,9 +10,14 @@
 namespace handeye {
 namespace {
 
-nlohmann::json matrix_json(const Eigen::Matrix4d& T) {
+template <int N>
+nlohmann::json matrix_json(const Eigen::Matrix<double, N, N>& T) {
   nlohmann::json rows = nlohmann::json::array();
-  for (int r = 0; r < 4; ++r) rows.push_back({T(r, 0), T(r, 1), T(r, 2), T(r, 3)});
+  for (int r = 0; r < N; ++r) {
+    nlohmann::json row = nlohmann::json::array();
+    for (int c = 0; c < N; ++c) row.push_back(T(r, c));
+    rows.push_back(std::move(row));
+  }
   return rows;
 }
 
@@ -21,8 +26,13 @@ nlohmann::json matrix_json(const Eigen::Matrix4d& T) {
 nlohmann::json truth_json(const SimWorld& world) {
   const Eigen::Vector3d q = world.T_base_target.translation();
   const EpsonPose tool = EpsonPose::from_isometry(world.T_flange_sensor);
+  const SensorModel& s = world.sensor;
+  const nlohmann::json sensor = {{"camera_matrix", matrix_json<3>(s.camera_matrix)},
+                                 {"distortion_coefficients", s.distortion},
+                                 {"T_camera_laser", matrix_json<4>(s.T_camera_laser.matrix())}};
   return {{"format", "handeye-truth/1"},
-          {"T_flange_sensor", matrix_json(world.T_flange_sensor.matrix())},
+          {"sensor", sensor},
+          {"T_flange_sensor", matrix_json<4>(world.T_flange_sensor.matrix())},
           {"tool_xyzuvw", {tool.x_mm, tool.y_mm, tool.z_mm, tool.u_deg, tool.v_deg, tool.w_deg}},
           {"fixed_points_base", {{q.x(), q.y(), q.z()}}},
           {"robot_noise_mm", world.robot_noise_mm},

@@ -7,6 +7,7 @@
 #include <opencv2/core.hpp>
 #include <random>
 
+#include "calib/chessboard.hpp"
 #include "calib/sensor_model.hpp"
 #include "calib/target.hpp"
 #include "sim/scene_render.hpp"
@@ -16,6 +17,9 @@ namespace handeye {
 struct SimWorld {
   SensorModel sensor;
   TargetSpec target;
+  // The sensor calibration's board, where the circle target lies: 11 x 8 inner corners of 5 mm (about
+  // 70 x 55 mm with its margin, most of the image at mid-range).
+  ChessboardSpec chessboard{11, 8, 5.0, 5.0};
   Illumination light;
   Eigen::Isometry3d T_flange_sensor;  // the true X
   Eigen::Isometry3d T_base_target;    // the target on the table, plate normal up

@@ -3,11 +3,13 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
 include(GoogleTest)
 
-# Synthetic scenes with known truth, shared by the tests and the benchmarks.
-add_library(handeye_test_support support/synthetic.cpp support/process.cpp)
-target_link_libraries(handeye_test_support PUBLIC handeye_calib handeye_sim PRIVATE handeye_warnings)
-
 set(HANDEYE_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
+configure_file(support/test_paths.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/test_paths.cpp @ONLY)
+
+# Synthetic scenes with known truth, shared by the tests and the benchmarks; where the tests find things.
+add_library(handeye_test_support support/synthetic.cpp support/process.cpp support/board_scene.cpp
+                                 ${CMAKE_CURRENT_BINARY_DIR}/test_paths.cpp)
+target_link_libraries(handeye_test_support PUBLIC handeye_calib handeye_sim PRIVATE handeye_warnings)
 
 # Tests that bind loopback ports (NETNS below) run each in a network namespace of its own
 # (support/netns.sh): their own 127.0.0.1, every port free whatever else runs on the machine (another
@@ -40,8 +42,6 @@ function(handeye_test name)
   endif()
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE handeye_test_support handeye_calib GTest::gtest_main handeye_warnings ${T_LIBS})
-  target_compile_definitions(${name} PRIVATE HANDEYE_TEST_DATA="${HANDEYE_TEST_DATA}"
-                                             HANDEYE_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
   # Only the properties given: an empty value would vanish from the list and shift the pairs after it.
   set(properties "")
   if(T_LABEL)
@@ -71,6 +71,8 @@ handeye_test(solve_test)
 handeye_test(stripe_test)
 handeye_test(capture_test COST 20)
 handeye_test(geometry_test)
+# The sensor calibration on rendered chessboard views.
+handeye_test(sensor_calib_test COST 20)
 handeye_test(epson_test NETNS LIBS handeye_drivers handeye_sim)
 handeye_test(laser_test NETNS LIBS handeye_drivers handeye_sim)
 # One GigE Vision fake camera per interface address, and loopback has only 127.0.0.1 (Aravis binds to an
@@ -108,6 +110,9 @@ if(HANDEYE_BENCHMARKS)
   target_link_libraries(stripe_bench PRIVATE handeye_calib benchmark::benchmark handeye_warnings)
   target_compile_options(stripe_bench PRIVATE -O3)
   add_test(NAME stripe_bench_smoke COMMAND stripe_bench --no-accuracy --benchmark_min_time=0.01)
+  # A table, not Google Benchmark: one calibration is seconds, and its figures are errors against the truth.
+  add_executable(sensor_calib_bench bench/sensor_calib_bench.cpp)
+  target_link_libraries(sensor_calib_bench PRIVATE handeye_test_support handeye_calib handeye_warnings)
 endif()
 
 # The proof of the isolation above, on one program with a simulated camera (tools/isolation_check.sh does

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "calib/epson_pose.hpp"
+#include "tests/support/test_paths.hpp"
 
 namespace {
 
@@ -22,7 +23,7 @@ struct CliRun {
 };
 
 CliRun handeye(const std::string& args) {
-  const std::string cmd = std::string(HANDEYE_BIN_DIR) + "/handeye " + args + " 2>&1";
+  const std::string cmd = handeye::testing::kBin + "/handeye " + args + " 2>&1";
   FILE* pipe = popen(cmd.c_str(), "r");
   EXPECT_NE(pipe, nullptr);
   std::string out;
@@ -51,7 +52,7 @@ class HandeyeCli : public ::testing::Test {
     return nlohmann::json::parse(in);
   }
 
-  const std::string table2_ = std::string(HANDEYE_TEST_DATA) + "/paper_table2.csv";
+  const std::string table2_ = handeye::testing::kTestData + "/paper_table2.csv";
   fs::path dir_;
 };
 

@@ -269,8 +269,9 @@ TEST_F(Daemon, RunsArePagedAndEveryPageFits) {
   EXPECT_EQ(listed, ids);
 }
 
-// The Modbus interface without a run: read-only registers refuse writes, commands are taken (register 0
-// back to 0) and answered through the same service, a command this daemon lacks is 404.
+// The Modbus interface without a run: read-only registers refuse writes, commands are answered through
+// the same service (register 0 back to 0 once answered, the code in register 4), a command this daemon
+// lacks is 404.
 TEST_F(Daemon, ModbusRegistersTakeCommandsAndRefuseWrites) {
   const auto modbus_port = static_cast<std::uint16_t>(free_tcp_port());
   auto daemon = start_sim_daemon({}, {"--modbus-port", std::to_string(modbus_port)});
@@ -284,17 +285,20 @@ TEST_F(Daemon, ModbusRegistersTakeCommandsAndRefuseWrites) {
   EXPECT_EQ(idle[proto::modbus::kErrorCode], 0);
   EXPECT_EQ(registers.write(proto::modbus::kState, 3), EMBXILADD);  // state is the daemon's
   EXPECT_EQ(registers.write(proto::modbus::kK + 1, 7), EMBXILADD);
-  ASSERT_EQ(registers.write(proto::modbus::kCommand, 5), 0);  // LASER ON
-  auto r = registers.wait_for([&](const auto&) { return plc.get("STATUS", "state") == "idle"; }, 5s);
-  EXPECT_EQ(r[proto::modbus::kCommand], 0) << "taken";
-  EXPECT_EQ(registers.write(proto::modbus::kCommand, 3), 0);  // VERIFY START: not in this version
-  r = registers.wait_for([](const auto& x) { return x[proto::modbus::kErrorCode] != 0; }, 5s);
-  EXPECT_EQ(r[proto::modbus::kErrorCode], 404);
-  EXPECT_EQ(registers.write(proto::modbus::kCommand, 6), 0);  // LASER OFF: OK clears the error
-  r = registers.wait_for([](const auto& x) { return x[proto::modbus::kErrorCode] == 0; }, 5s);
+  // Each command: written, answered (register 0 back to 0), its code in register 4.
+  auto command = [&](std::uint16_t c) {
+    EXPECT_EQ(registers.write(proto::modbus::kCommand, c), 0);
+    const auto r = registers.wait_for([](const auto& x) { return x[proto::modbus::kCommand] == 0; }, 10s);
+    EXPECT_EQ(r[proto::modbus::kCommand], 0) << "command " << c << " not answered";
+    return r[proto::modbus::kErrorCode];
+  };
+  EXPECT_EQ(command(5), 0);    // LASER ON
+  EXPECT_EQ(command(3), 404);  // VERIFY START: not in this version
+  EXPECT_EQ(command(6), 0);    // LASER OFF: OK clears the error
+  auto r = registers.read();
   EXPECT_EQ(r[proto::modbus::kErrorCode], 0);
-  EXPECT_EQ(registers.write(proto::modbus::kCommand, 99), 0);  // not in the map
-  r = registers.wait_for([](const auto& x) { return x[proto::modbus::kErrorCode] != 0; }, 5s);
+  EXPECT_EQ(command(99), 400);  // not in the map
+  r = registers.read();
   EXPECT_EQ(r[proto::modbus::kErrorCode], 400);
 }
 

@@ -1,5 +1,6 @@
 // End to end on disk: `handeye render` writes a dataset of the simulated world with robot noise, and
-// `handeye solve DIR` recovers each capture's centre and X against the renderer's truth.
+// `handeye solve DIR` recovers each capture's centre and X against the renderer's truth; a chessboard
+// dataset, and `handeye sensor-calib DIR` recovers the camera, the laser plane and X.
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -12,12 +13,14 @@
 #include <nlohmann/json.hpp>
 #include <numbers>
 
+#include "tests/support/test_paths.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 
 int run(const std::string& args) {
-  const int status = std::system((std::string(HANDEYE_BIN_DIR) + "/handeye " + args).c_str());
+  const int status = std::system((handeye::testing::kBin + "/handeye " + args).c_str());
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
@@ -83,6 +86,34 @@ TEST_F(DatasetCli, BrokenDatasetNamesTheFile) {
   std::ifstream err(dir_ / "err.txt");
   std::string text((std::istreambuf_iterator<char>(err)), {});
   EXPECT_NE(text.find("0003-on.png: no such image"), std::string::npos) << text;
+}
+
+// Ten views of the chessboard: sensor.yaml's camera and the report's X against truth.json.
+TEST_F(DatasetCli, RenderChessboardThenSensorCalibRecoversTheSensor) {
+  ASSERT_EQ(run("render --target chessboard --out " + dir_.string() + " --poses 10 --seed 3 > /dev/null"), 0);
+  EXPECT_FALSE(fs::exists(dir_ / "sensor.yaml")) << "a sensor calibration's dataset has none";
+  ASSERT_EQ(run("sensor-calib " + dir_.string() + " -q"), 0);
+  ASSERT_TRUE(fs::exists(dir_ / "sensor.yaml"));
+  const nlohmann::json truth = read_json(dir_ / "truth.json"),
+                       report = read_json(dir_ / "sensor-report.json");
+  EXPECT_EQ(report["format"], "handeye-sensor/1");
+  EXPECT_EQ(report["views"].size(), 10u);
+  std::ifstream yaml(dir_ / "sensor.yaml");
+  const std::string text((std::istreambuf_iterator<char>(yaml)), {});
+  EXPECT_NE(text.find("camera_matrix"), std::string::npos);
+  EXPECT_LT(report["reprojection_rms_px"].get<double>(), 0.3);
+  EXPECT_LT(report["laser_plane_rms_mm"].get<double>(), 0.05);
+  const Eigen::Matrix4d X = matrix(report["hand_eye"]["T_flange_sensor"]),
+                        X_true = matrix(truth["T_flange_sensor"]);
+  EXPECT_LT((X.block<3, 1>(0, 3) - X_true.block<3, 1>(0, 3)).norm(), 0.3);
+  // The circle dataset is not a sensor calibration's: said so, no report written.
+  const fs::path circle = dir_ / "circle";
+  ASSERT_EQ(run("render --out " + circle.string() + " --poses 4 > /dev/null"), 0);
+  EXPECT_EQ(run("sensor-calib " + circle.string() + " -q 2> " + (dir_ / "err.txt").string()), 1);
+  std::ifstream err(dir_ / "err.txt");
+  const std::string message((std::istreambuf_iterator<char>(err)), {});
+  EXPECT_NE(message.find("not a chessboard"), std::string::npos) << message;
+  EXPECT_FALSE(fs::exists(circle / "sensor-report.json"));
 }
 
 }  // namespace

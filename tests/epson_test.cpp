@@ -150,16 +150,17 @@ TEST(Epson, TeachModeAndARefusedLoginAreNamed) {
   EXPECT_NE(r.error().message.find("error 98 (login refused"), std::string::npos) << r.error().message;
 }
 
-// The program serves one client: a second connection is refused while the driver holds it. When the
+// The program serves one client: a second connection is not served while the driver holds it. When the
 // driver's connection drops, the program listens again after a short gap, and the driver's next request
 // waits for it rather than failing on the first refused connect.
 TEST(Epson, ThePoseServerServesOneClientAndAcceptsAgain) {
   EpsonSim sim(sim_options());
   EpsonRobot robot(config_for(sim));
   ASSERT_TRUE(robot.connect());
+  // The kernel may complete a second handshake before the program stops listening; it is never served.
   LineClient other("127.0.0.1", sim.server_port());
-  auto second = other.connect(300ms);
-  EXPECT_FALSE(second) << "a second client was accepted";
+  const bool served = other.connect(300ms) && other.request("POSE", 500ms);
+  EXPECT_FALSE(served) << "a second client was served";
   EXPECT_EQ(sim.server_clients(), 1);
   for (int drop = 0; drop < 3; ++drop) {
     sim.drop_connections();

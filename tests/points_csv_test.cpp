@@ -9,6 +9,7 @@
 
 #include "calib/parse_number.hpp"
 #include "calib/points_csv.hpp"
+#include "tests/support/test_paths.hpp"
 
 namespace handeye {
 namespace {
@@ -22,7 +23,7 @@ std::string error_of(std::string_view text) {
 }
 
 TEST(PointsCsv, ReadsTable2) {
-  std::ifstream in(std::string(HANDEYE_TEST_DATA) + "/paper_table2.csv");
+  std::ifstream in(testing::kTestData + "/paper_table2.csv");
   std::stringstream text;
   text << in.rdbuf();
   auto r = parse_points_csv(text.str(), "paper_table2.csv");

@@ -18,6 +18,7 @@
 #include "drivers/laser/modbus_laser.hpp"
 #include "sim/sim_devices.hpp"
 #include "tests/support/process.hpp"
+#include "tests/support/test_paths.hpp"
 
 namespace handeye {
 namespace {
@@ -126,7 +127,7 @@ robot_mm = 0.0
 robot_deg = 0.0
 )");
   testing::ChildProcess sim(
-      {HANDEYE_BIN_DIR "/handeye", "sim", "--world", world, "--truth", (dir_ / "truth.json").string()});
+      {testing::kBin + "/handeye", "sim", "--world", world, "--truth", (dir_ / "truth.json").string()});
   ASSERT_TRUE(sim.started());
   const auto endpoints = read_endpoints(sim);
   ASSERT_EQ(endpoints.size(), 4u);
@@ -156,7 +157,7 @@ robot_deg = 0.0
 
 TEST_F(HandeyeSim, ABadWorldFileNamesLineKeyAndWhatWasExpected) {
   const std::string world = write("world.toml", "[robot]\nspeed_mm_s = \"fast\"\nsped_deg_s = 10\n");
-  testing::ChildProcess sim({HANDEYE_BIN_DIR "/handeye", "sim", "--world", world},
+  testing::ChildProcess sim({testing::kBin + "/handeye", "sim", "--world", world},
                             (dir_ / "err.txt").string());
   const auto status = sim.wait(20s);
   ASSERT_TRUE(status);

@@ -12,6 +12,7 @@
 #include "calib/solve.hpp"
 #include "calib/solve_detail.hpp"
 #include "tests/support/synthetic.hpp"
+#include "tests/support/test_paths.hpp"
 
 namespace handeye {
 namespace {
@@ -23,7 +24,7 @@ using testing::SceneOptions;
 constexpr double kDeg = 180.0 / std::numbers::pi;
 
 std::vector<Observation> table2() {
-  std::ifstream in(std::string(HANDEYE_TEST_DATA) + "/paper_table2.csv");
+  std::ifstream in(testing::kTestData + "/paper_table2.csv");
   std::stringstream text;
   text << in.rdbuf();
   auto r = parse_points_csv(text.str(), "paper_table2.csv");

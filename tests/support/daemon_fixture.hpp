@@ -19,13 +19,12 @@
 #include "proto/protocol.hpp"
 #include "sim/sim_truth.hpp"
 #include "tests/support/process.hpp"
+#include "tests/support/test_paths.hpp"
 
 namespace handeye::testing {
 
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
-
-inline const std::string kBin = HANDEYE_BIN_DIR;
 
 // A PLC: one connection, one request at a time.
 class Plc {

@@ -9,7 +9,6 @@
 #include <chrono>
 #include <cstdio>
 #include <map>
-#include <regex>
 #include <string>
 #include <thread>
 
@@ -71,12 +70,12 @@ inline std::map<int, long> mbpoll(std::uint16_t port, const std::string& args) {
   FILE* pipe = popen(cmd.c_str(), "r");
   std::map<int, long> values;
   char line[512];
-  const std::regex value(R"(^\[(\d+)\]:\s+(-?\d+))");
   std::string out;
   while (pipe && std::fgets(line, sizeof line, pipe)) {
     out += line;
-    std::cmatch m;
-    if (std::regex_search(line, m, value)) values[std::stoi(m[1])] = std::stol(m[2]);
+    int address = 0;
+    long v = 0;
+    if (std::sscanf(line, "[%d]: %ld", &address, &v) == 2) values[address] = v;  // "[5]:  63"
   }
   const int status = pipe ? pclose(pipe) : -1;
   EXPECT_EQ(status, 0) << cmd << "\n" << out;

@@ -11,6 +11,9 @@ void add_solve_command(CLI::App& app, int* exit_code);
 // Adds `handeye render`.
 void add_render_command(CLI::App& app, int* exit_code);
 
+// Adds `handeye sensor-calib`.
+void add_sensor_calib_command(CLI::App& app, int* exit_code);
+
 // Adds `handeye sim`.
 void add_sim_command(CLI::App& app, int* exit_code);
 

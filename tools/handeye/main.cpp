@@ -1,4 +1,4 @@
-// handeye: the offline tool: solve, render, sim.
+// handeye: the offline tool: solve, render, sensor-calib, sim.
 
 #include "tools/handeye/commands.hpp"
 
@@ -9,6 +9,7 @@ int main(int argc, char** argv) {
   int exit_code = 0;
   handeye::cli::add_solve_command(app, &exit_code);
   handeye::cli::add_render_command(app, &exit_code);
+  handeye::cli::add_sensor_calib_command(app, &exit_code);
   handeye::cli::add_sim_command(app, &exit_code);
   CLI11_PARSE(app, argc, argv);
   return exit_code;

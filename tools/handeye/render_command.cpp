@@ -1,5 +1,6 @@
 // handeye render --out DIR: a dataset directory rendered from the default simulated world along a pose
-// plan, with the truth beside it (truth.json).
+// plan, with the truth beside it (truth.json): of the circle target (a hand-eye run's), or of the
+// chessboard (a sensor calibration's, --target chessboard; no sensor.yaml: it is what the data make).
 
 #include <fmt/format.h>
 
@@ -10,11 +11,11 @@
 #include <random>
 
 #include "calib/pose_plan.hpp"
-#include "sim/scene_render.hpp"
-#include "sim/sim_world.hpp"
 #include "io/dataset_io.hpp"
 #include "io/files.hpp"
+#include "sim/scene_render.hpp"
 #include "sim/sim_truth.hpp"
+#include "sim/sim_world.hpp"
 #include "tools/handeye/commands.hpp"
 
 namespace handeye::cli {
@@ -22,6 +23,7 @@ namespace {
 
 struct RenderArgs {
   std::string out;
+  std::string target = "circle";
   PosePlanOptions plan;
   std::uint64_t seed = 1;
   double robot_noise_mm = -1.0;  // negative: the world's own
@@ -31,14 +33,17 @@ struct RenderArgs {
   double laser_miss_mm = 0.0;
 };
 
+// The laser-on and laser-off images of one planned pose, and what the truth file says of it.
+struct RenderedCapture {
+  cv::Mat laser_on, laser_off;
+  nlohmann::json truth;
+};
+
 // Renders every planned capture, writing its images as it goes; returns the truth document.
-Result<nlohmann::json> render_all(const RenderArgs& args, const SimWorld& world, Dataset& index) {
-  // The plan uses a nominal X whose translation is off by laser_miss_mm across the laser plane, so that
-  // the laser misses the centre by about that much, as it does before calibration.
-  Eigen::Isometry3d nominal = world.T_flange_sensor;
-  nominal.translation() += world.T_flange_sensor.linear() * Eigen::Vector3d(0.0, args.laser_miss_mm, 0.0);
-  const auto plan = plan_poses(world.T_base_target, nominal, world.target, args.plan, &world.sensor);
-  const SceneRenderer renderer(world.sensor);
+template <typename Render>
+Result<nlohmann::json> render_all(const RenderArgs& args, const SimWorld& world,
+                                  const std::vector<PlannedPose>& plan, Dataset& index,
+                                  const Render& render) {
   std::mt19937_64 rng(args.seed);
   nlohmann::json truth_captures = nlohmann::json::array();
   std::filesystem::create_directories(std::filesystem::path(args.out) / "images");
@@ -46,7 +51,7 @@ Result<nlohmann::json> render_all(const RenderArgs& args, const SimWorld& world,
   for (size_t i = 0; i < plan.size(); ++i) {
     const std::string id = fmt::format("{:04d}", i + 1);
     const Eigen::Isometry3d T_true = plan[i].flange.to_isometry();
-    const SimCapture c = render_capture(world, renderer, T_true, args.seed * 1000 + 2 * i, args.depth);
+    RenderedCapture c = render(T_true, args.seed * 1000 + 2 * i);
     DatasetCapture dc{
         id, EpsonPose::from_isometry(reported_pose(T_true, world.robot_noise_mm, world.robot_noise_deg, rng)),
         "images/" + id + "-on.png", "images/" + id + "-off.png"};
@@ -55,10 +60,9 @@ Result<nlohmann::json> render_all(const RenderArgs& args, const SimWorld& world,
     if (auto ok = write_image(std::filesystem::path(args.out) / dc.laser_off, c.laser_off); !ok)
       return std::unexpected(ok.error());
     const EpsonPose& p = plan[i].flange;
-    truth_captures.push_back({{"id", id},
-                              {"point_sensor", {c.p_sensor.x(), c.p_sensor.y(), c.p_sensor.z()}},
-                              {"centre_px", {c.centre_px.x(), c.centre_px.y()}},
-                              {"pose_true", {p.x_mm, p.y_mm, p.z_mm, p.u_deg, p.v_deg, p.w_deg}}});
+    c.truth["id"] = id;
+    c.truth["pose_true"] = {p.x_mm, p.y_mm, p.z_mm, p.u_deg, p.v_deg, p.w_deg};
+    truth_captures.push_back(std::move(c.truth));
     index.captures.push_back(std::move(dc));
     if (show) fmt::print(stderr, "\rhandeye render: capture {}/{}", i + 1, plan.size());
   }
@@ -66,6 +70,42 @@ Result<nlohmann::json> render_all(const RenderArgs& args, const SimWorld& world,
   nlohmann::json truth = truth_json(world);
   truth["captures"] = std::move(truth_captures);
   return truth;
+}
+
+Result<nlohmann::json> render_circle(const RenderArgs& args, const SimWorld& world, Dataset& index) {
+  // The plan uses a nominal X whose translation is off by laser_miss_mm across the laser plane, so that
+  // the laser misses the centre by about that much, as it does before calibration.
+  Eigen::Isometry3d nominal = world.T_flange_sensor;
+  nominal.translation() += world.T_flange_sensor.linear() * Eigen::Vector3d(0.0, args.laser_miss_mm, 0.0);
+  const auto plan = plan_poses(world.T_base_target, nominal, world.target, args.plan, &world.sensor);
+  const SceneRenderer renderer(world.sensor);
+  index.target = world.target;
+  return render_all(args, world, plan, index, [&](const Eigen::Isometry3d& T, std::uint64_t seed) {
+    const SimCapture c = render_capture(world, renderer, T, seed, args.depth);
+    return RenderedCapture{c.laser_on,
+                           c.laser_off,
+                           {{"point_sensor", {c.p_sensor.x(), c.p_sensor.y(), c.p_sensor.z()}},
+                            {"centre_px", {c.centre_px.x(), c.centre_px.y()}}}};
+  });
+}
+
+// The chessboard lies where the world's circle target does.
+Result<nlohmann::json> render_chessboard(const RenderArgs& args, const SimWorld& world, Dataset& index) {
+  const ChessboardSpec& board = world.chessboard;
+  BoardPlanOptions plan_options;
+  plan_options.poses = args.plan.poses;
+  const auto plan =
+      plan_board_poses(world.T_base_target, world.T_flange_sensor, board, plan_options, world.sensor);
+  const SceneRenderer renderer(world.sensor);
+  index.chessboard = board;
+  index.sensor.clear();
+  return render_all(args, world, plan, index, [&](const Eigen::Isometry3d& T, std::uint64_t seed) {
+    const Eigen::Isometry3d T_camera_board =
+        world.sensor.T_camera_laser * (T * world.T_flange_sensor).inverse() * world.T_base_target;
+    return RenderedCapture{renderer.render(T_camera_board, board, world.light, true, seed, args.depth),
+                           renderer.render(T_camera_board, board, world.light, false, seed + 1, args.depth),
+                           nlohmann::json::object()};
+  });
 }
 
 int run(const RenderArgs& args) {
@@ -78,8 +118,8 @@ int run(const RenderArgs& args) {
   if (args.robot_noise_deg >= 0) world.robot_noise_deg = args.robot_noise_deg;
   if (args.image_noise >= 0) world.light.noise = args.image_noise;
   Dataset index;
-  index.target = world.target;
-  auto truth = render_all(args, world, index);
+  auto truth =
+      args.target == "chessboard" ? render_chessboard(args, world, index) : render_circle(args, world, index);
   Result<void> ok =
       truth ? write_dataset_index(args.out, index, world.sensor) : std::unexpected(truth.error());
   if (ok) ok = write_file_atomic(std::filesystem::path(args.out) / "truth.json", truth->dump(2) + "\n");
@@ -87,8 +127,8 @@ int run(const RenderArgs& args) {
     fmt::print(stderr, "handeye render: error: {}\n", ok.error().message);
     return 1;
   }
-  fmt::print("wrote {} captures to {} (dataset.json, sensor.yaml, images/, truth.json)\n",
-             index.captures.size(), args.out);
+  fmt::print("wrote {} captures to {} (dataset.json, {}images/, truth.json)\n", index.captures.size(),
+             args.out, index.sensor.empty() ? "" : "sensor.yaml, ");
   return 0;
 }
 
@@ -99,6 +139,9 @@ void add_render_command(CLI::App& app, int* exit_code) {
   CLI::App* cmd = app.add_subcommand(
       "render", "Render a dataset directory of the default simulated world, with its truth");
   cmd->add_option("--out", args->out, "Dataset directory to write")->required();
+  cmd->add_option("--target", args->target,
+                  "circle (a hand-eye run's) or chessboard (a sensor calibration's, no sensor.yaml)")
+      ->check(CLI::IsMember({"circle", "chessboard"}));
   cmd->add_option("--poses", args->plan.poses, "Number of captures")->check(CLI::Range(4, 1000));
   cmd->add_option("--x-range", args->plan.x_half_range_mm, "Centre x_L within +-this, mm");
   cmd->add_option("--z-min", args->plan.z_min_mm, "Centre z_L from, mm");
