@@ -1,6 +1,7 @@
 #include "sim/scene_render.hpp"
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 
@@ -114,13 +115,37 @@ cv::Mat SceneRenderer::render_plane(const Eigen::Isometry3d& T_camera_target, co
     return corner_rays_[static_cast<size_t>(j) * (w + 1) + i].cast<double>();
   };
 
-  // Albedo at every pixel corner; a pixel whose corners agree has that albedo throughout (features are
-  // wider than a pixel), the others are supersampled.
-  std::vector<float> corner_albedo(static_cast<size_t>(w + 1) * (h + 1));
-  for (int j = 0; j <= h; ++j)
-    for (int i = 0; i <= w; ++i)
-      corner_albedo[static_cast<size_t>(j) * (w + 1) + i] =
-          static_cast<float>(sample(corner(i, j), geo, albedo, light).albedo);
+  // Albedo and distance from the laser plane at every pixel corner. A pixel whose corners agree has that
+  // albedo throughout (features are wider than a pixel); the others are supersampled. A pixel whose
+  // corners all lie more than kFar sigmas on one side of the laser plane gets no light from the sheet
+  // (under 1e-13 of it): only pixels near the stripe are sampled for it.
+  const size_t corners = static_cast<size_t>(w + 1) * (h + 1);
+  std::vector<float> corner_albedo(corners), corner_laser_d(corners);
+  for (int j = 0; j <= h; ++j) {
+    for (int i = 0; i <= w; ++i) {
+      const size_t k = static_cast<size_t>(j) * (w + 1) + i;
+      const auto p = SensorModel::intersect(corner(i, j), geo.plane_normal, geo.plane_d);
+      if (!p) {
+        corner_albedo[k] = static_cast<float>(light.background);
+        corner_laser_d[k] = std::numeric_limits<float>::infinity();
+        continue;
+      }
+      const Eigen::Vector3d g = geo.R_target_camera * *p + geo.t_target_camera;
+      corner_albedo[k] = static_cast<float>(albedo(Eigen::Vector2d(g.head<2>())));
+      corner_laser_d[k] = static_cast<float>(geo.laser_normal.dot(*p) - geo.laser_d);
+    }
+  }
+  constexpr double kFar = 8.0;
+  const float far_mm = static_cast<float>(kFar * light.stripe_sigma_mm);
+  auto lit = [&](int u, int v) {  // the sheet may light this pixel
+    const float d[4] = {corner_laser_d[static_cast<size_t>(v) * (w + 1) + u],
+                        corner_laser_d[static_cast<size_t>(v) * (w + 1) + u + 1],
+                        corner_laser_d[static_cast<size_t>(v + 1) * (w + 1) + u],
+                        corner_laser_d[static_cast<size_t>(v + 1) * (w + 1) + u + 1]};
+    const bool above = d[0] > far_mm && d[1] > far_mm && d[2] > far_mm && d[3] > far_mm;
+    const bool below = d[0] < -far_mm && d[1] < -far_mm && d[2] < -far_mm && d[3] < -far_mm;
+    return !above && !below;
+  };
 
   const double full = depth == 8 ? 255.0 : 65535.0, scale = depth == 8 ? 1.0 : 257.0;
   std::mt19937_64 rng(noise_seed);
@@ -136,7 +161,9 @@ cv::Mat SceneRenderer::render_plane(const Eigen::Isometry3d& T_camera_target, co
                            a00 == corner_albedo[static_cast<size_t>(v + 1) * (w + 1) + u] &&
                            a00 == corner_albedo[static_cast<size_t>(v + 1) * (w + 1) + u + 1];
       double level = 0.0;
-      if (uniform) {
+      if (uniform && (laser == 0.0 || !lit(u, v))) {
+        level = a00 * light.ambient;
+      } else if (uniform) {
         const Sample s = sample(Eigen::Vector2d(0.25 * (c00 + c10 + c01 + c11)), geo, albedo, light);
         level = a00 * (light.ambient + laser * s.laser);
       } else {
