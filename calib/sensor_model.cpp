@@ -135,16 +135,6 @@ std::optional<Eigen::Vector2d> SensorModel::project(const Eigen::Vector3d& p_cam
   return distort({p_camera.head<2>() / p_camera.z()}).front();
 }
 
-std::optional<Eigen::Vector3d> SensorModel::intersect(const Eigen::Vector2d& normalized,
-                                                      const Eigen::Vector3d& n, double d) {
-  const Eigen::Vector3d ray(normalized.x(), normalized.y(), 1.0);
-  const double denom = n.dot(ray);
-  if (std::abs(denom) < 1e-12) return std::nullopt;
-  const double s = d / denom;
-  if (s <= 0) return std::nullopt;
-  return s * ray;
-}
-
 std::pair<Eigen::Vector3d, double> SensorModel::laser_plane_camera() const {
   const Eigen::Vector3d n = T_camera_laser.linear().col(1);  // y_L in the camera frame
   return {n, n.dot(T_camera_laser.translation())};

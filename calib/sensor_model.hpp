@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 #include <array>
+#include <cmath>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -36,8 +37,16 @@ struct SensorModel {
 
   // The point where the ray through a normalised coordinate meets a plane n . p = d (camera frame);
   // nullopt when the ray is parallel to the plane or the point lies behind the camera.
+  // Inline: the renderer calls it for every sample of every pixel.
   static std::optional<Eigen::Vector3d> intersect(const Eigen::Vector2d& normalized, const Eigen::Vector3d& n,
-                                                  double d);
+                                                  double d) {
+    const Eigen::Vector3d ray(normalized.x(), normalized.y(), 1.0);
+    const double denom = n.dot(ray);
+    if (std::abs(denom) < 1e-12) return std::nullopt;
+    const double s = d / denom;
+    if (s <= 0) return std::nullopt;
+    return s * ray;
+  }
 
   // The laser plane in the camera frame, as (n, d) with n . p = d.
   std::pair<Eigen::Vector3d, double> laser_plane_camera() const;

@@ -23,9 +23,10 @@ target_link_libraries(handeye_sim PUBLIC handeye_calib handeye_io fmt::fmt Threa
                       PRIVATE PkgConfig::MODBUS PkgConfig::ARAVIS handeye_warnings)
 
 # The renderer draws every pixel of every simulated view, supersampled at edges: under the sanitizers it
-# was most of the tests' time (a capture test 45 s, against 5 s in the default build). There it is built
-# at -O2 and without UBSan's checks on every arithmetic step (19 s); ASan stays, and the code under test
-# (calib/, drivers/, daemon/) keeps every check.
+# was most of the tests' time (18 captures rendered in 31 s there, 5 s in the default build). There it is
+# built at -O2 without the sanitizers' instrumentation (7 s): it is the simulator's pixel loop, over
+# buffers it sizes itself, and its images are checked against the truth in both builds. The code under
+# test (calib/, io/, drivers/, daemon/, proto/, the simulators of the devices) keeps every check.
 if(HANDEYE_SANITIZE)
-  set_source_files_properties(scene_render.cpp PROPERTIES COMPILE_OPTIONS "-O2;-fno-sanitize=undefined")
+  set_source_files_properties(scene_render.cpp PROPERTIES COMPILE_OPTIONS "-O2;-fno-sanitize=undefined,address")
 endif()
