@@ -54,6 +54,27 @@ Result<void> write_dataset_index(const std::filesystem::path& dir, const Dataset
   return write_file_atomic(dir / "dataset.json", dataset_json(index));
 }
 
+namespace {
+
+// Loads each capture's laser-on and laser-off image in turn and hands them to `use`; progress(i, n) after
+// each. The first image that cannot be read is the error.
+template <typename Use>
+Result<void> each_capture(const LoadedDataset& ds, const std::function<void(int, int)>& progress, Use use) {
+  const int n = static_cast<int>(ds.index.captures.size());
+  for (int i = 0; i < n; ++i) {
+    const DatasetCapture& c = ds.index.captures[i];
+    auto on = load_image(ds.dir / c.laser_on);
+    if (!on) return std::unexpected(on.error());
+    auto off = load_image(ds.dir / c.laser_off);
+    if (!off) return std::unexpected(off.error());
+    use(c, std::move(*on), std::move(*off));
+    if (progress) progress(i + 1, n);
+  }
+  return {};
+}
+
+}  // namespace
+
 Result<std::vector<SensorView>> load_sensor_views(const LoadedDataset& ds,
                                                   const std::function<void(int, int)>& progress) {
   if (!ds.index.chessboard)
@@ -62,16 +83,10 @@ Result<std::vector<SensorView>> load_sensor_views(const LoadedDataset& ds,
                             "\"chessboard\" (DESIGN.md 9)",
                             (ds.dir / "dataset.json").string()));
   std::vector<SensorView> views;
-  const int n = static_cast<int>(ds.index.captures.size());
-  for (int i = 0; i < n; ++i) {
-    const DatasetCapture& c = ds.index.captures[i];
-    auto on = load_image(ds.dir / c.laser_on);
-    if (!on) return std::unexpected(on.error());
-    auto off = load_image(ds.dir / c.laser_off);
-    if (!off) return std::unexpected(off.error());
-    views.push_back({c.id, std::move(*on), std::move(*off), c.pose});
-    if (progress) progress(i + 1, n);
-  }
+  auto ok = each_capture(ds, progress, [&](const DatasetCapture& c, cv::Mat on, cv::Mat off) {
+    views.push_back({c.id, std::move(on), std::move(off), c.pose});
+  });
+  if (!ok) return std::unexpected(ok.error());
   return views;
 }
 
@@ -83,18 +98,12 @@ Result<DatasetMeasurement> measure_dataset(const LoadedDataset& ds, const Captur
                                                 (ds.dir / "dataset.json").string()));
   const CapturePipeline pipeline(ds.sensor, ds.index.target, options);
   DatasetMeasurement out;
-  const int n = static_cast<int>(ds.index.captures.size());
-  for (int i = 0; i < n; ++i) {
-    const DatasetCapture& c = ds.index.captures[i];
-    auto on = load_image(ds.dir / c.laser_on);
-    if (!on) return std::unexpected(on.error());
-    auto off = load_image(ds.dir / c.laser_off);
-    if (!off) return std::unexpected(off.error());
-    CaptureMeasurement m = pipeline.measure(*on, *off);
+  auto ok = each_capture(ds, progress, [&](const DatasetCapture& c, const cv::Mat& on, const cv::Mat& off) {
+    CaptureMeasurement m = pipeline.measure(on, off);
     if (m.accepted()) out.observations.push_back({c.id, c.pose, m.p_sensor, 0});
     out.captures.push_back(std::move(m));
-    if (progress) progress(i + 1, n);
-  }
+  });
+  if (!ok) return std::unexpected(ok.error());
   return out;
 }
 

@@ -149,20 +149,20 @@ TEST_F(Daemon, TheLaserGatewaysIdleCloseIsNotAnError) {
 // The controller's failures reach the PLC with the code of their kind: a controller too slow to answer
 // (2.5 s against robot.timeout_ms 2000) is 504, a controller in Teach mode is 503 (not ready).
 TEST_F(Daemon, TheControllersFailuresKeepTheirCodes) {
-  {
-    auto daemon = start_sim_daemon_in("[robot]\nreply_delay_s = 2.5\n");
+  const struct {
+    std::string world;
+    proto::Code code;
+    std::string said;
+  } cases[] = {{"[robot]\nreply_delay_s = 2.5\n", proto::Code::timeout, "timed out"},
+               {"[robot]\nmode = \"teach\"\n", proto::Code::unavailable, "AUTO"}};
+  for (const auto& c : cases) {
+    auto daemon = start_sim_daemon_in(c.world);
     Plc plc(port_);
     ASSERT_TRUE(plc.connect());
     const proto::Reply pose = plc.ask("POSE");
-    EXPECT_EQ(pose.code, proto::Code::timeout) << pose.message;
-    EXPECT_NE(pose.message.find("timed out"), std::string::npos) << pose.message;
+    EXPECT_EQ(pose.code, c.code) << c.world << pose.message;
+    EXPECT_NE(pose.message.find(c.said), std::string::npos) << pose.message;
   }
-  auto daemon = start_sim_daemon_in("[robot]\nmode = \"teach\"\n");
-  Plc plc(port_);
-  ASSERT_TRUE(plc.connect());
-  const proto::Reply pose = plc.ask("POSE");
-  EXPECT_EQ(pose.code, proto::Code::unavailable) << pose.message;
-  EXPECT_NE(pose.message.find("AUTO"), std::string::npos) << pose.message;
 }
 
 // A PLC socket that sends raw bytes and reads reply lines (CR LF), as a Siemens or Rockwell PLC does.
