@@ -45,18 +45,22 @@ struct BoardView {
   size_t index;                          // into the views
   std::vector<Eigen::Vector2d> corners;  // detected, in ChessboardSpec::corners() order
   Eigen::Isometry3d T_camera_board = Eigen::Isometry3d::Identity();
-  double rms_px = 0.0;
 };
+
+// A rotation matrix and a translation (CV_64F) as an isometry.
+Eigen::Isometry3d isometry_of(const cv::Mat& R, const cv::Mat& t) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) T.linear()(r, c) = R.at<double>(r, c);
+    T.translation()(r) = t.at<double>(r);
+  }
+  return T;
+}
 
 Eigen::Isometry3d isometry(const cv::Mat& rvec, const cv::Mat& tvec) {
   cv::Mat R;
   cv::Rodrigues(rvec, R);
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) T.linear()(r, c) = R.at<double>(r, c);
-    T.translation()(r) = tvec.at<double>(r);
-  }
-  return T;
+  return isometry_of(R, tvec);
 }
 
 struct CameraFit {
@@ -114,7 +118,6 @@ Result<CameraFit> calibrate_camera(std::vector<BoardView>& used, std::vector<Sen
     const double limit = std::max(o.max_view_rms_px, 3.0 * sorted[sorted.size() / 2]);
     std::vector<BoardView> kept;
     for (size_t k = 0; k < used.size(); ++k) {
-      used[k].rms_px = rms[k];
       used[k].T_camera_board = isometry(f.rvecs[k], f.tvecs[k]);
       SensorViewReport& r = reports[used[k].index];
       r.reprojection_rms_px = rms[k];
@@ -148,11 +151,12 @@ std::vector<Eigen::Vector3d> stripe_points(const SensorView& view, const BoardVi
   const double hx = ((board.cols - 1) / 2.0 - inset) * board.square_mm;
   const double hy = ((board.rows - 1) / 2.0 - inset) * board.square_mm;
   std::vector<Eigen::Vector3d> points;
+  const Eigen::Isometry3d T_board_camera = T.inverse();
   const std::vector<Eigen::Vector2d> rays = sensor.normalize(pixels);
   for (const Eigen::Vector2d& ray : rays) {
     const auto p = SensorModel::intersect(ray, n, d);
     if (!p) continue;
-    const Eigen::Vector3d g = T.inverse() * *p;
+    const Eigen::Vector3d g = T_board_camera * *p;
     if (std::abs(g.x()) <= hx && std::abs(g.y()) <= hy) points.push_back(*p);
   }
   return points;
@@ -197,7 +201,8 @@ Plane robust_plane(const std::vector<Eigen::Vector3d>& points, double threshold)
     const Eigen::Vector3d n = (b - a).cross(c - a);
     if (n.norm() < 1e-9) continue;
     Plane candidate{n.normalized(), n.normalized().dot(a)};
-    const size_t count = inliers(points, candidate, threshold).size();
+    const auto count = static_cast<size_t>(std::ranges::count_if(
+        points, [&](const Eigen::Vector3d& p) { return candidate.distance(p) <= threshold; }));
     if (count > best_count) std::tie(best, best_count) = std::make_pair(candidate, count);
   }
   for (int k = 0; k < 2; ++k) best = least_squares_plane(inliers(points, best, threshold));
@@ -294,15 +299,16 @@ Refined refine_hand_eye(const std::vector<BoardView>& views, const std::vector<S
   const std::vector<Eigen::Vector3d> object = board.corners();
   const PosePrior prior{std::max(o.robot_noise_deg, 1e-4) * std::numbers::pi / 180.0,
                         std::max(o.robot_noise_mm, 1e-4)};
-  int corners = 0;
+  std::vector<ceres::ResidualBlockId> corner_blocks;
   for (size_t k = 0; k < views.size(); ++k) {
     const BoardView& v = views[k];
     const Eigen::Isometry3d F = input[v.index].pose->to_isometry();
     double* d = corrections[k].data();
-    for (size_t c = 0; c < object.size(); ++c, ++corners)
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<CornerCost, 2, 3, 3, 3, 3, 6>(new CornerCost(
-                                   object[c], v.corners[c], F, X0.linear(), B0.linear(), sensor, sigma_px)),
-                               nullptr, phi_x, t_x, phi_b, t_b, d);
+    for (size_t c = 0; c < object.size(); ++c)
+      corner_blocks.push_back(problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<CornerCost, 2, 3, 3, 3, 3, 6>(
+              new CornerCost(object[c], v.corners[c], F, X0.linear(), B0.linear(), sensor, sigma_px)),
+          nullptr, phi_x, t_x, phi_b, t_b, d));
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PosePrior, 6, 6>(new PosePrior(prior)), nullptr,
                              d);
   }
@@ -322,7 +328,13 @@ Refined refine_hand_eye(const std::vector<BoardView>& views, const std::vector<S
   r.B.linear() = rotated(phi_b, B0.linear());
   r.B.translation() = Eigen::Vector3d(t_b[0], t_b[1], t_b[2]);
   r.cost = summary.final_cost;
-  r.rms_px = std::sqrt(2.0 * summary.final_cost / std::max(1, corners)) * sigma_px;  // priors included
+  // The corners' own RMS in pixels (the poses' priors left out).
+  ceres::Problem::EvaluateOptions corners_only;
+  corners_only.residual_blocks = corner_blocks;
+  double corner_cost = 0.0;
+  problem.Evaluate(corners_only, &corner_cost, nullptr, nullptr, nullptr);
+  r.rms_px = std::sqrt(2.0 * corner_cost / static_cast<double>(std::max<size_t>(1, corner_blocks.size()))) *
+             sigma_px;
   // The residuals are in units of their noise: the covariance is Ceres' own (the inverse of J^T J).
   r.covariance.setConstant(std::numeric_limits<double>::quiet_NaN());
   ceres::Covariance covariance({});
@@ -371,16 +383,21 @@ std::optional<HandEyeEstimate> hand_eye(const std::vector<BoardView>& used,
       {"daniilidis", cv::CALIB_HAND_EYE_DANIILIDIS}};
   HandEyeEstimate e;
   std::optional<Refined> best;
+  std::vector<Eigen::Isometry3d> starts;
   for (const auto& [name, method] : methods) {
     cv::Mat R, t;
     cv::calibrateHandEye(R_flange, t_flange, R_board, t_board, R, t, method);
-    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-    for (int r = 0; r < 3; ++r) {
-      for (int c = 0; c < 3; ++c) X.linear()(r, c) = R.at<double>(r, c);
-      X.translation()(r) = t.at<double>(r);
-    }
+    const Eigen::Isometry3d X = isometry_of(R, t);
     e.methods[name] = X * sensor.T_camera_laser;
     if (!std::isfinite(X.matrix().sum())) continue;
+    // Starts within 1 mm and 0.5 deg of one already refined end in the same minimum (Park, Horaud and
+    // Andreff mostly agree to a few micrometres): refined once.
+    const bool seen = std::ranges::any_of(starts, [&](const Eigen::Isometry3d& S) {
+      return (S.translation() - X.translation()).norm() < 1.0 &&
+             Eigen::AngleAxisd(S.linear() * X.linear().transpose()).angle() * kDeg < 0.5;
+    });
+    if (seen) continue;
+    starts.push_back(X);
     Refined r = refine_hand_eye(posed, input, board, sensor, X, o, sigma_px);
     if (!best || r.cost < best->cost) {
       best = r;

@@ -162,13 +162,13 @@ std::chrono::milliseconds ConfigFile::seconds(std::string_view key, std::chrono:
       std::llround(1000.0 * number(key, static_cast<double>(fallback.count()) / 1000.0, 0.0, max_s)));
 }
 
+std::string_view terminator_name(std::string_view bytes) {
+  return bytes == "\r" ? "cr" : bytes == "\n" ? "lf" : "crlf";
+}
+
 std::string ConfigFile::terminator(std::string_view key, std::string_view fallback) {
-  const std::vector<std::string> names = {"crlf", "cr", "lf"};
-  const std::vector<std::string> bytes = {"\r\n", "\r", "\n"};
-  const auto known = std::ranges::find(bytes, fallback);
-  const std::string name =
-      choice(key, known == bytes.end() ? "crlf" : names[static_cast<size_t>(known - bytes.begin())], names);
-  return bytes[static_cast<size_t>(std::ranges::find(names, name) - names.begin())];
+  const std::string name = choice(key, std::string(terminator_name(fallback)), {"crlf", "cr", "lf"});
+  return name == "cr" ? "\r" : name == "lf" ? "\n" : "\r\n";
 }
 
 std::optional<EpsonPose> ConfigFile::pose(std::string_view key) {

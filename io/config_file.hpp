@@ -36,7 +36,7 @@ class ConfigFile {
   std::string choice(std::string_view key, std::string fallback, const std::vector<std::string>& choices);
   // A duration written in seconds ("keepalive_s = 20"), checked against [0, max_s].
   std::chrono::milliseconds seconds(std::string_view key, std::chrono::milliseconds fallback, double max_s);
-  // A line terminator by name: "crlf", "cr" or "lf"; returns its bytes.
+  // A line terminator by name: "crlf", "cr" or "lf"; returns its bytes (terminator_name() is the inverse).
   std::string terminator(std::string_view key, std::string_view fallback);
   // An array of six numbers: an Epson pose X, Y, Z, U, V, W (mm, deg).
   std::optional<EpsonPose> pose(std::string_view key);
@@ -52,5 +52,8 @@ class ConfigFile {
   explicit ConfigFile(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
+
+// The name of a line terminator's bytes as ConfigFile::terminator() reads it: "cr", "lf", else "crlf".
+std::string_view terminator_name(std::string_view bytes);
 
 }  // namespace handeye

@@ -93,10 +93,6 @@ double keepalive_for(std::chrono::milliseconds remote_timeout) {
   return timeout_s > 0 ? std::min(20.0, timeout_s / 3.0) : 20.0;
 }
 
-std::string_view terminator_name(std::string_view bytes) {
-  return bytes == "\r" ? "cr" : bytes == "\n" ? "lf" : "crlf";
-}
-
 }  // namespace
 
 Eigen::Isometry3d nominal_tool(const SimWorld& world) {
