@@ -45,6 +45,7 @@ enum class Rejection {
   behind_camera,      // the centre's ray does not meet the plate in front of the camera
   poor_edge_fit,      // the edge fits the conic worse than the limit
   miss,               // measured, but the laser misses the centre by more than the limit
+  no_board,           // chessboard target (calib/run_target): the board not found whole
 };
 
 struct CaptureMeasurement {

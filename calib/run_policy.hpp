@@ -11,13 +11,17 @@
 #include "calib/capture.hpp"
 #include "calib/epson_pose.hpp"
 #include "calib/error.hpp"
+#include "calib/sensor_calib.hpp"
 #include "calib/solve.hpp"
 
 namespace handeye {
 
 // A run starts only with the flange within max_approach_mm of the taught pose: a taught pose left at its
-// placeholder, or a robot parked elsewhere, must not send the robot across the cell. Refused otherwise.
-Result<void> check_approach(const EpsonPose& here, const EpsonPose& taught, double max_approach_mm);
+// placeholder, or a robot parked elsewhere, must not send the robot across the cell. Refused otherwise,
+// naming the taught pose's key and the command in the message.
+Result<void> check_approach(const EpsonPose& here, const EpsonPose& taught, double max_approach_mm,
+                            std::string_view taught_key = "target.taught_pose",
+                            std::string_view command = "CALIB START");
 
 // Re-centring. A capture whose centre was measured but missed by the laser (Rejection::miss) is taken
 // again with the sensor moved across the laser plane by the measured miss, under the nominal X, so that
@@ -38,5 +42,14 @@ struct ValidationLimits {
 };
 // Why the result may not be accepted; empty when it may.
 std::vector<std::string> validation_problems(const SolveReport& report, const ValidationLimits& limits);
+
+// What an accepted sensor calibration must meet (the simulated cell's gives some 0.1 px and 0.01 mm).
+struct SensorLimits {
+  int min_used = 12;              // views in the camera calibration
+  double max_rms_px = 0.5;        // the corners' reprojection RMS
+  double max_plane_rms_mm = 0.1;  // the laser plane fit's RMS
+  bool require_hand_eye = true;   // the AX = XB estimate exists (an automatic run has the poses)
+};
+std::vector<std::string> sensor_problems(const SensorCalibration& calibration, const SensorLimits& limits);
 
 }  // namespace handeye

@@ -481,7 +481,7 @@ Result<SensorCalibration> calibrate_sensor(const std::vector<SensorView>& views,
   return out;
 }
 
-std::string sensor_report_json(const SensorCalibration& c) {
+nlohmann::json sensor_report_json(const SensorCalibration& c) {
   auto pose = [](const Eigen::Isometry3d& T) {
     const EpsonPose p = EpsonPose::from_isometry(T);
     return nlohmann::json::array({p.x_mm, p.y_mm, p.z_mm, p.u_deg, p.v_deg, p.w_deg});
@@ -521,7 +521,7 @@ std::string sensor_report_json(const SensorCalibration& c) {
                      {"reprojection_rms_px", h.reprojection_rms_px},
                      {"methods", methods}};
   }
-  return j.dump(2) + "\n";
+  return j;
 }
 
 }  // namespace handeye

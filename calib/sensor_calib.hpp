@@ -19,6 +19,7 @@
 
 #include <Eigen/Geometry>
 #include <map>
+#include <nlohmann/json_fwd.hpp>
 #include <opencv2/core.hpp>
 #include <optional>
 #include <string>
@@ -89,6 +90,6 @@ Result<SensorCalibration> calibrate_sensor(const std::vector<SensorView>& views,
 Eigen::Isometry3d laser_frame(const Eigen::Vector3d& n, double d);
 
 // The report, "handeye-sensor/1" (DESIGN.md 9).
-std::string sensor_report_json(const SensorCalibration& calibration);
+nlohmann::json sensor_report_json(const SensorCalibration& calibration);
 
 }  // namespace handeye

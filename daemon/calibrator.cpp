@@ -3,7 +3,10 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <nlohmann/json.hpp>
+
 #include "io/dataset_io.hpp"
+#include "io/files.hpp"
 
 namespace handeye {
 namespace {
@@ -23,16 +26,31 @@ CircleTargetSetup circle_setup(const DaemonConfig& c) {
   return {c.sensor, c.target, c.run.capture, c.run.plan, target_pose(c.run), {c.run.nudges, c.run.nominal_X}};
 }
 
+ChessboardTargetSetup board_setup(const DaemonConfig& c) {
+  return {c.sensor, c.chessboard.board, c.chessboard.plan, board_pose(c.chessboard, c.run), c.run.nominal_X};
+}
+
+std::string run_of(const std::optional<nlohmann::json>& result) {
+  return result && result->contains("run") && (*result)["run"].is_string()
+             ? (*result)["run"].get<std::string>()
+             : std::string();
+}
+
+bool is_sensor_run(std::string_view kind) {
+  return kind == kSensorRun;
+}
+
 }  // namespace
 
 Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& store)
     : config_(config),
       store_(store),
       engine_(std::move(devices), engine_settings(config)),
-      target_(circle_setup(config)),
-      evaluation_(config.run.capture, config.run.limits) {
-  if (auto active = store_.active_result(); active && active->contains("run") && (*active)["run"].is_string())
-    status_.result = (*active)["run"].get<std::string>();
+      hand_eye_(config.run.capture, config.run.limits),
+      sensor_(config.chessboard.calib, config.chessboard.limits) {
+  use_sensor(config_.sensor);
+  status_.result = run_of(store_.active_result());
+  status_.sensor = run_of(store_.active_sensor_result());
   engine_.set_hooks({.phase = [this](RunPhase p) { update([&](CalibStatus& s) { s.phase = p; }); },
                      .pose = [this](const EpsonPose& p) { update([&](CalibStatus& s) { s.pose = p; }); },
                      .stop = [this] { return stop_ != Stop::none; }});
@@ -55,6 +73,23 @@ void Calibrator::request_stop() {
   stop_ = Stop::shutdown;
 }
 
+// The targets plan and measure with this model from now on (a sensor run was accepted).
+void Calibrator::use_sensor(const SensorModel& sensor) {
+  config_.sensor = sensor;
+  circle_ = std::make_unique<CircleTarget>(circle_setup(config_));
+  if (config_.chessboard.taught_pose) board_ = std::make_unique<ChessboardTarget>(board_setup(config_));
+}
+
+const RunTarget& Calibrator::target_of(std::string_view kind) const {
+  if (is_sensor_run(kind)) return *board_;
+  return *circle_;
+}
+
+const Evaluation& Calibrator::evaluation_of(std::string_view kind) const {
+  if (is_sensor_run(kind)) return sensor_;
+  return hand_eye_;
+}
+
 template <typename F>
 void Calibrator::update(F&& f) {
   std::lock_guard lock(mutex_);
@@ -72,18 +107,19 @@ void Calibrator::begin(RunDir run, int total) {
   current_ = std::move(run);
   const RunRecord& r = current_->record();
   update([&](CalibStatus& s) {
-    s = {r.state,   RunPhase::idle, 0,     total, r.id, static_cast<int>(accepted_.size()), s.result,
-         s.results, std::nullopt,   s.pose};
+    s = {r.state,  RunPhase::idle, 0,        total,        r.id,  static_cast<int>(accepted_.size()),
+         s.result, s.results,      s.sensor, std::nullopt, s.pose};
   });
 }
 
 // The accepted captures of a run from its files (after a restart nothing else remembers them).
 std::set<std::string> Calibrator::accepted_in(const RunDir& run) const {
   std::set<std::string> ids;
-  auto dataset = load_dataset(run.path());
-  auto measured = dataset ? measure_dataset(*dataset, config_.run.capture) : std::unexpected(dataset.error());
-  for (size_t i = 0; measured && i < measured->captures.size(); ++i)
-    if (measured->captures[i].accepted()) ids.insert(dataset->index.captures[i].id);
+  const RunTarget& target = target_of(run.record().kind);
+  if (auto dataset = load_dataset(run.path()))
+    (void)each_capture(*dataset, [&](const DatasetCapture& c, const cv::Mat& on, const cv::Mat& off) {
+      if (target.measure(on, off).accepted()) ids.insert(c.id);
+    });
   return ids;
 }
 
@@ -118,25 +154,42 @@ std::unexpected<Error> Calibrator::stop_run(const Error& error) {
   return std::unexpected(said);
 }
 
-Result<void> Calibrator::resumable(const std::string& id) {
-  if (auto run = store_.load_resumable(id); !run) return refuse_start(run.error());
+Result<void> Calibrator::resumable(const std::string& id, std::string_view kind) {
+  if (auto run = store_.load_resumable(id, kind); !run) return refuse_start(run.error());
   return {};
 }
 
-Result<void> Calibrator::ready_to_run() {
+Result<void> Calibrator::ready_to_run(std::string_view kind) {
+  if (is_sensor_run(kind) && !board_)
+    return refuse_start({ErrorKind::not_found,
+                         "no chessboard in the configuration: SENSOR START needs chessboard.taught_pose "
+                         "(and the board's inner_corners and square_mm)"});
   update([](CalibStatus& s) { s.pose.reset(); });  // POSE waits for this run's first reading
   auto here = pose();                              // connects
   if (!here) return refuse_start(here.error());
-  if (auto ok = check_approach(*here, config_.run.taught_pose, config_.run.max_approach_mm); !ok)
+  const bool sensor = is_sensor_run(kind);
+  if (auto ok =
+          check_approach(*here, sensor ? *config_.chessboard.taught_pose : config_.run.taught_pose,
+                         config_.run.max_approach_mm,
+                         sensor ? "chessboard.taught_pose" : "target.taught_pose", resume_command(kind));
+      !ok)
     return refuse_start(ok.error());
   return {};
 }
 
-Result<RunOutcome> Calibrator::run_auto(int poses, const std::optional<std::string>& resume,
+Result<RunOutcome> Calibrator::run_auto(std::string_view kind, int poses,
+                                        const std::optional<std::string>& resume,
                                         const std::function<void(const std::string&, int)>& started) {
-  if (auto ok = ready_to_run(); !ok) return std::unexpected(ok.error());
-  auto loaded = resume ? store_.load_resumable(*resume)
-                       : store_.create("auto", target_.plan(poses), config_.sensor, config_.target);
+  if (auto ok = ready_to_run(kind); !ok) return std::unexpected(ok.error());
+  const RunTarget& target = target_of(kind);
+  std::vector<EpsonPose> plan = resume ? std::vector<EpsonPose>{} : target.plan(poses);
+  if (!resume && plan.empty())
+    return refuse_start({ErrorKind::invalid, "no pose of the plan shows the whole target in the image"});
+  auto loaded = resume ? store_.load_resumable(*resume, kind)
+                       : store_.create({.kind = std::string(kind),
+                                        .plan = std::move(plan),
+                                        .sensor_run = is_sensor_run(kind) ? "" : status().sensor},
+                                       target.dataset(), config_.sensor);
   if (!loaded) return refuse_start(loaded.error());
   if (resume)
     if (auto ok = loaded->apply(RunEvent::resume); !ok) return refuse_start(ok.error());
@@ -144,7 +197,7 @@ Result<RunOutcome> Calibrator::run_auto(int poses, const std::optional<std::stri
   const int total = static_cast<int>(loaded->record().plan.size());
   begin(std::move(*loaded), total);
   started(current_->record().id, total);
-  auto captured = engine_.capture_plan(*current_, target_, [&](size_t i, const CaptureOutcome* c) {
+  auto captured = engine_.capture_plan(*current_, target, [&](size_t i, const CaptureOutcome* c) {
     if (c) count(*c);
     update([&](CalibStatus& s) { s.progress = static_cast<int>(i + 1); });
   });
@@ -156,15 +209,16 @@ Result<RunOutcome> Calibrator::run_auto(int poses, const std::optional<std::stri
 
 Result<CaptureOutcome> Calibrator::capture(const std::optional<std::string>& id) {
   if (auto ok = engine_.connect(); !ok) return std::unexpected(ok.error());  // no empty run for a dead cell
-  if (!current_ || current_->record().kind != "manual") {
-    auto run = store_.create("manual", {}, config_.sensor, config_.target);
+  if (!current_ || current_->record().kind != kManualRun) {
+    auto run = store_.create({.kind = std::string(kManualRun), .sensor_run = status().sensor},
+                             circle_->dataset(), config_.sensor);
     if (!run) return std::unexpected(run.error());
     accepted_.clear();
     begin(std::move(*run), 0);
   } else if (auto ok = apply(RunEvent::capture); !ok) {
     return std::unexpected(ok.error());
   }
-  auto c = engine_.capture_here(*current_, id.value_or(free_capture_id(*current_)), target_);
+  auto c = engine_.capture_here(*current_, id.value_or(free_capture_id(*current_)), *circle_);
   if (c) count(*c);
   update([](CalibStatus& s) { s.phase = RunPhase::idle; });
   return c;
@@ -176,14 +230,47 @@ Result<RunOutcome> Calibrator::solve_current() {
   return solve_run();
 }
 
+// A hand-eye run made with a sensor run's model: its X against that run's AX = XB estimate.
+void Calibrator::check_against_sensor_run(RunOutcome& o) const {
+  const std::string& sensor_run = current_->record().sensor_run;
+  if (!o.hand_eye || sensor_run.empty()) return;
+  const auto result = store_.active_sensor_result();
+  if (!result || run_of(result) != sensor_run || !result->contains("hand_eye")) return;  // none made
+  try {
+    const nlohmann::json& T = result->at("hand_eye").at("T_flange_sensor");
+    Eigen::Matrix4d M;
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) M(r, c) = T.at(r).at(c).get<double>();
+    o.document["hand_eye_check"] =
+        hand_eye_check(o.hand_eye->T_flange_sensor_rigid, Eigen::Isometry3d(M), sensor_run);
+  } catch (const nlohmann::json::exception& e) {
+    spdlog::warn("{}: no hand-eye estimate to check against: {}",
+                 (store_.data_dir() / "active-sensor.json").string(), e.what());
+  }
+}
+
+// The outcome on disk: the run's result (and a sensor run's model, as `handeye sensor-calib` writes it),
+// then, when accepted, the active result or sensor model.
+Result<void> Calibrator::keep(const RunOutcome& o) {
+  if (o.sensor)
+    if (auto ok = write_file_atomic(current_->path() / "sensor.yaml", o.sensor->sensor.to_yaml()); !ok)
+      return ok;
+  if (auto ok = current_->write_result(o.document); !ok) return ok;
+  if (!o.accepted) return {};
+  if (!o.sensor) return store_.accept(o.document);
+  if (auto ok = store_.accept_sensor(o.sensor->sensor, o.document); !ok) return ok;
+  use_sensor(o.sensor->sensor);
+  return {};
+}
+
 // The run is solving: evaluated from its files, validated, and accepted when it passes.
 Result<RunOutcome> Calibrator::solve_run() {
   update([](CalibStatus& s) { s.phase = RunPhase::solving; });
   const std::string& id = current_->record().id;
-  auto outcome = evaluation_.evaluate(current_->path(), id);
-  Result<void> written =
-      outcome ? current_->write_result(outcome->document) : std::unexpected(outcome.error());
-  if (written && outcome->accepted) written = store_.accept(outcome->document);
+  const bool sensor_run = is_sensor_run(current_->record().kind);
+  auto outcome = evaluation_of(current_->record().kind).evaluate(current_->path(), id);
+  if (outcome) check_against_sensor_run(*outcome);
+  Result<void> written = outcome ? keep(*outcome) : std::unexpected(outcome.error());
   const bool accepted = written && outcome->accepted;
   if (auto ok = apply(!written   ? RunEvent::fault
                       : accepted ? RunEvent::accepted
@@ -192,7 +279,9 @@ Result<RunOutcome> Calibrator::solve_run() {
     written = ok;
   update([&](CalibStatus& s) {
     s.phase = RunPhase::idle;
-    if (accepted) {
+    if (accepted && sensor_run) {
+      s.sensor = id;
+    } else if (accepted) {
       s.result = id;
       ++s.results;
     }

@@ -2,7 +2,9 @@
 // The runs of the daemon: an automatic run (the target's plan, each pose through the run engine, then the
 // evaluation, validation and acceptance), manual captures at poses someone else chose, the solve of a run,
 // and the state every client sees. Each run's state moves only through next_state (calib/run_state), on
-// disk and in memory alike.
+// disk and in memory alike. A run's kind (run_store.hpp) chooses its target and evaluation: a hand-eye
+// run the circle target and the solve, a sensor run the chessboard and the sensor calibration, whose
+// accepted model the later runs use.
 //
 // Threading: every member except status(), request_abort(), request_stop() and resumable() is called on
 // one thread (the daemon's device worker); they block on the devices, each call with its timeout. Those
@@ -32,6 +34,7 @@ struct CalibStatus {
   int captures = 0;               // accepted captures in the current run
   std::string result;             // run id of the accepted result, empty when none
   int results = 0;                // results accepted since the daemon started
+  std::string sensor;             // run id of the accepted sensor model, empty: the configured one
   std::optional<Error> error;     // the last error
   std::optional<EpsonPose> pose;  // the last flange pose read
   bool busy() const { return state == RunState::running || state == RunState::solving; }
@@ -48,16 +51,17 @@ class Calibrator {
   void request_abort();
   void request_stop();
 
-  // Whether CALIB START resume=<id> may continue run `id` (it reads only the run's files); a refusal is
-  // also STATUS's error.
-  Result<void> resumable(const std::string& id);
-  // Whether a run may begin now: the devices answer and the flange is near the taught pose. A refusal
-  // (ErrorKind::refused, or the device's error) is also STATUS's error.
-  Result<void> ready_to_run();
-  // An automatic run of `poses` poses (0: the configured number), or the rest of an interrupted one.
-  // started(id, total) is called once the run is on disk, before the first move. An error before that
-  // leaves the state as it was.
-  Result<RunOutcome> run_auto(int poses, const std::optional<std::string>& resume,
+  // Whether START resume=<id> may continue run `id` of `kind` (it reads only the run's files); a refusal
+  // is also STATUS's error.
+  Result<void> resumable(const std::string& id, std::string_view kind);
+  // Whether a run of `kind` (kAutoRun, kSensorRun) may begin now: its target is configured, the devices
+  // answer and the flange is near the taught pose. A refusal (ErrorKind::refused or not_found, or the
+  // device's error) is also STATUS's error.
+  Result<void> ready_to_run(std::string_view kind);
+  // An automatic run of `kind` and `poses` poses (0: the configured number), or the rest of an
+  // interrupted one. started(id, total) is called once the run is on disk, before the first move. An
+  // error before that leaves the state as it was.
+  Result<RunOutcome> run_auto(std::string_view kind, int poses, const std::optional<std::string>& resume,
                               const std::function<void(const std::string&, int)>& started);
   // One capture at the current pose into the current manual run (created on first use).
   Result<CaptureOutcome> capture(const std::optional<std::string>& id);
@@ -71,21 +75,28 @@ class Calibrator {
  private:
   enum class Stop { none, abort, shutdown };
 
+  const RunTarget& target_of(std::string_view kind) const;
+  const Evaluation& evaluation_of(std::string_view kind) const;
+  void use_sensor(const SensorModel& sensor);
   std::set<std::string> accepted_in(const RunDir& run) const;
+  void check_against_sensor_run(RunOutcome& outcome) const;
   void count(const CaptureOutcome& c);
   void begin(RunDir run, int total);
   Result<void> apply(RunEvent event);
   std::unexpected<Error> refuse_start(const Error& error);
   std::unexpected<Error> stop_run(const Error& error);
   Result<RunOutcome> solve_run();
+  Result<void> keep(const RunOutcome& outcome);
   template <typename F>
   void update(F&& f);
 
   DaemonConfig config_;
   RunStore& store_;
   RunEngine engine_;
-  CircleTarget target_;
-  HandEyeEvaluation evaluation_;
+  std::unique_ptr<CircleTarget> circle_;  // both targets plan and measure with the active sensor model
+  std::unique_ptr<ChessboardTarget> board_;
+  HandEyeEvaluation hand_eye_;
+  SensorEvaluation sensor_;
   std::optional<RunDir> current_;   // the run captures go to
   std::set<std::string> accepted_;  // ids of its captures that the target accepted
   std::atomic<Stop> stop_{Stop::none};

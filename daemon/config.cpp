@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
+
 #include "io/config_file.hpp"
 #include "io/files.hpp"
 
@@ -86,6 +88,47 @@ void read_run(ConfigFile& f, DaemonConfig& c) {
   v.max_std_deg = f.number("validate.max_std_deg", v.max_std_deg, 0.0, 180.0);
 }
 
+void read_chessboard(ConfigFile& f, DaemonConfig& c) {
+  ChessboardConfig& b = c.chessboard;
+  if (auto n = f.numbers("chessboard.inner_corners", 2, "[cols, rows]: the inner corners of the board")) {
+    const auto whole = [](double v) { return v >= 0.0 && v <= 1000.0 && v == std::floor(v); };
+    if (whole((*n)[0]) && whole((*n)[1])) {
+      b.board.cols = static_cast<int>((*n)[0]);
+      b.board.rows = static_cast<int>((*n)[1]);
+    } else {
+      f.reject("chessboard.inner_corners", "expected two whole numbers [cols, rows]");
+    }
+  }
+  b.board.square_mm = f.number("chessboard.square_mm", b.board.square_mm, 0.1, 1000.0);
+  b.board.margin_mm = f.number("chessboard.margin_mm", b.board.margin_mm, 0.0, 1000.0);
+  if (auto ok = b.board.validate(); !ok) f.reject("chessboard", ok.error().message);
+  b.taught_pose = f.pose("chessboard.taught_pose");
+  b.pose = f.pose("chessboard.pose");
+  BoardPlanOptions& p = b.plan;
+  p.poses = f.integer("chessboard.poses", p.poses, 6, 500);
+  p.x_half_range_mm = f.number("chessboard.x_half_range_mm", p.x_half_range_mm, 0.0, kBig);
+  p.y_half_range_mm = f.number("chessboard.y_half_range_mm", p.y_half_range_mm, 0.0, kBig);
+  p.max_tilt_deg = f.number("chessboard.max_tilt_deg", p.max_tilt_deg, 0.0, 60.0);
+  p.z_min_mm = c.run.plan.z_min_mm;
+  p.z_max_mm = c.run.plan.z_max_mm;
+  if (auto ok = p.validate(); !ok) f.reject("chessboard", ok.error().message);
+  SensorLimits& v = b.limits;
+  v.min_used = f.integer("validate.sensor_min_views", v.min_used, 6, 500);
+  v.max_rms_px = f.number("validate.sensor_max_rms_px", v.max_rms_px, 0.0, 100.0);
+  v.max_plane_rms_mm = f.number("validate.sensor_max_plane_rms_mm", v.max_plane_rms_mm, 0.0, 100.0);
+  b.calib.stripe = c.run.capture.stripe;
+  b.calib.min_views = std::min(b.calib.min_views, v.min_used);
+}
+
+// The pose of a target under its taught pose: the sensor over its centre at the middle of the range,
+// x along the laser line, the target facing the sensor.
+Eigen::Isometry3d under_taught_pose(const EpsonPose& taught, const RunConfig& run) {
+  Eigen::Isometry3d T_sensor_target = Eigen::Isometry3d::Identity();
+  T_sensor_target.linear() = Eigen::Vector3d(1.0, -1.0, -1.0).asDiagonal();  // x_G = X_L, z_G = -Z_L
+  T_sensor_target.translation() = Eigen::Vector3d(0.0, 0.0, 0.5 * (run.plan.z_min_mm + run.plan.z_max_mm));
+  return taught.to_isometry() * run.nominal_X * T_sensor_target;
+}
+
 }  // namespace
 
 Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file) {
@@ -103,16 +146,17 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file) {
   read_camera(*f, c);
   c.devices = read_devices(*f, c.camera);
   read_run(*f, c);
+  read_chessboard(*f, c);
   if (auto ok = f->finish(); !ok) return std::unexpected(ok.error());
   return c;
 }
 
 Eigen::Isometry3d target_pose(const RunConfig& run) {
-  if (run.target_pose) return run.target_pose->to_isometry();
-  Eigen::Isometry3d T_sensor_target = Eigen::Isometry3d::Identity();
-  T_sensor_target.linear() = Eigen::Vector3d(1.0, -1.0, -1.0).asDiagonal();  // x_G = X_L, z_G = -Z_L
-  T_sensor_target.translation() = Eigen::Vector3d(0.0, 0.0, 0.5 * (run.plan.z_min_mm + run.plan.z_max_mm));
-  return run.taught_pose.to_isometry() * run.nominal_X * T_sensor_target;
+  return run.target_pose ? run.target_pose->to_isometry() : under_taught_pose(run.taught_pose, run);
+}
+
+Eigen::Isometry3d board_pose(const ChessboardConfig& chessboard, const RunConfig& run) {
+  return chessboard.pose ? chessboard.pose->to_isometry() : under_taught_pose(*chessboard.taught_pose, run);
 }
 
 }  // namespace handeye

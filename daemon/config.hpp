@@ -10,10 +10,12 @@
 #include <string>
 
 #include "calib/capture.hpp"
+#include "calib/chessboard.hpp"
 #include "calib/epson_pose.hpp"
 #include "calib/error.hpp"
 #include "calib/pose_plan.hpp"
 #include "calib/run_policy.hpp"
+#include "calib/sensor_calib.hpp"
 #include "calib/sensor_model.hpp"
 #include "calib/target.hpp"
 #include "daemon/devices.hpp"
@@ -37,6 +39,16 @@ struct RunConfig {
   ValidationLimits limits;
 };
 
+// The sensor calibration's chessboard (DESIGN.md 9) and its automatic run (SENSOR START).
+struct ChessboardConfig {
+  ChessboardSpec board;
+  std::optional<EpsonPose> taught_pose;  // the sensor over the board's centre; none: SENSOR START refused
+  std::optional<EpsonPose> pose;         // T_base_board when known; else from the taught pose
+  BoardPlanOptions plan;                 // its depth range is the circle plan's (the sensor's range)
+  SensorLimits limits;
+  SensorCalibOptions calib;
+};
+
 struct DaemonConfig {
   std::string source;  // the file it came from
   std::string listen = "0.0.0.0";
@@ -51,6 +63,7 @@ struct DaemonConfig {
   SensorModel sensor;
   TargetSpec target;
   RunConfig run;
+  ChessboardConfig chessboard;
 };
 
 Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file);
@@ -59,5 +72,7 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file);
 // (the centre on the laser line at the middle of the range, the plate facing the sensor, x_G along the
 // line).
 Eigen::Isometry3d target_pose(const RunConfig& run);
+// The chessboard's, the same way from its own taught pose (which must be set).
+Eigen::Isometry3d board_pose(const ChessboardConfig& chessboard, const RunConfig& run);
 
 }  // namespace handeye

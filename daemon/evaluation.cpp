@@ -2,14 +2,42 @@
 
 #include <fmt/format.h>
 
+#include <numbers>
+
 #include "calib/result_format.hpp"
 #include "io/dataset_io.hpp"
 
 namespace handeye {
 
+namespace {
+
+std::string sensor_brief(const SensorCalibration& c) {
+  return fmt::format("sensor: reprojection RMS {:.3f} px, laser plane RMS {:.4f} mm, fx {:.2f} px",
+                     c.reprojection_rms_px, c.laser_plane_rms_mm, c.sensor.camera_matrix(0, 0));
+}
+
+// The fields every run's result.json has beside its method's.
+void add_run_fields(RunOutcome& o) {
+  o.accepted = o.problems.empty();
+  o.document["run"] = o.run;
+  o.document["accepted"] = o.accepted;
+  o.document["validation"] = o.problems;
+  o.document["captures_recorded"] = o.recorded;
+}
+
+}  // namespace
+
 std::string RunOutcome::brief() const {
-  std::string text = hand_eye ? hand_eye->brief() : std::string("evaluated");
+  std::string text = hand_eye ? hand_eye->brief() : sensor ? sensor_brief(*sensor) : std::string("evaluated");
   return accepted ? text : fmt::format("{} (not accepted: {})", text, fmt::join(problems, "; "));
+}
+
+nlohmann::json hand_eye_check(const Eigen::Isometry3d& X, const Eigen::Isometry3d& X_ax_xb,
+                              const std::string& sensor_run) {
+  const double rotation = Eigen::AngleAxisd(X.linear() * X_ax_xb.linear().transpose()).angle();
+  return {{"run", sensor_run},
+          {"translation_mm", (X.translation() - X_ax_xb.translation()).norm()},
+          {"rotation_deg", rotation * 180.0 / std::numbers::pi}};
 }
 
 Result<RunOutcome> HandEyeEvaluation::evaluate(const std::filesystem::path& run_dir,
@@ -24,13 +52,27 @@ Result<RunOutcome> HandEyeEvaluation::evaluate(const std::filesystem::path& run_
   o.run = run;
   o.recorded = static_cast<int>(dataset->index.captures.size());
   o.problems = validation_problems(*report, limits_);
-  o.accepted = o.problems.empty();
   o.document = result_json(*report);
-  o.document["run"] = o.run;
-  o.document["accepted"] = o.accepted;
-  o.document["validation"] = o.problems;
-  o.document["captures_recorded"] = o.recorded;
+  add_run_fields(o);
   o.hand_eye = std::move(*report);
+  return o;
+}
+
+Result<RunOutcome> SensorEvaluation::evaluate(const std::filesystem::path& run_dir,
+                                              const std::string& run) const {
+  auto dataset = load_dataset(run_dir);
+  if (!dataset) return std::unexpected(dataset.error());
+  auto views = load_sensor_views(*dataset);
+  if (!views) return std::unexpected(views.error());
+  auto calibration = calibrate_sensor(*views, *dataset->index.chessboard, options_);
+  if (!calibration) return std::unexpected(calibration.error());
+  RunOutcome o;
+  o.run = run;
+  o.recorded = static_cast<int>(dataset->index.captures.size());
+  o.problems = sensor_problems(*calibration, limits_);
+  o.document = sensor_report_json(*calibration);
+  add_run_fields(o);
+  o.sensor = std::move(*calibration);
   return o;
 }
 

@@ -1,7 +1,7 @@
 #pragma once
 // A run's evaluation: what is made of its recorded captures once they are all taken. The seam between
-// the run engine and the method's result: a hand-eye solve today; a sensor calibration and a verification
-// are further implementations. It reads the run's files, as the offline tool does, so a recorded run
+// the run engine and the method's result: a hand-eye solve, a sensor calibration; a verification is a
+// further implementation. It reads the run's files, as the offline tool does, so a recorded run
 // reproduces the daemon's result exactly.
 
 #include <filesystem>
@@ -13,19 +13,27 @@
 #include "calib/capture.hpp"
 #include "calib/error.hpp"
 #include "calib/run_policy.hpp"
+#include "calib/sensor_calib.hpp"
 #include "calib/solve.hpp"
 
 namespace handeye {
 
 struct RunOutcome {
   std::string run;
-  int recorded = 0;                   // captures in the run
-  bool accepted = false;              // met the limits: may become the active result
-  std::vector<std::string> problems;  // why not accepted
-  nlohmann::json document;            // result.json
-  std::optional<SolveReport> hand_eye;
-  std::string brief() const;  // one line for the log
+  int recorded = 0;                         // captures in the run
+  bool accepted = false;                    // met the limits: may become the active result
+  std::vector<std::string> problems;        // why not accepted
+  nlohmann::json document;                  // result.json
+  std::optional<SolveReport> hand_eye;      // a hand-eye run's solve
+  std::optional<SensorCalibration> sensor;  // a sensor run's calibration
+  std::string brief() const;                // one line for the log
 };
+
+// The X of a hand-eye run against the sensor run's AX = XB estimate with the same sensor model: the
+// cell's best honest accuracy figure, as two independent methods disagree (DESIGN.md 9). The document's
+// "hand_eye_check": {"run", "translation_mm", "rotation_deg"}.
+nlohmann::json hand_eye_check(const Eigen::Isometry3d& X, const Eigen::Isometry3d& X_ax_xb,
+                              const std::string& sensor_run);
 
 class Evaluation {
  public:
@@ -42,6 +50,18 @@ class HandEyeEvaluation final : public Evaluation {
  private:
   CaptureOptions capture_;
   ValidationLimits limits_;
+};
+
+// `handeye sensor-calib DIR` with the daemon's options, checked against the sensor limits. The result is
+// the sensor report (handeye-sensor/1) with the run's fields; the model is in outcome.sensor.
+class SensorEvaluation final : public Evaluation {
+ public:
+  SensorEvaluation(SensorCalibOptions options, SensorLimits limits) : options_(options), limits_(limits) {}
+  Result<RunOutcome> evaluate(const std::filesystem::path& run_dir, const std::string& run) const override;
+
+ private:
+  SensorCalibOptions options_;
+  SensorLimits limits_;
 };
 
 }  // namespace handeye

@@ -2,6 +2,7 @@
 // on the devices, and tells systemd how it is (Type=notify, watchdog). `--sim` runs the same service
 // against the simulated cell (in-process devices on loopback) and writes that world's truth.
 
+#include <fmt/format.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
@@ -106,6 +107,26 @@ void keep_status(asio::steady_timer& timer, const Service& service, std::string 
   });
 }
 
+// The model of the last accepted sensor run replaces the configured sensor.yaml (DESIGN.md 9).
+Result<void> use_active_sensor(const RunStore& store, DaemonConfig& config) {
+  auto sensor = store.active_sensor();
+  if (!sensor)
+    return fail(ErrorKind::invalid,
+                fmt::format("{} (remove it to use sensor.file again)", sensor.error().message));
+  if (!*sensor) return {};
+  const SensorModel& s = **sensor;
+  if (s.image_width != config.sensor.image_width || s.image_height != config.sensor.image_height)
+    return fail(ErrorKind::invalid,
+                fmt::format("{}: images of {}x{}, but sensor.file's are {}x{}: a sensor run of another "
+                            "camera (remove it to use sensor.file again)",
+                            (store.data_dir() / "active-sensor.yaml").string(), s.image_width, s.image_height,
+                            config.sensor.image_width, config.sensor.image_height));
+  config.sensor = s;
+  spdlog::info("sensor model: {} (accepted sensor run), not {}",
+               (store.data_dir() / "active-sensor.yaml").string(), config.source);
+  return {};
+}
+
 int serve(const DaemonConfig& config) {
   RunStore store(config.data_dir);
   if (auto ok = store.open(); !ok) {
@@ -114,13 +135,18 @@ int serve(const DaemonConfig& config) {
   }
   for (const RunRecord& r : store.list())
     if (r.state == RunState::interrupted)
-      spdlog::warn("run {} was interrupted: CALIB START resume={} continues it", r.id, r.id);
+      spdlog::warn("run {} was interrupted: {} resume={} continues it", r.id, resume_command(r.kind), r.id);
+  DaemonConfig active = config;
+  if (auto ok = use_active_sensor(store, active); !ok) {
+    spdlog::critical("{}", ok.error().message);
+    return 1;
+  }
   auto devices = make_devices(config.devices);
   if (!devices) {
     spdlog::critical("{}", devices.error().message);
     return 1;
   }
-  Calibrator calibrator(config, std::move(*devices), store);
+  Calibrator calibrator(active, std::move(*devices), store);
   asio::io_context io;
   Service service(io, calibrator, store);
   auto server = Server::start(io, service, config.listen, config.port, config.line_end);

@@ -19,8 +19,10 @@ constexpr std::string_view kRunFormat = "handeyed-run/1";
 nlohmann::json record_json(const RunRecord& r) {
   nlohmann::json plan = nlohmann::json::array();
   for (const EpsonPose& p : r.plan) plan.push_back({p.x_mm, p.y_mm, p.z_mm, p.u_deg, p.v_deg, p.w_deg});
-  return {
+  nlohmann::json j = {
       {"format", kRunFormat}, {"id", r.id}, {"kind", r.kind}, {"state", to_string(r.state)}, {"plan", plan}};
+  if (!r.sensor_run.empty()) j["sensor_run"] = r.sensor_run;
+  return j;
 }
 
 Result<RunRecord> parse_record(const fs::path& file) {
@@ -39,6 +41,7 @@ Result<RunRecord> parse_record(const fs::path& file) {
       return fail(ErrorKind::invalid, fmt::format("{}: unknown run state \"{}\"", file.string(), state));
     r.state = *parsed;
     for (const auto& p : j.at("plan")) r.plan.push_back({p[0], p[1], p[2], p[3], p[4], p[5]});
+    r.sensor_run = j.value("sensor_run", "");
   } catch (const nlohmann::json::exception& e) {
     return fail(ErrorKind::invalid, fmt::format("{}: {}", file.string(), e.what()));
   }
@@ -46,6 +49,10 @@ Result<RunRecord> parse_record(const fs::path& file) {
 }
 
 }  // namespace
+
+std::string_view resume_command(std::string_view kind) {
+  return kind == kSensorRun ? "SENSOR START" : "CALIB START";
+}
 
 bool RunDir::has_capture(const std::string& id) const {
   return std::ranges::any_of(index_.captures, [&](const DatasetCapture& c) { return c.id == id; });
@@ -119,12 +126,13 @@ std::string RunStore::new_id() const {
   return id;
 }
 
-Result<RunDir> RunStore::create(const std::string& kind, std::vector<EpsonPose> plan,
-                                const SensorModel& sensor, const TargetSpec& target) {
+Result<RunDir> RunStore::create(RunRecord record, Dataset index, const SensorModel& sensor) {
   RunDir run;
-  run.record_ = {new_id(), kind, kind == "manual" ? RunState::manual : RunState::running, std::move(plan)};
+  run.record_ = std::move(record);
+  run.record_.id = new_id();
+  run.record_.state = run.record_.kind == kManualRun ? RunState::manual : RunState::running;
   run.dir_ = runs_dir() / run.record_.id;
-  run.index_.target = target;
+  run.index_ = std::move(index);
   std::error_code ec;
   fs::create_directories(run.dir_ / "images", ec);
   if (ec) return fail(ErrorKind::io, fmt::format("{}: {}", run.dir_.string(), ec.message()));
@@ -150,14 +158,17 @@ Result<RunDir> RunStore::load(const std::string& id) const {
   return run;
 }
 
-Result<RunDir> RunStore::load_resumable(const std::string& id) const {
+Result<RunDir> RunStore::load_resumable(const std::string& id, std::string_view kind) const {
   auto run = load(id);
   if (!run) return run;
   const RunRecord& r = run->record();
-  if (r.kind != "auto" || !next_state(r.state, RunEvent::resume))
+  if ((r.kind != kAutoRun && r.kind != kSensorRun) || !next_state(r.state, RunEvent::resume))
     return fail(ErrorKind::refused,
                 fmt::format("run {} is a {} run in state {}: only unfinished automatic runs resume", r.id,
                             r.kind, to_string(r.state)));
+  if (r.kind != kind)
+    return fail(ErrorKind::refused, fmt::format("run {} is a {} run: {} resume={} continues it", r.id, r.kind,
+                                                resume_command(r.kind), r.id));
   return run;
 }
 
@@ -171,16 +182,41 @@ std::vector<RunRecord> RunStore::list() const {
   return runs;
 }
 
-std::optional<nlohmann::json> RunStore::active_result() const {
-  auto text = read_text_file(data_dir_ / "active-result.json");
+std::optional<nlohmann::json> RunStore::read_json(const std::string& name) const {
+  auto text = read_text_file(data_dir_ / name);
   if (!text) return std::nullopt;
   nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
   if (!j.is_object()) return std::nullopt;
   return j;
 }
 
+std::optional<nlohmann::json> RunStore::active_result() const {
+  return read_json("active-result.json");
+}
+
 Result<void> RunStore::accept(const nlohmann::json& result) {
   return write_file_atomic(data_dir_ / "active-result.json", result.dump(2) + "\n");
+}
+
+Result<std::optional<SensorModel>> RunStore::active_sensor() const {
+  const fs::path file = data_dir_ / "active-sensor.yaml";
+  std::error_code ec;
+  if (!fs::exists(file, ec)) return std::nullopt;
+  auto text = read_text_file(file);
+  auto sensor = text ? SensorModel::parse_yaml(*text, file.string()) : std::unexpected(text.error());
+  if (!sensor) return std::unexpected(sensor.error());
+  return *sensor;
+}
+
+std::optional<nlohmann::json> RunStore::active_sensor_result() const {
+  return read_json("active-sensor.json");
+}
+
+// The model first: a crash between the two leaves the new model with the old result, which names the
+// run the daemon reports (SENSOR RESULT), never a model without a result that made it.
+Result<void> RunStore::accept_sensor(const SensorModel& sensor, const nlohmann::json& result) {
+  if (auto ok = write_file_atomic(data_dir_ / "active-sensor.yaml", sensor.to_yaml()); !ok) return ok;
+  return write_file_atomic(data_dir_ / "active-sensor.json", result.dump(2) + "\n");
 }
 
 }  // namespace handeye

@@ -4,7 +4,8 @@
 // are written first, then dataset.json is replaced whole (write-new, fsync, rename); a capture is
 // acknowledged only after that. A run whose run.json still says "running" when the daemon starts was
 // interrupted, and can be resumed. The accepted result is <data_dir>/active-result.json; a new result
-// replaces it only once it is accepted.
+// replaces it only once it is accepted. A sensor run's accepted model is <data_dir>/active-sensor.yaml,
+// with its result beside it (active-sensor.json).
 
 #include <filesystem>
 #include <nlohmann/json_fwd.hpp>
@@ -21,11 +22,19 @@
 
 namespace handeye {
 
+// The kinds of run: an automatic or a manual hand-eye run (circle target), an automatic sensor run
+// (chessboard).
+inline constexpr std::string_view kAutoRun = "auto", kManualRun = "manual", kSensorRun = "sensor";
+
+// The command that starts and resumes runs of this kind: CALIB START, SENSOR START.
+std::string_view resume_command(std::string_view kind);
+
 struct RunRecord {
-  std::string id;
-  std::string kind = "auto";  // auto | manual
+  std::string id{};
+  std::string kind{kAutoRun};
   RunState state = RunState::running;
-  std::vector<EpsonPose> plan;  // automatic runs: the poses to visit, in order
+  std::vector<EpsonPose> plan{};  // automatic runs: the poses to visit, in order
+  std::string sensor_run{};       // the sensor run whose model the run used; empty: the configured one
 };
 
 class RunDir {
@@ -58,22 +67,29 @@ class RunStore {
 
   // Creates the directories; runs left running or solving by a daemon that died are marked interrupted.
   Result<void> open();
-  Result<RunDir> create(const std::string& kind, std::vector<EpsonPose> plan, const SensorModel& sensor,
-                        const TargetSpec& target);
+  // A run of `record`'s kind, plan and sensor_run (its id and state are the store's), whose index starts
+  // as `index` (target, sensor key) with `sensor` as its sensor.yaml.
+  Result<RunDir> create(RunRecord record, Dataset index, const SensorModel& sensor);
   Result<RunDir> load(const std::string& id) const;
-  // An automatic run that CALIB START resume=<id> may continue: not_found, or refused with the reason.
-  Result<RunDir> load_resumable(const std::string& id) const;
+  // An automatic run of `kind` that START resume=<id> may continue: not_found, or refused with the reason.
+  Result<RunDir> load_resumable(const std::string& id, std::string_view kind) const;
   std::vector<RunRecord> list() const;  // oldest first
 
   // The accepted result (result JSON with "run"), if any.
   std::optional<nlohmann::json> active_result() const;
   Result<void> accept(const nlohmann::json& result);
+  // The accepted sensor model and its result ("run" names its run), if any; an active-sensor.yaml that
+  // cannot be read is an error, not an absence: later runs must not quietly fall back to another model.
+  Result<std::optional<SensorModel>> active_sensor() const;
+  std::optional<nlohmann::json> active_sensor_result() const;
+  Result<void> accept_sensor(const SensorModel& sensor, const nlohmann::json& result);
 
   const std::filesystem::path& data_dir() const { return data_dir_; }
 
  private:
   std::filesystem::path runs_dir() const { return data_dir_ / "runs"; }
   std::string new_id() const;
+  std::optional<nlohmann::json> read_json(const std::string& name) const;
   std::filesystem::path data_dir_;
 };
 

@@ -27,6 +27,15 @@ std::string json_numbers(const nlohmann::json& a, int decimals) {
   return proto::format_numbers(v, decimals);
 }
 
+// How far a result's X is from the AX = XB estimate of the sensor run whose model it used: "mm,deg",
+// "-" when it has none.
+std::string vs_sensor(const nlohmann::json& result) {
+  if (!result.contains("hand_eye_check")) return "-";
+  const nlohmann::json& c = result.at("hand_eye_check");
+  const double v[] = {c.at("translation_mm").get<double>(), c.at("rotation_deg").get<double>()};
+  return proto::format_numbers(v, proto::kFitDecimals);
+}
+
 // The ERR reply for an error: its code follows the kind (daemon/codes.hpp), never the message.
 std::string error_reply(const Error& e) {
   return proto::format_err(protocol_code(e.kind), e.message);
@@ -54,7 +63,8 @@ std::string solve_reply(const RunOutcome& o) {
       .add("rms", proto::format_number(r.rms_mm, proto::kFitDecimals))
       .add("tool", pose_text(r.tool))
       .add("used", fmt::format("{}/{}", r.used_count(), o.recorded))
-      .add("accepted", o.accepted ? "yes" : "no");
+      .add("accepted", o.accepted ? "yes" : "no")
+      .add("vs_sensor", vs_sensor(o.document));
   return proto::format_ok(f);
 }
 
@@ -191,7 +201,15 @@ void Service::on(const proto::Capture& r, Reply reply) {
 }
 
 void Service::on(const proto::CalibStart& r, Reply reply) {
-  start(r, reply);
+  start({kAutoRun, r.poses, r.resume}, reply);
+}
+
+void Service::on(const proto::SensorStart& r, Reply reply) {
+  start({kSensorRun, r.poses, r.resume}, reply);
+}
+
+void Service::on(const proto::SensorResult&, Reply reply) {
+  reply(sensor_result());
 }
 
 void Service::on(const proto::CalibSolve&, Reply reply) {
@@ -280,10 +298,38 @@ std::string Service::result() const {
             .add("tool", json_numbers(r->at("tool_xyzuvw"), proto::kPoseDecimals))
             .add("std_t", json_numbers(r->at("std").at("translation_mm"), proto::kFitDecimals))
             .add("std_r", json_numbers(r->at("std").at("rotation_deg"), proto::kFitDecimals))
-            .add("used", fmt::format("{}/{}", used, r->value("captures_recorded", used))));
+            .add("used", fmt::format("{}/{}", used, r->value("captures_recorded", used)))
+            .add("vs_sensor", vs_sensor(*r)));
   } catch (const nlohmann::json::exception& e) {
     return proto::format_err(
         Code::internal, fmt::format("{}: {}", (store_.data_dir() / "active-result.json").string(), e.what()));
+  }
+}
+
+std::string Service::sensor_result() const {
+  const auto r = store_.active_sensor_result();
+  if (!r)
+    return proto::format_err(Code::not_found,
+                             "no accepted sensor calibration yet: run SENSOR START (the configured "
+                             "sensor.yaml is in use)");
+  try {
+    int used = 0;
+    for (const auto& v : r->at("views")) used += v.value("used", false) ? 1 : 0;
+    const auto tool = r->contains("hand_eye")
+                          ? json_numbers(r->at("hand_eye").at("tool_xyzuvw"), proto::kPoseDecimals)
+                          : std::string("-");
+    return proto::format_ok(
+        Fields()
+            .add("run", r->value("run", "-"))
+            .add("rms_px",
+                 proto::format_number(r->at("reprojection_rms_px").get<double>(), proto::kFitDecimals))
+            .add("plane_rms_mm",
+                 proto::format_number(r->at("laser_plane_rms_mm").get<double>(), proto::kFitDecimals))
+            .add("tool", tool)
+            .add("views", fmt::format("{}/{}", used, r->value("captures_recorded", used))));
+  } catch (const nlohmann::json::exception& e) {
+    return proto::format_err(
+        Code::internal, fmt::format("{}: {}", (store_.data_dir() / "active-sensor.json").string(), e.what()));
   }
 }
 
@@ -306,9 +352,10 @@ std::string Service::runs(int from) const {
   return page(first, count);
 }
 
-void Service::start(const proto::CalibStart& start, Reply reply) {
+void Service::start(const Start& start, Reply reply) {
   if (start.resume)
-    if (auto ok = calibrator_.resumable(*start.resume); !ok) return reply(error_reply(ok.error()));
+    if (auto ok = calibrator_.resumable(*start.resume, start.kind); !ok)
+      return reply(error_reply(ok.error()));
   // The reply goes out once the run is on disk; the run goes on in the worker after it. Until then the
   // service counts as busy, so that POSE and CALIB ABORT meanwhile act on this run.
   starting_ = true;
@@ -322,20 +369,18 @@ void Service::start(const proto::CalibStart& start, Reply reply) {
         reply(line);
       });
     };
-    std::string failure = guarded([&] { return run_calibration(start, post); });
+    std::string failure = guarded([&] { return run_automatic(start, post); });
     if (!replied) post(failure);
   });
 }
 
 // The run on the worker: posts one reply line (its start, or why it did not start), then goes on.
-std::string Service::run_calibration(const proto::CalibStart& start,
-                                     const std::function<void(std::string)>& post) {
-  if (auto ready = calibrator_.ready_to_run(); !ready) return error_reply(ready.error());
+std::string Service::run_automatic(const Start& start, const std::function<void(std::string)>& post) {
   auto started = [&](const std::string& id, int total) {
-    spdlog::info("run {}: started, {} poses", id, total);
+    spdlog::info("{} run {}: started, {} poses", start.kind, id, total);
     post(proto::format_ok(Fields().add("run", id).add("poses", total)));
   };
-  auto outcome = calibrator_.run_auto(start.poses.value_or(0), start.resume, started);
+  auto outcome = calibrator_.run_auto(start.kind, start.poses.value_or(0), start.resume, started);
   if (!outcome) {
     spdlog::error("run: {}", outcome.error().message);
     return error_reply(outcome.error());

@@ -51,7 +51,13 @@ class Service {
  private:
   bool busy() const;
   static std::string guarded(const std::function<std::string()>& job);
-  std::string run_calibration(const proto::CalibStart& start, const std::function<void(std::string)>& post);
+  // An automatic run of `kind` (CALIB START, SENSOR START) with their parameters.
+  struct Start {
+    std::string_view kind;
+    std::optional<int> poses;
+    std::optional<std::string> resume;
+  };
+  std::string run_automatic(const Start& start, const std::function<void(std::string)>& post);
   // Runs job on the worker; its reply line is delivered on the io thread.
   void on_worker(std::function<std::string()> job, Reply reply);
 
@@ -65,6 +71,8 @@ class Service {
   void on(const proto::CalibSolve&, Reply reply);
   void on(const proto::CalibResult&, Reply reply);
   void on(const proto::CalibAbort&, Reply reply);
+  void on(const proto::SensorStart& r, Reply reply);
+  void on(const proto::SensorResult&, Reply reply);
   void on(const proto::Runs&, Reply reply);
   void on(const proto::Help&, Reply reply);
   void on(const proto::Quit&, Reply reply);
@@ -72,8 +80,9 @@ class Service {
   std::string status() const;
   void run_pose(Reply reply, std::chrono::steady_clock::time_point deadline);
   std::string result() const;
+  std::string sensor_result() const;
   std::string runs(int from) const;
-  void start(const proto::CalibStart& start, Reply reply);
+  void start(const Start& start, Reply reply);
   void abort(Reply reply);
 
   asio::io_context& io_;

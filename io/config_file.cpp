@@ -171,19 +171,23 @@ std::string ConfigFile::terminator(std::string_view key, std::string_view fallba
   return name == "cr" ? "\r" : name == "lf" ? "\n" : "\r\n";
 }
 
-std::optional<EpsonPose> ConfigFile::pose(std::string_view key) {
+std::optional<std::vector<double>> ConfigFile::numbers(std::string_view key, size_t count,
+                                                       std::string_view what) {
   const toml::node* node = impl_->find(key);
   if (!node) return std::nullopt;
   const toml::array* a = node->as_array();
-  std::array<double, 6> p{};
-  for (size_t i = 0; a && a->size() == 6 && i < 6; ++i) {
-    if (!(*a)[i].is_number()) break;
-    p[i] = *(*a)[i].value<double>();
-    if (i == 5) return EpsonPose{p[0], p[1], p[2], p[3], p[4], p[5]};
-  }
-  impl_->problems.push_back(
-      fmt::format("{}: {}: expected six numbers [X, Y, Z, U, V, W] (mm, deg)", impl_->where(node), key));
+  std::vector<double> values;
+  for (size_t i = 0; a && a->size() == count && i < count && (*a)[i].is_number(); ++i)
+    values.push_back(*(*a)[i].value<double>());
+  if (values.size() == count) return values;
+  impl_->problems.push_back(fmt::format("{}: {}: expected {}", impl_->where(node), key, what));
   return std::nullopt;
+}
+
+std::optional<EpsonPose> ConfigFile::pose(std::string_view key) {
+  const auto p = numbers(key, 6, "six numbers [X, Y, Z, U, V, W] (mm, deg)");
+  if (!p) return std::nullopt;
+  return EpsonPose{(*p)[0], (*p)[1], (*p)[2], (*p)[3], (*p)[4], (*p)[5]};
 }
 
 void ConfigFile::reject(std::string_view key, std::string_view message) {

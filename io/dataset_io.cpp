@@ -54,12 +54,8 @@ Result<void> write_dataset_index(const std::filesystem::path& dir, const Dataset
   return write_file_atomic(dir / "dataset.json", dataset_json(index));
 }
 
-namespace {
-
-// Loads each capture's laser-on and laser-off image in turn and hands them to `use`; progress(i, n) after
-// each. The first image that cannot be read is the error.
-template <typename Use>
-Result<void> each_capture(const LoadedDataset& ds, const std::function<void(int, int)>& progress, Use use) {
+Result<void> each_capture(const LoadedDataset& ds, const CaptureUse& use,
+                          const std::function<void(int, int)>& progress) {
   const int n = static_cast<int>(ds.index.captures.size());
   for (int i = 0; i < n; ++i) {
     const DatasetCapture& c = ds.index.captures[i];
@@ -73,8 +69,6 @@ Result<void> each_capture(const LoadedDataset& ds, const std::function<void(int,
   return {};
 }
 
-}  // namespace
-
 Result<std::vector<SensorView>> load_sensor_views(const LoadedDataset& ds,
                                                   const std::function<void(int, int)>& progress) {
   if (!ds.index.chessboard)
@@ -83,9 +77,12 @@ Result<std::vector<SensorView>> load_sensor_views(const LoadedDataset& ds,
                             "\"chessboard\" (DESIGN.md 9)",
                             (ds.dir / "dataset.json").string()));
   std::vector<SensorView> views;
-  auto ok = each_capture(ds, progress, [&](const DatasetCapture& c, cv::Mat on, cv::Mat off) {
-    views.push_back({c.id, std::move(on), std::move(off), c.pose});
-  });
+  auto ok = each_capture(
+      ds,
+      [&](const DatasetCapture& c, cv::Mat on, cv::Mat off) {
+        views.push_back({c.id, std::move(on), std::move(off), c.pose});
+      },
+      progress);
   if (!ok) return std::unexpected(ok.error());
   return views;
 }
@@ -98,11 +95,14 @@ Result<DatasetMeasurement> measure_dataset(const LoadedDataset& ds, const Captur
                                                 (ds.dir / "dataset.json").string()));
   const CapturePipeline pipeline(ds.sensor, ds.index.target, options);
   DatasetMeasurement out;
-  auto ok = each_capture(ds, progress, [&](const DatasetCapture& c, const cv::Mat& on, const cv::Mat& off) {
-    CaptureMeasurement m = pipeline.measure(on, off);
-    if (m.accepted()) out.observations.push_back({c.id, c.pose, m.p_sensor, 0});
-    out.captures.push_back(std::move(m));
-  });
+  auto ok = each_capture(
+      ds,
+      [&](const DatasetCapture& c, cv::Mat on, cv::Mat off) {
+        CaptureMeasurement m = pipeline.measure(on, off);
+        if (m.accepted()) out.observations.push_back({c.id, c.pose, m.p_sensor, 0});
+        out.captures.push_back(std::move(m));
+      },
+      progress);
   if (!ok) return std::unexpected(ok.error());
   return out;
 }

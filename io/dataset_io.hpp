@@ -38,6 +38,12 @@ struct DatasetMeasurement {
   std::vector<Observation> observations;     // the accepted captures, for the solver
 };
 
+// Loads each capture's laser-on and laser-off image in turn and hands them to `use`; progress(i, n) after
+// each. The first image that cannot be read is the error.
+using CaptureUse = std::function<void(const DatasetCapture&, cv::Mat laser_on, cv::Mat laser_off)>;
+Result<void> each_capture(const LoadedDataset& dataset, const CaptureUse& use,
+                          const std::function<void(int, int)>& progress = {});
+
 // The views of a chessboard dataset, images loaded, for calibrate_sensor(); progress(i, n) after each.
 Result<std::vector<SensorView>> load_sensor_views(const LoadedDataset& dataset,
                                                   const std::function<void(int, int)>& progress = {});

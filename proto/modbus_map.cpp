@@ -63,8 +63,9 @@ std::expected<std::optional<Request>, ProtoError> command_request(std::uint16_t 
       return Request{Laser{true}};
     case Command::laser_off:
       return Request{Laser{false}};
-    case Command::verify_start:
     case Command::sensor_start:
+      return Request{SensorStart{}};
+    case Command::verify_start:
       return std::unexpected(
           ProtoError{Code::not_found, fmt::format("command {}: not in this version of handeyed", command)});
   }

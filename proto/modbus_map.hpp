@@ -57,7 +57,7 @@ std::uint16_t state_code(std::string_view state);
 std::int32_t int32_at(const Registers& registers, int r);
 
 // The line-protocol request a command stands for; nothing for 0; an error for a command this daemon
-// does not have (yet: VERIFY START, SENSOR START) or a value outside the map.
+// does not have (yet: VERIFY START) or a value outside the map.
 std::expected<std::optional<Request>, ProtoError> command_request(std::uint16_t command);
 
 }  // namespace handeye::proto::modbus

@@ -22,7 +22,7 @@ namespace handeye::proto {
 inline constexpr std::uint16_t kDefaultPort = 5020;
 inline constexpr std::size_t kMaxLineBytes = 1024;            // of a request line, without its LF or CRLF
 inline constexpr std::string_view kReplyTerminator = "\r\n";  // formatters return lines without it
-inline constexpr int kMinPoses = 6;                           // CALIB START poses=N
+inline constexpr int kMinPoses = 6;                           // CALIB START, SENSOR START poses=N
 inline constexpr int kMaxPoses = 500;
 
 // The number in `ERR <code> <message>`. parse_reply keeps any three-digit code, so a value may be unnamed.
@@ -74,6 +74,17 @@ struct CalibStart {
   std::optional<std::string> resume;  // valid_id(); never together with poses (a resumed run keeps its plan)
   bool operator==(const CalibStart&) const = default;
 };
+// An automatic sensor calibration run over the chessboard (DESIGN.md 9); the same parameters.
+struct SensorStart {
+  static constexpr std::string_view kName = "SENSOR START";
+  std::optional<int> poses;
+  std::optional<std::string> resume;
+  bool operator==(const SensorStart&) const = default;
+};
+struct SensorResult {
+  static constexpr std::string_view kName = "SENSOR RESULT";
+  bool operator==(const SensorResult&) const = default;
+};
 struct CalibSolve {
   static constexpr std::string_view kName = "CALIB SOLVE";
   bool operator==(const CalibSolve&) const = default;
@@ -101,11 +112,11 @@ struct Quit {
 };
 
 using Request = std::variant<Ping, Status, Laser, Pose, Capture, CalibStart, CalibSolve, CalibResult,
-                             CalibAbort, Runs, Help, Quit>;
+                             CalibAbort, SensorStart, SensorResult, Runs, Help, Quit>;
 
 // The first words of the commands, in the order HELP lists them (`commands=PING,STATUS,...`).
-inline constexpr std::array<std::string_view, 9> kCommandNames = {
-    "PING", "STATUS", "LASER", "POSE", "CAPTURE", "CALIB", "RUNS", "HELP", "QUIT"};
+inline constexpr std::array<std::string_view, 10> kCommandNames = {
+    "PING", "STATUS", "LASER", "POSE", "CAPTURE", "CALIB", "SENSOR", "RUNS", "HELP", "QUIT"};
 
 // One request line without its LF (a trailing CR is stripped here too). Checks everything that does not
 // depend on the daemon's state: syntax, arity, keywords, parameter names, duplicates, ranges, ids.
@@ -114,8 +125,8 @@ inline constexpr std::array<std::string_view, 9> kCommandNames = {
 std::expected<Request, ProtoError> parse_request(std::string_view line);
 
 std::string_view name(const Request& request);  // Request::kName: "CALIB START"
-// The control commands (LASER, CAPTURE, CALIB START, CALIB SOLVE), which get ERR 409 while a run is running
-// or solving; all others are answered in every state.
+// The control commands (LASER, CAPTURE, CALIB START, CALIB SOLVE, SENSOR START), which get ERR 409 while a
+// run is running or solving; all others are answered in every state.
 bool refused_while_busy(const Request& request);
 
 // A run or capture id: 1..64 of [A-Za-z0-9_.-], not starting with '.' or '-'. Ids become file and

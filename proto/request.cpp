@@ -101,8 +101,10 @@ Parsed capture(Args args) {
   return Capture{.id = std::move(*id)};
 }
 
-Parsed calib_start(Args args) {
-  const auto values = parameters(CalibStart::kName, args, {"poses", "resume"});
+// CALIB START and SENSOR START: an automatic run of poses=N, or the rest of run resume=<id>.
+template <typename Start>
+Parsed run_start(Args args) {
+  const auto values = parameters(Start::kName, args, {"poses", "resume"});
   if (!values) return std::unexpected(values.error());
   const auto poses = poses_value((*values)[0]);
   if (!poses) return std::unexpected(poses.error());
@@ -110,7 +112,7 @@ Parsed calib_start(Args args) {
   if (!resume) return std::unexpected(resume.error());
   if (*poses && *resume)
     return bad_request("resume: cannot be combined with poses (a resumed run keeps its pose count)");
-  return CalibStart{.poses = *poses, .resume = std::move(*resume)};
+  return Start{.poses = *poses, .resume = std::move(*resume)};
 }
 
 Parsed runs(Args args) {
@@ -134,16 +136,24 @@ constexpr Command kCommands[] = {
     {Laser::kName, laser},
     {Pose::kName, no_parameters<Pose>},
     {Capture::kName, capture},
-    {CalibStart::kName, calib_start},
+    {CalibStart::kName, run_start<CalibStart>},
     {CalibSolve::kName, no_parameters<CalibSolve>},
     {CalibResult::kName, no_parameters<CalibResult>},
     {CalibAbort::kName, no_parameters<CalibAbort>},
+    {SensorStart::kName, run_start<SensorStart>},
+    {SensorResult::kName, no_parameters<SensorResult>},
     {Runs::kName, runs},
     {Help::kName, no_parameters<Help>},
     {Quit::kName, no_parameters<Quit>},
 };
 
-// CALIB is the one command of two words; the second is its subcommand.
+// The commands of two words: the second is the subcommand, one of `subcommands`.
+struct Family {
+  std::string_view name;
+  std::string_view subcommands;  // for the error message
+};
+constexpr Family kFamilies[] = {{"CALIB", "START, SOLVE, RESULT or ABORT"}, {"SENSOR", "START or RESULT"}};
+
 Parsed dispatch(Args tokens) {
   const Token& first = tokens[0];
   if (first.value)
@@ -151,9 +161,9 @@ Parsed dispatch(Args tokens) {
   std::string name = upper(first.key);
   std::string written = first.key;
   Args args = tokens.subspan(1);
-  if (name == "CALIB") {
+  if (const auto* family = std::ranges::find(kFamilies, name, &Family::name); family != std::end(kFamilies)) {
     if (args.empty() || args[0].value)
-      return bad_request(fmt::format("CALIB: expected START, SOLVE, RESULT or ABORT{}",
+      return bad_request(fmt::format("{}: expected {}{}", family->name, family->subcommands,
                                      args.empty() ? "" : fmt::format(", got \"{}\"", args[0].text)));
     name += " " + upper(args[0].key);
     written += " " + args[0].key;
@@ -187,7 +197,8 @@ std::string_view name(const Request& request) {
 
 bool refused_while_busy(const Request& request) {
   return std::holds_alternative<Laser>(request) || std::holds_alternative<Capture>(request) ||
-         std::holds_alternative<CalibStart>(request) || std::holds_alternative<CalibSolve>(request);
+         std::holds_alternative<CalibStart>(request) || std::holds_alternative<CalibSolve>(request) ||
+         std::holds_alternative<SensorStart>(request);
 }
 
 bool valid_id(std::string_view id) {

@@ -17,7 +17,7 @@ std::uint16_t port(ConfigFile& file, std::string_view key, std::uint16_t fallbac
 }
 
 Result<void> read_sensor(ConfigFile& file, const std::filesystem::path& world_file, SimWorld& world) {
-  if (!file.has("sensor.file")) return {};
+  if (!file.has("sensor.file")) return {};  // the built-in sensor
   const std::filesystem::path path = world_file.parent_path() / file.string("sensor.file", "");
   auto text = read_text_file(path);
   if (!text) return std::unexpected(text.error());
@@ -30,6 +30,7 @@ Result<void> read_sensor(ConfigFile& file, const std::filesystem::path& world_fi
 void read_truth(ConfigFile& file, SimWorld& world) {
   if (auto p = file.pose("truth.tool")) world.T_flange_sensor = p->to_isometry();
   if (auto p = file.pose("truth.target")) world.T_base_target = p->to_isometry();
+  if (auto p = file.pose("truth.board")) world.T_base_board = p->to_isometry();
   world.robot_noise_mm = file.number("noise.robot_mm", world.robot_noise_mm, 0.0, 10.0);
   world.robot_noise_deg = file.number("noise.robot_deg", world.robot_noise_deg, 0.0, 10.0);
   world.light.noise = file.number("noise.image", world.light.noise, 0.0, 100.0);
@@ -53,6 +54,7 @@ Result<SimDevicesOptions> load_sim_options(const std::filesystem::path& world_fi
   if (auto ok = read_sensor(*file, world_file, o.world); !ok) return std::unexpected(ok.error());
   read_truth(*file, o.world);
   o.seed = static_cast<std::uint64_t>(file->integer("noise.seed", 1, 0, 1 << 30));
+  o.true_sensor_given = file->choice("sensor.given", "nominal", {"nominal", "true"}) == "true";
   o.robot.remote_port = port(*file, "robot.remote_port", o.robot.remote_port);
   o.robot.server_port = port(*file, "robot.server_port", o.robot.server_port);
   o.robot.password = file->string("robot.password", "");
@@ -145,6 +147,12 @@ diameter_mm = {}
 guide_lines = {}
 taught_pose = {}
 
+[chessboard]
+inner_corners = [{}, {}]
+square_mm = {}
+margin_mm = {}
+taught_pose = {}
+
 [plan]
 nominal_tool = {}
 settle_ms = 20
@@ -152,11 +160,14 @@ settle_ms = 20
       plc_port, data_dir.string(), sim.robot().remote_port(), sim.robot().server_port(), o.robot.password,
       terminator_name(o.robot.terminator), keepalive_for(o.robot.remote_timeout), sim.laser().port(),
       o.laser_coil, o.laser_unit_id, o.camera_address, o.world.target.diameter_mm, o.world.target.guide_lines,
-      pose(SimDevices::taught_pose(o.world)), pose(EpsonPose::from_isometry(nominal_tool(o.world))));
+      pose(SimDevices::taught_pose(o.world)), o.world.chessboard.cols, o.world.chessboard.rows,
+      o.world.chessboard.square_mm, o.world.chessboard.margin_mm,
+      pose(SimDevices::board_taught_pose(o.world)), pose(EpsonPose::from_isometry(nominal_tool(o.world))));
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) return fail(ErrorKind::io, fmt::format("{}: {}", dir.string(), ec.message()));
-  if (auto ok = write_file_atomic(dir / "sensor.yaml", o.world.sensor.to_yaml()); !ok)
+  const SensorModel& sensor = o.true_sensor_given ? o.world.sensor : nominal_sensor(o.world);
+  if (auto ok = write_file_atomic(dir / "sensor.yaml", sensor.to_yaml()); !ok)
     return std::unexpected(ok.error());
   if (auto ok = write_file_atomic(dir / "handeyed.toml", toml); !ok) return std::unexpected(ok.error());
   return dir / "handeyed.toml";

@@ -5,7 +5,9 @@
 //
 //   [truth]  tool = [X, Y, Z, U, V, W]      the true X as an Epson tool (mm, deg)
 //            target = [X, Y, Z, U, V, W]    T_base_target (origin at the circle centre, z the plate normal)
+//            board = [X, Y, Z, U, V, W]     T_base_board, the chessboard (DESIGN.md 9)
 //   [sensor] file = "sensor.yaml"           camera model and laser plane (relative to the world file)
+//            given = "nominal" | "true"     the daemon's sensor.yaml: a new sensor's, or the true one
 //   [noise]  robot_mm, robot_deg, image (grey levels), seed
 //   [robot]  remote_port = 5000, server_port = 2001, password, speed_mm_s, speed_deg_s, start = [...]
 //   [laser]  port = 1502, coil = 0
@@ -32,7 +34,8 @@ std::string sim_endpoints(SimDevices& sim);
 Eigen::Isometry3d nominal_tool(const SimWorld& world);
 
 // A handeyed configuration for this simulated cell (handeyed.toml and its sensor.yaml in dir): the devices'
-// endpoints, the taught pose, the nominal X; PLC on 127.0.0.1:plc_port, data in data_dir.
+// endpoints, the taught poses of the circle target and the chessboard, the nominal X and sensor (or the
+// true sensor, as options.true_sensor_given says); PLC on 127.0.0.1:plc_port, data in data_dir.
 Result<std::filesystem::path> write_daemon_config(SimDevices& sim, const std::filesystem::path& dir,
                                                   std::uint16_t plc_port,
                                                   const std::filesystem::path& data_dir);

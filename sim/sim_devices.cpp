@@ -45,14 +45,20 @@ Result<std::unique_ptr<SimDevices>> SimDevices::start(SimDevicesOptions options)
 // Runs on the controller's thread, before the move is acknowledged.
 void SimDevices::render_view(const EpsonPose& pose) {
   const int n = renders_++;
-  const SimCapture view =
-      render_capture(options_.world, renderer_, pose.to_isometry(), options_.seed * 100003 + n);
-  camera_->set_frames(view.laser_on, view.laser_off);
+  const std::uint64_t seed = options_.seed * 100003 + n;
+  const Eigen::Isometry3d T = pose.to_isometry();
+  camera_->set_frames(handeye::render_view(options_.world, renderer_, T, true, seed),
+                      handeye::render_view(options_.world, renderer_, T, false, seed + 1));
 }
 
 EpsonPose SimDevices::taught_pose(const SimWorld& world) {
   return EpsonPose::from_isometry(
       pose_for(world.T_base_target, world.T_flange_sensor, {0.0, 0.0, 80.0}, 0.0, 0.0, 0.0));
+}
+
+EpsonPose SimDevices::board_taught_pose(const SimWorld& world) {
+  return EpsonPose::from_isometry(
+      pose_for(world.T_base_board, world.T_flange_sensor, {0.0, 0.0, 80.0}, 0.0, 0.0, 0.0));
 }
 
 EpsonPose SimDevices::start_pose(const SimWorld& world) {

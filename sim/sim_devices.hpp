@@ -31,6 +31,9 @@ struct SimDevicesOptions {
   std::string camera_address = "127.0.0.1";           // GVCP on UDP 3956 of this loopback address
   std::string camera_serial = "HE-SIM-0001";
   std::uint64_t seed = 1;  // of the image noise and of the poses the controller reports
+  // The sensor.yaml write_daemon_config gives the daemon: the nominal one (a new sensor, as handeyed
+  // --sim starts), or the true one (a sensor calibrated before, for runs that test something else).
+  bool true_sensor_given = false;
 };
 
 class SimDevices {
@@ -50,6 +53,9 @@ class SimDevices {
   // The flange pose with the line along guide line 0 across the circle's centre at mid-range (z_L = 80 mm):
   // what an operator teaches (handeyed's target.taught_pose).
   static EpsonPose taught_pose(const SimWorld& world);
+  // The sensor over the chessboard's centre at mid-range, the line along its columns
+  // (chessboard.taught_pose).
+  static EpsonPose board_taught_pose(const SimWorld& world);
   // Where the simulated robot starts: the same, with the line between guide lines 0 and 20 deg, so that a
   // capture there works (a line along a guide line lies on black ink).
   static EpsonPose start_pose(const SimWorld& world);

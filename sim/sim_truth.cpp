@@ -35,6 +35,7 @@ nlohmann::json truth_json(const SimWorld& world) {
           {"T_flange_sensor", matrix_json<4>(world.T_flange_sensor.matrix())},
           {"tool_xyzuvw", {tool.x_mm, tool.y_mm, tool.z_mm, tool.u_deg, tool.v_deg, tool.w_deg}},
           {"fixed_points_base", {{q.x(), q.y(), q.z()}}},
+          {"T_base_board", matrix_json<4>(world.T_base_board.matrix())},
           {"robot_noise_mm", world.robot_noise_mm},
           {"robot_noise_deg", world.robot_noise_deg}};
 }

@@ -1,6 +1,7 @@
 #include "sim/sim_world.hpp"
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 namespace handeye {
@@ -30,7 +31,43 @@ SimWorld default_sim_world() {
   w.T_base_target = Eigen::Isometry3d::Identity();
   w.T_base_target.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   w.T_base_target.translation() = Eigen::Vector3d(-7.0, 361.0, 89.5);
+
+  w.T_base_board = Eigen::Isometry3d::Identity();
+  w.T_base_board.linear() = Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  w.T_base_board.translation() = Eigen::Vector3d(190.0, 330.0, 89.5);
   return w;
+}
+
+SensorModel nominal_sensor(const SimWorld& world) {
+  SensorModel s = world.sensor;
+  s.camera_matrix(0, 0) = s.camera_matrix(1, 1) = 1.01 * world.sensor.camera_matrix(0, 0);
+  s.camera_matrix(0, 2) = (s.image_width - 1) / 2.0;
+  s.camera_matrix(1, 2) = (s.image_height - 1) / 2.0;
+  s.distortion = {0.0, 0.0, 0.0, 0.0, 0.0};
+  const Eigen::Isometry3d off = Eigen::Translation3d(0.0, 0.3, 0.0) *
+                                Eigen::AngleAxisd(0.5 * std::numbers::pi / 180.0, Eigen::Vector3d::UnitX());
+  s.T_camera_laser = world.sensor.T_camera_laser * off;
+  return s;
+}
+
+namespace {
+
+// The distance of a point (camera frame) from the optical axis, or infinity behind the camera.
+double off_axis(const Eigen::Vector3d& p) {
+  return p.z() > 0.0 ? p.head<2>().norm() : std::numeric_limits<double>::infinity();
+}
+
+}  // namespace
+
+cv::Mat render_view(const SimWorld& w, const SceneRenderer& renderer, const Eigen::Isometry3d& T_base_flange,
+                    bool laser_on, std::uint64_t noise_seed) {
+  const Eigen::Isometry3d T_camera_base =
+      w.sensor.T_camera_laser * (T_base_flange * w.T_flange_sensor).inverse();
+  const Eigen::Isometry3d T_camera_board = T_camera_base * w.T_base_board;
+  const Eigen::Isometry3d T_camera_target = T_camera_base * w.T_base_target;
+  if (off_axis(T_camera_board.translation()) < off_axis(T_camera_target.translation()))
+    return renderer.render(T_camera_board, w.chessboard, w.light, laser_on, noise_seed);
+  return renderer.render(T_camera_target, w.target, w.light, laser_on, noise_seed);
 }
 
 SimCapture render_capture(const SimWorld& w, const SceneRenderer& renderer,

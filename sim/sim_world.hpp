@@ -17,13 +17,15 @@ namespace handeye {
 struct SimWorld {
   SensorModel sensor;
   TargetSpec target;
-  // The sensor calibration's board, where the circle target lies: 11 x 8 inner corners of 5 mm (about
-  // 70 x 55 mm with its margin, most of the image at mid-range).
+  // The sensor calibration's board: 11 x 8 inner corners of 5 mm (about 70 x 55 mm with its margin, most
+  // of the image at mid-range).
   ChessboardSpec chessboard{11, 8, 5.0, 5.0};
   Illumination light;
   Eigen::Isometry3d T_flange_sensor;  // the true X
   Eigen::Isometry3d T_base_target;    // the target on the table, plate normal up
-  double robot_noise_mm = 0.02;       // repeatability of the reported flange pose, per axis
+  // The chessboard on the table beside it, squares up, 200 mm away: no view of one holds the other.
+  Eigen::Isometry3d T_base_board;
+  double robot_noise_mm = 0.02;  // repeatability of the reported flange pose, per axis
   double robot_noise_deg = 0.005;
 };
 
@@ -31,7 +33,13 @@ struct SimWorld {
 // middle of the measuring range (z_L = 80 mm) 35 degrees off the plane; X about 330 mm below the flange.
 SimWorld default_sim_world();
 
-// What the camera sees with the flange at T_base_flange (exactly), and the truth of that capture.
+// The sensor model of a new sensor, as its drawings give it: the true one with the nominal focal length
+// (1 % off), the principal point at the image centre, no distortion, and the laser plane 0.5 deg and
+// 0.3 mm off. What `handeyed --sim` starts from (a sensor run then calibrates it).
+SensorModel nominal_sensor(const SimWorld& world);
+
+// What the camera sees of the circle target with the flange at T_base_flange (exactly), and the truth of
+// that capture.
 struct SimCapture {
   cv::Mat laser_on, laser_off;
   Eigen::Vector3d p_sensor;   // the circle centre in the sensor frame
@@ -39,6 +47,11 @@ struct SimCapture {
 };
 SimCapture render_capture(const SimWorld& world, const SceneRenderer& renderer,
                           const Eigen::Isometry3d& T_base_flange, std::uint64_t noise_seed, int depth = 8);
+
+// The image of whichever target the camera faces (the one nearest its optical axis), the circle target or
+// the chessboard, with the flange at T_base_flange (exactly).
+cv::Mat render_view(const SimWorld& world, const SceneRenderer& renderer,
+                    const Eigen::Isometry3d& T_base_flange, bool laser_on, std::uint64_t noise_seed);
 
 // The pose a robot of the given repeatability reports when it stands at T_true: Gaussian translation
 // noise (mm, per axis) and a Gaussian rotation vector (deg, per axis) in the flange frame.

@@ -67,6 +67,10 @@ TEST(ParseRequest, EveryCommandInAnyCase) {
       {"cAlIb ReSuLt", CalibResult{}},
       {"CALIB ABORT", CalibAbort{}},
       {"calib abort", CalibAbort{}},
+      {"SENSOR START", SensorStart{.poses = std::nullopt, .resume = std::nullopt}},
+      {"sensor start poses=24", SensorStart{.poses = 24, .resume = std::nullopt}},
+      {"Sensor Start resume=s-1", SensorStart{.poses = std::nullopt, .resume = "s-1"}},
+      {"SENSOR RESULT", SensorResult{}},
       {"RUNS", Runs{}},
       {"runs", Runs{}},
       {"HELP", Help{}},
@@ -80,10 +84,10 @@ TEST(ParseRequest, EveryCommandInAnyCase) {
 TEST(ParseRequest, NamesAndTheCommandsRefusedWhileBusy) {
   EXPECT_EQ(name(parsed("calib start")), "CALIB START");
   EXPECT_EQ(name(parsed("laser off")), "LASER");
-  for (const std::string_view line : {"LASER ON", "CAPTURE", "CALIB START", "CALIB SOLVE"})
+  for (const std::string_view line : {"LASER ON", "CAPTURE", "CALIB START", "CALIB SOLVE", "SENSOR START"})
     EXPECT_TRUE(refused_while_busy(parsed(line))) << line;
   for (const std::string_view line :
-       {"PING", "STATUS", "POSE", "CALIB RESULT", "CALIB ABORT", "RUNS", "HELP", "QUIT"})
+       {"PING", "STATUS", "POSE", "CALIB RESULT", "CALIB ABORT", "SENSOR RESULT", "RUNS", "HELP", "QUIT"})
     EXPECT_FALSE(refused_while_busy(parsed(line))) << line;
 }
 
@@ -102,6 +106,7 @@ TEST(ParseRequest, UnknownCommandsAreNotFound) {
   EXPECT_EQ(refused("FOO").message, "unknown command \"FOO\" (try HELP)");
   EXPECT_EQ(refused("calib frobnicate x=1").message, "unknown command \"calib frobnicate\" (try HELP)");
   EXPECT_EQ(refused("CALIB FROB").code, Code::not_found);
+  EXPECT_EQ(refused("SENSOR SOLVE").message, "unknown command \"SENSOR SOLVE\" (try HELP)");
 }
 
 void expect_bad(std::string_view line, std::string_view in_message) {
@@ -113,6 +118,10 @@ void expect_bad(std::string_view line, std::string_view in_message) {
 TEST(ParseRequest, ArityAndKeywords) {
   expect_bad("CALIB", "CALIB: expected START, SOLVE, RESULT or ABORT");
   expect_bad("CALIB poses=18", "got \"poses=18\"");
+  expect_bad("SENSOR", "SENSOR: expected START or RESULT");
+  expect_bad("SENSOR RESULT now", "SENSOR RESULT: takes no parameters");
+  expect_bad("SENSOR START poses=18 resume=r1", "resume: cannot be combined with poses");
+  expect_bad("SENSOR START poses=5", "poses: expected an integer 6..500");
   expect_bad("LASER", "LASER: expected ON or OFF");
   expect_bad("LASER BLINK", "LASER: expected ON or OFF, got \"BLINK\"");
   expect_bad("LASER on=1", "got \"on=1\"");
@@ -582,7 +591,7 @@ TEST(ModbusMap, CommandsAreTheLineProtocolsRequests) {
   EXPECT_EQ(mb::command_request(5).value(), Request{Laser{true}});
   EXPECT_EQ(mb::command_request(6).value(), Request{Laser{false}});
   EXPECT_EQ(mb::command_request(3).error().code, Code::not_found);  // VERIFY START: a later issue
-  EXPECT_EQ(mb::command_request(4).error().code, Code::not_found);  // SENSOR START: a later issue
+  EXPECT_EQ(mb::command_request(4).value(), Request{SensorStart{}});
   EXPECT_EQ(mb::command_request(7).error().code, Code::bad_request);
   EXPECT_EQ(mb::command_request(0xFFFF).error().code, Code::bad_request);
 }

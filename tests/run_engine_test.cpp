@@ -1,6 +1,7 @@
 // The run engine and the calibrator in-process, against a fake cell: a robot that stands where it is
-// told, a laser that is on or off, and a camera that renders the simulated world's view at the robot's
-// true pose and the laser's state at the grab. Truth is the world's X; no sockets, no threads.
+// told, a laser that is on or off, and a camera that renders the simulated world's view (the circle
+// target or the chessboard) at the robot's true pose and the laser's state at the grab. Truth is the
+// world's X; no sockets, no threads.
 
 #include <gtest/gtest.h>
 
@@ -9,6 +10,7 @@
 #include <random>
 
 #include "daemon/calibrator.hpp"
+#include "io/dataset_io.hpp"
 #include "sim/scene_render.hpp"
 #include "sim/sim_devices.hpp"
 #include "sim/sim_world.hpp"
@@ -79,11 +81,9 @@ class FakeCamera final : public Camera {
   Result<Frame> grab(std::chrono::milliseconds) override {
     cell_.on_grab();
     if (cell_.camera_times_out) return fail(ErrorKind::timeout, "camera: no frame within 2000 ms");
-    const Eigen::Isometry3d T_sensor_target =
-        (cell_.pose.to_isometry() * cell_.world.T_flange_sensor).inverse() * cell_.world.T_base_target;
     Frame f;
-    f.image = cell_.renderer.render(cell_.world.sensor.T_camera_laser * T_sensor_target, cell_.world.target,
-                                    cell_.world.light, cell_.laser_on, 1000 + cell_.grabs++);
+    f.image = render_view(cell_.world, cell_.renderer, cell_.pose.to_isometry(), cell_.laser_on,
+                          1000 + cell_.grabs++);
     return f;
   }
   CameraInfo info() const override { return {}; }
@@ -116,9 +116,18 @@ class RunEngineTest : public ::testing::Test {
     return {std::make_unique<FakeRobot>(cell_), std::make_unique<FakeLaser>(cell_),
             std::make_unique<FakeCamera>(cell_)};
   }
-  Result<RunOutcome> run(Calibrator& calibrator, const std::optional<std::string>& resume = {}) {
+  Result<RunOutcome> run(Calibrator& calibrator, const std::optional<std::string>& resume = {},
+                         std::string_view kind = kAutoRun) {
     calibrator.arm();
-    return calibrator.run_auto(0, resume, [&](const std::string& id, int) { started_ = id; });
+    return calibrator.run_auto(kind, 0, resume, [&](const std::string& id, int) { started_ = id; });
+  }
+  // A sensor run of `poses` views from a nominal sensor model, the robot over the board.
+  void configure_sensor_run(int poses) {
+    config_.sensor = nominal_sensor(cell_.world);
+    config_.chessboard.taught_pose = SimDevices::board_taught_pose(cell_.world);
+    config_.chessboard.plan.poses = poses;
+    config_.chessboard.limits.min_used = 6;
+    cell_.pose = *config_.chessboard.taught_pose;
   }
   // The run's state as the store has it on disk.
   RunState stored_state(const std::string& id) const {
@@ -244,6 +253,62 @@ TEST_F(RunEngineTest, ACameraTimeoutIsATimeoutAndTheCaptureIsNotRecorded) {
   auto run_dir = store_.load(runs[0].id);
   ASSERT_TRUE(run_dir);
   EXPECT_TRUE(run_dir->index().captures.empty());
+}
+
+TEST_F(RunEngineTest, SensorStartWithoutAChessboardMovesNothing) {
+  Calibrator calibrator(config_, devices(), store_);
+  auto refused = run(calibrator, {}, kSensorRun);
+  ASSERT_FALSE(refused);
+  EXPECT_EQ(refused.error().kind, ErrorKind::not_found);
+  EXPECT_NE(refused.error().message.find("chessboard.taught_pose"), std::string::npos);
+  EXPECT_EQ(cell_.moves, 0);
+  EXPECT_TRUE(store_.list().empty());
+}
+
+// A sensor run from a nominal model: the calibrated model replaces it for the next run, on disk
+// (active-sensor.yaml) and in the run after it, which records which sensor run it used.
+TEST_F(RunEngineTest, AnAcceptedSensorRunIsTheModelOfTheRunsAfterIt) {
+  configure_sensor_run(12);
+  Calibrator calibrator(config_, devices(), store_);
+  auto outcome = run(calibrator, {}, kSensorRun);
+  ASSERT_TRUE(outcome) << outcome.error().message;
+  ASSERT_TRUE(outcome->accepted) << outcome->brief();
+  ASSERT_TRUE(outcome->sensor);
+  const double fx_true = cell_.world.sensor.camera_matrix(0, 0);
+  EXPECT_NEAR(outcome->sensor->sensor.camera_matrix(0, 0), fx_true, 1e-3 * fx_true);  // nominal: 1 % off
+  auto active = store_.active_sensor();
+  ASSERT_TRUE(active && *active);
+  EXPECT_EQ((*active)->to_yaml(), outcome->sensor->sensor.to_yaml());
+  EXPECT_EQ(calibrator.status().sensor, started_);
+  EXPECT_TRUE(calibrator.status().result.empty());  // a sensor model is not a hand-eye result
+  const std::string sensor_run = started_;
+
+  cell_.pose = config_.run.taught_pose;  // the operator jogs to the circle target
+  auto c = calibrator.capture(std::nullopt);
+  ASSERT_TRUE(c) << c.error().message;
+  auto manual = store_.load(calibrator.status().run);
+  ASSERT_TRUE(manual);
+  EXPECT_EQ(manual->record().sensor_run, sensor_run);
+  auto used = load_dataset(manual->path());
+  ASSERT_TRUE(used) << used.error().message;
+  EXPECT_EQ(used->sensor.to_yaml(), outcome->sensor->sensor.to_yaml());
+}
+
+// The board is not where the configuration says: no view finds it, the run ends in error with the
+// reason, and the configured model stays the active one.
+TEST_F(RunEngineTest, ASensorRunThatNeverSeesTheBoardChangesNothing) {
+  configure_sensor_run(6);
+  const EpsonPose board = EpsonPose::from_isometry(cell_.world.T_base_board);
+  config_.chessboard.pose =
+      EpsonPose{board.x_mm + 90.0, board.y_mm, board.z_mm, board.u_deg, board.v_deg, board.w_deg};
+  Calibrator calibrator(config_, devices(), store_);
+  auto outcome = run(calibrator, {}, kSensorRun);
+  ASSERT_FALSE(outcome);
+  EXPECT_NE(outcome.error().message.find("0 usable chessboard views, 6 needed"), std::string::npos)
+      << outcome.error().message;
+  EXPECT_EQ(stored_state(started_), RunState::error);
+  EXPECT_FALSE(fs::exists(dir_ / "active-sensor.yaml"));
+  EXPECT_TRUE(calibrator.status().sensor.empty());
 }
 
 }  // namespace

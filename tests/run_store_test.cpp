@@ -52,7 +52,7 @@ TEST_F(RunStoreTest, CapturesAreOnDiskAndARunningRunIsInterruptedAfterARestart) 
   RunStore store(dir_);
   ASSERT_TRUE(store.open());
   const std::vector<EpsonPose> plan{{1, 2, 3, 4, 5, 6}, {7, 8, 9, 10, 11, 12}};
-  auto run = store.create("auto", plan, sensor_, {});
+  auto run = store.create({.kind = std::string(kAutoRun), .plan = plan, .sensor_run = "s1"}, {}, sensor_);
   ASSERT_TRUE(run) << run.error().message;
   ASSERT_TRUE(run->add_capture("0001", plan[0], frame(200), frame(10)));
   // The daemon dies here. A new one finds the run, its capture and its plan.
@@ -65,6 +65,7 @@ TEST_F(RunStoreTest, CapturesAreOnDiskAndARunningRunIsInterruptedAfterARestart) 
   ASSERT_TRUE(loaded) << loaded.error().message;
   ASSERT_EQ(loaded->record().plan.size(), 2u);
   EXPECT_DOUBLE_EQ(loaded->record().plan[1].z_mm, 9.0);
+  EXPECT_EQ(loaded->record().sensor_run, "s1");
   ASSERT_EQ(loaded->index().captures.size(), 1u);
   EXPECT_TRUE(loaded->has_capture("0001"));
   EXPECT_DOUBLE_EQ(loaded->index().captures[0].pose.w_deg, 6.0);
@@ -88,7 +89,7 @@ TEST_F(RunStoreTest, TheActiveResultIsReplacedOnlyByAccept) {
   EXPECT_FALSE(store.active_result());
   ASSERT_TRUE(store.accept({{"run", "a"}, {"K_mm", 0.05}}));
   EXPECT_EQ(store.active_result()->value("run", ""), "a");
-  auto run = store.create("manual", {}, sensor_, {});
+  auto run = store.create({.kind = std::string(kManualRun)}, {}, sensor_);
   ASSERT_TRUE(run);
   ASSERT_TRUE(run->write_result({{"run", run->record().id}, {"accepted", false}}));
   EXPECT_EQ(RunStore(dir_).active_result()->value("run", ""), "a");  // a rejected result changed nothing
@@ -100,6 +101,44 @@ TEST_F(RunStoreTest, NoSuchRunNamesIt) {
   auto run = store.load("20260101-000000");
   ASSERT_FALSE(run);
   EXPECT_NE(run.error().message.find("no run \"20260101-000000\""), std::string::npos) << run.error().message;
+}
+
+// A sensor run resumes only as one, and a hand-eye run only as one: each is told which command does.
+TEST_F(RunStoreTest, ARunResumesOnlyUnderItsOwnKind) {
+  RunStore store(dir_);
+  ASSERT_TRUE(store.open());
+  auto sensor_run =
+      store.create({.kind = std::string(kSensorRun), .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
+  ASSERT_TRUE(sensor_run);
+  ASSERT_TRUE(RunStore(dir_).open());  // a restart: the run is interrupted
+  const std::string id = sensor_run->record().id;
+  EXPECT_TRUE(store.load_resumable(id, kSensorRun));
+  auto wrong = store.load_resumable(id, kAutoRun);
+  ASSERT_FALSE(wrong);
+  EXPECT_EQ(wrong.error().kind, ErrorKind::refused);
+  EXPECT_NE(wrong.error().message.find("SENSOR START resume=" + id), std::string::npos)
+      << wrong.error().message;
+}
+
+// The accepted sensor model is read back as written; one that cannot be read is an error, never a quiet
+// fall-back to the configured model.
+TEST_F(RunStoreTest, TheActiveSensorIsReadBackOrRefused) {
+  RunStore store(dir_);
+  ASSERT_TRUE(store.open());
+  auto none = store.active_sensor();
+  ASSERT_TRUE(none);
+  EXPECT_FALSE(*none);
+  SensorModel calibrated = sensor_;
+  calibrated.camera_matrix(0, 0) = 1251.25;
+  ASSERT_TRUE(store.accept_sensor(calibrated, {{"run", "s1"}}));
+  auto active = RunStore(dir_).active_sensor();
+  ASSERT_TRUE(active && *active);
+  EXPECT_DOUBLE_EQ((*active)->camera_matrix(0, 0), 1251.25);
+  EXPECT_EQ(store.active_sensor_result()->value("run", ""), "s1");
+  std::ofstream(dir_ / "active-sensor.yaml") << "camera_matrix: [1, 2\n";
+  auto broken = store.active_sensor();
+  ASSERT_FALSE(broken);
+  EXPECT_NE(broken.error().message.find("active-sensor.yaml"), std::string::npos) << broken.error().message;
 }
 
 }  // namespace

@@ -95,7 +95,7 @@ TEST(SensorCalibration, RecoversTheCameraTheLaserPlaneAndX) {
   EXPECT_LT((park.translation() - world.T_flange_sensor.translation()).norm(), 2.0);
   for (int i = 0; i < 6; ++i) EXPECT_GT(c->hand_eye->std(i), 0.0);
 
-  const auto report = nlohmann::json::parse(sensor_report_json(*c));
+  const auto report = sensor_report_json(*c);
   EXPECT_EQ(report.at("format"), "handeye-sensor/1");
   EXPECT_EQ(report.at("views").size(), 14u);
   EXPECT_EQ(report.at("hand_eye").at("methods").size(), 5u);

@@ -17,14 +17,14 @@ std::vector<SensorView> render_board_views(const SimWorld& world, const Chessboa
   BoardPlanOptions plan_options;
   plan_options.poses = views;
   const auto plan =
-      plan_board_poses(world.T_base_target, world.T_flange_sensor, board, plan_options, world.sensor);
+      plan_board_poses(world.T_base_board, world.T_flange_sensor, board, plan_options, world.sensor);
   const SceneRenderer renderer(world.sensor);
   std::mt19937_64 rng(seed);
   std::vector<SensorView> out;
   for (size_t k = 0; k < plan.size(); ++k) {
     const Eigen::Isometry3d F = plan[k].flange.to_isometry();
     const Eigen::Isometry3d T_camera_board =
-        world.sensor.T_camera_laser * world.T_flange_sensor.inverse() * F.inverse() * world.T_base_target;
+        world.sensor.T_camera_laser * world.T_flange_sensor.inverse() * F.inverse() * world.T_base_board;
     SensorView v;
     v.id = std::to_string(k + 1);
     v.laser_on = renderer.render(T_camera_board, board, world.light, true, seed * 1000 + 2 * k);

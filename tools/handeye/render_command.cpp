@@ -89,19 +89,18 @@ Result<nlohmann::json> render_circle(const RenderArgs& args, const SimWorld& wor
   });
 }
 
-// The chessboard lies where the world's circle target does.
 Result<nlohmann::json> render_chessboard(const RenderArgs& args, const SimWorld& world, Dataset& index) {
   const ChessboardSpec& board = world.chessboard;
   BoardPlanOptions plan_options;
   plan_options.poses = args.plan.poses;
   const auto plan =
-      plan_board_poses(world.T_base_target, world.T_flange_sensor, board, plan_options, world.sensor);
+      plan_board_poses(world.T_base_board, world.T_flange_sensor, board, plan_options, world.sensor);
   const SceneRenderer renderer(world.sensor);
   index.chessboard = board;
   index.sensor.clear();
   return render_all(args, world, plan, index, [&](const Eigen::Isometry3d& T, std::uint64_t seed) {
     const Eigen::Isometry3d T_camera_board =
-        world.sensor.T_camera_laser * (T * world.T_flange_sensor).inverse() * world.T_base_target;
+        world.sensor.T_camera_laser * (T * world.T_flange_sensor).inverse() * world.T_base_board;
     return RenderedCapture{renderer.render(T_camera_board, board, world.light, true, seed, args.depth),
                            renderer.render(T_camera_board, board, world.light, false, seed + 1, args.depth),
                            nlohmann::json::object()};

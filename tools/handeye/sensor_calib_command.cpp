@@ -7,6 +7,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <numbers>
 
 #include "calib/sensor_calib.hpp"
@@ -71,7 +72,8 @@ int run(const SensorCalibArgs& args) {
   const std::filesystem::path json =
       args.json.empty() ? dir / "sensor-report.json" : std::filesystem::path(args.json);
   if (auto ok = write_file_atomic(out, c->sensor.to_yaml()); !ok) return fail_with(ok.error());
-  if (auto ok = write_file_atomic(json, sensor_report_json(*c)); !ok) return fail_with(ok.error());
+  if (auto ok = write_file_atomic(json, sensor_report_json(*c).dump(2) + "\n"); !ok)
+    return fail_with(ok.error());
   if (!args.quiet) fmt::print("{}wrote {} and {}\n", summary(*c), out.string(), json.string());
   return 0;
 }

@@ -1,7 +1,7 @@
 // handeyectl: the PLC protocol from a shell. One subcommand per protocol command; human output (one
 // "key: value" per line) or --json; exit status 0 for OK, 1 for ERR, 2 when the daemon cannot be reached.
-// `calib start --wait` follows the run with a progress bar and ends with the result (and, given the
-// simulator's truth, its error).
+// `calib start --wait` and `sensor start --wait` follow the run with a progress bar and end with the
+// result (and, given the simulator's truth, the error of its tool).
 
 #include <fmt/format.h>
 #include <unistd.h>
@@ -137,9 +137,11 @@ void compare_with_truth(const proto::Reply& result, const std::string& truth_fil
              truth_comparison(*X_true, X.to_isometry()));
 }
 
-int calib_start(const Options& o, int poses, const std::string& resume, bool wait, const std::string& truth) {
+// CALIB START or SENSOR START (family "CALIB", "SENSOR"); with `wait`, then its RESULT.
+int run_start(const Options& o, const std::string& family, int poses, const std::string& resume, bool wait,
+              const std::string& truth) {
   Client client(o);
-  std::string line = "CALIB START";
+  std::string line = family + " START";
   if (poses > 0) line += fmt::format(" poses={}", poses);
   if (!resume.empty()) line += " resume=" + resume;
   auto started = client.request(line);
@@ -154,7 +156,7 @@ int calib_start(const Options& o, int poses, const std::string& resume, bool wai
     fmt::print(
         "run ended: state {}{}\n", end->get("state").value_or("?"),
         end->get("error").value_or("-") == "-" ? "" : fmt::format(" ({})", end->get("error").value_or("")));
-  auto result = client.request("CALIB RESULT");
+  auto result = client.request(family + " RESULT");
   if (!result) return 2;
   const int code = print(o, *result);
   if (result->ok && !truth.empty() && !o.json) compare_with_truth(*result, truth);
@@ -195,18 +197,22 @@ int main(int argc, char** argv) {
   send->add_option("line", raw)->required();
   send->callback([&] { code = one(o, raw); });
 
-  auto* calib = app.add_subcommand("calib", "Calibration runs")->require_subcommand(1);
   int poses = 0;
   std::string resume, truth;
   bool wait = false;
-  auto* start = calib->add_subcommand("start", "Start an automatic run (or resume one)");
-  start->add_option("--poses", poses, "Number of poses (default: the configured plan)")
-      ->check(CLI::Range(6, 500));
-  start->add_option("--resume", resume, "Continue this interrupted run");
-  start->add_flag("--wait", wait, "Follow the run to its end and print the result");
-  start->add_option("--truth", truth,
-                    "With --wait: compare the result with this truth file (handeyed --sim)");
-  start->callback([&] { code = calib_start(o, poses, resume, wait, truth); });
+  // `calib start` and `sensor start`: the same options.
+  auto add_start = [&](CLI::App* family, const std::string& name) {
+    auto* start = family->add_subcommand("start", "Start an automatic run (or resume one)");
+    start->add_option("--poses", poses, "Number of poses (default: the configured plan)")
+        ->check(CLI::Range(6, 500));
+    start->add_option("--resume", resume, "Continue this interrupted run");
+    start->add_flag("--wait", wait, "Follow the run to its end and print the result");
+    start->add_option("--truth", truth,
+                      "With --wait: compare the result's tool with this truth file (handeyed --sim)");
+    start->callback([&, name] { code = run_start(o, name, poses, resume, wait, truth); });
+  };
+  auto* calib = app.add_subcommand("calib", "Hand-eye calibration runs")->require_subcommand(1);
+  add_start(calib, "CALIB");
   calib->add_subcommand("solve", "Solve the current run now")->callback([&] {
     code = one(o, "CALIB SOLVE");
   });
@@ -218,6 +224,12 @@ int main(int argc, char** argv) {
     auto r = client.request("CALIB RESULT");
     code = r ? print(o, *r) : 2;
     if (r && r->ok && !truth.empty() && !o.json) compare_with_truth(*r, truth);
+  });
+  auto* sensor = app.add_subcommand("sensor", "Sensor calibration runs (camera and laser plane, chessboard)")
+                     ->require_subcommand(1);
+  add_start(sensor, "SENSOR");
+  sensor->add_subcommand("result", "The accepted sensor calibration")->callback([&] {
+    code = one(o, "SENSOR RESULT");
   });
   CLI11_PARSE(app, argc, argv);
   return code;
