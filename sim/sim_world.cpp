@@ -61,10 +61,10 @@ double off_axis(const Eigen::Vector3d& p) {
 
 cv::Mat render_view(const SimWorld& w, const SceneRenderer& renderer, const Eigen::Isometry3d& T_base_flange,
                     bool laser_on, std::uint64_t noise_seed) {
-  const Eigen::Isometry3d T_camera_base =
-      w.sensor.T_camera_laser * (T_base_flange * w.T_flange_sensor).inverse();
-  const Eigen::Isometry3d T_camera_board = T_camera_base * w.T_base_board;
-  const Eigen::Isometry3d T_camera_target = T_camera_base * w.T_base_target;
+  // Grouped as render_capture() does: the circle views are those of the captures, to the last bit.
+  const Eigen::Isometry3d T_sensor_base = (T_base_flange * w.T_flange_sensor).inverse();
+  const Eigen::Isometry3d T_camera_board = w.sensor.T_camera_laser * (T_sensor_base * w.T_base_board);
+  const Eigen::Isometry3d T_camera_target = w.sensor.T_camera_laser * (T_sensor_base * w.T_base_target);
   if (off_axis(T_camera_board.translation()) < off_axis(T_camera_target.translation()))
     return renderer.render(T_camera_board, w.chessboard, w.light, laser_on, noise_seed);
   return renderer.render(T_camera_target, w.target, w.light, laser_on, noise_seed);

@@ -9,6 +9,7 @@
 #include <csignal>
 #include <map>
 
+#include "calib/sensor_model.hpp"
 #include "tests/support/daemon_fixture.hpp"
 #include "tests/support/modbus_plc.hpp"
 
@@ -20,7 +21,8 @@ namespace fs = std::filesystem;
 
 TEST_F(Daemon, CalibratesTheSimulatedCellOfHandeyeSim) {
   const fs::path world = dir_ / "world.toml";
-  std::ofstream(world) << "[robot]\nremote_port = 0\nserver_port = 0\nspeed_mm_s = 2000\n[laser]\nport = 0\n";
+  std::ofstream(world) << "[robot]\nremote_port = 0\nserver_port = 0\nspeed_mm_s = 2000\n[laser]\nport = 0\n"
+                        << kCalibratedSensor;
   ChildProcess sim({kBin + "/handeye", "sim", "--world", world.string(), "--truth",
                     (dir_ / "truth.json").string(), "--write-config", (dir_ / "etc").string(), "--plc-port",
                     std::to_string(port_), "--data-dir", (dir_ / "data").string()});
@@ -61,7 +63,7 @@ TEST_F(Daemon, CalibratesTheSimulatedCellOfHandeyeSim) {
 }
 
 TEST_F(Daemon, SurvivesSigkillMidRunAndResumesWithEveryAcknowledgedCapture) {
-  auto daemon = start_sim_daemon();
+  auto daemon = start_sim_daemon_in(kCalibratedSensor);
   std::string run;
   int acknowledged = 0;
   {
@@ -90,7 +92,7 @@ TEST_F(Daemon, SurvivesSigkillMidRunAndResumesWithEveryAcknowledgedCapture) {
   for (const auto& c : before["captures"])
     images_before[c["id"]] = bytes(c, "laser_on") + bytes(c, "laser_off");
 
-  daemon = start_sim_daemon();
+  daemon = start_sim_daemon_in(kCalibratedSensor);
   Plc plc(port_);
   ASSERT_TRUE(plc.connect());
   EXPECT_NE(plc.get("RUNS", "runs").find(run + ":interrupted"), std::string::npos);
@@ -138,7 +140,7 @@ TEST_F(Daemon, RefusesControlWhileBusyAndAbortsOnRequest) {
 }
 
 TEST_F(Daemon, ManualCapturesThenSolve) {
-  auto daemon = start_sim_daemon();
+  auto daemon = start_sim_daemon_in(kCalibratedSensor);
   Plc plc(port_);
   ASSERT_TRUE(plc.connect());
   const proto::Reply c = plc.ask("CAPTURE");
@@ -174,7 +176,7 @@ TEST_F(Daemon, ARunCompletesAfterIdlingPastTheControllersRemoteTimeout) {
 TEST_F(Daemon, MbpollCalibratesThroughTheRegisterMap) {
   namespace mb = proto::modbus;
   const auto modbus_port = static_cast<std::uint16_t>(free_tcp_port());
-  auto daemon = start_sim_daemon({}, {"--modbus-port", std::to_string(modbus_port)});
+  auto daemon = start_sim_daemon_in(kCalibratedSensor, {"--modbus-port", std::to_string(modbus_port)});
   Plc plc(port_);
   ASSERT_TRUE(plc.connect());
   ModbusPlc registers(modbus_port);
@@ -211,6 +213,86 @@ TEST_F(Daemon, MbpollCalibratesThroughTheRegisterMap) {
   const auto [mm, deg] = error_against_truth(from_registers, dir_ / "data" / "sim-truth.json");
   EXPECT_LT(mm, 0.2);
   EXPECT_LT(deg, 0.2);
+}
+
+// A new sensor (handeyed --sim's nominal sensor.yaml): a sensor run, then a hand-eye run with its model,
+// each checked against the simulator's truth; after a restart the calibrated model is still the one in use.
+TEST_F(Daemon, CalibratesTheSensorThenTheHandEyeFromANominalSensor) {
+  auto daemon = start_sim_daemon();
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  const proto::Reply none = plc.ask("SENSOR RESULT");
+  EXPECT_EQ(none.code, proto::Code::not_found);
+  const proto::Reply started = plc.ask("SENSOR START poses=20");
+  ASSERT_TRUE(started.ok) << started.message;
+  const std::string sensor_run(started.get("run").value_or(""));
+  EXPECT_EQ(started.get("poses").value_or(""), "20");
+  const proto::Reply end = plc.wait_run();
+  ASSERT_EQ(end.get("state").value_or(""), "done") << end.get("error").value_or("");
+  EXPECT_EQ(end.get("error").value_or(""), "-");
+  EXPECT_EQ(end.get("result").value_or(""), "-");  // a sensor model is not a hand-eye result
+  const proto::Reply sensor = plc.ask("SENSOR RESULT");
+  ASSERT_TRUE(sensor.ok) << sensor.message;
+  EXPECT_EQ(sensor.get("run").value_or(""), sensor_run);
+  EXPECT_EQ(sensor.get("views").value_or(""), "20/20");
+  EXPECT_LT(std::stod(std::string(sensor.get("rms_px").value_or("9"))), 0.2);
+  EXPECT_LT(std::stod(std::string(sensor.get("plane_rms_mm").value_or("9"))), 0.05);
+  const fs::path truth = dir_ / "data" / "sim-truth.json";
+  const auto [ax_mm, ax_deg] = error_against_truth(sensor, truth);  // the AX = XB estimate
+  EXPECT_LT(ax_mm, 0.1);
+  EXPECT_LT(ax_deg, 0.05);
+  const nlohmann::json truth_json = read_json(truth);
+  auto active = SensorModel::parse_yaml(
+      [&] {
+        std::ifstream in(dir_ / "data" / "active-sensor.yaml");
+        return std::string((std::istreambuf_iterator<char>(in)), {});
+      }(),
+      "active-sensor.yaml");
+  ASSERT_TRUE(active) << active.error().message;
+  const double fx_true = truth_json["sensor"]["camera_matrix"][0][0];
+  EXPECT_NEAR(active->camera_matrix(0, 0), fx_true, 1e-3 * fx_true);
+
+  // The run is a dataset that `handeye sensor-calib` turns into the same model.
+  const fs::path run_dir = dir_ / "data" / "runs" / sensor_run;
+  ASSERT_EQ(std::system((kBin + "/handeye sensor-calib " + run_dir.string() + " -q --out " +
+                         (dir_ / "again.yaml").string() + " --json " + (dir_ / "again.json").string())
+                            .c_str()),
+            0);
+  auto text = [](const fs::path& f) {
+    std::ifstream in(f);
+    return std::string((std::istreambuf_iterator<char>(in)), {});
+  };
+  EXPECT_EQ(text(dir_ / "again.yaml"), text(run_dir / "sensor.yaml"));
+  EXPECT_EQ(text(dir_ / "again.yaml"), text(dir_ / "data" / "active-sensor.yaml"));
+
+  ASSERT_TRUE(plc.ask("CALIB START").ok);
+  const proto::Reply calibrated = plc.wait_run();
+  ASSERT_EQ(calibrated.get("state").value_or(""), "done") << calibrated.get("error").value_or("");
+  const proto::Reply result = plc.ask("CALIB RESULT");
+  ASSERT_TRUE(result.ok) << result.message;
+  const auto [mm, deg] = error_against_truth(result, truth);
+  EXPECT_LT(mm, 0.2);
+  EXPECT_LT(deg, 0.2);
+  // The two independent estimates, circle and AX = XB, agree about as well as each meets the truth.
+  double vs[2] = {9, 9};
+  EXPECT_EQ(std::sscanf(std::string(result.get("vs_sensor").value_or("")).c_str(), "%lf,%lf", &vs[0], &vs[1]),
+            2);
+  EXPECT_LT(vs[0], 0.25);
+  EXPECT_LT(vs[1], 0.2);
+  const std::string calib_run(result.get("run").value_or(""));
+  EXPECT_EQ(read_json(dir_ / "data" / "runs" / calib_run / "run.json").value("sensor_run", ""), sensor_run);
+  EXPECT_EQ(text(dir_ / "data" / "runs" / calib_run / "sensor.yaml"), text(run_dir / "sensor.yaml"));
+
+  // A restart keeps the calibrated model: a manual capture's run is made with it.
+  daemon->signal(SIGTERM);
+  ASSERT_TRUE(daemon->wait(30s));
+  daemon = start_sim_daemon();
+  Plc again(port_);
+  ASSERT_TRUE(again.connect());
+  EXPECT_EQ(again.get("SENSOR RESULT", "run"), sensor_run);
+  ASSERT_TRUE(again.ask("CAPTURE").ok);
+  const std::string manual = again.get("STATUS", "run");
+  EXPECT_EQ(text(dir_ / "data" / "runs" / manual / "sensor.yaml"), text(run_dir / "sensor.yaml"));
 }
 
 }  // namespace

@@ -1,7 +1,9 @@
 #!/bin/bash
 # The main job, end to end on this machine: handeyed with the simulated cell (robot controller, laser and
-# GigE Vision camera on loopback) runs a full automatic calibration, driven over its PLC protocol by
-# handeyectl, which prints the result and its error against the simulator's truth.
+# GigE Vision camera on loopback), starting from a new sensor's nominal sensor.yaml, runs a sensor
+# calibration over the chessboard and then a full automatic hand-eye calibration over the circle target,
+# driven over its PLC protocol by handeyectl, which prints each result and its error against the
+# simulator's truth.
 #   tools/demo.sh [DATA_DIR]        (default /tmp/handeyed-demo; needs a build: tools/setup.sh)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -22,6 +24,15 @@ for _ in $(seq 100); do
   sleep 0.2
 done
 echo "handeyed --sim is up on 127.0.0.1:$port (log: $data/handeyed.log)"
+current_run() { "$bin/handeyectl" --port "$port" --json status | sed -n 's/.*"run":"\([^"]*\)".*/\1/p'; }
+echo
+echo "== 1. Sensor calibration (chessboard): camera, laser plane, and X by AX = XB"
+"$bin/handeyectl" --port "$port" sensor start --wait --truth "$data/sim-truth.json"
+sensor_run=$(current_run)
+echo
+echo "== 2. Hand-eye calibration (circle target) with the calibrated sensor"
 "$bin/handeyectl" --port "$port" calib start --wait --truth "$data/sim-truth.json"
-run=$("$bin/handeyectl" --port "$port" --json status | sed -n 's/.*"run":"\([^"]*\)".*/\1/p')
-echo "Recorded dataset: $data/runs/$run (dataset.json, images/, result.json; re-solve with: $bin/handeye solve $data/runs/$run)"
+run=$(current_run)
+echo
+echo "Recorded datasets: $data/runs/$sensor_run (the sensor run; again with: $bin/handeye sensor-calib $data/runs/$sensor_run)"
+echo "                   $data/runs/$run (the hand-eye run; again with: $bin/handeye solve $data/runs/$run)"

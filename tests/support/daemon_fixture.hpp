@@ -92,11 +92,16 @@ class Daemon : public ::testing::Test {
   }
 
   // The same, in a world of its own: `world` is the world file's TOML (handeye sim's format).
-  std::unique_ptr<ChildProcess> start_sim_daemon_in(const std::string& world) {
+  std::unique_ptr<ChildProcess> start_sim_daemon_in(const std::string& world,
+                                                    std::vector<std::string> extra_args = {}) {
     const fs::path file = dir_ / "world.toml";
     std::ofstream(file) << world;
-    return start_sim_daemon({}, {"--world", file.string()});
+    extra_args.insert(extra_args.end(), {"--world", file.string()});
+    return start_sim_daemon({}, std::move(extra_args));
   }
+  // The world of a cell whose sensor was calibrated before: the daemon gets the true sensor.yaml, not
+  // the nominal one handeyed --sim starts from.
+  static constexpr const char* kCalibratedSensor = "[sensor]\ngiven = \"true\"\n";
 
   // The tool of a CALIB RESULT against the truth file: (translation mm, rotation deg).
   std::pair<double, double> error_against_truth(const proto::Reply& result, const fs::path& truth_file) {
