@@ -22,7 +22,7 @@ namespace fs = std::filesystem;
 TEST_F(Daemon, CalibratesTheSimulatedCellOfHandeyeSim) {
   const fs::path world = dir_ / "world.toml";
   std::ofstream(world) << "[robot]\nremote_port = 0\nserver_port = 0\nspeed_mm_s = 2000\n[laser]\nport = 0\n"
-                        << kCalibratedSensor;
+                       << kCalibratedSensor;
   ChildProcess sim({kBin + "/handeye", "sim", "--world", world.string(), "--truth",
                     (dir_ / "truth.json").string(), "--write-config", (dir_ / "etc").string(), "--plc-port",
                     std::to_string(port_), "--data-dir", (dir_ / "data").string()});
