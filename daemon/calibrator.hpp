@@ -54,10 +54,6 @@ class Calibrator {
   // Whether START resume=<id> may continue run `id` of `kind` (it reads only the run's files); a refusal
   // is also STATUS's error.
   Result<void> resumable(const std::string& id, std::string_view kind);
-  // Whether a run of `kind` (kAutoRun, kSensorRun) may begin now: its target is configured, the devices
-  // answer and the flange is near the taught pose. A refusal (ErrorKind::refused or not_found, or the
-  // device's error) is also STATUS's error.
-  Result<void> ready_to_run(std::string_view kind);
   // An automatic run of `kind` and `poses` poses (0: the configured number), or the rest of an
   // interrupted one. started(id, total) is called once the run is on disk, before the first move. An
   // error before that leaves the state as it was.
@@ -75,6 +71,10 @@ class Calibrator {
  private:
   enum class Stop { none, abort, shutdown };
 
+  // Whether a run of `kind` (kAutoRun, kSensorRun) may begin now: its target is configured, the devices
+  // answer and the flange is near the taught pose. A refusal (ErrorKind::refused or not_found, or the
+  // device's error) is also STATUS's error.
+  Result<void> ready_to_run(std::string_view kind);
   const RunTarget& target_of(std::string_view kind) const;
   const Evaluation& evaluation_of(std::string_view kind) const;
   void use_sensor(const SensorModel& sensor);

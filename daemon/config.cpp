@@ -101,7 +101,9 @@ void read_chessboard(ConfigFile& f, DaemonConfig& c) {
   }
   b.board.square_mm = f.number("chessboard.square_mm", b.board.square_mm, 0.1, 1000.0);
   b.board.margin_mm = f.number("chessboard.margin_mm", b.board.margin_mm, 0.0, 1000.0);
-  if (auto ok = b.board.validate(); !ok) f.reject("chessboard", ok.error().message);
+  if (auto ok = b.board.validate(); !ok)
+    f.reject(f.has("chessboard.inner_corners") ? "chessboard.inner_corners" : "chessboard",
+             ok.error().message);
   b.taught_pose = f.pose("chessboard.taught_pose");
   b.pose = f.pose("chessboard.pose");
   BoardPlanOptions& p = b.plan;

@@ -16,13 +16,21 @@ std::string sensor_brief(const SensorCalibration& c) {
                      c.reprojection_rms_px, c.laser_plane_rms_mm, c.sensor.camera_matrix(0, 0));
 }
 
-// The fields every run's result.json has beside its method's.
-void add_run_fields(RunOutcome& o) {
+// The outcome of a run whose method's result is `document` and found `problems`, with the fields every
+// run's result.json has beside its method's.
+RunOutcome outcome(const std::string& run, const LoadedDataset& dataset, nlohmann::json document,
+                   std::vector<std::string> problems) {
+  RunOutcome o;
+  o.run = run;
+  o.recorded = static_cast<int>(dataset.index.captures.size());
+  o.problems = std::move(problems);
   o.accepted = o.problems.empty();
+  o.document = std::move(document);
   o.document["run"] = o.run;
   o.document["accepted"] = o.accepted;
   o.document["validation"] = o.problems;
   o.document["captures_recorded"] = o.recorded;
+  return o;
 }
 
 }  // namespace
@@ -48,12 +56,7 @@ Result<RunOutcome> HandEyeEvaluation::evaluate(const std::filesystem::path& run_
   if (!measured) return std::unexpected(measured.error());
   auto report = solve(measured->observations);
   if (!report) return std::unexpected(report.error());
-  RunOutcome o;
-  o.run = run;
-  o.recorded = static_cast<int>(dataset->index.captures.size());
-  o.problems = validation_problems(*report, limits_);
-  o.document = result_json(*report);
-  add_run_fields(o);
+  RunOutcome o = outcome(run, *dataset, result_json(*report), validation_problems(*report, limits_));
   o.hand_eye = std::move(*report);
   return o;
 }
@@ -66,12 +69,8 @@ Result<RunOutcome> SensorEvaluation::evaluate(const std::filesystem::path& run_d
   if (!views) return std::unexpected(views.error());
   auto calibration = calibrate_sensor(*views, *dataset->index.chessboard, options_);
   if (!calibration) return std::unexpected(calibration.error());
-  RunOutcome o;
-  o.run = run;
-  o.recorded = static_cast<int>(dataset->index.captures.size());
-  o.problems = sensor_problems(*calibration, limits_);
-  o.document = sensor_report_json(*calibration);
-  add_run_fields(o);
+  RunOutcome o =
+      outcome(run, *dataset, sensor_report_json(*calibration), sensor_problems(*calibration, limits_));
   o.sensor = std::move(*calibration);
   return o;
 }

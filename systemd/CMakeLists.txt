@@ -79,8 +79,9 @@ add_test(NAME systemd_install
                  ${unitdir} ${sysusersdir} ${HANDEYE_CONFIG_DIR} ${CMAKE_INSTALL_FULL_BINDIR}
                  ${HANDEYE_DOC_DIR} ${CMAKE_INSTALL_PREFIX})
 # The shipped configuration passes handeyed --check-config once a sensor.yaml is beside it, a misspelt
-# key in it is named with file:line, and it lists every key the daemon reads with a valid default.
-foreach(mode default typo every_key)
+# key in it is named with file:line, it lists every key the daemon reads with a valid default, and a bad
+# chessboard is refused with its line.
+foreach(mode default typo every_key chessboard)
   add_test(NAME systemd_config_${mode}
            COMMAND bash ${tests}/config.sh ${mode} $<TARGET_FILE:handeyed> ${CMAKE_CURRENT_SOURCE_DIR}/handeyed.toml
                    ${CMAKE_CURRENT_BINARY_DIR}/config-test-${mode} "${PROJECT_SOURCE_DIR}/daemon/config.cpp ${PROJECT_SOURCE_DIR}/daemon/devices.cpp")

@@ -300,6 +300,13 @@ TEST_F(Daemon, ModbusRegistersTakeCommandsAndRefuseWrites) {
   EXPECT_EQ(command(99), 400);  // not in the map
   r = registers.read();
   EXPECT_EQ(r[proto::modbus::kErrorCode], 400);
+  EXPECT_EQ(command(4), 0);  // SENSOR START: answered once the run has started
+  r = registers.read();
+  EXPECT_EQ(r[proto::modbus::kState], 1);
+  EXPECT_EQ(r[proto::modbus::kProgressTotal], 20);
+  EXPECT_NE(plc.get("RUNS", "runs").find(":running"), std::string::npos);
+  EXPECT_EQ(command(2), 0);  // CALIB ABORT stops it
+  EXPECT_EQ(registers.read()[proto::modbus::kState], 5);
 }
 
 }  // namespace

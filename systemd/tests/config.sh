@@ -87,6 +87,20 @@ case $mode in
     echo "$out"
     [ $rc -eq 0 ] || { echo "FAIL: with the commented defaults set, --check-config exited $rc"; exit 1; }
     ;;
-  *) echo "usage: config.sh default|typo|every_key HANDEYED CONFIG DIR [DAEMON_CONFIG_CPP]" >&2; exit 2 ;;
+  chessboard)
+    # A board whose orientation a view cannot tell, and one with a fractional corner count: each named.
+    for corners in '[10, 8]' '[11, 8.5]'; do
+      sed -i -E "s/^#?inner_corners = .*/inner_corners = $corners/" "$dir/handeyed.toml"
+      line=$(grep -n '^inner_corners' "$dir/handeyed.toml" | cut -d: -f1)
+      set +e
+      out=$("$handeyed" --check-config --config "$dir/handeyed.toml" 2>&1)
+      rc=$?
+      set -e
+      echo "$out"
+      [ $rc -eq 1 ] && grep -q "handeyed.toml:$line:.*chessboard" <<<"$out" ||
+        { echo "FAIL: inner_corners = $corners passed, or its line $line is not named"; exit 1; }
+    done
+    ;;
+  *) echo "usage: config.sh default|typo|every_key|chessboard HANDEYED CONFIG DIR [DAEMON_CONFIG_CPP]" >&2; exit 2 ;;
 esac
 echo "OK"
