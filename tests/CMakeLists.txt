@@ -84,7 +84,8 @@ handeye_test(sim_test NETNS LIBS handeye_drivers handeye_sim LOCK gvcp_127_0_0_1
 # A second simulated cell refuses to start (handeyed --sim, handeye sim) rather than share the ports.
 handeye_test(sim_ports_test NETNS LIBS handeye_drivers handeye_proto handeye_sim LOCK gvcp_127_0_0_1)
 # handeyed as a process against the simulated cell (its camera on 127.0.0.1 too). Whole runs
-# (daemon_run_test) render dozens of views: half a minute here, a minute or so under the sanitizers.
+# (daemon_run_test) render dozens of views: up to a minute here (a sensor run, then a hand-eye run), two
+# and a half under the sanitizers.
 handeye_test(daemon_test NETNS LIBS PkgConfig::MODBUS handeye_drivers handeye_proto handeye_io handeye_sim
              LOCK gvcp_127_0_0_1 COST 10)
 handeye_test(run_policy_test)
