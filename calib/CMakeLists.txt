@@ -18,6 +18,7 @@ add_library(handeye_calib
   sensor_model.cpp
   solve.cpp
   stripe.cpp
+  verify.cpp
 )
 target_include_directories(handeye_calib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(handeye_calib

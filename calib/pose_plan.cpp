@@ -45,6 +45,7 @@ Result<void> PosePlanOptions::validate() const {
     return fail(ErrorKind::invalid, "pose plan: max_tilt_deg must be in [0, 45]");
   if (!(std::abs(guide_offset_deg) < 90.0))
     return fail(ErrorKind::invalid, "pose plan: guide_offset_deg must be in (-90, 90)");
+  if (first < 0 || first > 100000) return fail(ErrorKind::invalid, "pose plan: first must be in [0, 100000]");
   return {};
 }
 
@@ -66,7 +67,7 @@ std::vector<PlannedPose> plan_poses(const Eigen::Isometry3d& T_base_target,
                                     const Eigen::Isometry3d& T_flange_sensor, const TargetSpec& target,
                                     const PosePlanOptions& o, const SensorModel* sensor) {
   std::vector<PlannedPose> plan;
-  for (int i = 0; i < o.poses; ++i) {
+  for (int i = o.first; i < o.first + o.poses; ++i) {
     const int line = i % std::max(1, target.guide_lines);
     const double phi = (line * 180.0 / std::max(1, target.guide_lines) + o.guide_offset_deg) * kRad;
     Eigen::Vector3d p(o.x_half_range_mm * (2.0 * halton(i, 2) - 1.0), 0.0,

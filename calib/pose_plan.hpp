@@ -26,6 +26,9 @@ struct PosePlanOptions {
   double z_max_mm = 105.0;
   double max_tilt_deg = 15.0;      // |alpha|, |beta| at most this
   double guide_offset_deg = 10.0;  // laser line this far from guide line k (0: on the line)
+  // The first pose's index in the low-discrepancy sequence: a verification plan starts past the
+  // calibration's (say at 100), so that its poses are new ones.
+  int first = 0;
 
   Result<void> validate() const;
 };

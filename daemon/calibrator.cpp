@@ -50,7 +50,7 @@ Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& st
       sensor_(config.chessboard.calib, config.chessboard.limits) {
   use_sensor(config_.sensor);
   status_.result = run_of(store_.active_result());
-  status_.sensor = run_of(store_.active_sensor_result());
+  if (auto active = store_.active_sensor(); active && *active) status_.sensor = (*active)->run;
   engine_.set_hooks({.phase = [this](RunPhase p) { update([&](CalibStatus& s) { s.phase = p; }); },
                      .pose = [this](const EpsonPose& p) { update([&](CalibStatus& s) { s.pose = p; }); },
                      .stop = [this] { return stop_ != Stop::none; }});
@@ -181,16 +181,28 @@ Result<RunOutcome> Calibrator::run_auto(std::string_view kind, int poses,
                                         const std::optional<std::string>& resume,
                                         const std::function<void(const std::string&, int)>& started) {
   if (auto ok = ready_to_run(kind); !ok) return std::unexpected(ok.error());
+  // Not used after solve_run(), whose acceptance of a sensor model replaces the targets.
   const RunTarget& target = target_of(kind);
   std::vector<EpsonPose> plan = resume ? std::vector<EpsonPose>{} : target.plan(poses);
   if (!resume && plan.empty())
     return refuse_start({ErrorKind::invalid, "no pose of the plan shows the whole target in the image"});
+  if (const int need = config_.chessboard.limits.min_used;
+      !resume && is_sensor_run(kind) && static_cast<int>(plan.size()) < need)
+    return refuse_start(
+        {ErrorKind::invalid, fmt::format("the plan has {} views that show the whole board, fewer than "
+                                         "validate.sensor_min_views = {}: ask for more poses",
+                                         plan.size(), need)});
   auto loaded = resume ? store_.load_resumable(*resume, kind)
                        : store_.create({.kind = std::string(kind),
                                         .plan = std::move(plan),
                                         .sensor_run = is_sensor_run(kind) ? "" : status().sensor},
                                        target.dataset(), config_.sensor);
   if (!loaded) return refuse_start(loaded.error());
+  if (resume && !is_sensor_run(kind) && loaded->record().sensor_run != status().sensor)
+    return refuse_start({ErrorKind::refused,
+                         fmt::format("run {} was made with another sensor model than the active one: start a "
+                                     "new run (CALIB START)",
+                                     *resume)});
   if (resume)
     if (auto ok = loaded->apply(RunEvent::resume); !ok) return refuse_start(ok.error());
   accepted_ = resume ? accepted_in(*loaded) : std::set<std::string>{};
@@ -226,6 +238,12 @@ Result<CaptureOutcome> Calibrator::capture(const std::optional<std::string>& id)
 
 Result<RunOutcome> Calibrator::solve_current() {
   if (!current_) return fail(ErrorKind::not_found, "no run to solve: CAPTURE at some poses, or CALIB START");
+  if (is_sensor_run(current_->record().kind))
+    return fail(
+        ErrorKind::refused,
+        fmt::format("run {} is a sensor run: CALIB SOLVE solves hand-eye runs (SENSOR START resume={} "
+                    "continues an unfinished sensor run)",
+                    current_->record().id, current_->record().id));
   if (auto ok = apply(RunEvent::solve); !ok) return std::unexpected(ok.error());
   return solve_run();
 }
@@ -245,7 +263,7 @@ void Calibrator::check_against_sensor_run(RunOutcome& o) const {
         hand_eye_check(o.hand_eye->T_flange_sensor_rigid, Eigen::Isometry3d(M), sensor_run);
   } catch (const nlohmann::json::exception& e) {
     spdlog::warn("{}: no hand-eye estimate to check against: {}",
-                 (store_.data_dir() / "active-sensor.json").string(), e.what());
+                 (store_.data_dir() / "runs" / sensor_run / "result.json").string(), e.what());
   }
 }
 
@@ -258,7 +276,7 @@ Result<void> Calibrator::keep(const RunOutcome& o) {
   if (auto ok = current_->write_result(o.document); !ok) return ok;
   if (!o.accepted) return {};
   if (!o.sensor) return store_.accept(o.document);
-  if (auto ok = store_.accept_sensor(o.sensor->sensor, o.document); !ok) return ok;
+  if (auto ok = store_.accept_sensor(o.sensor->sensor, current_->record().id); !ok) return ok;
   use_sensor(o.sensor->sensor);
   return {};
 }

@@ -106,6 +106,8 @@ void read_chessboard(ConfigFile& f, DaemonConfig& c) {
              ok.error().message);
   b.taught_pose = f.pose("chessboard.taught_pose");
   b.pose = f.pose("chessboard.pose");
+  if (b.pose && !b.taught_pose)
+    f.reject("chessboard.pose", "needs chessboard.taught_pose too (where a sensor run starts from)");
   BoardPlanOptions& p = b.plan;
   p.poses = f.integer("chessboard.poses", p.poses, 6, 500);
   p.x_half_range_mm = f.number("chessboard.x_half_range_mm", p.x_half_range_mm, 0.0, kBig);
@@ -118,6 +120,9 @@ void read_chessboard(ConfigFile& f, DaemonConfig& c) {
   v.min_used = f.integer("validate.sensor_min_views", v.min_used, 6, 500);
   v.max_rms_px = f.number("validate.sensor_max_rms_px", v.max_rms_px, 0.0, 100.0);
   v.max_plane_rms_mm = f.number("validate.sensor_max_plane_rms_mm", v.max_plane_rms_mm, 0.0, 100.0);
+  if (p.poses < v.min_used)
+    f.reject("chessboard.poses",
+             fmt::format("{} views can never make validate.sensor_min_views = {}", p.poses, v.min_used));
   b.calib.stripe = c.run.capture.stripe;
   b.calib.min_views = std::min(b.calib.min_views, v.min_used);
 }

@@ -114,7 +114,7 @@ Result<void> use_active_sensor(const RunStore& store, DaemonConfig& config) {
     return fail(ErrorKind::invalid,
                 fmt::format("{} (remove it to use sensor.file again)", sensor.error().message));
   if (!*sensor) return {};
-  const SensorModel& s = **sensor;
+  const SensorModel& s = (*sensor)->model;
   if (s.image_width != config.sensor.image_width || s.image_height != config.sensor.image_height)
     return fail(ErrorKind::invalid,
                 fmt::format("{}: images of {}x{}, but sensor.file's are {}x{}: a sensor run of another "

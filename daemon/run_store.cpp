@@ -15,6 +15,9 @@ namespace {
 
 namespace fs = std::filesystem;
 constexpr std::string_view kRunFormat = "handeyed-run/1";
+// The line of active-sensor.yaml that names the sensor run it came from (a YAML comment: any reader of
+// sensor.yaml skips it).
+constexpr std::string_view kSensorRunComment = "# handeyed: the model of sensor run ";
 
 nlohmann::json record_json(const RunRecord& r) {
   nlohmann::json plan = nlohmann::json::array();
@@ -182,8 +185,8 @@ std::vector<RunRecord> RunStore::list() const {
   return runs;
 }
 
-std::optional<nlohmann::json> RunStore::read_json(const std::string& name) const {
-  auto text = read_text_file(data_dir_ / name);
+std::optional<nlohmann::json> RunStore::read_json(const fs::path& file) const {
+  auto text = read_text_file(file);
   if (!text) return std::nullopt;
   nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
   if (!j.is_object()) return std::nullopt;
@@ -191,32 +194,40 @@ std::optional<nlohmann::json> RunStore::read_json(const std::string& name) const
 }
 
 std::optional<nlohmann::json> RunStore::active_result() const {
-  return read_json("active-result.json");
+  return read_json(data_dir_ / "active-result.json");
 }
 
 Result<void> RunStore::accept(const nlohmann::json& result) {
   return write_file_atomic(data_dir_ / "active-result.json", result.dump(2) + "\n");
 }
 
-Result<std::optional<SensorModel>> RunStore::active_sensor() const {
+Result<std::optional<RunStore::ActiveSensor>> RunStore::active_sensor() const {
   const fs::path file = data_dir_ / "active-sensor.yaml";
   std::error_code ec;
-  if (!fs::exists(file, ec)) return std::nullopt;
+  if (!fs::exists(file, ec)) {
+    if (ec) return fail(ErrorKind::io, fmt::format("{}: {}", file.string(), ec.message()));
+    return std::nullopt;
+  }
   auto text = read_text_file(file);
   auto sensor = text ? SensorModel::parse_yaml(*text, file.string()) : std::unexpected(text.error());
   if (!sensor) return std::unexpected(sensor.error());
-  return *sensor;
+  ActiveSensor active{*sensor, {}};
+  if (const size_t at = text->find(kSensorRunComment); at != std::string::npos) {
+    const size_t from = at + kSensorRunComment.size();
+    active.run = text->substr(from, text->find('\n', from) - from);
+  }
+  return active;
 }
 
 std::optional<nlohmann::json> RunStore::active_sensor_result() const {
-  return read_json("active-sensor.json");
+  auto active = active_sensor();
+  if (!active || !*active || (*active)->run.empty()) return std::nullopt;
+  return read_json(runs_dir() / (*active)->run / "result.json");
 }
 
-// The model first: a crash between the two leaves the new model with the old result, which names the
-// run the daemon reports (SENSOR RESULT), never a model without a result that made it.
-Result<void> RunStore::accept_sensor(const SensorModel& sensor, const nlohmann::json& result) {
-  if (auto ok = write_file_atomic(data_dir_ / "active-sensor.yaml", sensor.to_yaml()); !ok) return ok;
-  return write_file_atomic(data_dir_ / "active-sensor.json", result.dump(2) + "\n");
+Result<void> RunStore::accept_sensor(const SensorModel& sensor, const std::string& run) {
+  return write_file_atomic(data_dir_ / "active-sensor.yaml",
+                           fmt::format("{}{}{}\n", sensor.to_yaml(), kSensorRunComment, run));
 }
 
 }  // namespace handeye

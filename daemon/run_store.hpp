@@ -5,7 +5,7 @@
 // acknowledged only after that. A run whose run.json still says "running" when the daemon starts was
 // interrupted, and can be resumed. The accepted result is <data_dir>/active-result.json; a new result
 // replaces it only once it is accepted. A sensor run's accepted model is <data_dir>/active-sensor.yaml,
-// with its result beside it (active-sensor.json).
+// one file (one commit point) that also names its run in a comment; the run's result.json is its report.
 
 #include <filesystem>
 #include <nlohmann/json_fwd.hpp>
@@ -78,18 +78,24 @@ class RunStore {
   // The accepted result (result JSON with "run"), if any.
   std::optional<nlohmann::json> active_result() const;
   Result<void> accept(const nlohmann::json& result);
-  // The accepted sensor model and its result ("run" names its run), if any; an active-sensor.yaml that
-  // cannot be read is an error, not an absence: later runs must not quietly fall back to another model.
-  Result<std::optional<SensorModel>> active_sensor() const;
+  // The accepted sensor model and the run that made it (empty when the file names none: put there by
+  // hand), if any; an active-sensor.yaml that cannot be read is an error, not an absence: later runs
+  // must not quietly fall back to another model.
+  struct ActiveSensor {
+    SensorModel model;
+    std::string run;
+  };
+  Result<std::optional<ActiveSensor>> active_sensor() const;
+  // The result.json of the run that made the active sensor model, if any.
   std::optional<nlohmann::json> active_sensor_result() const;
-  Result<void> accept_sensor(const SensorModel& sensor, const nlohmann::json& result);
+  Result<void> accept_sensor(const SensorModel& sensor, const std::string& run);
 
   const std::filesystem::path& data_dir() const { return data_dir_; }
 
  private:
   std::filesystem::path runs_dir() const { return data_dir_ / "runs"; }
   std::string new_id() const;
-  std::optional<nlohmann::json> read_json(const std::string& name) const;
+  std::optional<nlohmann::json> read_json(const std::filesystem::path& file) const;
   std::filesystem::path data_dir_;
 };
 

@@ -329,7 +329,9 @@ std::string Service::sensor_result() const {
             .add("views", fmt::format("{}/{}", used, r->value("captures_recorded", used))));
   } catch (const nlohmann::json::exception& e) {
     return proto::format_err(
-        Code::internal, fmt::format("{}: {}", (store_.data_dir() / "active-sensor.json").string(), e.what()));
+        Code::internal,
+        fmt::format("{}: {}", (store_.data_dir() / "runs" / r->value("run", "?") / "result.json").string(),
+                    e.what()));
   }
 }
 

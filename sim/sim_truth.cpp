@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "calib/epson_pose.hpp"
+#include "calib/verify.hpp"
 #include "io/files.hpp"
 
 namespace handeye {
@@ -43,23 +44,7 @@ nlohmann::json truth_json(const SimWorld& world) {
 Result<Eigen::Isometry3d> read_truth(const std::filesystem::path& path) {
   auto text = read_text_file(path);
   if (!text) return std::unexpected(text.error());
-  const nlohmann::json truth = nlohmann::json::parse(*text, nullptr, false);
-  const nlohmann::json* T =
-      truth.is_object() && truth.contains("T_flange_sensor") ? &truth["T_flange_sensor"] : nullptr;
-  if (!T || !T->is_array() || T->size() != 4)
-    return fail(
-        ErrorKind::invalid,
-        fmt::format("{}: expected a handeye-truth/1 document with T_flange_sensor (4x4)", path.string()));
-  Eigen::Matrix4d M;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) {
-      const nlohmann::json& v = (*T)[r].is_array() && (*T)[r].size() == 4 ? (*T)[r][c] : nlohmann::json();
-      if (!v.is_number())
-        return fail(ErrorKind::invalid,
-                    fmt::format("{}: T_flange_sensor[{}][{}]: expected a number", path.string(), r, c));
-      M(r, c) = v.get<double>();
-    }
-  return Eigen::Isometry3d(M);
+  return parse_T_flange_sensor(*text, path.string());
 }
 
 std::string truth_comparison(const Eigen::Isometry3d& X_true, const Eigen::Isometry3d& X) {

@@ -263,7 +263,7 @@ TEST_F(Daemon, CalibratesTheSensorThenTheHandEyeFromANominalSensor) {
     return std::string((std::istreambuf_iterator<char>(in)), {});
   };
   EXPECT_EQ(text(dir_ / "again.yaml"), text(run_dir / "sensor.yaml"));
-  EXPECT_EQ(text(dir_ / "again.yaml"), text(dir_ / "data" / "active-sensor.yaml"));
+  EXPECT_TRUE(text(dir_ / "data" / "active-sensor.yaml").starts_with(text(dir_ / "again.yaml")));
 
   ASSERT_TRUE(plc.ask("CALIB START").ok);
   const proto::Reply calibrated = plc.wait_run();

@@ -1,6 +1,7 @@
 // End to end on disk: `handeye render` writes a dataset of the simulated world with robot noise, and
 // `handeye solve DIR` recovers each capture's centre and X against the renderer's truth; a chessboard
-// dataset, and `handeye sensor-calib DIR` recovers the camera, the laser plane and X.
+// dataset, and `handeye sensor-calib DIR` recovers the camera, the laser plane and X; `handeye verify`
+// checks X on new poses.
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -77,6 +78,43 @@ TEST_F(DatasetCli, RenderThenSolveRecoversTheTruth) {
   RecordProperty("rotation_error_deg", std::to_string(rot));
   EXPECT_LT(trans, 0.2);
   EXPECT_LT(rot, 0.15);
+}
+
+// Table 3's experiment offline: 16 new poses (past the calibration plan's), each capture's centre mapped
+// into the base frame. With the true X the scatter is the noise's and the mean is the true centre; an X
+// 1 mm off spreads the points as the poses turn.
+TEST_F(DatasetCli, VerifyOnNewPosesGivesKAndTheTrueFixedPoint) {
+  ASSERT_EQ(run("render --out " + dir_.string() + " --poses 16 --first 100 --seed 7 > /dev/null"), 0);
+  const fs::path out = dir_ / "verify.json";
+  ASSERT_EQ(run("verify " + dir_.string() + " --result " + (dir_ / "truth.json").string() + " -q --json " +
+                out.string()),
+            0);
+  const nlohmann::json truth = read_json(dir_ / "truth.json"), v = read_json(out);
+  EXPECT_EQ(v["format"], "handeye-verify/1");
+  ASSERT_EQ(v["points_base"].size(), 16u);
+  EXPECT_LE(v["K_mm"].get<double>(), 0.08);
+  EXPECT_GE(v["max_deviation_mm"].get<double>(), v["K_mm"].get<double>());
+  const auto& q = truth["fixed_points_base"][0];
+  const Eigen::Vector3d mean(v["mean_base"][0], v["mean_base"][1], v["mean_base"][2]);
+  EXPECT_LT((mean - Eigen::Vector3d(q[0], q[1], q[2])).norm(), 0.05);
+
+  nlohmann::json wrong = truth;
+  wrong["T_flange_sensor"][0][3] = wrong["T_flange_sensor"][0][3].get<double>() + 1.0;
+  std::ofstream(dir_ / "wrong.json") << wrong.dump();
+  ASSERT_EQ(run("verify " + dir_.string() + " --result " + (dir_ / "wrong.json").string() + " -q --json " +
+                out.string()),
+            0);
+  EXPECT_GT(read_json(out)["K_mm"].get<double>(), 0.3);
+
+  std::ofstream(dir_ / "no-x.json") << R"({"format": "handeye-result/1"})";
+  EXPECT_EQ(run("verify " + dir_.string() + " --result " + (dir_ / "no-x.json").string() + " 2> " +
+                (dir_ / "err.txt").string()),
+            1);
+  std::ifstream err(dir_ / "err.txt");
+  const std::string message((std::istreambuf_iterator<char>(err)), {});
+  EXPECT_NE(message.find("no-x.json: expected a result or truth document with T_flange_sensor"),
+            std::string::npos)
+      << message;
 }
 
 TEST_F(DatasetCli, BrokenDatasetNamesTheFile) {

@@ -278,7 +278,8 @@ TEST_F(RunEngineTest, AnAcceptedSensorRunIsTheModelOfTheRunsAfterIt) {
   EXPECT_NEAR(outcome->sensor->sensor.camera_matrix(0, 0), fx_true, 1e-3 * fx_true);  // nominal: 1 % off
   auto active = store_.active_sensor();
   ASSERT_TRUE(active && *active);
-  EXPECT_EQ((*active)->to_yaml(), outcome->sensor->sensor.to_yaml());
+  EXPECT_EQ((*active)->model.to_yaml(), outcome->sensor->sensor.to_yaml());
+  EXPECT_EQ((*active)->run, started_);
   EXPECT_EQ(calibrator.status().sensor, started_);
   EXPECT_TRUE(calibrator.status().result.empty());  // a sensor model is not a hand-eye result
   const std::string sensor_run = started_;
@@ -292,6 +293,29 @@ TEST_F(RunEngineTest, AnAcceptedSensorRunIsTheModelOfTheRunsAfterIt) {
   auto used = load_dataset(manual->path());
   ASSERT_TRUE(used) << used.error().message;
   EXPECT_EQ(used->sensor.to_yaml(), outcome->sensor->sensor.to_yaml());
+}
+
+// A sensor run stopped by a fault resumes as one (SENSOR START resume=) and is accepted; CALIB SOLVE, a
+// hand-eye solve, refuses it rather than solve a chessboard as a circle.
+TEST_F(RunEngineTest, ASensorRunResumesAfterAFaultAndIsNoHandEyeSolve) {
+  configure_sensor_run(8);
+  cell_.fail_move = 3;
+  Calibrator calibrator(config_, devices(), store_);
+  auto stopped = run(calibrator, {}, kSensorRun);
+  ASSERT_FALSE(stopped);
+  EXPECT_EQ(stored_state(started_), RunState::error);
+  const std::string id = started_;
+  EXPECT_FALSE(calibrator.resumable(id, kAutoRun));  // not as a hand-eye run
+  cell_.pose = *config_.chessboard.taught_pose;
+  auto resumed = run(calibrator, id, kSensorRun);
+  ASSERT_TRUE(resumed) << resumed.error().message;
+  EXPECT_TRUE(resumed->accepted) << resumed->brief();
+  EXPECT_EQ(resumed->recorded, 8);
+  EXPECT_EQ(calibrator.status().sensor, id);
+  auto solve = calibrator.solve_current();
+  ASSERT_FALSE(solve);
+  EXPECT_EQ(solve.error().kind, ErrorKind::refused);
+  EXPECT_EQ(stored_state(id), RunState::done);
 }
 
 // The board is not where the configuration says: no view finds it, the run ends in error with the

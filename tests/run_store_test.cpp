@@ -130,11 +130,21 @@ TEST_F(RunStoreTest, TheActiveSensorIsReadBackOrRefused) {
   EXPECT_FALSE(*none);
   SensorModel calibrated = sensor_;
   calibrated.camera_matrix(0, 0) = 1251.25;
-  ASSERT_TRUE(store.accept_sensor(calibrated, {{"run", "s1"}}));
+  auto s1 = store.create({.kind = std::string(kSensorRun)}, {}, sensor_);
+  ASSERT_TRUE(s1);
+  ASSERT_TRUE(s1->write_result({{"run", s1->record().id}, {"reprojection_rms_px", 0.07}}));
+  ASSERT_TRUE(store.accept_sensor(calibrated, s1->record().id));
   auto active = RunStore(dir_).active_sensor();
   ASSERT_TRUE(active && *active);
-  EXPECT_DOUBLE_EQ((*active)->camera_matrix(0, 0), 1251.25);
-  EXPECT_EQ(store.active_sensor_result()->value("run", ""), "s1");
+  EXPECT_DOUBLE_EQ((*active)->model.camera_matrix(0, 0), 1251.25);
+  EXPECT_EQ((*active)->run, s1->record().id);  // one file names both: no second commit point
+  EXPECT_EQ(store.active_sensor_result()->value("reprojection_rms_px", 0.0), 0.07);
+  // A model put there by hand names no run: it is used, and has no result.
+  std::ofstream(dir_ / "active-sensor.yaml") << calibrated.to_yaml();
+  active = store.active_sensor();
+  ASSERT_TRUE(active && *active);
+  EXPECT_TRUE((*active)->run.empty());
+  EXPECT_FALSE(store.active_sensor_result());
   std::ofstream(dir_ / "active-sensor.yaml") << "camera_matrix: [1, 2\n";
   auto broken = store.active_sensor();
   ASSERT_FALSE(broken);

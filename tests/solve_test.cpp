@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <numbers>
 #include <random>
 #include <sstream>
@@ -11,6 +12,7 @@
 #include "calib/points_csv.hpp"
 #include "calib/solve.hpp"
 #include "calib/solve_detail.hpp"
+#include "calib/verify.hpp"
 #include "tests/support/synthetic.hpp"
 #include "tests/support/test_paths.hpp"
 
@@ -78,6 +80,29 @@ TEST(Solve, ExactDataGivesXExactly) {
     }
     EXPECT_LT(r.orthonormality_error, 1e-12);
   }
+}
+
+// Verification against the scene's own truth: exact data map every capture onto the fixed point; a
+// point measured 0.3 mm off in one capture is that capture's deviation, and K is its share (eq. 16).
+TEST(Verify, ExactDataMeetAtTheFixedPointAndOneBadCaptureShows) {
+  testing::SceneOptions so;
+  so.captures = 16;
+  testing::Scene scene = testing::make_scene(so);
+  auto r = verify(scene.observations, scene.T_flange_sensor);
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_LT((r->mean_base - scene.fixed_points_base[0]).norm(), 1e-9);
+  EXPECT_LT(r->K_mm, 1e-9);
+  scene.observations[3].p_sensor.x() += 0.3;
+  r = verify(scene.observations, scene.T_flange_sensor);
+  ASSERT_TRUE(r);
+  // One point 0.3 mm off moves the mean by 0.3/16 and lies 0.3 * 15/16 from it.
+  EXPECT_NEAR(r->max_deviation_mm, 0.3 * 15.0 / 16.0, 1e-9);
+  const double sum_sq = 0.3 * 0.3 * (15.0 / 16.0) * (15.0 / 16.0) + 15.0 * (0.3 / 16.0) * (0.3 / 16.0);
+  EXPECT_NEAR(r->K_mm, std::sqrt(sum_sq / 15.0), 1e-9);
+  EXPECT_EQ(verify_json(*r)["points_base"].size(), 16u);
+  scene.observations[5].target = 1;
+  EXPECT_FALSE(verify(scene.observations, scene.T_flange_sensor));
+  EXPECT_FALSE(verify({scene.observations[0]}, scene.T_flange_sensor));
 }
 
 TEST(Solve, ToolIsTheEpsonFormOfX) {

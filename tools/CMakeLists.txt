@@ -1,8 +1,8 @@
 # The command-line programs. Their libraries: calib/, io/, drivers/, sim/, proto/.
 
-# handeye: the offline tool (solve, render, sim).
+# handeye: the offline tool (solve, sensor-calib, verify, render, sim).
 add_executable(handeye handeye/main.cpp handeye/solve_command.cpp handeye/render_command.cpp handeye/sensor_calib_command.cpp
-                       handeye/sim_command.cpp)
+                       handeye/verify_command.cpp handeye/sim_command.cpp)
 target_link_libraries(handeye PRIVATE handeye_calib handeye_io handeye_sim CLI11::CLI11 handeye_warnings)
 # One translation unit: each file that includes CLI11 (2.1, header-only) compiles its code anew (9 s of
 # the 50 s of the four files at -O2, twice that under the sanitizers).

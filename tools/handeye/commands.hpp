@@ -14,6 +14,9 @@ void add_render_command(CLI::App& app, int* exit_code);
 // Adds `handeye sensor-calib`.
 void add_sensor_calib_command(CLI::App& app, int* exit_code);
 
+// Adds `handeye verify`.
+void add_verify_command(CLI::App& app, int* exit_code);
+
 // Adds `handeye sim`.
 void add_sim_command(CLI::App& app, int* exit_code);
 

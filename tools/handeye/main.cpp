@@ -10,6 +10,7 @@ int main(int argc, char** argv) {
   handeye::cli::add_solve_command(app, &exit_code);
   handeye::cli::add_render_command(app, &exit_code);
   handeye::cli::add_sensor_calib_command(app, &exit_code);
+  handeye::cli::add_verify_command(app, &exit_code);
   handeye::cli::add_sim_command(app, &exit_code);
   CLI11_PARSE(app, argc, argv);
   return exit_code;

@@ -142,6 +142,10 @@ void add_render_command(CLI::App& app, int* exit_code) {
                   "circle (a hand-eye run's) or chessboard (a sensor calibration's, no sensor.yaml)")
       ->check(CLI::IsMember({"circle", "chessboard"}));
   cmd->add_option("--poses", args->plan.poses, "Number of captures")->check(CLI::Range(4, 1000));
+  cmd->add_option("--first", args->plan.first,
+                  "Circle target: the first pose of the plan's sequence (a verification's: past the "
+                  "calibration's, say 100)")
+      ->check(CLI::Range(0, 100000));
   cmd->add_option("--x-range", args->plan.x_half_range_mm, "Centre x_L within +-this, mm");
   cmd->add_option("--z-min", args->plan.z_min_mm, "Centre z_L from, mm");
   cmd->add_option("--z-max", args->plan.z_max_mm, "Centre z_L to, mm");
