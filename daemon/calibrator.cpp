@@ -26,6 +26,16 @@ CircleTargetSetup circle_setup(const DaemonConfig& c) {
   return {c.sensor, c.target, c.run.capture, c.run.plan, target_pose(c.run), {c.run.nudges, c.run.nominal_X}};
 }
 
+// A verification's poses start this far into the plan's sequence: none is a calibration's.
+constexpr int kVerifyFirst = 100;
+
+CircleTargetSetup verify_setup(const DaemonConfig& c) {
+  CircleTargetSetup s = circle_setup(c);
+  s.plan.poses = c.run.verify_poses;
+  s.plan.first = kVerifyFirst;
+  return s;
+}
+
 ChessboardTargetSetup board_setup(const DaemonConfig& c) {
   return {c.sensor, c.chessboard.board, c.chessboard.plan, board_pose(c.chessboard, c.run), c.run.nominal_X};
 }
@@ -40,6 +50,10 @@ bool is_sensor_run(std::string_view kind) {
   return kind == kSensorRun;
 }
 
+bool is_hand_eye_run(std::string_view kind) {
+  return kind == kAutoRun || kind == kManualRun;
+}
+
 }  // namespace
 
 Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& store)
@@ -47,7 +61,8 @@ Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& st
       store_(store),
       engine_(std::move(devices), engine_settings(config)),
       hand_eye_(config.run.capture, config.run.limits),
-      sensor_(config.chessboard.calib, config.chessboard.limits) {
+      sensor_(config.chessboard.calib, config.chessboard.limits),
+      verify_(config.run.capture, config.run.limits) {
   use_sensor(config_.sensor);
   status_.result = run_of(store_.active_result());
   if (auto active = store_.active_sensor(); active && *active) status_.sensor = (*active)->run;
@@ -77,16 +92,19 @@ void Calibrator::request_stop() {
 void Calibrator::use_sensor(const SensorModel& sensor) {
   config_.sensor = sensor;
   circle_ = std::make_unique<CircleTarget>(circle_setup(config_));
+  verify_circle_ = std::make_unique<CircleTarget>(verify_setup(config_));
   if (config_.chessboard.taught_pose) board_ = std::make_unique<ChessboardTarget>(board_setup(config_));
 }
 
 const RunTarget& Calibrator::target_of(std::string_view kind) const {
   if (is_sensor_run(kind)) return *board_;
+  if (kind == kVerifyRun) return *verify_circle_;
   return *circle_;
 }
 
 const Evaluation& Calibrator::evaluation_of(std::string_view kind) const {
   if (is_sensor_run(kind)) return sensor_;
+  if (kind == kVerifyRun) return verify_;
   return hand_eye_;
 }
 
@@ -164,6 +182,9 @@ Result<void> Calibrator::ready_to_run(std::string_view kind) {
     return refuse_start({ErrorKind::not_found,
                          "no chessboard in the configuration: SENSOR START needs chessboard.taught_pose "
                          "(and the board's inner_corners and square_mm)"});
+  if (kind == kVerifyRun && !store_.active_result())
+    return refuse_start({ErrorKind::not_found,
+                         "no accepted result to verify: run CALIB START (or CAPTURE + CALIB SOLVE) first"});
   update([](CalibStatus& s) { s.pose.reset(); });  // POSE waits for this run's first reading
   auto here = pose();                              // connects
   if (!here) return refuse_start(here.error());
@@ -198,6 +219,8 @@ Result<RunOutcome> Calibrator::run_auto(std::string_view kind, int poses,
                                         .sensor_run = is_sensor_run(kind) ? "" : status().sensor},
                                        target.dataset(), config_.sensor);
   if (!loaded) return refuse_start(loaded.error());
+  if (auto ok = resume || kind != kVerifyRun ? Result<void>{} : keep_verified_result(*loaded); !ok)
+    return refuse_start(ok.error());
   if (resume && !is_sensor_run(kind) && loaded->record().sensor_run != status().sensor)
     return refuse_start({ErrorKind::refused,
                          fmt::format("run {} was made with another sensor model than the active one: start a "
@@ -238,14 +261,21 @@ Result<CaptureOutcome> Calibrator::capture(const std::optional<std::string>& id)
 
 Result<RunOutcome> Calibrator::solve_current() {
   if (!current_) return fail(ErrorKind::not_found, "no run to solve: CAPTURE at some poses, or CALIB START");
-  if (is_sensor_run(current_->record().kind))
-    return fail(
-        ErrorKind::refused,
-        fmt::format("run {} is a sensor run: CALIB SOLVE solves hand-eye runs (SENSOR START resume={} "
-                    "continues an unfinished sensor run)",
-                    current_->record().id, current_->record().id));
+  if (const RunRecord& r = current_->record(); !is_hand_eye_run(r.kind))
+    return fail(ErrorKind::refused,
+                fmt::format("run {} is a {} run: CALIB SOLVE solves hand-eye runs ({} resume={} continues an "
+                            "unfinished {} run)",
+                            r.id, r.kind, resume_command(r.kind), r.id, r.kind));
   if (auto ok = apply(RunEvent::solve); !ok) return std::unexpected(ok.error());
   return solve_run();
+}
+
+// The result a verification run checks, in the run (so that `handeye verify` reproduces it): the active
+// one when the run starts.
+Result<void> Calibrator::keep_verified_result(const RunDir& run) const {
+  const auto result = store_.active_result();
+  if (!result) return fail(ErrorKind::not_found, "no accepted result to verify");
+  return write_file_atomic(run.path() / VerifyEvaluation::kVerifiedResult, result->dump(2) + "\n");
 }
 
 // A hand-eye run made with a sensor run's model: its X against that run's AX = XB estimate.
@@ -274,7 +304,7 @@ Result<void> Calibrator::keep(const RunOutcome& o) {
     if (auto ok = write_file_atomic(current_->path() / "sensor.yaml", o.sensor->sensor.to_yaml()); !ok)
       return ok;
   if (auto ok = current_->write_result(o.document); !ok) return ok;
-  if (!o.accepted) return {};
+  if (!o.accepted || current_->record().kind == kVerifyRun) return {};  // a verification replaces nothing
   if (!o.sensor) return store_.accept(o.document);
   if (auto ok = store_.accept_sensor(o.sensor->sensor, current_->record().id); !ok) return ok;
   use_sensor(o.sensor->sensor);
@@ -299,7 +329,7 @@ Result<RunOutcome> Calibrator::solve_run() {
     s.phase = RunPhase::idle;
     if (accepted && sensor_run) {
       s.sensor = id;
-    } else if (accepted) {
+    } else if (accepted && is_hand_eye_run(current_->record().kind)) {
       s.result = id;
       ++s.results;
     }

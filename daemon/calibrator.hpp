@@ -4,7 +4,8 @@
 // and the state every client sees. Each run's state moves only through next_state (calib/run_state), on
 // disk and in memory alike. A run's kind (run_store.hpp) chooses its target and evaluation: a hand-eye
 // run the circle target and the solve, a sensor run the chessboard and the sensor calibration, whose
-// accepted model the later runs use.
+// accepted model the later runs use, a verification run new poses of the circle target and the active
+// result's X.
 //
 // Threading: every member except status(), request_abort(), request_stop() and resumable() is called on
 // one thread (the daemon's device worker); they block on the devices, each call with its timeout. Those
@@ -80,6 +81,7 @@ class Calibrator {
   void use_sensor(const SensorModel& sensor);
   std::set<std::string> accepted_in(const RunDir& run) const;
   void check_against_sensor_run(RunOutcome& outcome) const;
+  Result<void> keep_verified_result(const RunDir& run) const;
   void count(const CaptureOutcome& c);
   void begin(RunDir run, int total);
   Result<void> apply(RunEvent event);
@@ -93,10 +95,13 @@ class Calibrator {
   DaemonConfig config_;
   RunStore& store_;
   RunEngine engine_;
-  std::unique_ptr<CircleTarget> circle_;  // both targets plan and measure with the active sensor model
+  // Every target plans and measures with the active sensor model.
+  std::unique_ptr<CircleTarget> circle_;
+  std::unique_ptr<CircleTarget> verify_circle_;  // new poses: past the calibration plan's
   std::unique_ptr<ChessboardTarget> board_;
   HandEyeEvaluation hand_eye_;
   SensorEvaluation sensor_;
+  VerifyEvaluation verify_;
   std::optional<RunDir> current_;   // the run captures go to
   std::set<std::string> accepted_;  // ids of its captures that the target accepted
   std::atomic<Stop> stop_{Stop::none};

@@ -81,6 +81,7 @@ void read_run(ConfigFile& f, DaemonConfig& c) {
   r.capture.max_miss_mm = f.number("capture.max_miss_mm", r.capture.max_miss_mm, 0.0, 100.0);
   r.capture.stripe.sigma_px = f.number("capture.stripe_sigma_px", r.capture.stripe.sigma_px, 0.3, 20.0);
   r.capture.stripe.min_contrast = f.number("capture.min_contrast", r.capture.stripe.min_contrast, 0.0, 255.0);
+  r.verify_poses = f.integer("verify.poses", r.verify_poses, 6, 500);
   ValidationLimits& v = r.limits;
   v.min_used = f.integer("validate.min_used", v.min_used, 3, 500);
   v.max_K_mm = f.number("validate.max_K_mm", v.max_K_mm, 0.0, kBig);

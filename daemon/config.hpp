@@ -37,6 +37,7 @@ struct RunConfig {
   double max_approach_mm = 250.0;
   CaptureOptions capture;
   ValidationLimits limits;
+  int verify_poses = 16;  // VERIFY START's new poses (the paper's Table 3 has 16)
 };
 
 // The sensor calibration's chessboard (DESIGN.md 9) and its automatic run (SENSOR START).

@@ -5,7 +5,9 @@
 #include <numbers>
 
 #include "calib/result_format.hpp"
+#include "calib/verify.hpp"
 #include "io/dataset_io.hpp"
+#include "io/files.hpp"
 
 namespace handeye {
 
@@ -59,6 +61,27 @@ Result<RunOutcome> HandEyeEvaluation::evaluate(const std::filesystem::path& run_
   RunOutcome o = outcome(run, *dataset, result_json(*report), validation_problems(*report, limits_));
   o.hand_eye = std::move(*report);
   return o;
+}
+
+Result<RunOutcome> VerifyEvaluation::evaluate(const std::filesystem::path& run_dir,
+                                              const std::string& run) const {
+  const std::filesystem::path verified = run_dir / kVerifiedResult;
+  auto text = read_text_file(verified);
+  if (!text) return std::unexpected(text.error());
+  auto X = parse_T_flange_sensor(*text, verified.string());
+  if (!X) return std::unexpected(X.error());
+  auto dataset = load_dataset(run_dir);
+  if (!dataset) return std::unexpected(dataset.error());
+  auto measured = measure_dataset(*dataset, capture_);
+  if (!measured) return std::unexpected(measured.error());
+  auto report = verify(measured->observations, *X);
+  if (!report) return std::unexpected(report.error());
+  std::vector<std::string> problems;
+  if (!(report->K_mm <= limits_.max_K_mm))
+    problems.push_back(fmt::format("K = {:.4f} mm exceeds {} mm", report->K_mm, limits_.max_K_mm));
+  nlohmann::json document = verify_json(*report);
+  document["result_run"] = nlohmann::json::parse(*text, nullptr, false).value("run", "");
+  return outcome(run, *dataset, std::move(document), std::move(problems));
 }
 
 Result<RunOutcome> SensorEvaluation::evaluate(const std::filesystem::path& run_dir,

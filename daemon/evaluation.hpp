@@ -52,6 +52,19 @@ class HandEyeEvaluation final : public Evaluation {
   ValidationLimits limits_;
 };
 
+// `handeye verify DIR --result DIR/verified-result.json` (the result the run was started to verify, copied
+// into it), with the daemon's capture options; it passes when K meets validate.max_K_mm.
+class VerifyEvaluation final : public Evaluation {
+ public:
+  VerifyEvaluation(CaptureOptions capture, ValidationLimits limits) : capture_(capture), limits_(limits) {}
+  Result<RunOutcome> evaluate(const std::filesystem::path& run_dir, const std::string& run) const override;
+  static constexpr std::string_view kVerifiedResult = "verified-result.json";
+
+ private:
+  CaptureOptions capture_;
+  ValidationLimits limits_;
+};
+
 // `handeye sensor-calib DIR` with the daemon's options, checked against the sensor limits. The result is
 // the sensor report (handeye-sensor/1) with the run's fields; the model is in outcome.sensor.
 class SensorEvaluation final : public Evaluation {

@@ -54,7 +54,7 @@ Result<RunRecord> parse_record(const fs::path& file) {
 }  // namespace
 
 std::string_view resume_command(std::string_view kind) {
-  return kind == kSensorRun ? "SENSOR START" : "CALIB START";
+  return kind == kSensorRun ? "SENSOR START" : kind == kVerifyRun ? "VERIFY START" : "CALIB START";
 }
 
 bool RunDir::has_capture(const std::string& id) const {
@@ -165,7 +165,7 @@ Result<RunDir> RunStore::load_resumable(const std::string& id, std::string_view 
   auto run = load(id);
   if (!run) return run;
   const RunRecord& r = run->record();
-  if ((r.kind != kAutoRun && r.kind != kSensorRun) || !next_state(r.state, RunEvent::resume))
+  if (r.kind == kManualRun || !next_state(r.state, RunEvent::resume))
     return fail(ErrorKind::refused,
                 fmt::format("run {} is a {} run in state {}: only unfinished automatic runs resume", r.id,
                             r.kind, to_string(r.state)));
@@ -191,6 +191,14 @@ std::optional<nlohmann::json> RunStore::read_json(const fs::path& file) const {
   nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
   if (!j.is_object()) return std::nullopt;
   return j;
+}
+
+std::optional<nlohmann::json> RunStore::latest_result(std::string_view kind) const {
+  const std::vector<RunRecord> runs = list();
+  for (auto r = runs.rbegin(); r != runs.rend(); ++r)
+    if (r->kind == kind)
+      if (auto result = read_json(runs_dir() / r->id / "result.json")) return result;
+  return std::nullopt;
 }
 
 std::optional<nlohmann::json> RunStore::active_result() const {

@@ -23,10 +23,11 @@
 namespace handeye {
 
 // The kinds of run: an automatic or a manual hand-eye run (circle target), an automatic sensor run
-// (chessboard).
-inline constexpr std::string_view kAutoRun = "auto", kManualRun = "manual", kSensorRun = "sensor";
+// (chessboard), a verification run (new poses measured with the active result's X).
+inline constexpr std::string_view kAutoRun = "auto", kManualRun = "manual", kSensorRun = "sensor",
+                                  kVerifyRun = "verify";
 
-// The command that starts and resumes runs of this kind: CALIB START, SENSOR START.
+// The command that starts and resumes runs of this kind: CALIB START, SENSOR START, VERIFY START.
 std::string_view resume_command(std::string_view kind);
 
 struct RunRecord {
@@ -74,6 +75,8 @@ class RunStore {
   // An automatic run of `kind` that START resume=<id> may continue: not_found, or refused with the reason.
   Result<RunDir> load_resumable(const std::string& id, std::string_view kind) const;
   std::vector<RunRecord> list() const;  // oldest first
+  // The result.json of the newest run of `kind` that has one, if any.
+  std::optional<nlohmann::json> latest_result(std::string_view kind) const;
 
   // The accepted result (result JSON with "run"), if any.
   std::optional<nlohmann::json> active_result() const;

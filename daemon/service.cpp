@@ -212,6 +212,18 @@ void Service::on(const proto::SensorResult&, Reply reply) {
   reply(sensor_result());
 }
 
+void Service::on(const proto::VerifyStart& r, Reply reply) {
+  if (r.target && *r.target != "circle")
+    return reply(proto::format_err(
+        Code::not_found,
+        fmt::format("VERIFY START target={}: not in this version (circle only)", *r.target)));
+  start({kVerifyRun, r.poses, r.resume}, reply);
+}
+
+void Service::on(const proto::VerifyResult&, Reply reply) {
+  reply(verify_result());
+}
+
 void Service::on(const proto::CalibSolve&, Reply reply) {
   if (calibrator_.status().run.empty())
     return reply(
@@ -303,6 +315,30 @@ std::string Service::result() const {
   } catch (const nlohmann::json::exception& e) {
     return proto::format_err(
         Code::internal, fmt::format("{}: {}", (store_.data_dir() / "active-result.json").string(), e.what()));
+  }
+}
+
+// The newest verification run's result.
+std::string Service::verify_result() const {
+  const auto r = store_.latest_result(kVerifyRun);
+  if (!r) return proto::format_err(Code::not_found, "no verification yet: run VERIFY START");
+  try {
+    const double mean[] = {r->at("mean_base").at(0).get<double>(), r->at("mean_base").at(1).get<double>(),
+                           r->at("mean_base").at(2).get<double>()};
+    return proto::format_ok(
+        Fields()
+            .add("run", r->value("run", "-"))
+            .add("K", proto::format_number(r->at("K_mm").get<double>(), proto::kFitDecimals))
+            .add("n", fmt::format("{}/{}", r->at("points_base").size(), r->value("captures_recorded", 0)))
+            .add("mean", proto::format_numbers(mean, proto::kPoseDecimals))
+            .add("max_dev",
+                 proto::format_number(r->at("max_deviation_mm").get<double>(), proto::kFitDecimals))
+            .add("result", r->value("result_run", "-"))
+            .add("passed", r->value("accepted", false) ? "yes" : "no"));
+  } catch (const nlohmann::json::exception& e) {
+    return proto::format_err(
+        Code::internal,
+        fmt::format("{}: {}", (store_.data_dir() / "runs" / r->value("run", "?")).string(), e.what()));
   }
 }
 

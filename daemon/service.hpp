@@ -73,6 +73,8 @@ class Service {
   void on(const proto::CalibAbort&, Reply reply);
   void on(const proto::SensorStart& r, Reply reply);
   void on(const proto::SensorResult&, Reply reply);
+  void on(const proto::VerifyStart& r, Reply reply);
+  void on(const proto::VerifyResult&, Reply reply);
   void on(const proto::Runs&, Reply reply);
   void on(const proto::Help&, Reply reply);
   void on(const proto::Quit&, Reply reply);
@@ -81,6 +83,7 @@ class Service {
   void run_pose(Reply reply, std::chrono::steady_clock::time_point deadline);
   std::string result() const;
   std::string sensor_result() const;
+  std::string verify_result() const;
   std::string runs(int from) const;
   void start(const Start& start, Reply reply);
   void abort(Reply reply);

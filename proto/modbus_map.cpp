@@ -66,8 +66,7 @@ std::expected<std::optional<Request>, ProtoError> command_request(std::uint16_t 
     case Command::sensor_start:
       return Request{SensorStart{}};
     case Command::verify_start:
-      return std::unexpected(
-          ProtoError{Code::not_found, fmt::format("command {}: not in this version of handeyed", command)});
+      return Request{VerifyStart{}};
   }
   return std::unexpected(
       ProtoError{Code::bad_request, fmt::format("command {}: not in the register map", command)});

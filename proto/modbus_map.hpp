@@ -56,8 +56,7 @@ std::uint16_t state_code(std::string_view state);
 // The int32 at registers r, r+1 (high word first).
 std::int32_t int32_at(const Registers& registers, int r);
 
-// The line-protocol request a command stands for; nothing for 0; an error for a command this daemon
-// does not have (yet: VERIFY START) or a value outside the map.
+// The line-protocol request a command stands for; nothing for 0; an error for a value outside the map.
 std::expected<std::optional<Request>, ProtoError> command_request(std::uint16_t command);
 
 }  // namespace handeye::proto::modbus

@@ -85,6 +85,18 @@ struct SensorResult {
   static constexpr std::string_view kName = "SENSOR RESULT";
   bool operator==(const SensorResult&) const = default;
 };
+// A verification run (DESIGN.md 10): new poses of a target, measured with the active result's X.
+struct VerifyStart {
+  static constexpr std::string_view kName = "VERIFY START";
+  std::optional<int> poses;
+  std::optional<std::string> resume;
+  std::optional<std::string> target;  // circle (the default), sphere, sawtooth
+  bool operator==(const VerifyStart&) const = default;
+};
+struct VerifyResult {
+  static constexpr std::string_view kName = "VERIFY RESULT";
+  bool operator==(const VerifyResult&) const = default;
+};
 struct CalibSolve {
   static constexpr std::string_view kName = "CALIB SOLVE";
   bool operator==(const CalibSolve&) const = default;
@@ -111,12 +123,13 @@ struct Quit {
   bool operator==(const Quit&) const = default;
 };
 
-using Request = std::variant<Ping, Status, Laser, Pose, Capture, CalibStart, CalibSolve, CalibResult,
-                             CalibAbort, SensorStart, SensorResult, Runs, Help, Quit>;
+using Request =
+    std::variant<Ping, Status, Laser, Pose, Capture, CalibStart, CalibSolve, CalibResult, CalibAbort,
+                 SensorStart, SensorResult, VerifyStart, VerifyResult, Runs, Help, Quit>;
 
 // The first words of the commands, in the order HELP lists them (`commands=PING,STATUS,...`).
-inline constexpr std::array<std::string_view, 10> kCommandNames = {
-    "PING", "STATUS", "LASER", "POSE", "CAPTURE", "CALIB", "SENSOR", "RUNS", "HELP", "QUIT"};
+inline constexpr std::array<std::string_view, 11> kCommandNames = {
+    "PING", "STATUS", "LASER", "POSE", "CAPTURE", "CALIB", "SENSOR", "VERIFY", "RUNS", "HELP", "QUIT"};
 
 // One request line without its LF (a trailing CR is stripped here too). Checks everything that does not
 // depend on the daemon's state: syntax, arity, keywords, parameter names, duplicates, ranges, ids.
@@ -125,8 +138,8 @@ inline constexpr std::array<std::string_view, 10> kCommandNames = {
 std::expected<Request, ProtoError> parse_request(std::string_view line);
 
 std::string_view name(const Request& request);  // Request::kName: "CALIB START"
-// The control commands (LASER, CAPTURE, CALIB START, CALIB SOLVE, SENSOR START), which get ERR 409 while a
-// run is running or solving; all others are answered in every state.
+// The control commands (LASER, CAPTURE, CALIB START, CALIB SOLVE, SENSOR START, VERIFY START), which get ERR
+// 409 while a run is running or solving; all others are answered in every state.
 bool refused_while_busy(const Request& request);
 
 // A run or capture id: 1..64 of [A-Za-z0-9_.-], not starting with '.' or '-'. Ids become file and

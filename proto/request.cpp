@@ -101,18 +101,43 @@ Parsed capture(Args args) {
   return Capture{.id = std::move(*id)};
 }
 
-// CALIB START and SENSOR START: an automatic run of poses=N, or the rest of run resume=<id>.
+// What every run start takes (values[0] poses, values[1] resume): an automatic run of poses=N, or the
+// rest of run resume=<id>.
+struct StartValues {
+  std::optional<int> poses;
+  std::optional<std::string> resume;
+};
+std::expected<StartValues, ProtoError> start_values(const Values& values) {
+  const auto poses = poses_value(values[0]);
+  if (!poses) return std::unexpected(poses.error());
+  auto resume = id_value("resume", values[1]);
+  if (!resume) return std::unexpected(resume.error());
+  if (*poses && *resume)
+    return bad_request("resume: cannot be combined with poses (a resumed run keeps its pose count)");
+  return StartValues{*poses, std::move(*resume)};
+}
+
+// CALIB START and SENSOR START.
 template <typename Start>
 Parsed run_start(Args args) {
   const auto values = parameters(Start::kName, args, {"poses", "resume"});
   if (!values) return std::unexpected(values.error());
-  const auto poses = poses_value((*values)[0]);
-  if (!poses) return std::unexpected(poses.error());
-  auto resume = id_value("resume", (*values)[1]);
-  if (!resume) return std::unexpected(resume.error());
-  if (*poses && *resume)
-    return bad_request("resume: cannot be combined with poses (a resumed run keeps its pose count)");
-  return Start{.poses = *poses, .resume = std::move(*resume)};
+  auto start = start_values(*values);
+  if (!start) return std::unexpected(start.error());
+  return Start{.poses = start->poses, .resume = std::move(start->resume)};
+}
+
+// VERIFY START: a run start, and the target to verify on.
+Parsed verify_start(Args args) {
+  const auto values = parameters(VerifyStart::kName, args, {"poses", "resume", "target"});
+  if (!values) return std::unexpected(values.error());
+  auto start = start_values(*values);
+  if (!start) return std::unexpected(start.error());
+  std::optional<std::string> target = (*values)[2];
+  if (target) target = lower(*target);
+  if (target && *target != "circle" && *target != "sphere" && *target != "sawtooth")
+    return bad_request(fmt::format("target: expected circle, sphere or sawtooth, got \"{}\"", *(*values)[2]));
+  return VerifyStart{.poses = start->poses, .resume = std::move(start->resume), .target = std::move(target)};
 }
 
 Parsed runs(Args args) {
@@ -142,6 +167,8 @@ constexpr Command kCommands[] = {
     {CalibAbort::kName, no_parameters<CalibAbort>},
     {SensorStart::kName, run_start<SensorStart>},
     {SensorResult::kName, no_parameters<SensorResult>},
+    {VerifyStart::kName, verify_start},
+    {VerifyResult::kName, no_parameters<VerifyResult>},
     {Runs::kName, runs},
     {Help::kName, no_parameters<Help>},
     {Quit::kName, no_parameters<Quit>},
@@ -152,7 +179,8 @@ struct Family {
   std::string_view name;
   std::string_view subcommands;  // for the error message
 };
-constexpr Family kFamilies[] = {{"CALIB", "START, SOLVE, RESULT or ABORT"}, {"SENSOR", "START or RESULT"}};
+constexpr Family kFamilies[] = {
+    {"CALIB", "START, SOLVE, RESULT or ABORT"}, {"SENSOR", "START or RESULT"}, {"VERIFY", "START or RESULT"}};
 
 Parsed dispatch(Args tokens) {
   const Token& first = tokens[0];
@@ -198,7 +226,7 @@ std::string_view name(const Request& request) {
 bool refused_while_busy(const Request& request) {
   return std::holds_alternative<Laser>(request) || std::holds_alternative<Capture>(request) ||
          std::holds_alternative<CalibStart>(request) || std::holds_alternative<CalibSolve>(request) ||
-         std::holds_alternative<SensorStart>(request);
+         std::holds_alternative<SensorStart>(request) || std::holds_alternative<VerifyStart>(request);
 }
 
 bool valid_id(std::string_view id) {

@@ -7,6 +7,7 @@
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <future>
 #include <mutex>
 #include <numbers>
 #include <optional>
@@ -632,11 +633,16 @@ void EpsonSim::refuse_login(int code) {
 
 // Every socket closes; each session's failing read then does what the controller does when its client
 // goes (Remote Ethernet takes a new client, the program waits for one again).
+// On return every socket is closed: a client's next request meets the closed connection, however late
+// the controller's thread runs.
 void EpsonSim::drop_connections() {
-  asio::post(impl_->io, [impl = impl_.get()] {
+  std::promise<void> closed;
+  asio::post(impl_->io, [impl = impl_.get(), &closed] {
     asio::error_code ec;
     for (const auto& s : impl->sockets) s->close(ec);
+    closed.set_value();
   });
+  closed.get_future().wait();
 }
 
 void EpsonSim::fail_next_move(std::string message) {

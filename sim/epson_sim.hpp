@@ -77,7 +77,7 @@ class EpsonSim {
   void set_error(int code);                               // a controller error (cleared by $Reset)
   void set_reply_delay(std::chrono::milliseconds delay);  // every reply that much late
   void refuse_login(int code);                            // every $Login answers !Login,code (0: stop)
-  void drop_connections();                                // close every open connection now
+  void drop_connections();                                // close every open connection, now
   void fail_next_move(std::string message);               // the next GO answers ERR
 
  private:

@@ -58,6 +58,35 @@ TEST_F(Daemon, CalibratesTheSimulatedCellOfHandeyeSim) {
   const nlohmann::json again = read_json(dir_ / "again.json");
   EXPECT_EQ(again["tool_xyzuvw"], daemon_result["tool_xyzuvw"]);
   EXPECT_EQ(again["K_mm"], daemon_result["K_mm"]);
+
+  // Table 3's check: 16 new poses measured with that X gather at the true centre, as closely as X is true.
+  ASSERT_TRUE(plc.ask("VERIFY START poses=16").ok);
+  const proto::Reply verified = plc.wait_run();
+  ASSERT_EQ(verified.get("state").value_or(""), "done") << verified.get("error").value_or("");
+  EXPECT_EQ(verified.get("result").value_or(""), run);  // still the calibration's result
+  const proto::Reply v = plc.ask("VERIFY RESULT");
+  ASSERT_TRUE(v.ok) << v.message;
+  EXPECT_EQ(v.get("n").value_or(""), "16/16");
+  EXPECT_EQ(v.get("result").value_or(""), run);
+  EXPECT_EQ(v.get("passed").value_or(""), "yes");
+  EXPECT_LT(std::stod(std::string(v.get("K").value_or("9"))), 0.1);
+  const nlohmann::json truth = read_json(dir_ / "truth.json");
+  double mean[3] = {};
+  ASSERT_EQ(std::sscanf(std::string(v.get("mean").value_or("")).c_str(), "%lf,%lf,%lf", &mean[0], &mean[1],
+                        &mean[2]),
+            3);
+  const auto& q = truth["fixed_points_base"][0];
+  EXPECT_LT(
+      std::hypot(mean[0] - q[0].get<double>(), mean[1] - q[1].get<double>(), mean[2] - q[2].get<double>()),
+      0.15);
+  // The verification run is a dataset that `handeye verify` reproduces, with the X it checked.
+  const fs::path verify_dir = dir_ / "data" / "runs" / std::string(v.get("run").value_or(""));
+  ASSERT_EQ(std::system((kBin + "/handeye verify " + verify_dir.string() + " --result " +
+                         (verify_dir / "verified-result.json").string() + " -q --json " +
+                         (dir_ / "verify.json").string())
+                            .c_str()),
+            0);
+  EXPECT_EQ(read_json(dir_ / "verify.json")["K_mm"], read_json(verify_dir / "result.json")["K_mm"]);
   daemon.signal(SIGTERM);
   ASSERT_TRUE(daemon.wait(30s));
 }

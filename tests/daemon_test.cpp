@@ -293,7 +293,7 @@ TEST_F(Daemon, ModbusRegistersTakeCommandsAndRefuseWrites) {
     return r[proto::modbus::kErrorCode];
   };
   EXPECT_EQ(command(5), 0);    // LASER ON
-  EXPECT_EQ(command(3), 404);  // VERIFY START: not in this version
+  EXPECT_EQ(command(3), 404);  // VERIFY START: no result to verify yet
   EXPECT_EQ(command(6), 0);    // LASER OFF: OK clears the error
   auto r = registers.read();
   EXPECT_EQ(r[proto::modbus::kErrorCode], 0);

@@ -71,6 +71,12 @@ TEST(ParseRequest, EveryCommandInAnyCase) {
       {"sensor start poses=24", SensorStart{.poses = 24, .resume = std::nullopt}},
       {"Sensor Start resume=s-1", SensorStart{.poses = std::nullopt, .resume = "s-1"}},
       {"SENSOR RESULT", SensorResult{}},
+      {"VERIFY START", VerifyStart{.poses = std::nullopt, .resume = std::nullopt, .target = std::nullopt}},
+      {"verify start poses=16 target=Circle",
+       VerifyStart{.poses = 16, .resume = std::nullopt, .target = "circle"}},
+      {"VERIFY START target=sphere resume=v1",
+       VerifyStart{.poses = std::nullopt, .resume = "v1", .target = "sphere"}},
+      {"VERIFY RESULT", VerifyResult{}},
       {"RUNS", Runs{}},
       {"runs", Runs{}},
       {"HELP", Help{}},
@@ -122,6 +128,9 @@ TEST(ParseRequest, ArityAndKeywords) {
   expect_bad("SENSOR RESULT now", "SENSOR RESULT: takes no parameters");
   expect_bad("SENSOR START poses=18 resume=r1", "resume: cannot be combined with poses");
   expect_bad("SENSOR START poses=5", "poses: expected an integer 6..500");
+  expect_bad("VERIFY START target=cube", "target: expected circle, sphere or sawtooth, got \"cube\"");
+  expect_bad("VERIFY START poses=16 resume=v1", "resume: cannot be combined with poses");
+  expect_bad("VERIFY START foo=1", "VERIFY START: unknown parameter \"foo\" (known: poses, resume, target)");
   expect_bad("LASER", "LASER: expected ON or OFF");
   expect_bad("LASER BLINK", "LASER: expected ON or OFF, got \"BLINK\"");
   expect_bad("LASER on=1", "got \"on=1\"");
@@ -590,7 +599,7 @@ TEST(ModbusMap, CommandsAreTheLineProtocolsRequests) {
   EXPECT_EQ(mb::command_request(2).value(), Request{CalibAbort{}});
   EXPECT_EQ(mb::command_request(5).value(), Request{Laser{true}});
   EXPECT_EQ(mb::command_request(6).value(), Request{Laser{false}});
-  EXPECT_EQ(mb::command_request(3).error().code, Code::not_found);  // VERIFY START: a later issue
+  EXPECT_EQ(mb::command_request(3).value(), Request{VerifyStart{}});
   EXPECT_EQ(mb::command_request(4).value(), Request{SensorStart{}});
   EXPECT_EQ(mb::command_request(7).error().code, Code::bad_request);
   EXPECT_EQ(mb::command_request(0xFFFF).error().code, Code::bad_request);

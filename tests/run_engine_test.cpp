@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <random>
 
 #include "daemon/calibrator.hpp"
@@ -165,6 +166,57 @@ TEST_F(RunEngineTest, AnAutomaticRunFindsTheWorldsX) {
   EXPECT_EQ(cell_.moves, 10);  // planned with the true X: no re-centring
   EXPECT_FALSE(cell_.laser_on);
   EXPECT_TRUE(store_.active_result());
+}
+
+// Table 3's check in the daemon: new poses (none of them the calibration plan's), each centre mapped to the
+// base frame with the active result's X. The true X gathers them at the true centre; an X 1 mm off spreads
+// them, and the verification does not pass.
+TEST_F(RunEngineTest, AVerificationRunChecksTheActiveResultOnNewPoses) {
+  config_.run.verify_poses = 8;
+  config_.run.limits.max_K_mm = 0.2;
+  Calibrator calibrator(config_, devices(), store_);
+  auto none = run(calibrator, {}, kVerifyRun);
+  ASSERT_FALSE(none);
+  EXPECT_EQ(none.error().kind, ErrorKind::not_found);  // nothing to verify yet
+  auto accept_X = [&](const Eigen::Isometry3d& X, const std::string& run_id) {
+    nlohmann::json T = nlohmann::json::array();
+    for (int r = 0; r < 4; ++r) T.push_back({X(r, 0), X(r, 1), X(r, 2), X(r, 3)});
+    ASSERT_TRUE(store_.accept({{"run", run_id}, {"T_flange_sensor", T}}));
+  };
+  accept_X(cell_.world.T_flange_sensor, "truth");
+  auto verified = run(calibrator, {}, kVerifyRun);
+  ASSERT_TRUE(verified) << verified.error().message;
+  EXPECT_TRUE(verified->accepted) << verified->brief();
+  const nlohmann::json& v = verified->document;
+  EXPECT_EQ(v["format"], "handeye-verify/1");
+  EXPECT_EQ(v["result_run"], "truth");
+  ASSERT_EQ(v["points_base"].size(), 8u);
+  EXPECT_LE(v["K_mm"].get<double>(), 0.08);
+  const Eigen::Vector3d mean(v["mean_base"][0], v["mean_base"][1], v["mean_base"][2]);
+  EXPECT_LT((mean - cell_.world.T_base_target.translation()).norm(), 0.05);
+  auto run_dir = store_.load(started_);
+  ASSERT_TRUE(run_dir);
+  const std::vector<EpsonPose> calibration_plan = CircleTarget({config_.sensor,
+                                                                config_.target,
+                                                                config_.run.capture,
+                                                                config_.run.plan,
+                                                                target_pose(config_.run),
+                                                                {}})
+                                                      .plan(8);
+  for (const EpsonPose& p : run_dir->record().plan)
+    for (const EpsonPose& c : calibration_plan)
+      EXPECT_GT((p.to_isometry().translation() - c.to_isometry().translation()).norm(), 0.1);
+  EXPECT_TRUE(calibrator.status().result.empty());  // a verification publishes no result
+
+  Eigen::Isometry3d wrong = cell_.world.T_flange_sensor;
+  wrong.translation().x() += 1.0;
+  accept_X(wrong, "wrong");
+  cell_.pose = config_.run.taught_pose;
+  auto failed = run(calibrator, {}, kVerifyRun);
+  ASSERT_TRUE(failed) << failed.error().message;
+  EXPECT_FALSE(failed->accepted);
+  EXPECT_GT(failed->document["K_mm"].get<double>(), 0.3);
+  EXPECT_EQ(stored_state(started_), RunState::failed);
 }
 
 TEST_F(RunEngineTest, ALaserThatMissesTheCentreIsReCentredOnIt) {

@@ -7,7 +7,9 @@
 #include <unistd.h>
 #include <CLI/CLI.hpp>
 
+#include <Eigen/Core>
 #include <cstdio>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -121,8 +123,27 @@ std::optional<proto::Reply> wait_for_run(Client& client) {
   }
 }
 
+// The mean of a VERIFY RESULT reply against the simulator's true fixed point.
+void compare_mean_with_truth(const proto::Reply& result, const std::string& truth_file) {
+  std::ifstream in(truth_file);
+  const nlohmann::json truth = nlohmann::json::parse(in, nullptr, false);
+  double m[3];
+  const std::string mean(result.get("mean").value_or(""));
+  if (!truth.is_object() || !truth.contains("fixed_points_base") ||
+      std::sscanf(mean.c_str(), "%lf,%lf,%lf", &m[0], &m[1], &m[2]) != 3) {
+    fmt::print(stderr, "handeyectl: cannot compare with {}\n", truth_file);
+    return;
+  }
+  const auto& q = truth["fixed_points_base"][0];
+  const Eigen::Vector3d d = Eigen::Vector3d(m[0], m[1], m[2]) -
+                            Eigen::Vector3d(q[0].get<double>(), q[1].get<double>(), q[2].get<double>());
+  fmt::print("Against the simulator's truth ({}): the mean is {:.4f} mm from the true centre\n", truth_file,
+             d.norm());
+}
+
 // The tool of a CALIB RESULT reply against the simulator's truth.
 void compare_with_truth(const proto::Reply& result, const std::string& truth_file) {
+  if (result.get("mean")) return compare_mean_with_truth(result, truth_file);
   auto X_true = read_truth(truth_file);
   double t[6];
   const std::string tool(result.get("tool").value_or(""));
@@ -228,6 +249,12 @@ int main(int argc, char** argv) {
   auto* sensor = app.add_subcommand("sensor", "Sensor calibration runs (camera and laser plane, chessboard)")
                      ->require_subcommand(1);
   add_start(sensor, "SENSOR");
+  auto* verification = app.add_subcommand("verify", "Verification runs (the active result on new poses)")
+                           ->require_subcommand(1);
+  add_start(verification, "VERIFY");
+  verification->add_subcommand("result", "The newest verification")->callback([&] {
+    code = one(o, "VERIFY RESULT");
+  });
   sensor->add_subcommand("result", "The accepted sensor calibration")->callback([&] {
     code = one(o, "SENSOR RESULT");
   });
