@@ -125,6 +125,8 @@ void read_chessboard(ConfigFile& f, DaemonConfig& c) {
     f.reject("chessboard.poses",
              fmt::format("{} views can never make validate.sensor_min_views = {}", p.poses, v.min_used));
   b.calib.stripe = c.run.capture.stripe;
+  b.calib.robot_noise_mm = f.number("robot.repeatability_mm", b.calib.robot_noise_mm, 1e-4, 10.0);
+  b.calib.robot_noise_deg = f.number("robot.repeatability_deg", b.calib.robot_noise_deg, 1e-5, 10.0);
   b.calib.min_views = std::min(b.calib.min_views, v.min_used);
 }
 

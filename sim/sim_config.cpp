@@ -127,6 +127,8 @@ server_port = {}
 password = "{}"
 terminator = "{}"
 keepalive_s = {}
+repeatability_mm = {}
+repeatability_deg = {}
 
 [laser]
 driver = "modbus"
@@ -158,7 +160,8 @@ nominal_tool = {}
 settle_ms = 20
 )",
       plc_port, data_dir.string(), sim.robot().remote_port(), sim.robot().server_port(), o.robot.password,
-      terminator_name(o.robot.terminator), keepalive_for(o.robot.remote_timeout), sim.laser().port(),
+      terminator_name(o.robot.terminator), keepalive_for(o.robot.remote_timeout),
+      std::max(o.world.robot_noise_mm, 1e-4), std::max(o.world.robot_noise_deg, 1e-5), sim.laser().port(),
       o.laser_coil, o.laser_unit_id, o.camera_address, o.world.target.diameter_mm, o.world.target.guide_lines,
       pose(SimDevices::taught_pose(o.world)), o.world.chessboard.cols, o.world.chessboard.rows,
       o.world.chessboard.square_mm, o.world.chessboard.margin_mm,
