@@ -39,7 +39,10 @@ nlohmann::json verify_json(const VerifyReport& r) {
 }
 
 Result<Eigen::Isometry3d> parse_T_flange_sensor(std::string_view text, std::string_view source) {
-  const nlohmann::json doc = nlohmann::json::parse(text, nullptr, false);
+  return T_flange_sensor_of(nlohmann::json::parse(text, nullptr, false), source);
+}
+
+Result<Eigen::Isometry3d> T_flange_sensor_of(const nlohmann::json& doc, std::string_view source) {
   const nlohmann::json* T =
       doc.is_object() && doc.contains("T_flange_sensor") ? &doc["T_flange_sensor"] : nullptr;
   if (!T || !T->is_array() || T->size() != 4)

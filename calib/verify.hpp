@@ -35,7 +35,9 @@ Result<VerifyReport> verify(const std::vector<Observation>& observations, const 
 // "max_deviation_mm"}.
 nlohmann::json verify_json(const VerifyReport& report);
 
-// X (T_flange_sensor, 4x4) of a result or truth document (handeye-result/1, handeye-truth/1).
+// X (T_flange_sensor, 4x4) of a result or truth document (handeye-result/1, handeye-truth/1), or of a
+// sensor report's hand_eye object; `source` names it in the error.
 Result<Eigen::Isometry3d> parse_T_flange_sensor(std::string_view text, std::string_view source);
+Result<Eigen::Isometry3d> T_flange_sensor_of(const nlohmann::json& doc, std::string_view source);
 
 }  // namespace handeye

@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "calib/verify.hpp"
 #include "io/dataset_io.hpp"
 #include "io/files.hpp"
 
@@ -284,17 +285,13 @@ void Calibrator::check_against_sensor_run(RunOutcome& o) const {
   if (!o.hand_eye || sensor_run.empty()) return;
   const auto result = store_.active_sensor_result();
   if (!result || run_of(result) != sensor_run || !result->contains("hand_eye")) return;  // none made
-  try {
-    const nlohmann::json& T = result->at("hand_eye").at("T_flange_sensor");
-    Eigen::Matrix4d M;
-    for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < 4; ++c) M(r, c) = T.at(r).at(c).get<double>();
-    o.document["hand_eye_check"] =
-        hand_eye_check(o.hand_eye->T_flange_sensor_rigid, Eigen::Isometry3d(M), sensor_run);
-  } catch (const nlohmann::json::exception& e) {
-    spdlog::warn("{}: no hand-eye estimate to check against: {}",
-                 (store_.data_dir() / "runs" / sensor_run / "result.json").string(), e.what());
+  const auto X_ax_xb = T_flange_sensor_of(result->at("hand_eye"),
+                                          (store_.data_dir() / "runs" / sensor_run / "result.json").string());
+  if (!X_ax_xb) {
+    spdlog::warn("no hand-eye estimate to check against: {}", X_ax_xb.error().message);
+    return;
   }
+  o.document["hand_eye_check"] = hand_eye_check(o.hand_eye->T_flange_sensor_rigid, *X_ax_xb, sensor_run);
 }
 
 // The outcome on disk: the run's result (and a sensor run's model, as `handeye sensor-calib` writes it),

@@ -68,7 +68,8 @@ Result<RunOutcome> VerifyEvaluation::evaluate(const std::filesystem::path& run_d
   const std::filesystem::path verified = run_dir / kVerifiedResult;
   auto text = read_text_file(verified);
   if (!text) return std::unexpected(text.error());
-  auto X = parse_T_flange_sensor(*text, verified.string());
+  const nlohmann::json checked = nlohmann::json::parse(*text, nullptr, false);
+  auto X = T_flange_sensor_of(checked, verified.string());
   if (!X) return std::unexpected(X.error());
   auto dataset = load_dataset(run_dir);
   if (!dataset) return std::unexpected(dataset.error());
@@ -80,7 +81,7 @@ Result<RunOutcome> VerifyEvaluation::evaluate(const std::filesystem::path& run_d
   if (!(report->K_mm <= limits_.max_K_mm))
     problems.push_back(fmt::format("K = {:.4f} mm exceeds {} mm", report->K_mm, limits_.max_K_mm));
   nlohmann::json document = verify_json(*report);
-  document["result_run"] = nlohmann::json::parse(*text, nullptr, false).value("run", "");
+  document["result_run"] = checked.value("run", "");  // an object: it held X
   return outcome(run, *dataset, std::move(document), std::move(problems));
 }
 
