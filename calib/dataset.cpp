@@ -82,7 +82,41 @@ Result<ChessboardSpec> parse_chessboard(const json& t, const std::string& where)
   return spec;
 }
 
-// The target: a circle (the hand-eye runs) or a chessboard (the sensor calibration).
+// A positive number field; `required` false: absent leaves `value` as it is.
+Result<void> positive_field(const json& t, std::string_view key, const std::string& where, double& value,
+                            bool required = true) {
+  if (!required && !t.contains(key)) return {};
+  auto v = number_field(t, key, where);
+  if (!v) return std::unexpected(v.error());
+  if (!(*v > 0)) return fail(ErrorKind::invalid, fmt::format("{}: {} must be > 0, got {}", where, key, *v));
+  value = *v;
+  return {};
+}
+
+Result<void> parse_circle(const json& t, const std::string& where, TargetSpec& spec) {
+  if (auto ok = positive_field(t, "diameter_mm", where, spec.diameter_mm); !ok) return ok;
+  if (t.contains("guide_lines")) {
+    auto g = number_field(t, "guide_lines", where);
+    if (!g) return std::unexpected(g.error());
+    spec.guide_lines = static_cast<int>(*g);
+  }
+  return {};
+}
+
+Result<void> parse_sawtooth(const json& t, const std::string& where, SawtoothSpec& spec) {
+  if (auto ok = positive_field(t, "pitch_mm", where, spec.pitch_mm); !ok) return ok;
+  if (auto ok = positive_field(t, "height_mm", where, spec.height_mm); !ok) return ok;
+  if (auto ok = positive_field(t, "width_mm", where, spec.width_mm, false); !ok) return ok;
+  auto crests = member(t, "crests", where);
+  if (!crests) return std::unexpected(crests.error());
+  if (!(*crests)->is_number_integer() || (*crests)->get<int>() < 2)
+    return fail(ErrorKind::invalid, fmt::format("{}: field 'crests' must be an integer >= 2", where));
+  spec.crests = (*crests)->get<int>();
+  return {};
+}
+
+// The target: a circle, sphere or sawtooth gauge (the hand-eye runs and their verification) or a
+// chessboard (the sensor calibration).
 Result<void> parse_target(const json& root, std::string_view source, Dataset& ds) {
   const std::string where = fmt::format("{}: target", source);
   auto t = member(root, "target", source);
@@ -95,22 +129,53 @@ Result<void> parse_target(const json& root, std::string_view source, Dataset& ds
     ds.chessboard = *board;
     return {};
   }
+  if (*kind == "sphere") {
+    ds.sphere.emplace();
+    return positive_field(**t, "diameter_mm", where, ds.sphere->diameter_mm);
+  }
+  if (*kind == "sawtooth") {
+    ds.sawtooth.emplace();
+    return parse_sawtooth(**t, where, *ds.sawtooth);
+  }
   if (*kind != "circle")
     return fail(ErrorKind::invalid,
-                fmt::format("{}: kind is '{}', expected 'circle' or 'chessboard'", where, *kind));
-  auto d = number_field(**t, "diameter_mm", where);
-  if (!d) return std::unexpected(d.error());
-  if (!(*d > 0)) return fail(ErrorKind::invalid, fmt::format("{}: diameter_mm must be > 0", where));
-  ds.target.diameter_mm = *d;
-  if ((*t)->contains("guide_lines")) {
-    auto g = number_field(**t, "guide_lines", where);
-    if (!g) return std::unexpected(g.error());
-    ds.target.guide_lines = static_cast<int>(*g);
+                fmt::format("{}: kind is '{}', expected 'circle', 'sphere', 'sawtooth' or 'chessboard'", where,
+                            *kind));
+  return parse_circle(**t, where, ds.target);
+}
+
+json target_json(const Dataset& ds) {
+  switch (ds.kind()) {
+    case TargetKind::chessboard:
+      return {{"kind", "chessboard"},
+              {"inner_corners", {ds.chessboard->cols, ds.chessboard->rows}},
+              {"square_mm", ds.chessboard->square_mm},
+              {"margin_mm", ds.chessboard->margin_mm}};
+    case TargetKind::sphere:
+      return {{"kind", "sphere"}, {"diameter_mm", ds.sphere->diameter_mm}};
+    case TargetKind::sawtooth:
+      return {{"kind", "sawtooth"},
+              {"pitch_mm", ds.sawtooth->pitch_mm},
+              {"crests", ds.sawtooth->crests},
+              {"height_mm", ds.sawtooth->height_mm},
+              {"width_mm", ds.sawtooth->width_mm}};
+    case TargetKind::circle:
+      break;
   }
-  return {};
+  return {{"kind", "circle"}, {"diameter_mm", ds.target.diameter_mm}, {"guide_lines", ds.target.guide_lines}};
 }
 
 }  // namespace
+
+std::string_view to_string(TargetKind kind) {
+  switch (kind) {
+    case TargetKind::chessboard: return "chessboard";
+    case TargetKind::sphere: return "sphere";
+    case TargetKind::sawtooth: return "sawtooth";
+    case TargetKind::circle: break;
+  }
+  return "circle";
+}
 
 Result<Dataset> parse_dataset_json(std::string_view text, std::string_view source) {
   json root;
@@ -165,16 +230,9 @@ std::string dataset_json(const Dataset& ds) {
                         {"laser_on", c.laser_on},
                         {"laser_off", c.laser_off}});
   }
-  const json target = ds.chessboard ? json{{"kind", "chessboard"},
-                                           {"inner_corners", {ds.chessboard->cols, ds.chessboard->rows}},
-                                           {"square_mm", ds.chessboard->square_mm},
-                                           {"margin_mm", ds.chessboard->margin_mm}}
-                                    : json{{"kind", "circle"},
-                                           {"diameter_mm", ds.target.diameter_mm},
-                                           {"guide_lines", ds.target.guide_lines}};
   json root = {{"format", kDatasetFormat}, {"robot", {{"convention", "epson-xyzuvw"}}}};
   if (!ds.sensor.empty()) root["sensor"] = ds.sensor;
-  root["target"] = target;
+  root["target"] = target_json(ds);
   root["captures"] = captures;
   return root.dump(2) + "\n";
 }

@@ -27,8 +27,19 @@ struct Dataset {
   std::string sensor = "sensor.yaml";        // may be empty for a chessboard dataset (it makes the sensor)
   TargetSpec target;                         // target kind "circle"
   std::optional<ChessboardSpec> chessboard;  // target kind "chessboard" (DESIGN.md 9): target unused
+  std::optional<SphereSpec> sphere;          // target kind "sphere" (DESIGN.md 10): target unused
+  std::optional<SawtoothSpec> sawtooth;      // target kind "sawtooth" (DESIGN.md 10): target unused
   std::vector<DatasetCapture> captures;
+
+  TargetKind kind() const {
+    return chessboard ? TargetKind::chessboard
+           : sphere   ? TargetKind::sphere
+           : sawtooth ? TargetKind::sawtooth
+                      : TargetKind::circle;
+  }
 };
+
+std::string_view to_string(TargetKind kind);
 
 Result<Dataset> parse_dataset_json(std::string_view text, std::string_view source);
 std::string dataset_json(const Dataset& dataset);
