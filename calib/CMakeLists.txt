@@ -5,6 +5,7 @@ add_library(handeye_calib
   conic.cpp
   dataset.cpp
   epson_pose.cpp
+  laser_profile.cpp
   linear_solve.cpp
   ml_refine.cpp
   points_csv.cpp
@@ -17,6 +18,7 @@ add_library(handeye_calib
   sensor_calib.cpp
   sensor_model.cpp
   solve.cpp
+  sphere.cpp
   stripe.cpp
   verify.cpp
 )

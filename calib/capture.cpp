@@ -253,40 +253,24 @@ Result<void> CaptureOptions::validate() const {
   if (!(max_edge_rms_px > 0.0)) return fail(ErrorKind::invalid, "capture max_edge_rms_px must be > 0");
   if (min_stripe_points < 2) return fail(ErrorKind::invalid, "capture min_stripe_points must be >= 2");
   if (edge_rays < 36) return fail(ErrorKind::invalid, "capture edge_rays must be >= 36");
+  if (!(min_arc_deg > 0.0 && min_arc_deg < 360.0))
+    return fail(ErrorKind::invalid, "capture min_arc_deg must be in (0, 360)");
+  if (!(max_arc_rms_mm > 0.0)) return fail(ErrorKind::invalid, "capture max_arc_rms_mm must be > 0");
   return {};
 }
 
 CapturePipeline::CapturePipeline(const SensorModel& sensor, const TargetSpec& target,
                                  const CaptureOptions& options)
-    : sensor_(sensor), target_(target), options_(options), stripe_(options.stripe) {
-  // Which way the laser line runs in the image: the image of a stretch of x_L in the middle of the range.
-  const Eigen::Vector3d a = sensor.T_camera_laser * Eigen::Vector3d(-10, 0, 80);
-  const Eigen::Vector3d b = sensor.T_camera_laser * Eigen::Vector3d(10, 0, 80);
-  const Eigen::Vector2d d = b.head<2>() / b.z() - a.head<2>() / a.z();
-  stripe_vertical_ = std::abs(d.y()) > std::abs(d.x());
-}
+    : sensor_(sensor), target_(target), options_(options), profiler_(sensor, options.stripe) {}
 
 CaptureMeasurement CapturePipeline::measure(const cv::Mat& laser_on, const cv::Mat& laser_off) const {
   CaptureMeasurement m;
-  for (const cv::Mat* img : {&laser_on, &laser_off}) {
-    if (img->empty() || img->channels() != 1 || (img->depth() != CV_8U && img->depth() != CV_16U) ||
-        img->cols != sensor_.image_width || img->rows != sensor_.image_height) {
-      return m.reject(Rejection::bad_image,
-                      fmt::format("images must be single-channel 8- or 16-bit, {}x{} as in the sensor model",
-                                  sensor_.image_width, sensor_.image_height));
-    }
-  }
+  for (const cv::Mat* img : {&laser_on, &laser_off})
+    if (auto ok = profiler_.check_image(*img); !ok) return m.reject(Rejection::bad_image, ok.error().message);
   const double fx = sensor_.camera_matrix(0, 0);
 
   // 1. The stripe, in pixels.
-  const cv::Mat on = stripe_vertical_ ? cv::Mat(laser_on.t()) : laser_on;
-  const StripeProfile profile = stripe_.extract(on);
-  std::vector<Eigen::Vector2d> stripe_px;
-  for (size_t c = 0; c < profile.row.size(); ++c) {
-    if (std::isnan(profile.row[c])) continue;
-    const Eigen::Vector2d p(static_cast<double>(c), profile.row[c]);
-    stripe_px.push_back(stripe_vertical_ ? Eigen::Vector2d(p.y(), p.x()) : p);
-  }
+  const std::vector<Eigen::Vector2d> stripe_px = profiler_.pixels(laser_on);
 
   // 2. The circle and its conic.
   cv::Mat off8, off32;

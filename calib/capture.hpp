@@ -18,6 +18,7 @@
 #include <string>
 
 #include "calib/error.hpp"
+#include "calib/laser_profile.hpp"
 #include "calib/sensor_model.hpp"
 #include "calib/stripe.hpp"
 #include "calib/target.hpp"
@@ -30,6 +31,9 @@ struct CaptureOptions {
   double max_edge_rms_px = 0.5;  // largest accepted RMS distance of the edge points from the conic
   int min_stripe_points = 40;    // stripe points on the plate needed for its line
   int edge_rays = 720;           // rays cast across the circle's edge
+  // The sphere target (calib/sphere): min_stripe_points is the fewest points of its arc.
+  double min_arc_deg = 60.0;      // the least angle the stripe's arc spans on its circle
+  double max_arc_rms_mm = 0.05;   // largest accepted RMS distance of the arc points from their circle
 
   Result<void> validate() const;
 };
@@ -46,6 +50,9 @@ enum class Rejection {
   poor_edge_fit,      // the edge fits the conic worse than the limit
   miss,               // measured, but the laser misses the centre by more than the limit
   no_board,           // chessboard target (calib/run_target): the board not found whole
+  no_sphere,          // sphere target (calib/sphere): no sphere in the laser-off image
+  short_arc,          // sphere target: the stripe's arc spans too small an angle
+  poor_arc_fit,       // sphere target: the arc fits a circle worse than the limit, or larger than the sphere
 };
 
 struct CaptureMeasurement {
@@ -70,23 +77,32 @@ struct CaptureMeasurement {
   double miss_px = kNaN;      // distance in the image from the centre to the stripe line
   double edge_rms_px = kNaN;  // RMS distance of the edge points used from the conic
   int edge_points = 0;        // edge points used
-  int stripe_points = 0;      // stripe points on the plate used for its line
+  int stripe_points = 0;      // stripe points on the plate used for its line (a sphere: on the arc)
+  double arc_radius_mm = kNaN;  // sphere target: radius r of the circle the laser plane cuts
+  double arc_rms_mm = kNaN;     // sphere target: RMS distance of the arc points from that circle
+  double arc_deg = kNaN;        // sphere target: the angle the arc spans
 };
 
-class CapturePipeline {
+// What measures a capture's fixed point: the circle target's pipeline or the sphere's.
+class FixedPointPipeline {
+ public:
+  virtual ~FixedPointPipeline() = default;
+  virtual CaptureMeasurement measure(const cv::Mat& laser_on, const cv::Mat& laser_off) const = 0;
+};
+
+class CapturePipeline final : public FixedPointPipeline {
  public:
   CapturePipeline(const SensorModel& sensor, const TargetSpec& target, const CaptureOptions& options);
 
   // Images: single channel, 8 or 16 bit, of the sensor's size. Bad input gives a measurement that is not
   // accepted, with the reason.
-  CaptureMeasurement measure(const cv::Mat& laser_on, const cv::Mat& laser_off) const;
+  CaptureMeasurement measure(const cv::Mat& laser_on, const cv::Mat& laser_off) const override;
 
  private:
   SensorModel sensor_;
   TargetSpec target_;
   CaptureOptions options_;
-  StripeExtractor stripe_;
-  bool stripe_vertical_ = false;  // the laser line runs down the image: extract on the transposed image
+  LaserProfiler profiler_;
 };
 
 }  // namespace handeye

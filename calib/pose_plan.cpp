@@ -34,6 +34,17 @@ bool circle_in_view(const SensorModel& sensor, const Eigen::Isometry3d& T_camera
   return true;
 }
 
+// Pose i of the plan's sequence: the point's x_L and z_L over the ranges, and the two tilts.
+struct PoseSample {
+  Eigen::Vector3d p;
+  double alpha, beta;
+};
+PoseSample sample_pose(int i, const PosePlanOptions& o) {
+  return {Eigen::Vector3d(o.x_half_range_mm * (2.0 * halton(i, 2) - 1.0), 0.0,
+                          o.z_min_mm + (o.z_max_mm - o.z_min_mm) * halton(i, 3)),
+          o.max_tilt_deg * (2.0 * halton(i, 5) - 1.0) * kRad, o.max_tilt_deg * (2.0 * halton(i, 7) - 1.0) * kRad};
+}
+
 }  // namespace
 
 Result<void> PosePlanOptions::validate() const {
@@ -70,10 +81,7 @@ std::vector<PlannedPose> plan_poses(const Eigen::Isometry3d& T_base_target,
   for (int i = o.first; i < o.first + o.poses; ++i) {
     const int line = i % std::max(1, target.guide_lines);
     const double phi = (line * 180.0 / std::max(1, target.guide_lines) + o.guide_offset_deg) * kRad;
-    Eigen::Vector3d p(o.x_half_range_mm * (2.0 * halton(i, 2) - 1.0), 0.0,
-                      o.z_min_mm + (o.z_max_mm - o.z_min_mm) * halton(i, 3));
-    double alpha = o.max_tilt_deg * (2.0 * halton(i, 5) - 1.0) * kRad;
-    double beta = o.max_tilt_deg * (2.0 * halton(i, 7) - 1.0) * kRad;
+    auto [p, alpha, beta] = sample_pose(i, o);
     const Eigen::Vector3d middle(0.0, 0.0, 0.5 * (o.z_min_mm + o.z_max_mm));
     Eigen::Isometry3d T = pose_for(T_base_target, T_flange_sensor, p, phi, alpha, beta);
     for (int shrink = 0; sensor && shrink < 12; ++shrink) {
@@ -86,6 +94,52 @@ std::vector<PlannedPose> plan_poses(const Eigen::Isometry3d& T_base_target,
       T = pose_for(T_base_target, T_flange_sensor, p, phi, alpha, beta);
     }
     plan.push_back({EpsonPose::from_isometry(T), p, phi / kRad});
+  }
+  return plan;
+}
+
+std::vector<PlannedPose> plan_sphere_poses(const Eigen::Isometry3d& T_base_sphere,
+                                           const Eigen::Isometry3d& T_flange_sensor, const SphereSpec& sphere,
+                                           const PosePlanOptions& o, const SensorModel& sensor,
+                                           double min_ratio, double max_ratio) {
+  const double beyond = sensor.T_camera_laser.inverse().translation().y() > 0.0 ? -1.0 : 1.0;
+  std::vector<PlannedPose> plan;
+  for (int i = o.first; i < o.first + o.poses; ++i) {
+    auto [p, alpha, beta] = sample_pose(i, o);
+    const double ratio = min_ratio + (max_ratio - min_ratio) * halton(i, 11);
+    p.y() = beyond * sphere.radius_mm() * std::sqrt(1.0 - ratio * ratio);
+    const double phi = (2.0 * halton(i, 13) - 1.0) * std::numbers::pi / 2.0;
+    const Eigen::Isometry3d T = pose_for(T_base_sphere, T_flange_sensor, p, phi, alpha, beta);
+    plan.push_back({EpsonPose::from_isometry(T), p, phi / kRad});
+  }
+  return plan;
+}
+
+Result<void> GaugePlanOptions::validate() const {
+  if (rounds < 1 || rounds > 100) return fail(ErrorKind::invalid, "gauge plan: rounds must be in [1, 100]");
+  if (!(z_min_mm > 0.0 && z_max_mm >= z_min_mm))
+    return fail(ErrorKind::invalid, "gauge plan: need 0 < z_min_mm <= z_max_mm");
+  if (!(max_turn_deg >= 0.0 && max_turn_deg <= 45.0 && max_tilt_deg >= 0.0 && max_tilt_deg <= 30.0))
+    return fail(ErrorKind::invalid, "gauge plan: max_turn_deg must be in [0, 45], max_tilt_deg in [0, 30]");
+  if (first < 0 || first > 100000) return fail(ErrorKind::invalid, "gauge plan: first must be in [0, 100000]");
+  return {};
+}
+
+std::vector<PlannedPose> plan_gauge_poses(const Eigen::Isometry3d& T_base_gauge,
+                                          const Eigen::Isometry3d& T_flange_sensor, const SawtoothSpec& gauge,
+                                          const GaugePlanOptions& o) {
+  std::vector<PlannedPose> plan;
+  for (int round = 0; round < o.rounds; ++round) {
+    for (int k = 0; k < gauge.crests; ++k) {
+      const int i = o.first + round * gauge.crests + k;
+      const Eigen::Vector3d p(0.0, 0.0, o.z_min_mm + (o.z_max_mm - o.z_min_mm) * halton(i, 3));
+      const double phi = o.max_turn_deg * (2.0 * halton(i, 2) - 1.0) * kRad;
+      const double alpha = o.max_tilt_deg * (2.0 * halton(i, 5) - 1.0) * kRad;
+      const double beta = o.max_tilt_deg * (2.0 * halton(i, 7) - 1.0) * kRad;
+      const Eigen::Isometry3d T_base_crest = T_base_gauge * Eigen::Translation3d(gauge.crest_x(k), 0.0, 0.0);
+      const Eigen::Isometry3d T = pose_for(T_base_crest, T_flange_sensor, p, phi, alpha, beta);
+      plan.push_back({EpsonPose::from_isometry(T), p, phi / kRad});
+    }
   }
   return plan;
 }

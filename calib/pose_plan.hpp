@@ -49,6 +49,34 @@ std::vector<PlannedPose> plan_poses(const Eigen::Isometry3d& T_base_target,
 Eigen::Isometry3d pose_for(const Eigen::Isometry3d& T_base_target, const Eigen::Isometry3d& T_flange_sensor,
                            const Eigen::Vector3d& p_sensor, double phi, double alpha, double beta);
 
+// The sphere baseline's plan (DESIGN.md 10): as the circle's, over the same ranges and tilts, with the
+// sphere's centre off the laser plane by sqrt(R^2 - r^2) for r/R drawn from [min_ratio, max_ratio] (the
+// band where the centre is best determined), beyond the plane as the camera sees it (a centre on the
+// camera's side hides the cut from it behind the sphere's bulge), and the sensor turned by up to 90 deg
+// about the vertical (a sphere has no guide lines). p_sensor is where the centre should appear.
+std::vector<PlannedPose> plan_sphere_poses(const Eigen::Isometry3d& T_base_sphere,
+                                           const Eigen::Isometry3d& T_flange_sensor, const SphereSpec& sphere,
+                                           const PosePlanOptions& options, const SensorModel& sensor,
+                                           double min_ratio = 0.6, double max_ratio = 0.92);
+
+// The sawtooth gauge's measurement plan (DESIGN.md 10): rounds of one pose per crest, in crest order,
+// each putting its crest at x_L = 0 (so that the crest is measured from poses of its own) at a depth in
+// [z_min_mm, z_max_mm], the laser line across the crests turned by up to max_turn_deg, and tilted by up to
+// max_tilt_deg about two axes. p_sensor is where the crest point on the laser line should appear.
+struct GaugePlanOptions {
+  int rounds = 3;
+  double z_min_mm = 70.0;
+  double z_max_mm = 90.0;
+  double max_turn_deg = 12.0;
+  double max_tilt_deg = 12.0;
+  int first = 0;  // index in the low-discrepancy sequence, as PosePlanOptions::first
+
+  Result<void> validate() const;
+};
+std::vector<PlannedPose> plan_gauge_poses(const Eigen::Isometry3d& T_base_gauge,
+                                          const Eigen::Isometry3d& T_flange_sensor, const SawtoothSpec& gauge,
+                                          const GaugePlanOptions& options);
+
 // Sensor calibration plan (DESIGN.md 9): flange poses that show the chessboard whole, spread over the
 // image and the measuring range in depth, facing the camera, turned about its normal and tilted up to
 // max_tilt_deg from there, with its centre near the laser plane so that the laser crosses it.

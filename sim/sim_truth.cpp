@@ -36,7 +36,10 @@ nlohmann::json truth_json(const SimWorld& world) {
           {"T_flange_sensor", matrix_json<4>(world.T_flange_sensor.matrix())},
           {"tool_xyzuvw", {tool.x_mm, tool.y_mm, tool.z_mm, tool.u_deg, tool.v_deg, tool.w_deg}},
           {"fixed_points_base", {{q.x(), q.y(), q.z()}}},
+          {"T_base_target", matrix_json<4>(world.T_base_target.matrix())},
           {"T_base_board", matrix_json<4>(world.T_base_board.matrix())},
+          {"T_base_sphere", matrix_json<4>(world.T_base_sphere.matrix())},
+          {"T_base_gauge", matrix_json<4>(world.T_base_gauge.matrix())},
           {"robot_noise_mm", world.robot_noise_mm},
           {"robot_noise_deg", world.robot_noise_deg}};
 }

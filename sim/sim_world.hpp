@@ -25,6 +25,12 @@ struct SimWorld {
   Eigen::Isometry3d T_base_target;    // the target on the table, plate normal up
   // The chessboard on the table beside it, squares up, 200 mm away: no view of one holds the other.
   Eigen::Isometry3d T_base_board;
+  // The paper's other two targets (DESIGN.md 10), each some 200 mm from the others: the standard sphere
+  // (on a post, above the plate's height) and the sawtooth gauge, its crests along the base's y.
+  SphereSpec sphere;
+  Eigen::Isometry3d T_base_sphere;
+  SawtoothSpec gauge;
+  Eigen::Isometry3d T_base_gauge;
   double robot_noise_mm = 0.02;  // repeatability of the reported flange pose, per axis
   double robot_noise_deg = 0.005;
 };
@@ -39,7 +45,7 @@ SimWorld default_sim_world();
 SensorModel nominal_sensor(const SimWorld& world);
 
 // What the camera sees of the circle target with the flange at T_base_flange (exactly), and the truth of
-// that capture.
+// that capture (p_sensor: the circle centre).
 struct SimCapture {
   cv::Mat laser_on, laser_off;
   Eigen::Vector3d p_sensor;   // the circle centre in the sensor frame
@@ -48,8 +54,8 @@ struct SimCapture {
 SimCapture render_capture(const SimWorld& world, const SceneRenderer& renderer,
                           const Eigen::Isometry3d& T_base_flange, std::uint64_t noise_seed, int depth = 8);
 
-// The image of whichever target the camera faces (the one nearest its optical axis), the circle target or
-// the chessboard, with the flange at T_base_flange (exactly).
+// The image of whichever target the camera faces (the one nearest its optical axis): the circle target,
+// the chessboard, the sphere or the gauge, with the flange at T_base_flange (exactly).
 cv::Mat render_view(const SimWorld& world, const SceneRenderer& renderer,
                     const Eigen::Isometry3d& T_base_flange, bool laser_on, std::uint64_t noise_seed);
 

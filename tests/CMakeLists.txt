@@ -70,6 +70,7 @@ handeye_test(points_csv_test)
 handeye_test(solve_test)
 handeye_test(stripe_test)
 handeye_test(capture_test COST 20)
+handeye_test(sphere_test COST 20)
 handeye_test(geometry_test)
 # The sensor calibration on rendered chessboard views.
 handeye_test(sensor_calib_test COST 20)

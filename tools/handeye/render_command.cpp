@@ -1,6 +1,8 @@
 // handeye render --out DIR: a dataset directory rendered from the default simulated world along a pose
-// plan, with the truth beside it (truth.json): of the circle target (a hand-eye run's), or of the
-// chessboard (a sensor calibration's, --target chessboard; no sensor.yaml: it is what the data make).
+// plan, with the truth beside it (truth.json): of the circle target (a hand-eye run's), the sphere (the
+// paper's baseline, --target sphere), the sawtooth gauge (a measurement's, --target sawtooth: rounds of
+// one pose per crest), or the chessboard (a sensor calibration's, --target chessboard; no sensor.yaml: it
+// is what the data make).
 
 #include <fmt/format.h>
 
@@ -107,6 +109,48 @@ Result<nlohmann::json> render_chessboard(const RenderArgs& args, const SimWorld&
   });
 }
 
+Result<nlohmann::json> render_sphere(const RenderArgs& args, const SimWorld& world, Dataset& index) {
+  const auto plan = plan_sphere_poses(world.T_base_sphere, world.T_flange_sensor, world.sphere, args.plan, world.sensor);
+  const SceneRenderer renderer(world.sensor);
+  index.sphere = world.sphere;
+  auto truth = render_all(args, world, plan, index, [&](const Eigen::Isometry3d& T, std::uint64_t seed) {
+    const Eigen::Isometry3d T_sensor_sphere = (T * world.T_flange_sensor).inverse() * world.T_base_sphere;
+    const Eigen::Isometry3d T_camera_sphere = world.sensor.T_camera_laser * T_sensor_sphere;
+    const Eigen::Vector3d c = T_sensor_sphere.translation();
+    return RenderedCapture{
+        renderer.render(T_camera_sphere, world.sphere, world.light, true, seed, args.depth),
+        renderer.render(T_camera_sphere, world.sphere, world.light, false, seed + 1, args.depth),
+        {{"point_sensor", {c.x(), c.y(), c.z()}}}};
+  });
+  const Eigen::Vector3d q = world.T_base_sphere.translation();
+  if (truth) (*truth)["fixed_points_base"] = {{q.x(), q.y(), q.z()}};  // this dataset's fixed point
+  return truth;
+}
+
+Result<nlohmann::json> render_gauge(const RenderArgs& args, const SimWorld& world, Dataset& index) {
+  GaugePlanOptions options;
+  options.rounds = std::max(1, args.plan.poses / world.gauge.crests);
+  options.first = args.plan.first;
+  const auto plan = plan_gauge_poses(world.T_base_gauge, world.T_flange_sensor, world.gauge, options);
+  const SceneRenderer renderer(world.sensor);
+  index.sawtooth = world.gauge;
+  int next = 0;
+  return render_all(args, world, plan, index, [&](const Eigen::Isometry3d& T, std::uint64_t seed) {
+    const Eigen::Isometry3d T_camera_gauge =
+        world.sensor.T_camera_laser * (T * world.T_flange_sensor).inverse() * world.T_base_gauge;
+    return RenderedCapture{renderer.render(T_camera_gauge, world.gauge, world.light, true, seed, args.depth),
+                           renderer.render(T_camera_gauge, world.gauge, world.light, false, seed + 1, args.depth),
+                           {{"crest", next++ % world.gauge.crests}}};
+  });
+}
+
+Result<nlohmann::json> render_target(const RenderArgs& args, const SimWorld& world, Dataset& index) {
+  if (args.target == "chessboard") return render_chessboard(args, world, index);
+  if (args.target == "sphere") return render_sphere(args, world, index);
+  if (args.target == "sawtooth") return render_gauge(args, world, index);
+  return render_circle(args, world, index);
+}
+
 int run(const RenderArgs& args) {
   if (auto ok = args.plan.validate(); !ok) {
     fmt::print(stderr, "handeye render: error: {}\n", ok.error().message);
@@ -117,8 +161,7 @@ int run(const RenderArgs& args) {
   if (args.robot_noise_deg >= 0) world.robot_noise_deg = args.robot_noise_deg;
   if (args.image_noise >= 0) world.light.noise = args.image_noise;
   Dataset index;
-  auto truth =
-      args.target == "chessboard" ? render_chessboard(args, world, index) : render_circle(args, world, index);
+  auto truth = render_target(args, world, index);
   Result<void> ok =
       truth ? write_dataset_index(args.out, index, world.sensor) : std::unexpected(truth.error());
   if (ok) ok = write_file_atomic(std::filesystem::path(args.out) / "truth.json", truth->dump(2) + "\n");
@@ -139,12 +182,13 @@ void add_render_command(CLI::App& app, int* exit_code) {
       "render", "Render a dataset directory of the default simulated world, with its truth");
   cmd->add_option("--out", args->out, "Dataset directory to write")->required();
   cmd->add_option("--target", args->target,
-                  "circle (a hand-eye run's) or chessboard (a sensor calibration's, no sensor.yaml)")
-      ->check(CLI::IsMember({"circle", "chessboard"}));
+                  "circle or sphere (a hand-eye run's), sawtooth (a measurement's: --poses / crests "
+                  "rounds of one pose per crest) or chessboard (a sensor calibration's, no sensor.yaml)")
+      ->check(CLI::IsMember({"circle", "sphere", "sawtooth", "chessboard"}));
   cmd->add_option("--poses", args->plan.poses, "Number of captures")->check(CLI::Range(4, 1000));
   cmd->add_option("--first", args->plan.first,
-                  "Circle target: the first pose of the plan's sequence (a verification's: past the "
-                  "calibration's, say 100)")
+                  "Circle, sphere, sawtooth: the first pose of the plan's sequence (a verification's: past "
+                  "the calibration's, say 100)")
       ->check(CLI::Range(0, 100000));
   cmd->add_option("--x-range", args->plan.x_half_range_mm, "Centre x_L within +-this, mm");
   cmd->add_option("--z-min", args->plan.z_min_mm, "Centre z_L from, mm");
