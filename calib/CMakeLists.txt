@@ -15,6 +15,7 @@ add_library(handeye_calib
   run_policy.cpp
   run_state.cpp
   run_target.cpp
+  sawtooth.cpp
   sensor_calib.cpp
   sensor_model.cpp
   solve.cpp

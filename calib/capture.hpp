@@ -32,8 +32,8 @@ struct CaptureOptions {
   int min_stripe_points = 40;    // stripe points on the plate needed for its line
   int edge_rays = 720;           // rays cast across the circle's edge
   // The sphere target (calib/sphere): min_stripe_points is the fewest points of its arc.
-  double min_arc_deg = 60.0;      // the least angle the stripe's arc spans on its circle
-  double max_arc_rms_mm = 0.05;   // largest accepted RMS distance of the arc points from their circle
+  double min_arc_deg = 60.0;     // the least angle the stripe's arc spans on its circle
+  double max_arc_rms_mm = 0.05;  // largest accepted RMS distance of the arc points from their circle
 
   Result<void> validate() const;
 };
@@ -53,6 +53,8 @@ enum class Rejection {
   no_sphere,          // sphere target (calib/sphere): no sphere in the laser-off image
   short_arc,          // sphere target: the stripe's arc spans too small an angle
   poor_arc_fit,       // sphere target: the arc fits a circle worse than the limit, or larger than the sphere
+  no_crest,           // sawtooth gauge (calib/sawtooth): no crest at x_L = 0
+  poor_flank_fit,     // sawtooth gauge: that crest's flanks fit their lines worse than the limit
 };
 
 struct CaptureMeasurement {
@@ -73,11 +75,11 @@ struct CaptureMeasurement {
   Eigen::Vector2d ellipse_centre_px = Eigen::Vector2d::Constant(kNaN);  // centre of the ellipse (not it)
   Eigen::Vector3d ellipse_p_sensor = Eigen::Vector3d::Constant(kNaN);   // the naive answer: the ellipse
                                                                         // centre's ray on the laser plane
-  double miss_mm = kNaN;      // distance of the centre from the laser plane, |y_L|
-  double miss_px = kNaN;      // distance in the image from the centre to the stripe line
-  double edge_rms_px = kNaN;  // RMS distance of the edge points used from the conic
-  int edge_points = 0;        // edge points used
-  int stripe_points = 0;      // stripe points on the plate used for its line (a sphere: on the arc)
+  double miss_mm = kNaN;        // distance of the centre from the laser plane, |y_L|
+  double miss_px = kNaN;        // distance in the image from the centre to the stripe line
+  double edge_rms_px = kNaN;    // RMS distance of the edge points used from the conic
+  int edge_points = 0;          // edge points used
+  int stripe_points = 0;        // stripe points on the plate used for its line (a sphere: on the arc)
   double arc_radius_mm = kNaN;  // sphere target: radius r of the circle the laser plane cuts
   double arc_rms_mm = kNaN;     // sphere target: RMS distance of the arc points from that circle
   double arc_deg = kNaN;        // sphere target: the angle the arc spans

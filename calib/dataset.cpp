@@ -139,8 +139,8 @@ Result<void> parse_target(const json& root, std::string_view source, Dataset& ds
   }
   if (*kind != "circle")
     return fail(ErrorKind::invalid,
-                fmt::format("{}: kind is '{}', expected 'circle', 'sphere', 'sawtooth' or 'chessboard'", where,
-                            *kind));
+                fmt::format("{}: kind is '{}', expected 'circle', 'sphere', 'sawtooth' or 'chessboard'",
+                            where, *kind));
   return parse_circle(**t, where, ds.target);
 }
 
@@ -169,12 +169,22 @@ json target_json(const Dataset& ds) {
 
 std::string_view to_string(TargetKind kind) {
   switch (kind) {
-    case TargetKind::chessboard: return "chessboard";
-    case TargetKind::sphere: return "sphere";
-    case TargetKind::sawtooth: return "sawtooth";
-    case TargetKind::circle: break;
+    case TargetKind::chessboard:
+      return "chessboard";
+    case TargetKind::sphere:
+      return "sphere";
+    case TargetKind::sawtooth:
+      return "sawtooth";
+    case TargetKind::circle:
+      break;
   }
   return "circle";
+}
+
+std::optional<TargetKind> parse_target_kind(std::string_view text) {
+  for (TargetKind k : {TargetKind::circle, TargetKind::chessboard, TargetKind::sphere, TargetKind::sawtooth})
+    if (to_string(k) == text) return k;
+  return std::nullopt;
 }
 
 Result<Dataset> parse_dataset_json(std::string_view text, std::string_view source) {

@@ -40,6 +40,7 @@ struct Dataset {
 };
 
 std::string_view to_string(TargetKind kind);
+std::optional<TargetKind> parse_target_kind(std::string_view text);
 
 Result<Dataset> parse_dataset_json(std::string_view text, std::string_view source);
 std::string dataset_json(const Dataset& dataset);

@@ -42,7 +42,8 @@ struct PoseSample {
 PoseSample sample_pose(int i, const PosePlanOptions& o) {
   return {Eigen::Vector3d(o.x_half_range_mm * (2.0 * halton(i, 2) - 1.0), 0.0,
                           o.z_min_mm + (o.z_max_mm - o.z_min_mm) * halton(i, 3)),
-          o.max_tilt_deg * (2.0 * halton(i, 5) - 1.0) * kRad, o.max_tilt_deg * (2.0 * halton(i, 7) - 1.0) * kRad};
+          o.max_tilt_deg * (2.0 * halton(i, 5) - 1.0) * kRad,
+          o.max_tilt_deg * (2.0 * halton(i, 7) - 1.0) * kRad};
 }
 
 }  // namespace
@@ -121,7 +122,8 @@ Result<void> GaugePlanOptions::validate() const {
     return fail(ErrorKind::invalid, "gauge plan: need 0 < z_min_mm <= z_max_mm");
   if (!(max_turn_deg >= 0.0 && max_turn_deg <= 45.0 && max_tilt_deg >= 0.0 && max_tilt_deg <= 30.0))
     return fail(ErrorKind::invalid, "gauge plan: max_turn_deg must be in [0, 45], max_tilt_deg in [0, 30]");
-  if (first < 0 || first > 100000) return fail(ErrorKind::invalid, "gauge plan: first must be in [0, 100000]");
+  if (first < 0 || first > 100000)
+    return fail(ErrorKind::invalid, "gauge plan: first must be in [0, 100000]");
   return {};
 }
 
@@ -136,7 +138,11 @@ std::vector<PlannedPose> plan_gauge_poses(const Eigen::Isometry3d& T_base_gauge,
       const double phi = o.max_turn_deg * (2.0 * halton(i, 2) - 1.0) * kRad;
       const double alpha = o.max_tilt_deg * (2.0 * halton(i, 5) - 1.0) * kRad;
       const double beta = o.max_tilt_deg * (2.0 * halton(i, 7) - 1.0) * kRad;
-      const Eigen::Isometry3d T_base_crest = T_base_gauge * Eigen::Translation3d(gauge.crest_x(k), 0.0, 0.0);
+      // Each round crosses the gauge at its own place along the crests (the first through the middle,
+      // then within a third of their length either way), so that a crest's points make a line.
+      const double along = gauge.width_mm / 3.0 * (2.0 * halton(round, 2) - 1.0);
+      const Eigen::Isometry3d T_base_crest =
+          T_base_gauge * Eigen::Translation3d(gauge.crest_x(k), along, 0.0);
       const Eigen::Isometry3d T = pose_for(T_base_crest, T_flange_sensor, p, phi, alpha, beta);
       plan.push_back({EpsonPose::from_isometry(T), p, phi / kRad});
     }

@@ -60,7 +60,8 @@ std::vector<PlannedPose> plan_sphere_poses(const Eigen::Isometry3d& T_base_spher
                                            double min_ratio = 0.6, double max_ratio = 0.92);
 
 // The sawtooth gauge's measurement plan (DESIGN.md 10): rounds of one pose per crest, in crest order,
-// each putting its crest at x_L = 0 (so that the crest is measured from poses of its own) at a depth in
+// each putting its crest at x_L = 0 (so that the crest is measured from poses of its own), each round at
+// its own place along the crests (so that a crest's points give its direction), at a depth in
 // [z_min_mm, z_max_mm], the laser line across the crests turned by up to max_turn_deg, and tilted by up to
 // max_tilt_deg about two axes. p_sensor is where the crest point on the laser line should appear.
 struct GaugePlanOptions {

@@ -1,6 +1,17 @@
 #include "calib/run_target.hpp"
 
+#include <algorithm>
+
 namespace handeye {
+namespace {
+
+std::vector<EpsonPose> flanges_of(const std::vector<PlannedPose>& plan) {
+  std::vector<EpsonPose> flange;
+  for (const PlannedPose& p : plan) flange.push_back(p.flange);
+  return flange;
+}
+
+}  // namespace
 
 CircleTarget::CircleTarget(CircleTargetSetup setup)
     : setup_(std::move(setup)), pipeline_(setup_.sensor, setup_.target, setup_.capture) {}
@@ -8,11 +19,8 @@ CircleTarget::CircleTarget(CircleTargetSetup setup)
 std::vector<EpsonPose> CircleTarget::plan(int poses) const {
   PosePlanOptions options = setup_.plan;
   if (poses > 0) options.poses = poses;
-  std::vector<EpsonPose> flange;
-  for (const PlannedPose& p :
-       plan_poses(setup_.T_base_target, setup_.recentre.nominal_X, setup_.target, options, &setup_.sensor))
-    flange.push_back(p.flange);
-  return flange;
+  return flanges_of(
+      plan_poses(setup_.T_base_target, setup_.recentre.nominal_X, setup_.target, options, &setup_.sensor));
 }
 
 CaptureMeasurement CircleTarget::measure(const cv::Mat& laser_on, const cv::Mat& laser_off) const {
@@ -30,14 +38,66 @@ Dataset CircleTarget::dataset() const {
   return d;
 }
 
+SphereTarget::SphereTarget(SphereTargetSetup setup)
+    : setup_(std::move(setup)), pipeline_(setup_.sensor, setup_.sphere, setup_.capture) {}
+
+std::vector<EpsonPose> SphereTarget::plan(int poses) const {
+  PosePlanOptions options = setup_.plan;
+  if (poses > 0) options.poses = poses;
+  return flanges_of(plan_sphere_poses(setup_.T_base_sphere, setup_.nominal_X, setup_.sphere, options,
+                                      setup_.sensor, setup_.min_ratio, setup_.max_ratio));
+}
+
+CaptureMeasurement SphereTarget::measure(const cv::Mat& laser_on, const cv::Mat& laser_off) const {
+  return pipeline_.measure(laser_on, laser_off);
+}
+
+Dataset SphereTarget::dataset() const {
+  Dataset d;
+  d.sphere = setup_.sphere;
+  return d;
+}
+
+GaugeTarget::GaugeTarget(GaugeTargetSetup setup)
+    : setup_(std::move(setup)), pipeline_(setup_.sensor, setup_.gauge, setup_.options) {}
+
+std::vector<EpsonPose> GaugeTarget::plan(int poses) const {
+  GaugePlanOptions options = setup_.plan;
+  if (poses > 0) options.rounds = std::max(1, poses / setup_.gauge.crests);
+  return flanges_of(plan_gauge_poses(setup_.T_base_gauge, setup_.nominal_X, setup_.gauge, options));
+}
+
+CaptureMeasurement GaugeTarget::measure(const cv::Mat& laser_on, const cv::Mat&) const {
+  const CrestMeasurement crest = pipeline_.measure(laser_on);
+  CaptureMeasurement m;
+  m.stripe_points = static_cast<int>(crest.profile.size());
+  m.p_sensor = crest.p_sensor;
+  switch (crest.rejection) {
+    case CrestRejection::none:
+      break;
+    case CrestRejection::bad_image:
+      return m.reject(Rejection::bad_image, crest.reason);
+    case CrestRejection::few_points:
+      return m.reject(Rejection::few_stripe_points, crest.reason);
+    case CrestRejection::no_crest:
+      return m.reject(Rejection::no_crest, crest.reason);
+    case CrestRejection::poor_flank_fit:
+      return m.reject(Rejection::poor_flank_fit, crest.reason);
+  }
+  return m;
+}
+
+Dataset GaugeTarget::dataset() const {
+  Dataset d;
+  d.sawtooth = setup_.gauge;
+  return d;
+}
+
 std::vector<EpsonPose> ChessboardTarget::plan(int poses) const {
   BoardPlanOptions options = setup_.plan;
   if (poses > 0) options.poses = poses;
-  std::vector<EpsonPose> flange;
-  for (const PlannedPose& p :
-       plan_board_poses(setup_.T_base_board, setup_.nominal_X, setup_.board, options, setup_.sensor))
-    flange.push_back(p.flange);
-  return flange;
+  return flanges_of(
+      plan_board_poses(setup_.T_base_board, setup_.nominal_X, setup_.board, options, setup_.sensor));
 }
 
 CaptureMeasurement ChessboardTarget::measure(const cv::Mat&, const cv::Mat& laser_off) const {

@@ -1,8 +1,8 @@
 #pragma once
 // A run's target: what a run plans, what one capture measures, and whether to take it again. The seam
 // between the run engine (daemon/run_engine, which moves the robot and records) and the method: the
-// planar circle target and the sensor calibration's chessboard; sphere and sawtooth gauge are further
-// implementations.
+// planar circle target, the sphere of the paper's baseline, the sawtooth gauge it measures, and the
+// sensor calibration's chessboard.
 // Pure: images in, measurements and poses out.
 
 #include <opencv2/core.hpp>
@@ -15,6 +15,8 @@
 #include "calib/epson_pose.hpp"
 #include "calib/pose_plan.hpp"
 #include "calib/run_policy.hpp"
+#include "calib/sawtooth.hpp"
+#include "calib/sphere.hpp"
 
 namespace handeye {
 
@@ -55,6 +57,61 @@ class CircleTarget final : public RunTarget {
  private:
   CircleTargetSetup setup_;
   CapturePipeline pipeline_;
+};
+
+// The standard sphere of the paper's baseline (DESIGN.md 10): plan_sphere_poses around the sphere's pose
+// under the nominal X, the arc pipeline of calib/sphere. No retake: the plan already keeps r/R in its
+// band, and a capture without a good arc is left out with the reason.
+struct SphereTargetSetup {
+  SensorModel sensor;
+  SphereSpec sphere;
+  CaptureOptions capture;
+  PosePlanOptions plan;  // the circle plan's ranges and tilts
+  double min_ratio = 0.6, max_ratio = 0.92;
+  Eigen::Isometry3d T_base_sphere = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d nominal_X = Eigen::Isometry3d::Identity();
+};
+
+class SphereTarget final : public RunTarget {
+ public:
+  explicit SphereTarget(SphereTargetSetup setup);
+  std::vector<EpsonPose> plan(int poses) const override;
+  CaptureMeasurement measure(const cv::Mat& laser_on, const cv::Mat& laser_off) const override;
+  std::optional<EpsonPose> retake(const EpsonPose&, const CaptureMeasurement&, int) const override {
+    return std::nullopt;
+  }
+  Dataset dataset() const override;
+
+ private:
+  SphereTargetSetup setup_;
+  SpherePipeline pipeline_;
+};
+
+// The sawtooth gauge (DESIGN.md 10): rounds of one pose per crest (plan_gauge_poses), a capture accepted
+// when its profile has a crest at x_L = 0 (p_sensor is that crest). No retake.
+struct GaugeTargetSetup {
+  SensorModel sensor;
+  SawtoothSpec gauge;
+  SawtoothOptions options;
+  GaugePlanOptions plan;
+  Eigen::Isometry3d T_base_gauge = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d nominal_X = Eigen::Isometry3d::Identity();
+};
+
+class GaugeTarget final : public RunTarget {
+ public:
+  explicit GaugeTarget(GaugeTargetSetup setup);
+  // poses > 0: that many poses / crests rounds (at least one).
+  std::vector<EpsonPose> plan(int poses) const override;
+  CaptureMeasurement measure(const cv::Mat& laser_on, const cv::Mat& laser_off) const override;
+  std::optional<EpsonPose> retake(const EpsonPose&, const CaptureMeasurement&, int) const override {
+    return std::nullopt;
+  }
+  Dataset dataset() const override;
+
+ private:
+  GaugeTargetSetup setup_;
+  SawtoothPipeline pipeline_;
 };
 
 // The chessboard of the sensor calibration (DESIGN.md 9): the plan of plan_board_poses around the board's

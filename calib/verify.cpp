@@ -17,7 +17,7 @@ Result<VerifyReport> verify(const std::vector<Observation>& observations, const 
       return fail(ErrorKind::invalid, "a verification measures one fixed point; the captures name several");
   VerifyReport r;
   for (const Observation& o : observations) {
-    r.points.push_back({o.id, o.pose.to_isometry() * X * o.p_sensor});
+    r.points.push_back({o.id, o.pose.to_isometry() * X * o.p_sensor, o.p_sensor});
     r.mean_base += r.points.back().base;
   }
   r.mean_base /= static_cast<double>(r.points.size());
@@ -30,7 +30,8 @@ Result<VerifyReport> verify(const std::vector<Observation>& observations, const 
 nlohmann::json verify_json(const VerifyReport& r) {
   auto vec = [](const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); };
   nlohmann::json points = nlohmann::json::array();
-  for (const VerifyReport::Point& p : r.points) points.push_back({{"id", p.id}, {"point", vec(p.base)}});
+  for (const VerifyReport::Point& p : r.points)
+    points.push_back({{"id", p.id}, {"point", vec(p.base)}, {"point_sensor", vec(p.sensor)}});
   return {{"format", kVerifyFormat},
           {"points_base", points},
           {"mean_base", vec(r.mean_base)},

@@ -20,7 +20,8 @@ inline constexpr std::string_view kVerifyFormat = "handeye-verify/1";
 struct VerifyReport {
   struct Point {
     std::string id;
-    Eigen::Vector3d base;  // T_base_flange * X * p_sensor, mm
+    Eigen::Vector3d base;    // T_base_flange * X * p_sensor, mm
+    Eigen::Vector3d sensor;  // p_sensor: where it lay in the measuring range
   };
   std::vector<Point> points;
   Eigen::Vector3d mean_base = Eigen::Vector3d::Zero();
@@ -31,7 +32,7 @@ struct VerifyReport {
 // Errors (invalid): fewer than two observations, or observations of more than one fixed point.
 Result<VerifyReport> verify(const std::vector<Observation>& observations, const Eigen::Isometry3d& X);
 
-// {"format": "handeye-verify/1", "points_base": [{"id", "point"}], "mean_base", "K_mm",
+// {"format": "handeye-verify/1", "points_base": [{"id", "point", "point_sensor"}], "mean_base", "K_mm",
 // "max_deviation_mm"}.
 nlohmann::json verify_json(const VerifyReport& report);
 

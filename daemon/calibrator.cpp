@@ -37,6 +37,29 @@ CircleTargetSetup verify_setup(const DaemonConfig& c) {
   return s;
 }
 
+SphereTargetSetup sphere_setup(const DaemonConfig& c, int first = 0, int poses = 0) {
+  SphereTargetSetup s{c.sensor,
+                      c.sphere.sphere,
+                      c.run.capture,
+                      c.run.plan,
+                      c.sphere.min_ratio,
+                      c.sphere.max_ratio,
+                      sphere_pose(c.sphere, c.run),
+                      c.run.nominal_X};
+  s.plan.first = first;
+  if (poses > 0) s.plan.poses = poses;
+  return s;
+}
+
+GaugeTargetSetup gauge_setup(const DaemonConfig& c) {
+  return {c.sensor,
+          c.sawtooth.gauge,
+          {c.run.capture.stripe, {}},
+          c.sawtooth.plan,
+          gauge_pose(c.sawtooth, c.run),
+          c.run.nominal_X};
+}
+
 ChessboardTargetSetup board_setup(const DaemonConfig& c) {
   return {c.sensor, c.chessboard.board, c.chessboard.plan, board_pose(c.chessboard, c.run), c.run.nominal_X};
 }
@@ -63,7 +86,8 @@ Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& st
       engine_(std::move(devices), engine_settings(config)),
       hand_eye_(config.run.capture, config.run.limits),
       sensor_(config.chessboard.calib, config.chessboard.limits),
-      verify_(config.run.capture, config.run.limits) {
+      verify_(config.run.capture, config.run.limits),
+      gauge_measurement_({config.run.capture.stripe, {}}, config.sawtooth.max_spacing_error_mm) {
   use_sensor(config_.sensor);
   status_.result = run_of(store_.active_result());
   if (auto active = store_.active_sensor(); active && *active) status_.sensor = (*active)->run;
@@ -95,16 +119,32 @@ void Calibrator::use_sensor(const SensorModel& sensor) {
   circle_ = std::make_unique<CircleTarget>(circle_setup(config_));
   verify_circle_ = std::make_unique<CircleTarget>(verify_setup(config_));
   if (config_.chessboard.taught_pose) board_ = std::make_unique<ChessboardTarget>(board_setup(config_));
+  if (config_.sphere.taught_pose) {
+    sphere_ = std::make_unique<SphereTarget>(sphere_setup(config_));
+    verify_sphere_ =
+        std::make_unique<SphereTarget>(sphere_setup(config_, kVerifyFirst, config_.run.verify_poses));
+  }
+  if (config_.sawtooth.taught_pose) gauge_ = std::make_unique<GaugeTarget>(gauge_setup(config_));
 }
 
-const RunTarget& Calibrator::target_of(std::string_view kind) const {
-  if (is_sensor_run(kind)) return *board_;
-  if (kind == kVerifyRun) return *verify_circle_;
-  return *circle_;
+const RunTarget* Calibrator::target_of(std::string_view kind, TargetKind target) const {
+  const bool verify = kind == kVerifyRun;
+  switch (target) {
+    case TargetKind::chessboard:
+      return is_sensor_run(kind) ? board_.get() : nullptr;
+    case TargetKind::sphere:
+      return verify ? verify_sphere_.get() : sphere_.get();
+    case TargetKind::sawtooth:
+      return verify ? gauge_.get() : nullptr;
+    case TargetKind::circle:
+      break;
+  }
+  return is_sensor_run(kind) ? nullptr : verify ? verify_circle_.get() : circle_.get();
 }
 
-const Evaluation& Calibrator::evaluation_of(std::string_view kind) const {
+const Evaluation& Calibrator::evaluation_of(std::string_view kind, TargetKind target) const {
   if (is_sensor_run(kind)) return sensor_;
+  if (kind == kVerifyRun && target == TargetKind::sawtooth) return gauge_measurement_;
   if (kind == kVerifyRun) return verify_;
   return hand_eye_;
 }
@@ -134,10 +174,11 @@ void Calibrator::begin(RunDir run, int total) {
 // The accepted captures of a run from its files (after a restart nothing else remembers them).
 std::set<std::string> Calibrator::accepted_in(const RunDir& run) const {
   std::set<std::string> ids;
-  const RunTarget& target = target_of(run.record().kind);
+  const RunTarget* target = target_of(run.record().kind, run.index().kind());
+  if (!target) return ids;
   if (auto dataset = load_dataset(run.path()))
     (void)each_capture(*dataset, [&](const DatasetCapture& c, const cv::Mat& on, const cv::Mat& off) {
-      if (target.measure(on, off).accepted()) ids.insert(c.id);
+      if (target->measure(on, off).accepted()) ids.insert(c.id);
     });
   return ids;
 }
@@ -178,62 +219,101 @@ Result<void> Calibrator::resumable(const std::string& id, std::string_view kind)
   return {};
 }
 
-Result<void> Calibrator::ready_to_run(std::string_view kind) {
-  if (is_sensor_run(kind) && !board_)
-    return refuse_start({ErrorKind::not_found,
-                         "no chessboard in the configuration: SENSOR START needs chessboard.taught_pose "
-                         "(and the board's inner_corners and square_mm)"});
+// The taught pose a run on `target` starts from, and its configuration key; nullopt: not configured.
+std::optional<std::pair<EpsonPose, std::string_view>> Calibrator::taught_pose_of(TargetKind target) const {
+  const auto with = [](const std::optional<EpsonPose>& p, std::string_view key) {
+    return p ? std::optional(std::pair{*p, key}) : std::nullopt;
+  };
+  switch (target) {
+    case TargetKind::chessboard:
+      return with(config_.chessboard.taught_pose, "chessboard.taught_pose");
+    case TargetKind::sphere:
+      return with(config_.sphere.taught_pose, "sphere.taught_pose");
+    case TargetKind::sawtooth:
+      return with(config_.sawtooth.taught_pose, "sawtooth.taught_pose");
+    case TargetKind::circle:
+      break;
+  }
+  return std::pair{config_.run.taught_pose, std::string_view("target.taught_pose")};
+}
+
+Result<void> Calibrator::ready_to_run(std::string_view kind, TargetKind target) {
+  const auto taught = taught_pose_of(target);
+  if (!taught || !target_of(kind, target))
+    return refuse_start(
+        {ErrorKind::not_found,
+         target == TargetKind::chessboard
+             ? std::string(
+                   "no chessboard in the configuration: SENSOR START needs chessboard.taught_pose (and "
+                   "the board's inner_corners and square_mm)")
+         : taught ? fmt::format("a {} run has no {} target", kind, to_string(target))
+                  : fmt::format("no {0} in the configuration: a run on it needs {0}.taught_pose",
+                                to_string(target))});
   if (kind == kVerifyRun && !store_.active_result())
     return refuse_start({ErrorKind::not_found,
                          "no accepted result to verify: run CALIB START (or CAPTURE + CALIB SOLVE) first"});
   update([](CalibStatus& s) { s.pose.reset(); });  // POSE waits for this run's first reading
   auto here = pose();                              // connects
   if (!here) return refuse_start(here.error());
-  const bool sensor = is_sensor_run(kind);
-  if (auto ok =
-          check_approach(*here, sensor ? *config_.chessboard.taught_pose : config_.run.taught_pose,
-                         config_.run.max_approach_mm,
-                         sensor ? "chessboard.taught_pose" : "target.taught_pose", resume_command(kind));
+  if (auto ok = check_approach(*here, taught->first, config_.run.max_approach_mm, taught->second,
+                               resume_command(kind));
       !ok)
     return refuse_start(ok.error());
   return {};
 }
 
-Result<RunOutcome> Calibrator::run_auto(std::string_view kind, int poses,
+// The new run a START makes: `target`'s plan, and for a verification the result it checks.
+Result<RunDir> Calibrator::open_run(std::string_view kind, TargetKind target, int poses) {
+  const RunTarget& planner = *target_of(kind, target);
+  std::vector<EpsonPose> plan = planner.plan(poses);
+  if (plan.empty())
+    return fail(ErrorKind::invalid, "no pose of the plan shows the whole target in the image");
+  if (const int need = config_.chessboard.limits.min_used;
+      is_sensor_run(kind) && static_cast<int>(plan.size()) < need)
+    return fail(ErrorKind::invalid, fmt::format("the plan has {} views that show the whole board, fewer than "
+                                                "validate.sensor_min_views = {}: ask for more poses",
+                                                plan.size(), need));
+  auto run = store_.create({.kind = std::string(kind),
+                            .plan = std::move(plan),
+                            .sensor_run = is_sensor_run(kind) ? "" : status().sensor},
+                           planner.dataset(), config_.sensor);
+  if (run && kind == kVerifyRun)
+    if (auto ok = keep_verified_result(*run); !ok) return std::unexpected(ok.error());
+  return run;
+}
+
+Result<RunOutcome> Calibrator::run_auto(std::string_view kind, std::optional<TargetKind> asked, int poses,
                                         const std::optional<std::string>& resume,
                                         const std::function<void(const std::string&, int)>& started) {
-  if (auto ok = ready_to_run(kind); !ok) return std::unexpected(ok.error());
+  TargetKind target = asked.value_or(is_sensor_run(kind) ? TargetKind::chessboard : TargetKind::circle);
+  std::optional<RunDir> resumed;
+  if (resume) {
+    auto run = store_.load_resumable(*resume, kind);
+    if (!run) return refuse_start(run.error());
+    if (asked && *asked != run->index().kind())
+      return refuse_start(
+          {ErrorKind::refused, fmt::format("run {} is on the {}, not the {}", *resume,
+                                           to_string(run->index().kind()), to_string(*asked))});
+    target = run->index().kind();
+    resumed = std::move(*run);
+  }
+  if (auto ok = ready_to_run(kind, target); !ok) return std::unexpected(ok.error());
   // Not used after solve_run(), whose acceptance of a sensor model replaces the targets.
-  const RunTarget& target = target_of(kind);
-  std::vector<EpsonPose> plan = resume ? std::vector<EpsonPose>{} : target.plan(poses);
-  if (!resume && plan.empty())
-    return refuse_start({ErrorKind::invalid, "no pose of the plan shows the whole target in the image"});
-  if (const int need = config_.chessboard.limits.min_used;
-      !resume && is_sensor_run(kind) && static_cast<int>(plan.size()) < need)
-    return refuse_start(
-        {ErrorKind::invalid, fmt::format("the plan has {} views that show the whole board, fewer than "
-                                         "validate.sensor_min_views = {}: ask for more poses",
-                                         plan.size(), need)});
-  auto loaded = resume ? store_.load_resumable(*resume, kind)
-                       : store_.create({.kind = std::string(kind),
-                                        .plan = std::move(plan),
-                                        .sensor_run = is_sensor_run(kind) ? "" : status().sensor},
-                                       target.dataset(), config_.sensor);
+  const RunTarget& planner = *target_of(kind, target);
+  auto loaded = resumed ? Result<RunDir>(std::move(*resumed)) : open_run(kind, target, poses);
   if (!loaded) return refuse_start(loaded.error());
-  if (auto ok = resume || kind != kVerifyRun ? Result<void>{} : keep_verified_result(*loaded); !ok)
-    return refuse_start(ok.error());
   if (resume && !is_sensor_run(kind) && loaded->record().sensor_run != status().sensor)
     return refuse_start({ErrorKind::refused,
                          fmt::format("run {} was made with another sensor model than the active one: start a "
-                                     "new run (CALIB START)",
-                                     *resume)});
+                                     "new run ({})",
+                                     *resume, resume_command(kind))});
   if (resume)
     if (auto ok = loaded->apply(RunEvent::resume); !ok) return refuse_start(ok.error());
   accepted_ = resume ? accepted_in(*loaded) : std::set<std::string>{};
   const int total = static_cast<int>(loaded->record().plan.size());
   begin(std::move(*loaded), total);
   started(current_->record().id, total);
-  auto captured = engine_.capture_plan(*current_, target, [&](size_t i, const CaptureOutcome* c) {
+  auto captured = engine_.capture_plan(*current_, planner, [&](size_t i, const CaptureOutcome* c) {
     if (c) count(*c);
     update([&](CalibStatus& s) { s.progress = static_cast<int>(i + 1); });
   });
@@ -313,7 +393,8 @@ Result<RunOutcome> Calibrator::solve_run() {
   update([](CalibStatus& s) { s.phase = RunPhase::solving; });
   const std::string& id = current_->record().id;
   const bool sensor_run = is_sensor_run(current_->record().kind);
-  auto outcome = evaluation_of(current_->record().kind).evaluate(current_->path(), id);
+  auto outcome =
+      evaluation_of(current_->record().kind, current_->index().kind()).evaluate(current_->path(), id);
   if (outcome) check_against_sensor_run(*outcome);
   Result<void> written = outcome ? keep(*outcome) : std::unexpected(outcome.error());
   const bool accepted = written && outcome->accepted;

@@ -2,10 +2,10 @@
 // The runs of the daemon: an automatic run (the target's plan, each pose through the run engine, then the
 // evaluation, validation and acceptance), manual captures at poses someone else chose, the solve of a run,
 // and the state every client sees. Each run's state moves only through next_state (calib/run_state), on
-// disk and in memory alike. A run's kind (run_store.hpp) chooses its target and evaluation: a hand-eye
-// run the circle target and the solve, a sensor run the chessboard and the sensor calibration, whose
-// accepted model the later runs use, a verification run new poses of the circle target and the active
-// result's X.
+// disk and in memory alike. A run's kind (run_store.hpp) and target choose its plan and evaluation: a
+// hand-eye run the circle target (or the sphere) and the solve, a sensor run the chessboard and the sensor
+// calibration, whose accepted model the later runs use, a verification run new poses of the circle or
+// the sphere measured with the active result's X, or the sawtooth gauge measured with it.
 //
 // Threading: every member except status(), request_abort(), request_stop() and resumable() is called on
 // one thread (the daemon's device worker); they block on the devices, each call with its timeout. Those
@@ -55,10 +55,11 @@ class Calibrator {
   // Whether START resume=<id> may continue run `id` of `kind` (it reads only the run's files); a refusal
   // is also STATUS's error.
   Result<void> resumable(const std::string& id, std::string_view kind);
-  // An automatic run of `kind` and `poses` poses (0: the configured number), or the rest of an
-  // interrupted one. started(id, total) is called once the run is on disk, before the first move. An
-  // error before that leaves the state as it was.
-  Result<RunOutcome> run_auto(std::string_view kind, int poses, const std::optional<std::string>& resume,
+  // An automatic run of `kind` on `target` (none: the kind's usual one, or the resumed run's) and `poses`
+  // poses (0: the configured number), or the rest of an interrupted one. started(id, total) is called
+  // once the run is on disk, before the first move. An error before that leaves the state as it was.
+  Result<RunOutcome> run_auto(std::string_view kind, std::optional<TargetKind> target, int poses,
+                              const std::optional<std::string>& resume,
                               const std::function<void(const std::string&, int)>& started);
   // One capture at the current pose into the current manual run (created on first use).
   Result<CaptureOutcome> capture(const std::optional<std::string>& id);
@@ -72,12 +73,15 @@ class Calibrator {
  private:
   enum class Stop { none, abort, shutdown };
 
-  // Whether a run of `kind` (kAutoRun, kSensorRun) may begin now: its target is configured, the devices
-  // answer and the flange is near the taught pose. A refusal (ErrorKind::refused or not_found, or the
-  // device's error) is also STATUS's error.
-  Result<void> ready_to_run(std::string_view kind);
-  const RunTarget& target_of(std::string_view kind) const;
-  const Evaluation& evaluation_of(std::string_view kind) const;
+  // Whether a run of `kind` on `target` may begin now: the target is configured, the devices answer and
+  // the flange is near its taught pose. A refusal (ErrorKind::refused or not_found, or the device's error)
+  // is also STATUS's error.
+  Result<void> ready_to_run(std::string_view kind, TargetKind target);
+  std::optional<std::pair<EpsonPose, std::string_view>> taught_pose_of(TargetKind target) const;
+  Result<RunDir> open_run(std::string_view kind, TargetKind target, int poses);
+  // The target a run of `kind` plans and measures on; nullptr when it is not configured.
+  const RunTarget* target_of(std::string_view kind, TargetKind target) const;
+  const Evaluation& evaluation_of(std::string_view kind, TargetKind target) const;
   void use_sensor(const SensorModel& sensor);
   std::set<std::string> accepted_in(const RunDir& run) const;
   void check_against_sensor_run(RunOutcome& outcome) const;
@@ -99,9 +103,13 @@ class Calibrator {
   std::unique_ptr<CircleTarget> circle_;
   std::unique_ptr<CircleTarget> verify_circle_;  // new poses: past the calibration plan's
   std::unique_ptr<ChessboardTarget> board_;
+  std::unique_ptr<SphereTarget> sphere_;         // when the sphere has a taught pose
+  std::unique_ptr<SphereTarget> verify_sphere_;  // new poses, as verify_circle_
+  std::unique_ptr<GaugeTarget> gauge_;           // when the gauge has a taught pose
   HandEyeEvaluation hand_eye_;
   SensorEvaluation sensor_;
   VerifyEvaluation verify_;
+  GaugeEvaluation gauge_measurement_;
   std::optional<RunDir> current_;   // the run captures go to
   std::set<std::string> accepted_;  // ids of its captures that the target accepted
   std::atomic<Stop> stop_{Stop::none};

@@ -89,6 +89,16 @@ void read_run(ConfigFile& f, DaemonConfig& c) {
   v.max_std_deg = f.number("validate.max_std_deg", v.max_std_deg, 0.0, 180.0);
 }
 
+// A target's taught pose and pose; a pose without the taught pose is refused (a run starts from it).
+void read_placement(ConfigFile& f, std::string_view section, std::optional<EpsonPose>& taught,
+                    std::optional<EpsonPose>& pose) {
+  taught = f.pose(fmt::format("{}.taught_pose", section));
+  pose = f.pose(fmt::format("{}.pose", section));
+  if (pose && !taught)
+    f.reject(fmt::format("{}.pose", section),
+             fmt::format("needs {}.taught_pose too (where its runs start from)", section));
+}
+
 void read_chessboard(ConfigFile& f, DaemonConfig& c) {
   ChessboardConfig& b = c.chessboard;
   if (auto n = f.numbers("chessboard.inner_corners", 2, "[cols, rows]: the inner corners of the board")) {
@@ -105,10 +115,7 @@ void read_chessboard(ConfigFile& f, DaemonConfig& c) {
   if (auto ok = b.board.validate(); !ok)
     f.reject(f.has("chessboard.inner_corners") ? "chessboard.inner_corners" : "chessboard",
              ok.error().message);
-  b.taught_pose = f.pose("chessboard.taught_pose");
-  b.pose = f.pose("chessboard.pose");
-  if (b.pose && !b.taught_pose)
-    f.reject("chessboard.pose", "needs chessboard.taught_pose too (where a sensor run starts from)");
+  read_placement(f, "chessboard", b.taught_pose, b.pose);
   BoardPlanOptions& p = b.plan;
   p.poses = f.integer("chessboard.poses", p.poses, 6, 500);
   p.x_half_range_mm = f.number("chessboard.x_half_range_mm", p.x_half_range_mm, 0.0, kBig);
@@ -128,6 +135,32 @@ void read_chessboard(ConfigFile& f, DaemonConfig& c) {
   b.calib.robot_noise_mm = f.number("robot.repeatability_mm", b.calib.robot_noise_mm, 1e-4, 10.0);
   b.calib.robot_noise_deg = f.number("robot.repeatability_deg", b.calib.robot_noise_deg, 1e-5, 10.0);
   b.calib.min_views = std::min(b.calib.min_views, v.min_used);
+}
+
+void read_sphere(ConfigFile& f, DaemonConfig& c) {
+  SphereConfig& s = c.sphere;
+  s.sphere.diameter_mm = f.number("sphere.diameter_mm", s.sphere.diameter_mm, 1.0, 1000.0);
+  read_placement(f, "sphere", s.taught_pose, s.pose);
+  s.min_ratio = f.number("sphere.min_ratio", s.min_ratio, 0.1, 0.99);
+  s.max_ratio = f.number("sphere.max_ratio", s.max_ratio, 0.1, 0.99);
+  if (s.max_ratio < s.min_ratio) f.reject("sphere.max_ratio", "must be >= sphere.min_ratio");
+}
+
+void read_sawtooth(ConfigFile& f, DaemonConfig& c) {
+  GaugeConfig& g = c.sawtooth;
+  g.gauge.pitch_mm = f.number("sawtooth.pitch_mm", g.gauge.pitch_mm, 1.0, 1000.0);
+  g.gauge.crests = f.integer("sawtooth.crests", g.gauge.crests, 2, 100);
+  g.gauge.height_mm = f.number("sawtooth.height_mm", g.gauge.height_mm, 0.1, 1000.0);
+  g.gauge.width_mm = f.number("sawtooth.width_mm", g.gauge.width_mm, 1.0, 10000.0);
+  read_placement(f, "sawtooth", g.taught_pose, g.pose);
+  GaugePlanOptions& p = g.plan;
+  p.rounds = f.integer("sawtooth.rounds", p.rounds, 1, 100);
+  p.max_turn_deg = f.number("sawtooth.max_turn_deg", p.max_turn_deg, 0.0, 45.0);
+  p.max_tilt_deg = f.number("sawtooth.max_tilt_deg", p.max_tilt_deg, 0.0, 30.0);
+  p.z_min_mm = f.number("sawtooth.z_min_mm", p.z_min_mm, 0.0, kBig);
+  p.z_max_mm = f.number("sawtooth.z_max_mm", p.z_max_mm, 0.0, kBig);
+  if (auto ok = p.validate(); !ok) f.reject("sawtooth", ok.error().message);
+  g.max_spacing_error_mm = f.number("validate.max_spacing_error_mm", g.max_spacing_error_mm, 0.0, kBig);
 }
 
 // The pose of a target under its taught pose: the sensor over its centre at the middle of the range,
@@ -157,6 +190,8 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file) {
   c.devices = read_devices(*f, c.camera);
   read_run(*f, c);
   read_chessboard(*f, c);
+  read_sphere(*f, c);
+  read_sawtooth(*f, c);
   if (auto ok = f->finish(); !ok) return std::unexpected(ok.error());
   return c;
 }
@@ -167,6 +202,14 @@ Eigen::Isometry3d target_pose(const RunConfig& run) {
 
 Eigen::Isometry3d board_pose(const ChessboardConfig& chessboard, const RunConfig& run) {
   return chessboard.pose ? chessboard.pose->to_isometry() : under_taught_pose(*chessboard.taught_pose, run);
+}
+
+Eigen::Isometry3d sphere_pose(const SphereConfig& sphere, const RunConfig& run) {
+  return sphere.pose ? sphere.pose->to_isometry() : under_taught_pose(*sphere.taught_pose, run);
+}
+
+Eigen::Isometry3d gauge_pose(const GaugeConfig& gauge, const RunConfig& run) {
+  return gauge.pose ? gauge.pose->to_isometry() : under_taught_pose(*gauge.taught_pose, run);
 }
 
 }  // namespace handeye

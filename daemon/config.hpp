@@ -50,6 +50,25 @@ struct ChessboardConfig {
   SensorCalibOptions calib;
 };
 
+// The paper's other targets (DESIGN.md 10): the standard sphere of its baseline calibration (CALIB START
+// target=sphere, VERIFY START target=sphere) and the sawtooth gauge it measures (VERIFY START
+// target=sawtooth). Each is optional; its runs are refused while it has no taught pose.
+struct SphereConfig {
+  SphereSpec sphere;
+  std::optional<EpsonPose> taught_pose;  // the laser line across the sphere's top, its centre mid-range
+  std::optional<EpsonPose> pose;         // T_base_sphere when known; else from the taught pose
+  double min_ratio = 0.6;                // the plan's band of r/R (the cut's radius over the sphere's)
+  double max_ratio = 0.92;
+};
+
+struct GaugeConfig {
+  SawtoothSpec gauge;
+  std::optional<EpsonPose> taught_pose;  // the laser line across the crests over the gauge's middle
+  std::optional<EpsonPose> pose;         // T_base_gauge (frame W, target.hpp) when known
+  GaugePlanOptions plan;                 // its rounds: VERIFY START's default poses / crests
+  double max_spacing_error_mm = 0.2;     // a measurement passes when every spacing is this near nominal
+};
+
 struct DaemonConfig {
   std::string source;  // the file it came from
   std::string listen = "0.0.0.0";
@@ -65,6 +84,8 @@ struct DaemonConfig {
   TargetSpec target;
   RunConfig run;
   ChessboardConfig chessboard;
+  SphereConfig sphere;
+  GaugeConfig sawtooth;
 };
 
 Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file);
@@ -73,7 +94,10 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file);
 // (the centre on the laser line at the middle of the range, the plate facing the sensor, x_G along the
 // line).
 Eigen::Isometry3d target_pose(const RunConfig& run);
-// The chessboard's, the same way from its own taught pose (which must be set).
+// The chessboard's, the sphere's and the gauge's, the same way from their own taught poses (which must be
+// set).
 Eigen::Isometry3d board_pose(const ChessboardConfig& chessboard, const RunConfig& run);
+Eigen::Isometry3d sphere_pose(const SphereConfig& sphere, const RunConfig& run);
+Eigen::Isometry3d gauge_pose(const GaugeConfig& gauge, const RunConfig& run);
 
 }  // namespace handeye

@@ -29,10 +29,27 @@ RunOutcome outcome(const std::string& run, const LoadedDataset& dataset, nlohman
   o.accepted = o.problems.empty();
   o.document = std::move(document);
   o.document["run"] = o.run;
+  o.document["target"] = to_string(dataset.index.kind());
   o.document["accepted"] = o.accepted;
   o.document["validation"] = o.problems;
   o.document["captures_recorded"] = o.recorded;
   return o;
+}
+
+// The result a verification run checks (copied into it when it started), and its X.
+struct VerifiedResult {
+  nlohmann::json document;
+  Eigen::Isometry3d X;
+};
+Result<VerifiedResult> verified_result(const std::filesystem::path& run_dir) {
+  const std::filesystem::path path = run_dir / VerifyEvaluation::kVerifiedResult;
+  auto text = read_text_file(path);
+  if (!text) return std::unexpected(text.error());
+  VerifiedResult v{nlohmann::json::parse(*text, nullptr, false), {}};
+  auto X = T_flange_sensor_of(v.document, path.string());
+  if (!X) return std::unexpected(X.error());
+  v.X = *X;
+  return v;
 }
 
 }  // namespace
@@ -65,23 +82,40 @@ Result<RunOutcome> HandEyeEvaluation::evaluate(const std::filesystem::path& run_
 
 Result<RunOutcome> VerifyEvaluation::evaluate(const std::filesystem::path& run_dir,
                                               const std::string& run) const {
-  const std::filesystem::path verified = run_dir / kVerifiedResult;
-  auto text = read_text_file(verified);
-  if (!text) return std::unexpected(text.error());
-  const nlohmann::json checked = nlohmann::json::parse(*text, nullptr, false);
-  auto X = T_flange_sensor_of(checked, verified.string());
-  if (!X) return std::unexpected(X.error());
+  auto checked = verified_result(run_dir);
+  if (!checked) return std::unexpected(checked.error());
   auto dataset = load_dataset(run_dir);
   if (!dataset) return std::unexpected(dataset.error());
   auto measured = measure_dataset(*dataset, capture_);
   if (!measured) return std::unexpected(measured.error());
-  auto report = verify(measured->observations, *X);
+  auto report = verify(measured->observations, checked->X);
   if (!report) return std::unexpected(report.error());
   std::vector<std::string> problems;
   if (!(report->K_mm <= limits_.max_K_mm))
     problems.push_back(fmt::format("K = {:.4f} mm exceeds {} mm", report->K_mm, limits_.max_K_mm));
   nlohmann::json document = verify_json(*report);
-  document["result_run"] = checked.value("run", "");  // an object: it held X
+  document["result_run"] = checked->document.value("run", "");  // an object: it held X
+  return outcome(run, *dataset, std::move(document), std::move(problems));
+}
+
+Result<RunOutcome> GaugeEvaluation::evaluate(const std::filesystem::path& run_dir,
+                                             const std::string& run) const {
+  auto checked = verified_result(run_dir);
+  if (!checked) return std::unexpected(checked.error());
+  auto dataset = load_dataset(run_dir);
+  if (!dataset) return std::unexpected(dataset.error());
+  auto measured = measure_gauge_dataset(*dataset, options_, checked->X);
+  if (!measured) return std::unexpected(measured.error());
+  auto report = measure_gauge(measured->observations, *dataset->index.sawtooth);
+  if (!report) return std::unexpected(report.error());
+  std::vector<std::string> problems;
+  for (const GaugeReport::Spacing& d : report->spacings)
+    if (!(std::abs(d.measured_mm - d.nominal_mm) <= max_spacing_error_mm_))
+      problems.push_back(fmt::format("crests {} to {}: {:.4f} mm, {:+.4f} mm from nominal (limit {} mm)",
+                                     d.from, d.to, d.measured_mm, d.measured_mm - d.nominal_mm,
+                                     max_spacing_error_mm_));
+  nlohmann::json document = measure_json(*report);
+  document["result_run"] = checked->document.value("run", "");
   return outcome(run, *dataset, std::move(document), std::move(problems));
 }
 

@@ -13,6 +13,7 @@
 #include "calib/capture.hpp"
 #include "calib/error.hpp"
 #include "calib/run_policy.hpp"
+#include "calib/sawtooth.hpp"
 #include "calib/sensor_calib.hpp"
 #include "calib/solve.hpp"
 
@@ -63,6 +64,19 @@ class VerifyEvaluation final : public Evaluation {
  private:
   CaptureOptions capture_;
   ValidationLimits limits_;
+};
+
+// `handeye measure DIR --result DIR/verified-result.json`: the sawtooth gauge measured with the result the
+// run checks; it passes when every spacing between crest lines is within max_spacing_error_mm of nominal.
+class GaugeEvaluation final : public Evaluation {
+ public:
+  GaugeEvaluation(SawtoothOptions options, double max_spacing_error_mm)
+      : options_(options), max_spacing_error_mm_(max_spacing_error_mm) {}
+  Result<RunOutcome> evaluate(const std::filesystem::path& run_dir, const std::string& run) const override;
+
+ private:
+  SawtoothOptions options_;
+  double max_spacing_error_mm_;
 };
 
 // `handeye sensor-calib DIR` with the daemon's options, checked against the sensor limits. The result is

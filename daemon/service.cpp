@@ -8,10 +8,43 @@
 
 #include <future>
 
+#include "calib/sawtooth.hpp"
 #include "daemon/codes.hpp"
 
 namespace handeye {
 namespace {
+
+// A verification of a fixed point (handeye-verify/1): K, the points used of those recorded, the mean and
+// the largest deviation.
+void scatter_fields(const nlohmann::json& r, proto::Fields& fields) {
+  const double mean[] = {r.at("mean_base").at(0).get<double>(), r.at("mean_base").at(1).get<double>(),
+                         r.at("mean_base").at(2).get<double>()};
+  fields.add("K", proto::format_number(r.at("K_mm").get<double>(), proto::kFitDecimals))
+      .add("n", fmt::format("{}/{}", r.at("points_base").size(), r.value("captures_recorded", 0)))
+      .add("mean", proto::format_numbers(mean, proto::kPoseDecimals))
+      .add("max_dev", proto::format_number(r.at("max_deviation_mm").get<double>(), proto::kFitDecimals));
+}
+
+// A gauge measurement (handeye-measure/1): the crest points used of the captures recorded, the RMS
+// spacing error, and the paper's EF, CD, AB (mean over the rounds), "-" where not measured.
+void gauge_fields(const nlohmann::json& r, proto::Fields& fields) {
+  size_t used = 0;
+  for (const auto& c : r.at("crests")) used += c.at("points_base").size();
+  const auto number = [](const nlohmann::json& v) {
+    return v.is_number() ? proto::format_number(v.get<double>(), proto::kFitDecimals) : std::string("-");
+  };
+  fields.add("n", fmt::format("{}/{}", used, r.value("captures_recorded", 0)))
+      .add("rmse", number(r.at("rmse_mm")));
+  for (const char* name : {"EF", "CD", "AB"}) {
+    const auto& t = r.at("table4");
+    fields.add(name, t.contains(name) && t[name].is_object() ? number(t[name].at("measured_mm")) : "-");
+  }
+}
+
+// The protocol parsed the name: it is one of the target kinds.
+std::optional<TargetKind> target_kind(const std::optional<std::string>& name) {
+  return name ? parse_target_kind(*name) : std::nullopt;
+}
 
 using proto::Code;
 using proto::Fields;
@@ -201,11 +234,11 @@ void Service::on(const proto::Capture& r, Reply reply) {
 }
 
 void Service::on(const proto::CalibStart& r, Reply reply) {
-  start({kAutoRun, r.poses, r.resume}, reply);
+  start({kAutoRun, r.poses, r.resume, target_kind(r.target)}, reply);
 }
 
 void Service::on(const proto::SensorStart& r, Reply reply) {
-  start({kSensorRun, r.poses, r.resume}, reply);
+  start({kSensorRun, r.poses, r.resume, std::nullopt}, reply);
 }
 
 void Service::on(const proto::SensorResult&, Reply reply) {
@@ -213,11 +246,7 @@ void Service::on(const proto::SensorResult&, Reply reply) {
 }
 
 void Service::on(const proto::VerifyStart& r, Reply reply) {
-  if (r.target && *r.target != "circle")
-    return reply(proto::format_err(
-        Code::not_found,
-        fmt::format("VERIFY START target={}: not in this version (circle only)", *r.target)));
-  start({kVerifyRun, r.poses, r.resume}, reply);
+  start({kVerifyRun, r.poses, r.resume, target_kind(r.target)}, reply);
 }
 
 void Service::on(const proto::VerifyResult&, Reply reply) {
@@ -318,23 +347,19 @@ std::string Service::result() const {
   }
 }
 
-// The newest verification run's result.
+// The newest verification run's result: the fixed point's scatter, or the gauge's spacings.
 std::string Service::verify_result() const {
   const auto r = store_.latest_result(kVerifyRun);
   if (!r) return proto::format_err(Code::not_found, "no verification yet: run VERIFY START");
   try {
-    const double mean[] = {r->at("mean_base").at(0).get<double>(), r->at("mean_base").at(1).get<double>(),
-                           r->at("mean_base").at(2).get<double>()};
-    return proto::format_ok(
-        Fields()
-            .add("run", r->value("run", "-"))
-            .add("K", proto::format_number(r->at("K_mm").get<double>(), proto::kFitDecimals))
-            .add("n", fmt::format("{}/{}", r->at("points_base").size(), r->value("captures_recorded", 0)))
-            .add("mean", proto::format_numbers(mean, proto::kPoseDecimals))
-            .add("max_dev",
-                 proto::format_number(r->at("max_deviation_mm").get<double>(), proto::kFitDecimals))
-            .add("result", r->value("result_run", "-"))
-            .add("passed", r->value("accepted", false) ? "yes" : "no"));
+    Fields fields;
+    fields.add("run", r->value("run", "-")).add("target", r->value("target", "circle"));
+    if (r->value("format", "") == kMeasureFormat)
+      gauge_fields(*r, fields);
+    else
+      scatter_fields(*r, fields);
+    return proto::format_ok(fields.add("result", r->value("result_run", "-"))
+                                .add("passed", r->value("accepted", false) ? "yes" : "no"));
   } catch (const nlohmann::json::exception& e) {
     return proto::format_err(
         Code::internal,
@@ -418,7 +443,8 @@ std::string Service::run_automatic(const Start& start, const std::function<void(
     spdlog::info("{} run {}: started, {} poses", start.kind, id, total);
     post(proto::format_ok(Fields().add("run", id).add("poses", total)));
   };
-  auto outcome = calibrator_.run_auto(start.kind, start.poses.value_or(0), start.resume, started);
+  auto outcome =
+      calibrator_.run_auto(start.kind, start.target, start.poses.value_or(0), start.resume, started);
   if (!outcome) {
     spdlog::error("run: {}", outcome.error().message);
     return error_reply(outcome.error());

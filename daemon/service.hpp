@@ -56,6 +56,7 @@ class Service {
     std::string_view kind;
     std::optional<int> poses;
     std::optional<std::string> resume;
+    std::optional<TargetKind> target;  // none: the kind's usual one (or the resumed run's)
   };
   std::string run_automatic(const Start& start, const std::function<void(std::string)>& post);
   // Runs job on the worker; its reply line is delivered on the io thread.

@@ -96,8 +96,9 @@ Result<DatasetMeasurement> measure_dataset(const LoadedDataset& ds, const Captur
                                                 "(handeye sensor-calib), not a hand-eye run's",
                                                 where));
   if (ds.index.sawtooth)
-    return fail(ErrorKind::invalid,
-                fmt::format("{}: a sawtooth gauge has no fixed point: it is measured (handeye measure)", where));
+    return fail(
+        ErrorKind::invalid,
+        fmt::format("{}: a sawtooth gauge has no fixed point: it is measured (handeye measure)", where));
   std::unique_ptr<FixedPointPipeline> pipeline;
   if (ds.index.sphere)
     pipeline = std::make_unique<SpherePipeline>(ds.sensor, *ds.index.sphere, options);
@@ -109,6 +110,32 @@ Result<DatasetMeasurement> measure_dataset(const LoadedDataset& ds, const Captur
       [&](const DatasetCapture& c, cv::Mat on, cv::Mat off) {
         CaptureMeasurement m = pipeline->measure(on, off);
         if (m.accepted()) out.observations.push_back({c.id, c.pose, m.p_sensor, 0});
+        out.captures.push_back(std::move(m));
+      },
+      progress);
+  if (!ok) return std::unexpected(ok.error());
+  return out;
+}
+
+Result<GaugeDatasetMeasurement> measure_gauge_dataset(const LoadedDataset& ds, const SawtoothOptions& options,
+                                                      const Eigen::Isometry3d& X,
+                                                      const std::function<void(int, int)>& progress) {
+  if (!ds.index.sawtooth)
+    return fail(
+        ErrorKind::invalid,
+        fmt::format("{}: the target is not a sawtooth gauge: a measurement needs target kind \"sawtooth\"",
+                    (ds.dir / "dataset.json").string()));
+  const SawtoothPipeline pipeline(ds.sensor, *ds.index.sawtooth, options);
+  GaugeDatasetMeasurement out;
+  auto ok = each_capture(
+      ds,
+      [&](const DatasetCapture& c, cv::Mat on, cv::Mat) {
+        CrestMeasurement m = pipeline.measure(on);
+        const Eigen::Isometry3d T_base_sensor = c.pose.to_isometry() * X;
+        const int index = static_cast<int>(out.captures.size());
+        for (const Eigen::Vector2d& q : m.profile)
+          out.cloud.push_back({T_base_sensor * Eigen::Vector3d(q.x(), 0.0, q.y()), index});
+        if (m.accepted()) out.observations.push_back({c.id, T_base_sensor * m.p_sensor});
         out.captures.push_back(std::move(m));
       },
       progress);

@@ -11,6 +11,7 @@
 #include "calib/dataset.hpp"
 #include "calib/error.hpp"
 #include "calib/observation.hpp"
+#include "calib/sawtooth.hpp"
 #include "calib/sensor_calib.hpp"
 #include "calib/sensor_model.hpp"
 
@@ -51,5 +52,19 @@ Result<std::vector<SensorView>> load_sensor_views(const LoadedDataset& dataset,
 // Runs the capture pipeline on every capture; progress(i, n) is called after each.
 Result<DatasetMeasurement> measure_dataset(const LoadedDataset& dataset, const CaptureOptions& options,
                                            const std::function<void(int, int)>& progress = {});
+
+struct GaugeDatasetMeasurement {
+  std::vector<CrestMeasurement> captures;      // in dataset order
+  std::vector<CrestObservation> observations;  // the accepted captures' crests, base frame
+  std::vector<PlyPoint> cloud;                 // every profile point in the base frame, by capture index
+};
+
+// A sawtooth dataset measured with X (DESIGN.md 10): each capture's profile and its crest at x_L = 0,
+// mapped into the base frame (T_base_flange * X); progress(i, n) after each. Not a sawtooth dataset, or an
+// unreadable image: the error.
+Result<GaugeDatasetMeasurement> measure_gauge_dataset(const LoadedDataset& dataset,
+                                                      const SawtoothOptions& options,
+                                                      const Eigen::Isometry3d& X,
+                                                      const std::function<void(int, int)>& progress = {});
 
 }  // namespace handeye

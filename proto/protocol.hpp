@@ -72,6 +72,7 @@ struct CalibStart {
   static constexpr std::string_view kName = "CALIB START";
   std::optional<int> poses;           // kMinPoses..kMaxPoses; the configured count when absent
   std::optional<std::string> resume;  // valid_id(); never together with poses (a resumed run keeps its plan)
+  std::optional<std::string> target;  // circle (the default) or sphere (the paper's baseline)
   bool operator==(const CalibStart&) const = default;
 };
 // An automatic sensor calibration run over the chessboard (DESIGN.md 9); the same parameters.

@@ -117,7 +117,7 @@ std::expected<StartValues, ProtoError> start_values(const Values& values) {
   return StartValues{*poses, std::move(*resume)};
 }
 
-// CALIB START and SENSOR START.
+// SENSOR START.
 template <typename Start>
 Parsed run_start(Args args) {
   const auto values = parameters(Start::kName, args, {"poses", "resume"});
@@ -127,17 +127,27 @@ Parsed run_start(Args args) {
   return Start{.poses = start->poses, .resume = std::move(start->resume)};
 }
 
-// VERIFY START: a run start, and the target to verify on.
-Parsed verify_start(Args args) {
-  const auto values = parameters(VerifyStart::kName, args, {"poses", "resume", "target"});
+// CALIB START and VERIFY START: a run start, and the target it runs on (one of `targets`).
+template <typename Start>
+Parsed targeted_start(Args args, std::initializer_list<std::string_view> targets) {
+  const auto values = parameters(Start::kName, args, {"poses", "resume", "target"});
   if (!values) return std::unexpected(values.error());
   auto start = start_values(*values);
   if (!start) return std::unexpected(start.error());
   std::optional<std::string> target = (*values)[2];
   if (target) target = lower(*target);
-  if (target && *target != "circle" && *target != "sphere" && *target != "sawtooth")
-    return bad_request(fmt::format("target: expected circle, sphere or sawtooth, got \"{}\"", *(*values)[2]));
-  return VerifyStart{.poses = start->poses, .resume = std::move(start->resume), .target = std::move(target)};
+  if (target && std::find(targets.begin(), targets.end(), *target) == targets.end())
+    return bad_request(
+        fmt::format("target: expected {}, got \"{}\"", fmt::join(targets, ", "), *(*values)[2]));
+  return Start{.poses = start->poses, .resume = std::move(start->resume), .target = std::move(target)};
+}
+
+Parsed calib_start(Args args) {
+  return targeted_start<CalibStart>(args, {"circle", "sphere"});
+}
+
+Parsed verify_start(Args args) {
+  return targeted_start<VerifyStart>(args, {"circle", "sphere", "sawtooth"});
 }
 
 Parsed runs(Args args) {
@@ -161,7 +171,7 @@ constexpr Command kCommands[] = {
     {Laser::kName, laser},
     {Pose::kName, no_parameters<Pose>},
     {Capture::kName, capture},
-    {CalibStart::kName, run_start<CalibStart>},
+    {CalibStart::kName, calib_start},
     {CalibSolve::kName, no_parameters<CalibSolve>},
     {CalibResult::kName, no_parameters<CalibResult>},
     {CalibAbort::kName, no_parameters<CalibAbort>},

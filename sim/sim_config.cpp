@@ -31,6 +31,8 @@ void read_truth(ConfigFile& file, SimWorld& world) {
   if (auto p = file.pose("truth.tool")) world.T_flange_sensor = p->to_isometry();
   if (auto p = file.pose("truth.target")) world.T_base_target = p->to_isometry();
   if (auto p = file.pose("truth.board")) world.T_base_board = p->to_isometry();
+  if (auto p = file.pose("truth.sphere")) world.T_base_sphere = p->to_isometry();
+  if (auto p = file.pose("truth.gauge")) world.T_base_gauge = p->to_isometry();
   world.robot_noise_mm = file.number("noise.robot_mm", world.robot_noise_mm, 0.0, 10.0);
   world.robot_noise_deg = file.number("noise.robot_deg", world.robot_noise_deg, 0.0, 10.0);
   world.light.noise = file.number("noise.image", world.light.noise, 0.0, 100.0);
@@ -155,9 +157,23 @@ square_mm = {}
 margin_mm = {}
 taught_pose = {}
 
+[sphere]
+diameter_mm = {}
+taught_pose = {}
+
+[sawtooth]
+pitch_mm = {}
+crests = {}
+height_mm = {}
+width_mm = {}
+taught_pose = {}
+
 [plan]
 nominal_tool = {}
 settle_ms = 20
+# The simulated cell's four targets lie up to 450 mm apart and nobody stands in it: a run on one may
+# start where a run on another ended (a real cell keeps 250 mm, and its operator jogs between them).
+max_approach_mm = 800
 )",
       plc_port, data_dir.string(), sim.robot().remote_port(), sim.robot().server_port(), o.robot.password,
       terminator_name(o.robot.terminator), keepalive_for(o.robot.remote_timeout),
@@ -165,7 +181,11 @@ settle_ms = 20
       o.laser_coil, o.laser_unit_id, o.camera_address, o.world.target.diameter_mm, o.world.target.guide_lines,
       pose(SimDevices::taught_pose(o.world)), o.world.chessboard.cols, o.world.chessboard.rows,
       o.world.chessboard.square_mm, o.world.chessboard.margin_mm,
-      pose(SimDevices::board_taught_pose(o.world)), pose(EpsonPose::from_isometry(nominal_tool(o.world))));
+      pose(SimDevices::taught_pose(o.world, TargetKind::chessboard)), o.world.sphere.diameter_mm,
+      pose(SimDevices::taught_pose(o.world, TargetKind::sphere)), o.world.gauge.pitch_mm,
+      o.world.gauge.crests, o.world.gauge.height_mm, o.world.gauge.width_mm,
+      pose(SimDevices::taught_pose(o.world, TargetKind::sawtooth)),
+      pose(EpsonPose::from_isometry(nominal_tool(o.world))));
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) return fail(ErrorKind::io, fmt::format("{}: {}", dir.string(), ec.message()));

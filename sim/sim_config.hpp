@@ -6,6 +6,8 @@
 //   [truth]  tool = [X, Y, Z, U, V, W]      the true X as an Epson tool (mm, deg)
 //            target = [X, Y, Z, U, V, W]    T_base_target (origin at the circle centre, z the plate normal)
 //            board = [X, Y, Z, U, V, W]     T_base_board, the chessboard (DESIGN.md 9)
+//            sphere = [X, Y, Z, U, V, W]    T_base_sphere, the sphere's centre (DESIGN.md 10)
+//            gauge = [X, Y, Z, U, V, W]     T_base_gauge, the sawtooth gauge (frame W, calib/target.hpp)
 //   [sensor] file = "sensor.yaml"           camera model and laser plane (relative to the world file)
 //            given = "nominal" | "true"     the daemon's sensor.yaml: a new sensor's, or the true one
 //   [noise]  robot_mm, robot_deg, image (grey levels), seed
@@ -34,8 +36,9 @@ std::string sim_endpoints(SimDevices& sim);
 Eigen::Isometry3d nominal_tool(const SimWorld& world);
 
 // A handeyed configuration for this simulated cell (handeyed.toml and its sensor.yaml in dir): the devices'
-// endpoints, the taught poses of the circle target and the chessboard, the nominal X and sensor (or the
-// true sensor, as options.true_sensor_given says); PLC on 127.0.0.1:plc_port, data in data_dir.
+// endpoints, the taught poses of the circle target, the chessboard, the sphere and the gauge, the nominal X
+// and sensor (or the true sensor, as options.true_sensor_given says); PLC on 127.0.0.1:plc_port, data in
+// data_dir.
 Result<std::filesystem::path> write_daemon_config(SimDevices& sim, const std::filesystem::path& dir,
                                                   std::uint16_t plc_port,
                                                   const std::filesystem::path& data_dir);

@@ -51,14 +51,13 @@ void SimDevices::render_view(const EpsonPose& pose) {
                       handeye::render_view(options_.world, renderer_, T, false, seed + 1));
 }
 
-EpsonPose SimDevices::taught_pose(const SimWorld& world) {
+EpsonPose SimDevices::taught_pose(const SimWorld& world, TargetKind target) {
+  const Eigen::Isometry3d& T_base_target = target == TargetKind::chessboard ? world.T_base_board
+                                           : target == TargetKind::sphere   ? world.T_base_sphere
+                                           : target == TargetKind::sawtooth ? world.T_base_gauge
+                                                                            : world.T_base_target;
   return EpsonPose::from_isometry(
-      pose_for(world.T_base_target, world.T_flange_sensor, {0.0, 0.0, 80.0}, 0.0, 0.0, 0.0));
-}
-
-EpsonPose SimDevices::board_taught_pose(const SimWorld& world) {
-  return EpsonPose::from_isometry(
-      pose_for(world.T_base_board, world.T_flange_sensor, {0.0, 0.0, 80.0}, 0.0, 0.0, 0.0));
+      pose_for(T_base_target, world.T_flange_sensor, {0.0, 0.0, 80.0}, 0.0, 0.0, 0.0));
 }
 
 EpsonPose SimDevices::start_pose(const SimWorld& world) {

@@ -11,6 +11,7 @@
 #include <optional>
 #include <string>
 
+#include "calib/dataset.hpp"
 #include "calib/error.hpp"
 #include "sim/camera_sim.hpp"
 #include "sim/epson_sim.hpp"
@@ -50,12 +51,11 @@ class SimDevices {
   CameraSim& camera() { return *camera_; }
   int renders() const { return renders_; }  // views rendered (one per arrival)
 
-  // The flange pose with the line along guide line 0 across the circle's centre at mid-range (z_L = 80 mm):
-  // what an operator teaches (handeyed's target.taught_pose).
-  static EpsonPose taught_pose(const SimWorld& world);
-  // The sensor over the chessboard's centre at mid-range, the line along its columns
-  // (chessboard.taught_pose).
-  static EpsonPose board_taught_pose(const SimWorld& world);
+  // The flange pose with the sensor over a target's origin at mid-range (z_L = 80 mm), the line along its
+  // x: what an operator teaches (handeyed's target.taught_pose: the line along guide line 0 across the
+  // circle's centre; chessboard.taught_pose: along the board's columns; sphere.taught_pose: through the
+  // sphere's centre; sawtooth.taught_pose: across the crests over the gauge's middle).
+  static EpsonPose taught_pose(const SimWorld& world, TargetKind target = TargetKind::circle);
   // Where the simulated robot starts: the same, with the line between guide lines 0 and 20 deg, so that a
   // capture there works (a line along a guide line lies on black ink).
   static EpsonPose start_pose(const SimWorld& world);

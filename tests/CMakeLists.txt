@@ -72,6 +72,9 @@ handeye_test(stripe_test)
 handeye_test(capture_test COST 20)
 handeye_test(sphere_test COST 20)
 handeye_test(geometry_test)
+# The sawtooth gauge: crests of traced profiles, the gauge measurement, PLY; handeye measure on a rendered
+# gauge (20 views: 15 s).
+handeye_test(sawtooth_test COST 15)
 # The sensor calibration on rendered chessboard views.
 handeye_test(sensor_calib_test COST 20)
 handeye_test(epson_test NETNS LIBS handeye_drivers handeye_sim)
@@ -100,6 +103,8 @@ handeye_test(v4l2_test LIBS handeye_drivers)
 # Renders and solves whole datasets: 25 s here, a minute under the sanitizers.
 handeye_test(dataset_cli_test COST 50)
 handeye_test(cli_test)
+# handeye report on hand-written run directories; its HTML rendered by headless Chromium.
+handeye_test(report_test COST 10)
 handeye_test(proto_test LIBS handeye_proto)
 
 if(HANDEYE_BENCHMARKS)

@@ -91,6 +91,63 @@ TEST_F(Daemon, CalibratesTheSimulatedCellOfHandeyeSim) {
   ASSERT_TRUE(daemon.wait(30s));
 }
 
+// The paper's comparison on the simulated cell (DESIGN.md 10): X from the sphere (the baseline), then that
+// X checked on new sphere poses (Table 3) and used to measure the sawtooth gauge (Table 4), whose
+// nominal spacings are the truth.
+TEST_F(Daemon, TheSphereBaselineVerifiedOnTheSphereAndTheSawtoothGauge) {
+  auto daemon = start_sim_daemon_in(kCalibratedSensor);
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  const fs::path truth = dir_ / "data" / "sim-truth.json";
+  ASSERT_TRUE(plc.ask("CALIB START target=sphere poses=14").ok);
+  const proto::Reply calibrated = plc.wait_run();
+  ASSERT_EQ(calibrated.get("state").value_or(""), "done") << calibrated.get("error").value_or("");
+  const proto::Reply result = plc.ask("CALIB RESULT");
+  ASSERT_TRUE(result.ok) << result.message;
+  const std::string run(result.get("run").value_or(""));
+  EXPECT_EQ(read_json(dir_ / "data" / "runs" / run / "result.json").value("target", ""), "sphere");
+  const auto [mm, deg] = error_against_truth(result, truth);  // issue 12's target: 0.35 mm, 0.3 deg
+  EXPECT_LT(mm, 0.35);
+  EXPECT_LT(deg, 0.3);
+
+  ASSERT_TRUE(plc.ask("VERIFY START target=sphere poses=8").ok);
+  ASSERT_EQ(plc.wait_run().get("state").value_or(""), "done");
+  const proto::Reply v = plc.ask("VERIFY RESULT");
+  ASSERT_TRUE(v.ok) << v.message;
+  EXPECT_EQ(v.get("target").value_or(""), "sphere");
+  EXPECT_EQ(v.get("n").value_or(""), "8/8");
+  EXPECT_LT(std::stod(std::string(v.get("K").value_or("9"))), 0.15);
+  double mean[3] = {};
+  ASSERT_EQ(std::sscanf(std::string(v.get("mean").value_or("")).c_str(), "%lf,%lf,%lf", &mean[0], &mean[1],
+                        &mean[2]),
+            3);
+  const nlohmann::json truth_json = read_json(truth);
+  const nlohmann::json& sphere = truth_json.at("T_base_sphere");
+  EXPECT_LT(std::hypot(mean[0] - sphere[0][3].get<double>(), mean[1] - sphere[1][3].get<double>(),
+                       mean[2] - sphere[2][3].get<double>()),
+            0.15);
+
+  // Two rounds of one pose per crest: every crest from two poses, EF, CD and AB twice.
+  const proto::Reply gauge = plc.ask("VERIFY START target=sawtooth poses=20");
+  ASSERT_TRUE(gauge.ok) << gauge.message;
+  EXPECT_EQ(gauge.get("poses").value_or(""), "20");
+  ASSERT_EQ(plc.wait_run().get("state").value_or(""), "done");
+  const proto::Reply g = plc.ask("VERIFY RESULT");
+  ASSERT_TRUE(g.ok) << g.message;
+  EXPECT_EQ(g.get("target").value_or(""), "sawtooth");
+  EXPECT_EQ(g.get("n").value_or(""), "20/20");
+  EXPECT_EQ(g.get("result").value_or(""), run);
+  EXPECT_EQ(g.get("passed").value_or(""), "yes");
+  EXPECT_LT(std::stod(std::string(g.get("rmse").value_or("9"))), 0.1);
+  EXPECT_NEAR(std::stod(std::string(g.get("EF").value_or("0"))), 20.0, 0.1);
+  EXPECT_NEAR(std::stod(std::string(g.get("CD").value_or("0"))), 80.0, 0.1);
+  EXPECT_NEAR(std::stod(std::string(g.get("AB").value_or("0"))), 180.0, 0.1);
+  // The gauge is not a calibration target, nor the sphere a sensor run's.
+  EXPECT_EQ(plc.ask("CALIB START target=sawtooth").code, proto::Code::bad_request);
+  daemon->signal(SIGTERM);
+  ASSERT_TRUE(daemon->wait(30s));
+}
+
 TEST_F(Daemon, SurvivesSigkillMidRunAndResumesWithEveryAcknowledgedCapture) {
   auto daemon = start_sim_daemon_in(kCalibratedSensor);
   std::string run;

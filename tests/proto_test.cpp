@@ -55,12 +55,14 @@ TEST(ParseRequest, EveryCommandInAnyCase) {
       {"capture id=cap-01.b_X", Capture{.id = "cap-01.b_X"}},
       {"CAPTURE ID=Left7", Capture{.id = "Left7"}},
       {"CAPTURE id=\"q1\"", Capture{.id = "q1"}},
-      {"CALIB START", CalibStart{.poses = std::nullopt, .resume = std::nullopt}},
-      {"calib start poses=18", CalibStart{.poses = 18, .resume = std::nullopt}},
-      {"Calib Start POSES=6", CalibStart{.poses = 6, .resume = std::nullopt}},
-      {"CALIB START poses=500", CalibStart{.poses = 500, .resume = std::nullopt}},
+      {"CALIB START", CalibStart{.poses = std::nullopt, .resume = std::nullopt, .target = std::nullopt}},
+      {"calib start poses=18", CalibStart{.poses = 18, .resume = std::nullopt, .target = std::nullopt}},
+      {"Calib Start POSES=6", CalibStart{.poses = 6, .resume = std::nullopt, .target = std::nullopt}},
+      {"CALIB START poses=500", CalibStart{.poses = 500, .resume = std::nullopt, .target = std::nullopt}},
       {"CALIB  START   Resume=Run-20250301_0907",
-       CalibStart{.poses = std::nullopt, .resume = "Run-20250301_0907"}},
+       CalibStart{.poses = std::nullopt, .resume = "Run-20250301_0907", .target = std::nullopt}},
+      {"CALIB START target=Sphere poses=12",
+       CalibStart{.poses = 12, .resume = std::nullopt, .target = "sphere"}},
       {"CALIB SOLVE", CalibSolve{}},
       {"calib solve", CalibSolve{}},
       {"CALIB RESULT", CalibResult{}},
@@ -128,7 +130,8 @@ TEST(ParseRequest, ArityAndKeywords) {
   expect_bad("SENSOR RESULT now", "SENSOR RESULT: takes no parameters");
   expect_bad("SENSOR START poses=18 resume=r1", "resume: cannot be combined with poses");
   expect_bad("SENSOR START poses=5", "poses: expected an integer 6..500");
-  expect_bad("VERIFY START target=cube", "target: expected circle, sphere or sawtooth, got \"cube\"");
+  expect_bad("VERIFY START target=cube", "target: expected circle, sphere, sawtooth, got \"cube\"");
+  expect_bad("CALIB START target=sawtooth", "target: expected circle, sphere, got \"sawtooth\"");
   expect_bad("VERIFY START poses=16 resume=v1", "resume: cannot be combined with poses");
   expect_bad("VERIFY START foo=1", "VERIFY START: unknown parameter \"foo\" (known: poses, resume, target)");
   expect_bad("LASER", "LASER: expected ON or OFF");
@@ -147,7 +150,7 @@ TEST(ParseRequest, Parameters) {
   for (const std::string_view bad :
        {"5", "501", "-18", "+18", "18.0", "1e2", "0x12", "", "\"\"", "18a", "99999999999999999999"})
     expect_bad(fmt::format("CALIB START poses={}", bad), "poses: expected an integer 6..500");
-  expect_bad("CALIB START foo=1", "CALIB START: unknown parameter \"foo\" (known: poses, resume)");
+  expect_bad("CALIB START foo=1", "CALIB START: unknown parameter \"foo\" (known: poses, resume, target)");
   expect_bad("CAPTURE name=x", "CAPTURE: unknown parameter \"name\" (known: id)");
   expect_bad("CALIB START 18", "CALIB START: unexpected \"18\" (parameters are key=value");
   expect_bad("CALIB START poses=18 POSES=20", "poses: given twice");

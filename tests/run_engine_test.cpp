@@ -120,12 +120,13 @@ class RunEngineTest : public ::testing::Test {
   Result<RunOutcome> run(Calibrator& calibrator, const std::optional<std::string>& resume = {},
                          std::string_view kind = kAutoRun) {
     calibrator.arm();
-    return calibrator.run_auto(kind, 0, resume, [&](const std::string& id, int) { started_ = id; });
+    return calibrator.run_auto(kind, std::nullopt, 0, resume,
+                               [&](const std::string& id, int) { started_ = id; });
   }
   // A sensor run of `poses` views from a nominal sensor model, the robot over the board.
   void configure_sensor_run(int poses) {
     config_.sensor = nominal_sensor(cell_.world);
-    config_.chessboard.taught_pose = SimDevices::board_taught_pose(cell_.world);
+    config_.chessboard.taught_pose = SimDevices::taught_pose(cell_.world, TargetKind::chessboard);
     config_.chessboard.plan.poses = poses;
     config_.chessboard.limits.min_used = 6;
     cell_.pose = *config_.chessboard.taught_pose;

@@ -11,6 +11,7 @@ packages=(
   cmake ninja-build g++ pkg-config ccache clang-format systemd iproute2 util-linux
   libeigen3-dev libceres-dev libfmt-dev libspdlog-dev libcli11-dev nlohmann-json3-dev libtomlplusplus-dev
   libopencv-dev libasio-dev libmodbus-dev libgpiod-dev libsystemd-dev libaravis-dev libusb-1.0-0-dev libgtest-dev libgmock-dev libbenchmark-dev mbpoll
+  chromium  # report_test renders handeye report's HTML headless
 )
 
 run_tests=0

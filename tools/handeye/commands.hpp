@@ -17,7 +17,13 @@ void add_sensor_calib_command(CLI::App& app, int* exit_code);
 // Adds `handeye verify`.
 void add_verify_command(CLI::App& app, int* exit_code);
 
+// Adds `handeye measure`.
+void add_measure_command(CLI::App& app, int* exit_code);
+
 // Adds `handeye sim`.
 void add_sim_command(CLI::App& app, int* exit_code);
+
+// Adds `handeye report`.
+void add_report_command(CLI::App& app, int* exit_code);
 
 }  // namespace handeye::cli

@@ -11,7 +11,9 @@ int main(int argc, char** argv) {
   handeye::cli::add_render_command(app, &exit_code);
   handeye::cli::add_sensor_calib_command(app, &exit_code);
   handeye::cli::add_verify_command(app, &exit_code);
+  handeye::cli::add_measure_command(app, &exit_code);
   handeye::cli::add_sim_command(app, &exit_code);
+  handeye::cli::add_report_command(app, &exit_code);
   CLI11_PARSE(app, argc, argv);
   return exit_code;
 }

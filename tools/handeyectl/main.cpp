@@ -123,27 +123,41 @@ std::optional<proto::Reply> wait_for_run(Client& client) {
   }
 }
 
+// The true fixed point of a verification on `target`: the circle's centre (fixed_points_base) or the
+// sphere's (T_base_sphere's translation).
+std::optional<Eigen::Vector3d> true_fixed_point(const nlohmann::json& truth, std::string_view target) {
+  try {
+    const auto& q = target == "sphere" ? truth.at("T_base_sphere") : truth.at("fixed_points_base").at(0);
+    if (target == "sphere")
+      return Eigen::Vector3d(q.at(0).at(3).get<double>(), q.at(1).at(3).get<double>(),
+                             q.at(2).at(3).get<double>());
+    return Eigen::Vector3d(q.at(0).get<double>(), q.at(1).get<double>(), q.at(2).get<double>());
+  } catch (const nlohmann::json::exception&) {
+    return std::nullopt;
+  }
+}
+
 // The mean of a VERIFY RESULT reply against the simulator's true fixed point.
 void compare_mean_with_truth(const proto::Reply& result, const std::string& truth_file) {
   std::ifstream in(truth_file);
   const nlohmann::json truth = nlohmann::json::parse(in, nullptr, false);
+  const std::string target(result.get("target").value_or("circle"));
+  const auto q = true_fixed_point(truth, target);
   double m[3];
   const std::string mean(result.get("mean").value_or(""));
-  if (!truth.is_object() || !truth.contains("fixed_points_base") ||
-      std::sscanf(mean.c_str(), "%lf,%lf,%lf", &m[0], &m[1], &m[2]) != 3) {
+  if (!q || std::sscanf(mean.c_str(), "%lf,%lf,%lf", &m[0], &m[1], &m[2]) != 3) {
     fmt::print(stderr, "handeyectl: cannot compare with {}\n", truth_file);
     return;
   }
-  const auto& q = truth["fixed_points_base"][0];
-  const Eigen::Vector3d d = Eigen::Vector3d(m[0], m[1], m[2]) -
-                            Eigen::Vector3d(q[0].get<double>(), q[1].get<double>(), q[2].get<double>());
-  fmt::print("Against the simulator's truth ({}): the mean is {:.4f} mm from the true centre\n", truth_file,
-             d.norm());
+  fmt::print("Against the simulator's truth ({}): the mean is {:.4f} mm from the {}'s true centre\n",
+             truth_file, (Eigen::Vector3d(m[0], m[1], m[2]) - *q).norm(), target);
 }
 
-// The tool of a CALIB RESULT reply against the simulator's truth.
+// The tool of a CALIB RESULT reply against the simulator's truth (a gauge's spacings need none: their
+// nominal is the truth).
 void compare_with_truth(const proto::Reply& result, const std::string& truth_file) {
   if (result.get("mean")) return compare_mean_with_truth(result, truth_file);
+  if (result.get("rmse")) return;
   auto X_true = read_truth(truth_file);
   double t[6];
   const std::string tool(result.get("tool").value_or(""));
@@ -158,13 +172,15 @@ void compare_with_truth(const proto::Reply& result, const std::string& truth_fil
              truth_comparison(*X_true, X.to_isometry()));
 }
 
-// CALIB START or SENSOR START (family "CALIB", "SENSOR"); with `wait`, then its RESULT.
-int run_start(const Options& o, const std::string& family, int poses, const std::string& resume, bool wait,
-              const std::string& truth) {
+// CALIB START, SENSOR START or VERIFY START (family "CALIB", "SENSOR", "VERIFY"); with `wait`, then its
+// RESULT.
+int run_start(const Options& o, const std::string& family, int poses, const std::string& resume,
+              const std::string& target, bool wait, const std::string& truth) {
   Client client(o);
   std::string line = family + " START";
   if (poses > 0) line += fmt::format(" poses={}", poses);
   if (!resume.empty()) line += " resume=" + resume;
+  if (!target.empty()) line += " target=" + target;
   auto started = client.request(line);
   if (!started) return 2;
   if (!wait || !started->ok) return print(o, *started);
@@ -219,21 +235,24 @@ int main(int argc, char** argv) {
   send->callback([&] { code = one(o, raw); });
 
   int poses = 0;
-  std::string resume, truth;
+  std::string resume, truth, target;
   bool wait = false;
-  // `calib start` and `sensor start`: the same options.
-  auto add_start = [&](CLI::App* family, const std::string& name) {
+  // `calib start`, `sensor start` and `verify start`: the same options, and the targets a run may be on.
+  auto add_start = [&](CLI::App* family, const std::string& name, std::vector<std::string> targets) {
     auto* start = family->add_subcommand("start", "Start an automatic run (or resume one)");
+    if (!targets.empty())
+      start->add_option("--target", target, "The target to run on (default: the circle)")
+          ->check(CLI::IsMember(targets));
     start->add_option("--poses", poses, "Number of poses (default: the configured plan)")
         ->check(CLI::Range(6, 500));
     start->add_option("--resume", resume, "Continue this interrupted run");
     start->add_flag("--wait", wait, "Follow the run to its end and print the result");
     start->add_option("--truth", truth,
                       "With --wait: compare the result's tool with this truth file (handeyed --sim)");
-    start->callback([&, name] { code = run_start(o, name, poses, resume, wait, truth); });
+    start->callback([&, name] { code = run_start(o, name, poses, resume, target, wait, truth); });
   };
   auto* calib = app.add_subcommand("calib", "Hand-eye calibration runs")->require_subcommand(1);
-  add_start(calib, "CALIB");
+  add_start(calib, "CALIB", {"circle", "sphere"});
   calib->add_subcommand("solve", "Solve the current run now")->callback([&] {
     code = one(o, "CALIB SOLVE");
   });
@@ -248,10 +267,10 @@ int main(int argc, char** argv) {
   });
   auto* sensor = app.add_subcommand("sensor", "Sensor calibration runs (camera and laser plane, chessboard)")
                      ->require_subcommand(1);
-  add_start(sensor, "SENSOR");
+  add_start(sensor, "SENSOR", {});
   auto* verification = app.add_subcommand("verify", "Verification runs (the active result on new poses)")
                            ->require_subcommand(1);
-  add_start(verification, "VERIFY");
+  add_start(verification, "VERIFY", {"circle", "sphere", "sawtooth"});
   verification->add_subcommand("result", "The newest verification")->callback([&] {
     code = one(o, "VERIFY RESULT");
   });
