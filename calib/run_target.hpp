@@ -34,6 +34,14 @@ class RunTarget {
   virtual Dataset dataset() const = 0;
 };
 
+// A target whose captures are never taken again: a capture it cannot use is left out with the reason.
+class TargetWithoutRetakes : public RunTarget {
+ public:
+  std::optional<EpsonPose> retake(const EpsonPose&, const CaptureMeasurement&, int) const final {
+    return std::nullopt;
+  }
+};
+
 // The planar single-circle target (Wu et al. 2023): the plan of calib/pose_plan around the target's pose,
 // the capture pipeline of calib/capture, and re-centring when the laser misses the centre.
 struct CircleTargetSetup {
@@ -72,14 +80,11 @@ struct SphereTargetSetup {
   Eigen::Isometry3d nominal_X = Eigen::Isometry3d::Identity();
 };
 
-class SphereTarget final : public RunTarget {
+class SphereTarget final : public TargetWithoutRetakes {
  public:
   explicit SphereTarget(SphereTargetSetup setup);
   std::vector<EpsonPose> plan(int poses) const override;
   CaptureMeasurement measure(const cv::Mat& laser_on, const cv::Mat& laser_off) const override;
-  std::optional<EpsonPose> retake(const EpsonPose&, const CaptureMeasurement&, int) const override {
-    return std::nullopt;
-  }
   Dataset dataset() const override;
 
  private:
@@ -98,15 +103,12 @@ struct GaugeTargetSetup {
   Eigen::Isometry3d nominal_X = Eigen::Isometry3d::Identity();
 };
 
-class GaugeTarget final : public RunTarget {
+class GaugeTarget final : public TargetWithoutRetakes {
  public:
   explicit GaugeTarget(GaugeTargetSetup setup);
   // poses > 0: that many poses / crests rounds (at least one).
   std::vector<EpsonPose> plan(int poses) const override;
   CaptureMeasurement measure(const cv::Mat& laser_on, const cv::Mat& laser_off) const override;
-  std::optional<EpsonPose> retake(const EpsonPose&, const CaptureMeasurement&, int) const override {
-    return std::nullopt;
-  }
   Dataset dataset() const override;
 
  private:
@@ -126,14 +128,11 @@ struct ChessboardTargetSetup {
   Eigen::Isometry3d nominal_X = Eigen::Isometry3d::Identity();
 };
 
-class ChessboardTarget final : public RunTarget {
+class ChessboardTarget final : public TargetWithoutRetakes {
  public:
   explicit ChessboardTarget(ChessboardTargetSetup setup) : setup_(std::move(setup)) {}
   std::vector<EpsonPose> plan(int poses) const override;
   CaptureMeasurement measure(const cv::Mat& laser_on, const cv::Mat& laser_off) const override;
-  std::optional<EpsonPose> retake(const EpsonPose&, const CaptureMeasurement&, int) const override {
-    return std::nullopt;
-  }
   Dataset dataset() const override;
 
  private:

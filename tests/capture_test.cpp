@@ -10,21 +10,13 @@
 #include "calib/pose_plan.hpp"
 #include "sim/scene_render.hpp"
 #include "sim/sim_world.hpp"
+#include "tests/support/rendered_world.hpp"
 
 namespace handeye {
 namespace {
 
-class CaptureTest : public ::testing::Test {
+class CaptureTest : public RenderedWorldTest {
  protected:
-  static void SetUpTestSuite() {
-    world_ = new SimWorld(default_sim_world());
-    renderer_ = new SceneRenderer(world_->sensor);
-  }
-  static void TearDownTestSuite() {
-    delete renderer_;
-    delete world_;
-  }
-
   static SimCapture render(const Eigen::Isometry3d& T_base_flange, std::uint64_t seed) {
     return render_capture(*world_, *renderer_, T_base_flange, seed);
   }
@@ -43,13 +35,7 @@ class CaptureTest : public ::testing::Test {
     o.poses = n;
     return plan_poses(world_->T_base_target, nominal, world_->target, o, &world_->sensor);
   }
-
-  static SimWorld* world_;
-  static SceneRenderer* renderer_;
 };
-
-SimWorld* CaptureTest::world_ = nullptr;
-SceneRenderer* CaptureTest::renderer_ = nullptr;
 
 TEST_F(CaptureTest, TrueCentrePassesWhereTheEllipseCentreFails) {
   // DESIGN.md section 4: the ellipse centre is 20-30 px from the image of the true centre, ~1.5 mm on the

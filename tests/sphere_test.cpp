@@ -13,23 +13,15 @@
 #include "calib/sphere.hpp"
 #include "sim/scene_render.hpp"
 #include "sim/sim_world.hpp"
+#include "tests/support/rendered_world.hpp"
 
 namespace handeye {
 namespace {
 
 constexpr double kDeg = 180.0 / std::numbers::pi;
 
-class SphereTest : public ::testing::Test {
+class SphereTest : public RenderedWorldTest {
  protected:
-  static void SetUpTestSuite() {
-    world_ = new SimWorld(default_sim_world());
-    renderer_ = new SceneRenderer(world_->sensor);
-  }
-  static void TearDownTestSuite() {
-    delete renderer_;
-    delete world_;
-  }
-
   static Eigen::Isometry3d T_sensor_sphere(const EpsonPose& flange) {
     return (flange.to_isometry() * world_->T_flange_sensor).inverse() * world_->T_base_sphere;
   }
@@ -42,15 +34,10 @@ class SphereTest : public ::testing::Test {
     PosePlanOptions o;
     o.poses = n;
     o.first = first;
-    return plan_sphere_poses(world_->T_base_sphere, world_->T_flange_sensor, world_->sphere, o, world_->sensor);
+    return plan_sphere_poses(world_->T_base_sphere, world_->T_flange_sensor, world_->sphere, o,
+                             world_->sensor);
   }
-
-  static SimWorld* world_;
-  static SceneRenderer* renderer_;
 };
-
-SimWorld* SphereTest::world_ = nullptr;
-SceneRenderer* SphereTest::renderer_ = nullptr;
 
 TEST(PlaneCircleTest, FitsAnArcThroughNoiseAndStrayPoints) {
   // A 100-degree arc of a circle of radius 11 about (3, 80), 0.02 mm noise, and 10 % stray points.
@@ -90,7 +77,8 @@ TEST_F(SphereTest, StripeLiesWhereTheLaserLightsAndTheCameraSees) {
     ASSERT_GT(points.size(), 100u);
     int on_circle = 0;
     for (const Eigen::Vector3d& q : points) {
-      if (std::abs((Eigen::Vector2d(q.x(), q.z()) - Eigen::Vector2d(c.x(), c.z())).norm() - r) > 0.1) continue;
+      if (std::abs((Eigen::Vector2d(q.x(), q.z()) - Eigen::Vector2d(c.x(), c.z())).norm() - r) > 0.1)
+        continue;
       ++on_circle;
       const Eigen::Vector3d normal = (q - c).normalized();
       EXPECT_GT(normal.dot(emitter - q), -1e-6) << "lit from behind at x_L " << q.x() << " z_L " << q.z();

@@ -9,6 +9,7 @@
 
 #include "calib/dataset.hpp"
 #include "calib/result_format.hpp"
+#include "calib/sawtooth.hpp"
 #include "calib/verify.hpp"
 #include "io/files.hpp"
 
@@ -18,7 +19,6 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-constexpr std::string_view kMeasureFormat = "handeye-measure/1";
 constexpr std::string_view kVerifiedResultFile = "verified-result.json";  // as daemon/evaluation names it
 // Two documents name the same X when every element agrees this closely: a copy written with fewer digits
 // still matches, two calibrations never do.
