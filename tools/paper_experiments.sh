@@ -24,7 +24,7 @@ trap '[[ -n $daemon ]] && kill $daemon 2>/dev/null; wait 2>/dev/null || true' EX
 
 # One run through the PLC protocol, to its end; prints the result's lines (and fails if the run did).
 run() {
-  "$bin/handeyectl" --port "$port" --timeout 600 "$@" --wait --truth "$data/sim-truth.json" | grep -v '^running\|^solving'
+  "$bin/handeyectl" --port "$port" --timeout 600 "$@" --wait --truth "$data/sim-truth.json" 2>/dev/null
 }
 
 start=$(date +%s)
