@@ -690,6 +690,35 @@ TEST_F(SawtoothCli, MeasuresTheGaugeWithTheTrueXAndSeesAWrongOne) {
     EXPECT_NEAR(d["measured_mm"].get<double>(), d["nominal_mm"].get<double>(), 0.05) << name;
     EXPECT_EQ(d["rounds"].size(), 2u) << name;
   }
+  // Issue 12's targets, against the renderer's truth: the crest points within 0.04 mm (median) of the
+  // true crest lines (crest k: x_W = crest_x(k), z_W = 0 of T_base_gauge; index 0 is the plan's first
+  // crest), every 1-, 4- and 9-pitch spacing within 0.1 mm.
+  const nlohmann::json truth_doc = read_json(*dir_ / "truth.json");
+  Eigen::Matrix4d G;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) G(r, c) = truth_doc["T_base_gauge"][r][c];
+  const Eigen::Isometry3d T_gauge_base = Eigen::Isometry3d(G).inverse();
+  const SawtoothSpec gauge;
+  std::vector<double> off_line;
+  for (const nlohmann::json& crest : doc["crests"]) {
+    const int k = crest["index"];
+    for (const nlohmann::json& q : crest["points_base"]) {
+      const Eigen::Vector3d w = T_gauge_base * Eigen::Vector3d(q[0], q[1], q[2]);
+      off_line.push_back(std::hypot(w.x() - gauge.crest_x(k), w.z()));
+    }
+  }
+  ASSERT_EQ(off_line.size(), 20u);
+  std::nth_element(off_line.begin(), off_line.begin() + 10, off_line.end());
+  EXPECT_LT(off_line[10], 0.04);
+  int checked = 0;
+  for (const nlohmann::json& d : doc["spacings"]) {
+    const int pitches = d["to"].get<int>() - d["from"].get<int>();
+    if (pitches != 1 && pitches != 4 && pitches != 9) continue;
+    ++checked;
+    EXPECT_NEAR(d["measured_mm"].get<double>(), d["nominal_mm"].get<double>(), 0.1) << d.dump();
+  }
+  EXPECT_EQ(checked, 9 + 6 + 1);
+
   // Every profile point in the cloud, 16 bytes each after the header.
   const std::string bytes = read_bytes(ply);
   const size_t end = bytes.find("end_header\n");
