@@ -52,6 +52,7 @@ enum class Rejection {
   no_board,           // chessboard target (calib/run_target): the board not found whole
   no_sphere,          // sphere target (calib/sphere): no sphere in the laser-off image
   short_arc,          // sphere target: the stripe's arc spans too small an angle
+  hidden_arc,         // sphere target: the centre on the camera's side, the arc seen past the sphere's edge
   poor_arc_fit,       // sphere target: the arc fits a circle worse than the limit, or larger than the sphere
   no_crest,           // sawtooth gauge (calib/sawtooth): no crest at x_L = 0
   poor_flank_fit,     // sawtooth gauge: that crest's flanks fit their lines worse than the limit

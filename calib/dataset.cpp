@@ -109,9 +109,10 @@ Result<void> parse_sawtooth(const json& t, const std::string& where, SawtoothSpe
   if (auto ok = positive_field(t, "width_mm", where, spec.width_mm, false); !ok) return ok;
   auto crests = member(t, "crests", where);
   if (!crests) return std::unexpected(crests.error());
-  if (!(*crests)->is_number_integer() || (*crests)->get<int>() < 2)
-    return fail(ErrorKind::invalid, fmt::format("{}: field 'crests' must be an integer >= 2", where));
-  spec.crests = (*crests)->get<int>();
+  if (!(*crests)->is_number_integer() || (*crests)->get<std::int64_t>() < 2 ||
+      (*crests)->get<std::int64_t>() > 1000)
+    return fail(ErrorKind::invalid, fmt::format("{}: field 'crests' must be an integer in [2, 1000]", where));
+  spec.crests = static_cast<int>((*crests)->get<std::int64_t>());
   return {};
 }
 

@@ -15,7 +15,8 @@ namespace {
 constexpr double kDeg = 180.0 / std::numbers::pi;
 
 // The circle through three points, or nullopt when they are (nearly) on a line.
-std::optional<std::pair<Eigen::Vector2d, double>> circumcircle(const Eigen::Vector2d& a, const Eigen::Vector2d& b,
+std::optional<std::pair<Eigen::Vector2d, double>> circumcircle(const Eigen::Vector2d& a,
+                                                               const Eigen::Vector2d& b,
                                                                const Eigen::Vector2d& c) {
   const Eigen::Vector2d ab = b - a, ac = c - a;
   const double det = 2.0 * (ab.x() * ac.y() - ab.y() * ac.x());
@@ -52,8 +53,9 @@ void refine_circle(const std::vector<Eigen::Vector2d>& points, Eigen::Vector2d& 
   }
 }
 
-// 360 degrees less the largest angular gap between the points around c.
+// 360 degrees less the largest angular gap between the points around c (0 without points).
 double arc_span_deg(const std::vector<Eigen::Vector2d>& points, const Eigen::Vector2d& c) {
+  if (points.empty()) return 0.0;
   std::vector<double> a;
   for (const Eigen::Vector2d& p : points) a.push_back(std::atan2(p.y() - c.y(), p.x() - c.x()));
   std::sort(a.begin(), a.end());
@@ -80,17 +82,26 @@ std::optional<PlaneCircle> fit_plane_circle(const std::vector<Eigen::Vector2d>& 
     if (count > best) std::tie(best, c, r) = std::tuple{count, circle->first, circle->second};
   }
   if (best < 3) return std::nullopt;
+  // Gauss-Newton runs off on nearly collinear points (a flat stretch: the radius grows without bound);
+  // a refinement that leaves the sphere's size or its inliers is not taken.
   std::vector<Eigen::Vector2d> in = inliers_of(points, c, r, tolerance);
-  refine_circle(in, c, r);
-  in = inliers_of(points, c, r, tolerance);  // the refined circle may gain the points near the cut-off
-  refine_circle(in, c, r);
+  for (int pass = 0; pass < 2; ++pass) {
+    Eigen::Vector2d c1 = c;
+    double r1 = r;
+    refine_circle(in, c1, r1);
+    if (!c1.allFinite() || !std::isfinite(r1) || !(r1 <= 1.05 * max_radius)) break;
+    std::vector<Eigen::Vector2d> in1 = inliers_of(points, c1, r1, tolerance);
+    if (in1.size() < 3) break;
+    std::tie(c, r, in) = std::tuple{c1, r1, std::move(in1)};  // it may gain the points near the cut-off
+  }
   PlaneCircle fit{c, r, 0.0, arc_span_deg(in, c), static_cast<int>(in.size())};
   for (const Eigen::Vector2d& p : in) fit.rms += std::pow((p - c).norm() - r, 2);
   fit.rms = std::sqrt(fit.rms / static_cast<double>(in.size()));
   return fit;
 }
 
-SpherePipeline::SpherePipeline(const SensorModel& sensor, const SphereSpec& sphere, const CaptureOptions& options)
+SpherePipeline::SpherePipeline(const SensorModel& sensor, const SphereSpec& sphere,
+                               const CaptureOptions& options)
     : sphere_(sphere), options_(options), profiler_(sensor, options.stripe) {}
 
 // The centre of the largest bright region of the laser-off image (the sphere against a dark ground).
@@ -150,7 +161,14 @@ CaptureMeasurement SpherePipeline::measure(const cv::Mat& laser_on, const cv::Ma
       m.centre_px = *px;
     }
   }
-  if (!std::isfinite(nearest)) return m.reject(Rejection::behind_camera, "the sphere's centre is behind the camera");
+  if (!std::isfinite(nearest))
+    return m.reject(Rejection::behind_camera, "the sphere's centre is behind the camera");
+  // A centre on the camera's side of the plane: the cut lies behind the sphere's bulge, seen at grazing
+  // angles, and its arc gives centres 0.2 to 1 mm off (rendered poses).
+  if (m.p_sensor.y() * sensor.T_camera_laser.inverse().translation().y() > 0.0)
+    return m.reject(Rejection::hidden_arc,
+                    "the sphere's centre is on the camera's side of the laser plane: the "
+                    "arc is seen past the sphere's edge (move the plane past the centre)");
   return m;
 }
 

@@ -278,7 +278,10 @@ Result<RunDir> Calibrator::open_run(std::string_view kind, TargetKind target, in
                             .sensor_run = is_sensor_run(kind) ? "" : status().sensor},
                            planner.dataset(), config_.sensor);
   if (run && kind == kVerifyRun)
-    if (auto ok = keep_verified_result(*run); !ok) return std::unexpected(ok.error());
+    if (auto ok = keep_verified_result(*run); !ok) {
+      (void)run->apply(RunEvent::fault);  // on disk, but it could never be evaluated: not resumable
+      return std::unexpected(ok.error());
+    }
   return run;
 }
 
@@ -295,6 +298,9 @@ Result<RunOutcome> Calibrator::run_auto(std::string_view kind, std::optional<Tar
           {ErrorKind::refused, fmt::format("run {} is on the {}, not the {}", *resume,
                                            to_string(run->index().kind()), to_string(*asked))});
     target = run->index().kind();
+    if (kind == kVerifyRun && !std::filesystem::exists(run->path() / VerifyEvaluation::kVerifiedResult))
+      return refuse_start({ErrorKind::refused, fmt::format("run {} has no {}: start a new verification",
+                                                           *resume, VerifyEvaluation::kVerifiedResult)});
     resumed = std::move(*run);
   }
   if (auto ok = ready_to_run(kind, target); !ok) return std::unexpected(ok.error());

@@ -109,6 +109,11 @@ Result<RunOutcome> GaugeEvaluation::evaluate(const std::filesystem::path& run_di
   auto report = measure_gauge(measured->observations, *dataset->index.sawtooth);
   if (!report) return std::unexpected(report.error());
   std::vector<std::string> problems;
+  if (static_cast<int>(report->crests.size()) < report->crests_on_gauge)
+    problems.push_back(fmt::format("only {} of the gauge's {} crests were measured", report->crests.size(),
+                                   report->crests_on_gauge));
+  for (const GaugeReport::Distance& d : report->table4)
+    if (!std::isfinite(d.measured_mm)) problems.push_back(fmt::format("{} was not measured", d.name));
   for (const GaugeReport::Spacing& d : report->spacings)
     if (!(std::abs(d.measured_mm - d.nominal_mm) <= max_spacing_error_mm_))
       problems.push_back(fmt::format("crests {} to {}: {:.4f} mm, {:+.4f} mm from nominal (limit {} mm)",

@@ -73,10 +73,13 @@ Sample sample(const Eigen::Vector2d& ray2, const SceneGeometry& geo, const Albed
 // A level (8-bit scale) plus noise, clipped, into pixel (u, v) of an 8- or 16-bit image.
 struct PixelWriter {
   PixelWriter(const Illumination& light, std::uint64_t noise_seed, int depth)
-      : scale(depth == 8 ? 1.0 : 257.0), full(depth == 8 ? 255.0 : 65535.0), rng(noise_seed),
-        noise(0.0, light.noise * scale) {}
+      : scale(depth == 8 ? 1.0 : 257.0),
+        full(depth == 8 ? 255.0 : 65535.0),
+        rng(noise_seed),
+        noisy(light.noise > 0.0),
+        noise(0.0, noisy ? light.noise * scale : 1.0) {}  // sigma must be > 0
   void operator()(cv::Mat& image, int v, int u, double level) {
-    const double value = std::clamp(level * scale + noise(rng), 0.0, full);
+    const double value = std::clamp(level * scale + (noisy ? noise(rng) : 0.0), 0.0, full);
     if (image.depth() == CV_8U)
       image.at<uint8_t>(v, u) = static_cast<uint8_t>(std::lround(value));
     else
@@ -84,6 +87,7 @@ struct PixelWriter {
   }
   double scale, full;
   std::mt19937_64 rng;
+  bool noisy;
   std::normal_distribution<double> noise;
 };
 
@@ -128,7 +132,8 @@ struct SphereSurface {
 // The gauge's flanks: 2 * crests planar strips between the breakpoints of its profile (frame W).
 struct SawtoothSurface {
   SawtoothSurface(const Eigen::Isometry3d& T_camera_gauge, const SawtoothSpec& spec)
-      : R_camera_gauge(T_camera_gauge.linear()), T_gauge_camera(T_camera_gauge.inverse()),
+      : R_camera_gauge(T_camera_gauge.linear()),
+        T_gauge_camera(T_camera_gauge.inverse()),
         half_width(spec.width_mm / 2.0) {
     xs.push_back(-spec.half_length_mm());
     for (int k = 0; k < spec.crests; ++k) {
@@ -246,7 +251,8 @@ cv::Mat SceneRenderer::render_solid(const Surface& surface, const Illumination& 
   for (int v = 0; v < h; ++v) {
     for (int u = 0; u < w; ++u) {
       const size_t k = static_cast<size_t>(v) * (w + 1) + u;
-      const bool uniform = facet[k] == facet[k + 1] && facet[k] == facet[k + w + 1] && facet[k] == facet[k + w + 2];
+      const bool uniform =
+          facet[k] == facet[k + 1] && facet[k] == facet[k + w + 1] && facet[k] == facet[k + w + 2];
       const Eigen::Vector2d c00 = corner(u, v), c10 = corner(u + 1, v), c01 = corner(u, v + 1),
                             c11 = corner(u + 1, v + 1);
       put(image, v, u,

@@ -60,6 +60,14 @@ TEST(PlaneCircleTest, FitsAnArcThroughNoiseAndStrayPoints) {
   EXPECT_GE(fit->inliers, 295);
   EXPECT_LE(fit->inliers, 305);  // the stray points are not in it
   EXPECT_FALSE(fit_plane_circle({{0, 0}, {1, 1}}, 15.0, 0.15));
+  // A straight stripe (the laser on a flat post): no circle runs off to an unbounded radius.
+  std::vector<Eigen::Vector2d> line;
+  for (int i = 0; i < 200; ++i) line.emplace_back(-15.0 + 0.15 * i, 80.0 + noise(rng));
+  const auto flat = fit_plane_circle(line, 15.0, 0.15);
+  if (flat) {
+    EXPECT_TRUE(std::isfinite(flat->radius) && flat->radius <= 1.05 * 15.0) << flat->radius;
+    EXPECT_GE(flat->inliers, 3);
+  }
 }
 
 TEST_F(SphereTest, StripeLiesWhereTheLaserLightsAndTheCameraSees) {
@@ -125,6 +133,17 @@ TEST_F(SphereTest, CapturesWithoutAnArcAreLeftOutWithTheReason) {
   EXPECT_EQ(SpherePipeline(world_->sensor, world_->sphere, strict).measure(on2, off2).rejection,
             Rejection::short_arc);
   EXPECT_EQ(pipeline.measure(cv::Mat(), off2).rejection, Rejection::bad_image);
+  // The centre on the camera's side: what arc shows is seen past the sphere's edge.
+  const double camera_side = world_->sensor.T_camera_laser.inverse().translation().y() > 0 ? 1.0 : -1.0;
+  for (double r_over_R : {0.75, 0.9}) {
+    const double h = world_->sphere.radius_mm() * std::sqrt(1.0 - r_over_R * r_over_R);
+    const Eigen::Isometry3d near = pose_for(world_->T_base_sphere, world_->T_flange_sensor,
+                                            {0.0, camera_side * h, 80.0}, 0.3, 0.05, 0.0);
+    const auto [on3, off3] = render(EpsonPose::from_isometry(near), 13);
+    const CaptureMeasurement hidden = pipeline.measure(on3, off3);
+    EXPECT_FALSE(hidden.accepted()) << "r/R " << r_over_R;
+    EXPECT_FALSE(hidden.reason.empty());
+  }
 }
 
 TEST_F(SphereTest, SolvesXFromSphereCaptures) {

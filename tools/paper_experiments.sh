@@ -22,9 +22,10 @@ mkdir -p "$out"
 daemon=
 trap '[[ -n $daemon ]] && kill $daemon 2>/dev/null; wait 2>/dev/null || true' EXIT
 
-# One run through the PLC protocol, to its end; prints the result's lines (and fails if the run did).
+# One run through the PLC protocol, to its end; prints the result's lines. A run that does not pass is
+# an outcome too (its result says why): it does not stop the comparison.
 run() {
-  "$bin/handeyectl" --port "$port" --timeout 600 "$@" --wait --truth "$data/sim-truth.json" 2>/dev/null
+  "$bin/handeyectl" --port "$port" --timeout 600 "$@" --wait --truth "$data/sim-truth.json" 2>/dev/null || true
 }
 
 start=$(date +%s)
@@ -40,7 +41,13 @@ for seed in $(seq "$seeds"); do
   done
   for method in circle sphere; do
     echo "== seed $seed/$seeds: $method calibration, then its verifications ($(($(date +%s) - start)) s)"
-    run calib start --target "$method" | sed -n 's/^  error: /  X error against the truth: /p'
+    calibration=$(run calib start --target "$method")
+    sed -n 's/^  error: /  X error against the truth: /p' <<<"$calibration"
+    # A calibration that was not accepted is not the active result: the verifications would check another X.
+    if ! grep -q '^run ended: state done' <<<"$calibration"; then
+      echo "  not accepted, its verifications skipped:" $(grep '^run ended' <<<"$calibration")
+      continue
+    fi
     run verify start --target circle --poses 16 | sed -n 's/^K: /  verified on the circle: K = /p'
     run verify start --target sphere --poses 16 | sed -n 's/^K: /  verified on the sphere: K = /p'
     run verify start --target sawtooth --poses $((10 * rounds)) | sed -n 's/^rmse: /  sawtooth: spacings RMSE = /p'
