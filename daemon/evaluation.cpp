@@ -112,6 +112,13 @@ Result<RunOutcome> GaugeEvaluation::evaluate(const std::filesystem::path& run_di
   if (static_cast<int>(report->crests.size()) < report->crests_on_gauge)
     problems.push_back(fmt::format("only {} of the gauge's {} crests were measured", report->crests.size(),
                                    report->crests_on_gauge));
+  // A round is the k-th point of every crest: a crest with fewer points than the others (a capture left
+  // out) would pair points of different rounds in Table 4.
+  const int rounds = static_cast<int>(report->rounds.size());
+  for (const GaugeReport::CrestLine& c : report->crests)
+    if (static_cast<int>(c.points.size()) != rounds)
+      problems.push_back(
+          fmt::format("crest {} was measured in {} of {} rounds", c.index, c.points.size(), rounds));
   for (const GaugeReport::Distance& d : report->table4)
     if (!std::isfinite(d.measured_mm)) problems.push_back(fmt::format("{} was not measured", d.name));
   for (const GaugeReport::Spacing& d : report->spacings)

@@ -193,11 +193,10 @@ std::optional<nlohmann::json> RunStore::read_json(const fs::path& file) const {
   return j;
 }
 
-std::optional<nlohmann::json> RunStore::latest_result(std::string_view kind) const {
+std::optional<RunStore::LatestRun> RunStore::latest_run(std::string_view kind) const {
   const std::vector<RunRecord> runs = list();
   for (auto r = runs.rbegin(); r != runs.rend(); ++r)
-    if (r->kind == kind)
-      if (auto result = read_json(runs_dir() / r->id / "result.json")) return result;
+    if (r->kind == kind) return LatestRun{*r, read_json(runs_dir() / r->id / "result.json")};
   return std::nullopt;
 }
 

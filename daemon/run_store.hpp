@@ -8,7 +8,7 @@
 // one file (one commit point) that also names its run in a comment; the run's result.json is its report.
 
 #include <filesystem>
-#include <nlohmann/json_fwd.hpp>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -75,8 +75,13 @@ class RunStore {
   // An automatic run of `kind` that START resume=<id> may continue: not_found, or refused with the reason.
   Result<RunDir> load_resumable(const std::string& id, std::string_view kind) const;
   std::vector<RunRecord> list() const;  // oldest first
-  // The result.json of the newest run of `kind` that has one, if any.
-  std::optional<nlohmann::json> latest_result(std::string_view kind) const;
+  // The newest run of `kind`, if any, and its result.json if it has one (a run that is running, or that
+  // stopped before its evaluation, has none: an older run's result does not stand in for it).
+  struct LatestRun {
+    RunRecord record;
+    std::optional<nlohmann::json> result;
+  };
+  std::optional<LatestRun> latest_run(std::string_view kind) const;
 
   // The accepted result (result JSON with "run"), if any.
   std::optional<nlohmann::json> active_result() const;

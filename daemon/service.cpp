@@ -349,8 +349,16 @@ std::string Service::result() const {
 
 // The newest verification run's result: the fixed point's scatter, or the gauge's spacings.
 std::string Service::verify_result() const {
-  const auto r = store_.latest_result(kVerifyRun);
-  if (!r) return proto::format_err(Code::not_found, "no verification yet: run VERIFY START");
+  const auto latest = store_.latest_run(kVerifyRun);
+  if (!latest) return proto::format_err(Code::not_found, "no verification yet: run VERIFY START");
+  const RunRecord& run = latest->record;
+  if (!latest->result)
+    return proto::format_err(
+        run.state == RunState::running || run.state == RunState::solving ? Code::busy : Code::not_found,
+        fmt::format(
+            "verification {} is {} and has no result{}", run.id, status_word(run.state),
+            run.state == RunState::running || run.state == RunState::solving ? " yet" : " (STATUS: why)"));
+  const auto& r = latest->result;
   try {
     Fields fields;
     fields.add("run", r->value("run", "-")).add("target", r->value("target", "circle"));

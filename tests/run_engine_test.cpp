@@ -118,10 +118,9 @@ class RunEngineTest : public ::testing::Test {
             std::make_unique<FakeCamera>(cell_)};
   }
   Result<RunOutcome> run(Calibrator& calibrator, const std::optional<std::string>& resume = {},
-                         std::string_view kind = kAutoRun) {
+                         std::string_view kind = kAutoRun, std::optional<TargetKind> target = {}) {
     calibrator.arm();
-    return calibrator.run_auto(kind, std::nullopt, 0, resume,
-                               [&](const std::string& id, int) { started_ = id; });
+    return calibrator.run_auto(kind, target, 0, resume, [&](const std::string& id, int) { started_ = id; });
   }
   // A sensor run of `poses` views from a nominal sensor model, the robot over the board.
   void configure_sensor_run(int poses) {
@@ -218,6 +217,46 @@ TEST_F(RunEngineTest, AVerificationRunChecksTheActiveResultOnNewPoses) {
   EXPECT_FALSE(failed->accepted);
   EXPECT_GT(failed->document["K_mm"].get<double>(), 0.3);
   EXPECT_EQ(stored_state(started_), RunState::failed);
+}
+
+// A verification on the sphere stopped by a fault resumes on the sphere (its dataset's target), not on
+// one asked for; one whose verified-result.json is gone does not resume at all, and moves nothing.
+TEST_F(RunEngineTest, AVerificationResumesOnItsOwnTargetWithTheResultItChecks) {
+  config_.run.verify_poses = 6;
+  config_.sphere.taught_pose = SimDevices::taught_pose(cell_.world, TargetKind::sphere);
+  cell_.pose = *config_.sphere.taught_pose;
+  nlohmann::json T = nlohmann::json::array();
+  for (int r = 0; r < 4; ++r)
+    T.push_back({cell_.world.T_flange_sensor(r, 0), cell_.world.T_flange_sensor(r, 1),
+                 cell_.world.T_flange_sensor(r, 2), cell_.world.T_flange_sensor(r, 3)});
+  ASSERT_TRUE(store_.accept({{"run", "truth"}, {"T_flange_sensor", T}}));
+  Calibrator calibrator(config_, devices(), store_);
+  cell_.fail_move = 3;
+  ASSERT_FALSE(run(calibrator, {}, kVerifyRun, TargetKind::sphere));
+  const std::string id = started_;
+  cell_.fail_move = -1;
+  cell_.pose = *config_.sphere.taught_pose;
+  auto other = run(calibrator, id, kVerifyRun, TargetKind::circle);
+  ASSERT_FALSE(other);
+  EXPECT_EQ(other.error().kind, ErrorKind::refused) << other.error().message;
+  auto resumed = run(calibrator, id, kVerifyRun);
+  ASSERT_TRUE(resumed) << resumed.error().message;
+  EXPECT_EQ(resumed->document["target"], "sphere");
+  EXPECT_EQ(resumed->document["result_run"], "truth");
+  EXPECT_EQ(resumed->document["points_base"].size(), 6u);
+  EXPECT_TRUE(resumed->accepted) << resumed->brief();
+
+  cell_.pose = *config_.sphere.taught_pose;
+  cell_.fail_move = cell_.moves + 2;
+  ASSERT_FALSE(run(calibrator, {}, kVerifyRun, TargetKind::sphere));
+  cell_.pose = *config_.sphere.taught_pose;
+  cell_.fail_move = -1;
+  fs::remove(dir_ / "runs" / started_ / "verified-result.json");
+  const int moves = cell_.moves;
+  auto lost = run(calibrator, started_, kVerifyRun);
+  ASSERT_FALSE(lost);
+  EXPECT_EQ(lost.error().kind, ErrorKind::refused);
+  EXPECT_EQ(cell_.moves, moves);
 }
 
 TEST_F(RunEngineTest, ALaserThatMissesTheCentreIsReCentredOnIt) {
