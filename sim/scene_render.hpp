@@ -48,10 +48,10 @@ class SceneRenderer {
   // Solid targets, Lambertian under a light at the camera (shading) and the laser's fan, which lights
   // only what it meets first and less at grazing incidence; the camera sees only the nearest surface.
   // Beyond the target is background, with no stripe (a black cloth, or out of the measuring range).
-  cv::Mat render(const Eigen::Isometry3d& T_camera_sphere, const SphereSpec& sphere, const Illumination& light,
-                 bool laser_on, std::uint64_t noise_seed, int depth = 8) const;
-  cv::Mat render(const Eigen::Isometry3d& T_camera_gauge, const SawtoothSpec& gauge, const Illumination& light,
-                 bool laser_on, std::uint64_t noise_seed, int depth = 8) const;
+  cv::Mat render(const Eigen::Isometry3d& T_camera_sphere, const SphereSpec& sphere,
+                 const Illumination& light, bool laser_on, std::uint64_t noise_seed, int depth = 8) const;
+  cv::Mat render(const Eigen::Isometry3d& T_camera_gauge, const SawtoothSpec& gauge,
+                 const Illumination& light, bool laser_on, std::uint64_t noise_seed, int depth = 8) const;
 
   const SensorModel& sensor() const { return sensor_; }
 

@@ -66,21 +66,25 @@ double off_axis(const Eigen::Vector3d& p) {
 
 cv::Mat render_view(const SimWorld& w, const SceneRenderer& renderer, const Eigen::Isometry3d& T_base_flange,
                     bool laser_on, std::uint64_t noise_seed) {
-  const Eigen::Isometry3d T_camera_base = w.sensor.T_camera_laser * (T_base_flange * w.T_flange_sensor).inverse();
   // Grouped as render_capture() does: the circle views are those of the captures, to the last bit.
   auto in_camera = [&](const Eigen::Isometry3d& T_base_x) {
-    return Eigen::Isometry3d(w.sensor.T_camera_laser * ((T_base_flange * w.T_flange_sensor).inverse() * T_base_x));
+    return Eigen::Isometry3d(w.sensor.T_camera_laser *
+                             ((T_base_flange * w.T_flange_sensor).inverse() * T_base_x));
   };
   const Eigen::Isometry3d targets[] = {in_camera(w.T_base_target), in_camera(w.T_base_board),
-                                       T_camera_base * w.T_base_sphere, T_camera_base * w.T_base_gauge};
+                                       in_camera(w.T_base_sphere), in_camera(w.T_base_gauge)};
   int nearest = 0;
   for (int k = 1; k < 4; ++k)
     if (off_axis(targets[k].translation()) < off_axis(targets[nearest].translation())) nearest = k;
   switch (nearest) {
-    case 1: return renderer.render(targets[1], w.chessboard, w.light, laser_on, noise_seed);
-    case 2: return renderer.render(targets[2], w.sphere, w.light, laser_on, noise_seed);
-    case 3: return renderer.render(targets[3], w.gauge, w.light, laser_on, noise_seed);
-    default: return renderer.render(targets[0], w.target, w.light, laser_on, noise_seed);
+    case 1:
+      return renderer.render(targets[1], w.chessboard, w.light, laser_on, noise_seed);
+    case 2:
+      return renderer.render(targets[2], w.sphere, w.light, laser_on, noise_seed);
+    case 3:
+      return renderer.render(targets[3], w.gauge, w.light, laser_on, noise_seed);
+    default:
+      return renderer.render(targets[0], w.target, w.light, laser_on, noise_seed);
   }
 }
 

@@ -110,7 +110,8 @@ Result<nlohmann::json> render_chessboard(const RenderArgs& args, const SimWorld&
 }
 
 Result<nlohmann::json> render_sphere(const RenderArgs& args, const SimWorld& world, Dataset& index) {
-  const auto plan = plan_sphere_poses(world.T_base_sphere, world.T_flange_sensor, world.sphere, args.plan, world.sensor);
+  const auto plan =
+      plan_sphere_poses(world.T_base_sphere, world.T_flange_sensor, world.sphere, args.plan, world.sensor);
   const SceneRenderer renderer(world.sensor);
   index.sphere = world.sphere;
   auto truth = render_all(args, world, plan, index, [&](const Eigen::Isometry3d& T, std::uint64_t seed) {
@@ -138,9 +139,10 @@ Result<nlohmann::json> render_gauge(const RenderArgs& args, const SimWorld& worl
   return render_all(args, world, plan, index, [&](const Eigen::Isometry3d& T, std::uint64_t seed) {
     const Eigen::Isometry3d T_camera_gauge =
         world.sensor.T_camera_laser * (T * world.T_flange_sensor).inverse() * world.T_base_gauge;
-    return RenderedCapture{renderer.render(T_camera_gauge, world.gauge, world.light, true, seed, args.depth),
-                           renderer.render(T_camera_gauge, world.gauge, world.light, false, seed + 1, args.depth),
-                           {{"crest", next++ % world.gauge.crests}}};
+    return RenderedCapture{
+        renderer.render(T_camera_gauge, world.gauge, world.light, true, seed, args.depth),
+        renderer.render(T_camera_gauge, world.gauge, world.light, false, seed + 1, args.depth),
+        {{"crest", next++ % world.gauge.crests}}};
   });
 }
 
