@@ -17,6 +17,7 @@ enum class ErrorKind {
   device,       // a device answered with an error of its own (a controller error, a Modbus exception)
   refused,      // not now: the state of the cell or a limit forbids it
   not_found,    // what was named does not exist (a run, a capture)
+  no_space,     // the disk is full (or the data directory's limit reached): nothing more can be kept
 };
 
 std::string_view to_string(ErrorKind kind);
@@ -54,6 +55,8 @@ inline std::string_view to_string(ErrorKind kind) {
       return "refused";
     case ErrorKind::not_found:
       return "not_found";
+    case ErrorKind::no_space:
+      return "no_space";
   }
   return "invalid";
 }

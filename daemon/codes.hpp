@@ -12,7 +12,7 @@ constexpr proto::Code protocol_code(ErrorKind kind) {
   switch (kind) {             // no default: -Wswitch names a kind added later
     case ErrorKind::invalid:  // a capture that cannot be measured, a solve the data cannot support
       return proto::Code::rejected;
-    case ErrorKind::io:  // the daemon's own files: PROTOCOL.md has no code for a full disk
+    case ErrorKind::io:  // the daemon's own files (a full disk is no_space)
       return proto::Code::internal;
     case ErrorKind::timeout:
       return proto::Code::timeout;
@@ -23,6 +23,8 @@ constexpr proto::Code protocol_code(ErrorKind kind) {
       return proto::Code::busy;
     case ErrorKind::not_found:
       return proto::Code::not_found;
+    case ErrorKind::no_space:
+      return proto::Code::no_space;
   }
   return proto::Code::internal;
 }

@@ -2,6 +2,9 @@
 
 #include <fmt/format.h>
 
+#include <asio/ip/address.hpp>
+
+#include <algorithm>
 #include <cmath>
 
 #include "io/config_file.hpp"
@@ -20,6 +23,52 @@ std::uint16_t port(ConfigFile& f, std::string_view key, std::uint16_t fallback) 
 
 milliseconds ms(ConfigFile& f, std::string_view key, milliseconds fallback, int max_ms) {
   return milliseconds(f.integer(key, static_cast<int>(fallback.count()), 0, max_ms));
+}
+
+// An address list of daemon.allow / daemon.control_allow: numeric addresses and networks.
+std::optional<std::vector<Network>> networks(ConfigFile& f, std::string_view key) {
+  const auto texts = f.strings(key, "a list of addresses or networks [\"10.0.0.5\", \"10.0.0.0/24\"]");
+  if (!texts) return std::nullopt;
+  std::vector<Network> list;
+  for (const std::string& text : *texts) {
+    if (auto n = parse_network(text))
+      list.push_back(*n);
+    else
+      f.reject(key, n.error().message);
+  }
+  return list;
+}
+
+// AUTH's token is one protocol word: no spaces or quotes, and long enough not to be guessed.
+void read_token(ConfigFile& f, AccessPolicy& access) {
+  access.token = f.string("daemon.token", "");
+  const bool word = std::ranges::all_of(
+      access.token, [](char c) { return c > ' ' && c < 127 && c != '"' && c != '\\' && c != '\''; });
+  if (f.has("daemon.token") && (access.token.size() < 12 || access.token.size() > 256 || !word))
+    f.reject("daemon.token", "expected 12..256 printable ASCII characters without spaces or quotes");
+}
+
+// The [daemon] section: where the PLC interfaces listen, who may use them, how much a client may take.
+void read_daemon(ConfigFile& f, DaemonConfig& c) {
+  c.listen = f.string("daemon.listen", c.listen);
+  asio::error_code ec;
+  asio::ip::make_address(c.listen, ec);
+  if (ec)
+    f.reject("daemon.listen",
+             fmt::format("expected a numeric address (127.0.0.1, 0.0.0.0, ::), got \"{}\"", c.listen));
+  c.port = port(f, "daemon.port", c.port);
+  c.modbus_port = static_cast<std::uint16_t>(f.integer("daemon.modbus_port", c.modbus_port, 0, 65535));
+  c.line_end = *proto::parse_line_end(f.choice("daemon.line_end", "any", {"any", "lf", "cr"}));
+  c.data_dir = f.string("daemon.data_dir", c.data_dir.string());
+  c.log_level = f.choice("daemon.log_level", c.log_level, {"trace", "debug", "info", "warn", "error"});
+  if (auto allow = networks(f, "daemon.allow")) c.access.allow = *allow;
+  c.access.control_allow = networks(f, "daemon.control_allow");
+  read_token(f, c.access);
+  c.limits.max_clients = f.integer("daemon.max_clients", c.limits.max_clients, 1, 1000);
+  c.limits.idle_timeout = std::chrono::seconds(
+      f.integer("daemon.idle_timeout_s", static_cast<int>(c.limits.idle_timeout.count()), 1, 86400));
+  c.keep_runs = f.integer("daemon.keep_runs", c.keep_runs, 1, 1000000);
+  c.max_data_mb = f.integer("daemon.max_data_mb", c.max_data_mb, 1, 100000000);
 }
 
 // The camera settings every camera driver takes; the driver's own keys are the registry's.
@@ -179,12 +228,7 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file) {
   if (!f) return std::unexpected(f.error());
   DaemonConfig c;
   c.source = file.string();
-  c.listen = f->string("daemon.listen", c.listen);
-  c.port = port(*f, "daemon.port", c.port);
-  c.modbus_port = static_cast<std::uint16_t>(f->integer("daemon.modbus_port", c.modbus_port, 0, 65535));
-  c.line_end = *proto::parse_line_end(f->choice("daemon.line_end", "any", {"any", "lf", "cr"}));
-  c.data_dir = f->string("daemon.data_dir", c.data_dir.string());
-  c.log_level = f->choice("daemon.log_level", c.log_level, {"trace", "debug", "info", "warn", "error"});
+  read_daemon(*f, c);
   read_sensor(*f, c);
   read_camera(*f, c);
   c.devices = read_devices(*f, c.camera);
@@ -194,6 +238,16 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file) {
   read_sawtooth(*f, c);
   if (auto ok = f->finish(); !ok) return std::unexpected(ok.error());
   return c;
+}
+
+Result<void> apply_daemon_section(const std::filesystem::path& file, DaemonConfig& config) {
+  auto f = ConfigFile::load(file);
+  if (!f) return std::unexpected(f.error());
+  read_daemon(*f, config);
+  if (auto ok = f->finish(); !ok)
+    return fail(ErrorKind::invalid,
+                fmt::format("{}\n(with --sim only [daemon] is read from it)", ok.error().message));
+  return {};
 }
 
 Eigen::Isometry3d target_pose(const RunConfig& run) {

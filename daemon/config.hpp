@@ -18,6 +18,7 @@
 #include "calib/sensor_calib.hpp"
 #include "calib/sensor_model.hpp"
 #include "calib/target.hpp"
+#include "daemon/access.hpp"
 #include "daemon/devices.hpp"
 #include "proto/protocol.hpp"
 
@@ -70,13 +71,17 @@ struct GaugeConfig {
 };
 
 struct DaemonConfig {
-  std::string source;  // the file it came from
-  std::string listen = "0.0.0.0";
+  std::string source;                // the file it came from
+  std::string listen = "127.0.0.1";  // numeric; the cell network's address once set
   std::uint16_t port = 5020;
   std::uint16_t modbus_port = 5021;               // the Modbus TCP interface for PLCs; 0: off
   proto::LineEnd line_end = proto::LineEnd::any;  // how the PLC ends its request lines
   std::filesystem::path data_dir = "/var/lib/handeyed";
   std::string log_level = "info";
+  AccessPolicy access;     // daemon.allow, daemon.control_allow, daemon.token
+  ClientLimits limits;     // daemon.max_clients, daemon.idle_timeout_s
+  int keep_runs = 200;     // runs kept in data_dir/runs (the oldest finished ones go first)
+  int max_data_mb = 4096;  // and at most this much of them
 
   DeviceChoices devices;  // the drivers of robot, laser and camera, with their settings
   CameraSettings camera;  // for any camera driver; the size is the sensor model's
@@ -89,6 +94,9 @@ struct DaemonConfig {
 };
 
 Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file);
+// Only the [daemon] section of `file` over `config` (handeyed --sim --config FILE): any other section in
+// it is an error.
+Result<void> apply_daemon_section(const std::filesystem::path& file, DaemonConfig& config);
 
 // The target's pose in the base frame: configured, or where the taught pose puts it under the nominal X
 // (the centre on the laser line at the middle of the range, the plate facing the sensor, x_G along the

@@ -10,6 +10,8 @@
 #include <asio/signal_set.hpp>
 #include <asio/steady_timer.hpp>
 
+#include <sys/resource.h>
+
 #include <cstdlib>
 #include <functional>
 
@@ -32,6 +34,7 @@ namespace fs = std::filesystem;
 
 struct Args {
   std::string config = "/etc/handeyed/handeyed.toml";
+  bool config_given = false;  // with --sim: its [daemon] section applies
   bool check_config = false;
   bool sim = false;
   std::string world;
@@ -79,6 +82,8 @@ Result<DaemonConfig> start_sim(const Args& args, std::unique_ptr<SimDevices>& si
 Result<DaemonConfig> configure(const Args& args, std::unique_ptr<SimDevices>& sim) {
   auto config = args.sim ? start_sim(args, sim) : load_daemon_config(args.config);
   if (!config) return config;
+  if (args.sim && args.config_given)
+    if (auto ok = apply_daemon_section(args.config, *config); !ok) return std::unexpected(ok.error());
   if (!args.data_dir.empty()) config->data_dir = args.data_dir;
   if (args.port >= 0) config->port = static_cast<std::uint16_t>(args.port);
   // The simulated cell serves Modbus only when asked: two of them must not contend for 5021.
@@ -127,7 +132,24 @@ Result<void> use_active_sensor(const RunStore& store, DaemonConfig& config) {
   return {};
 }
 
+// File handles: the clients of both interfaces are capped, and the soft limit is raised to the hard one
+// (the unit's LimitNOFILE), so that what a run opens (images, the run's files, device sockets) is always
+// there. Short of that, the limit is too low for the configured clients and says so.
+void raise_file_limit(const DaemonConfig& config) {
+  constexpr rlim_t kRunNeeds = 64;
+  rlimit limit{};
+  if (::getrlimit(RLIMIT_NOFILE, &limit) != 0) return;
+  limit.rlim_cur = limit.rlim_max;
+  ::setrlimit(RLIMIT_NOFILE, &limit);
+  const rlim_t needed =
+      static_cast<rlim_t>(config.limits.max_clients) * (config.modbus_port ? 2 : 1) + kRunNeeds;
+  if (limit.rlim_cur < needed)
+    spdlog::warn("file handle limit {} is below the {} that {} clients and a run need: raise LimitNOFILE",
+                 limit.rlim_cur, needed, config.limits.max_clients);
+}
+
 int serve(const DaemonConfig& config) {
+  raise_file_limit(config);
   RunStore store(config.data_dir);
   if (auto ok = store.open(); !ok) {
     spdlog::critical("{}", ok.error().message);
@@ -148,8 +170,8 @@ int serve(const DaemonConfig& config) {
   }
   Calibrator calibrator(active, std::move(*devices), store);
   asio::io_context io;
-  Service service(io, calibrator, store);
-  auto server = Server::start(io, service, config.listen, config.port, config.line_end);
+  Service service(io, calibrator, store, config.access);
+  auto server = Server::start(io, service, {config.listen, config.port, config.line_end, config.limits});
   if (!server) {
     spdlog::critical("{}", server.error().message);
     return 1;
@@ -157,7 +179,8 @@ int serve(const DaemonConfig& config) {
   spdlog::info("listening on {}:{}, data in {}", config.listen, (*server)->port(), config.data_dir.string());
   std::unique_ptr<ModbusServer> modbus;
   if (config.modbus_port != 0) {
-    auto started = ModbusServer::start({io, service, calibrator, store}, config.listen, config.modbus_port);
+    auto started = ModbusServer::start({io, service, calibrator, store},
+                                       {config.listen, config.modbus_port, config.limits});
     if (!started) {
       spdlog::critical("{}", started.error().message);
       return 1;
@@ -188,7 +211,8 @@ int main(int argc, char** argv) {
   using namespace handeye;
   CLI::App app{"handeyed: hand-eye calibration service for a robot-mounted line structured-light sensor"};
   Args args;
-  app.add_option("--config", args.config, "Configuration file (TOML)")->capture_default_str();
+  app.add_option("--config", args.config, "Configuration file (TOML); with --sim, its [daemon] section")
+      ->capture_default_str();
   app.add_flag("--check-config", args.check_config, "Check the configuration, print what is wrong, and exit");
   app.add_flag("--sim", args.sim, "Run against the simulated cell (devices in-process on loopback)");
   app.add_option("--world", args.world, "With --sim: the world file (TOML) instead of the built-in world")
@@ -204,6 +228,7 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", args.log_level, "trace, debug, info, warn or error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   CLI11_PARSE(app, argc, argv);
+  args.config_given = app.count("--config") > 0;
 
   std::unique_ptr<SimDevices> sim;
   auto config = configure(args, sim);

@@ -8,9 +8,11 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <asio/post.hpp>
 #include <atomic>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <memory>
 #include <mutex>
@@ -26,7 +28,7 @@ namespace {
 
 namespace mb = proto::modbus;
 
-constexpr int kMaxClients = 8;  // libmodbus' listen backlog; more wait in the kernel's queue
+constexpr int kBacklog = 8;  // libmodbus' listen backlog; more wait in the kernel's queue
 
 std::uint16_t be16(const std::uint8_t* p) {
   return static_cast<std::uint16_t>((p[0] << 8) | p[1]);
@@ -40,7 +42,13 @@ struct ModbusServer::Impl {
   modbus_mapping_t* map = nullptr;
   int listen_fd = -1;
   std::uint16_t port = 0;
-  std::vector<int> clients;
+  ClientLimits limits;
+  struct Client {
+    int fd;
+    Caller caller;
+    std::chrono::steady_clock::time_point last;  // its last request
+  };
+  std::vector<Client> clients;
   std::atomic<bool> stopping{false};
   // The reply code of the latest command taken. Commands that reach the robot, laser or camera are
   // answered by the worker, later than those the service answers at once, so replies can come out of
@@ -80,7 +88,7 @@ struct ModbusServer::Impl {
   ~Impl() {
     stopping = true;
     if (thread.joinable()) thread.join();
-    for (int fd : clients) ::close(fd);
+    for (const Client& c : clients) ::close(c.fd);
     if (listen_fd >= 0) ::close(listen_fd);
     if (map) modbus_mapping_free(map);
     if (ctx) modbus_free(ctx);
@@ -90,7 +98,7 @@ struct ModbusServer::Impl {
     ctx = modbus_new_tcp(address.c_str(), wanted);
     map = modbus_mapping_new(0, 0, mb::kRegisterCount, 0);
     if (!ctx || !map) return fail(ErrorKind::invalid, fmt::format("Modbus server: cannot serve {}", address));
-    listen_fd = modbus_tcp_listen(ctx, kMaxClients);
+    listen_fd = modbus_tcp_listen(ctx, kBacklog);
     if (listen_fd < 0)
       return fail(ErrorKind::unavailable, fmt::format("Modbus server: cannot listen on {}:{}: {}", address,
                                                       wanted, modbus_strerror(errno)));
@@ -136,7 +144,7 @@ struct ModbusServer::Impl {
   }
 
   // Hands a command to the service on the io thread; its reply's code goes to register 4.
-  void take_command(std::uint16_t value) {
+  void take_command(const Caller& caller, std::uint16_t value) {
     auto request = mb::command_request(value);
     if (request && !*request) return;  // 0: no command
     const unsigned number = command_reply->next();
@@ -146,8 +154,9 @@ struct ModbusServer::Impl {
       return;
     }
     spdlog::info("modbus: command {} ({})", value, proto::name(**request));
-    asio::post(parts.io, [&service = parts.service, r = **request, reply_to = command_reply, number] {
-      service.handle(r, [reply_to, number](std::string line) {
+    asio::post(parts.io, [&service = parts.service, caller, r = **request, reply_to = command_reply, number] {
+      Caller c = caller;  // Modbus has no AUTH: nothing in it changes
+      service.handle(c, r, [reply_to, number](std::string line) {
         const auto reply = proto::parse_reply(line);
         reply_to->set(number, reply && !reply->ok ? static_cast<int>(reply->code) : 0);
       });
@@ -155,8 +164,9 @@ struct ModbusServer::Impl {
   }
 
   // One request of a client: registers 1..19 are read-only, register 0 takes a command.
-  bool answer(int fd) {
-    modbus_set_socket(ctx, fd);
+  bool answer(Client& client) {
+    client.last = std::chrono::steady_clock::now();
+    modbus_set_socket(ctx, client.fd);
     std::uint8_t query[MODBUS_TCP_MAX_ADU_LENGTH];
     const int n = modbus_receive(ctx, query);
     if (n < 0) return false;  // the client went away, or sent garbage
@@ -173,18 +183,22 @@ struct ModbusServer::Impl {
     refresh();
     if (modbus_reply(ctx, query, n, map) < 0) return false;
     if (const std::uint16_t command = map->tab_registers[mb::kCommand]; writes && command != 0)
-      take_command(command);  // register 0 keeps it until it is answered (refresh())
+      take_command(client.caller, command);  // register 0 keeps it until it is answered (refresh())
     return true;
   }
 
   void serve() {
     while (!stopping) {
       std::vector<pollfd> fds{{listen_fd, POLLIN, 0}};
-      for (int fd : clients) fds.push_back({fd, POLLIN, 0});
-      if (::poll(fds.data(), fds.size(), 200) <= 0) continue;  // a timeout wakes us to see `stopping`
-      if (fds[0].revents & POLLIN) accept_client();
-      for (size_t i = 1; i < fds.size(); ++i)
-        if (fds[i].revents && !answer(fds[i].fd)) drop(fds[i].fd);
+      for (const Client& c : clients) fds.push_back({c.fd, POLLIN, 0});
+      if (::poll(fds.data(), fds.size(), 200) > 0) {  // a timeout wakes us to see `stopping`
+        std::vector<int> gone;
+        for (size_t i = 1; i < fds.size(); ++i)
+          if (fds[i].revents && !answer(clients[i - 1])) gone.push_back(fds[i].fd);
+        for (int fd : gone) drop(fd, "disconnected");
+        if (fds[0].revents & POLLIN) accept_client();
+      }
+      drop_idle();
     }
   }
 
@@ -192,24 +206,45 @@ struct ModbusServer::Impl {
     int fd = listen_fd;
     if (modbus_tcp_accept(ctx, &fd) < 0) return;
     const int client = modbus_get_socket(ctx);
-    if (clients.size() >= kMaxClients) {
-      spdlog::warn("modbus: more than {} clients, closing the newest", kMaxClients);
+    sockaddr_storage peer{};
+    socklen_t len = sizeof peer;
+    ::getpeername(client, reinterpret_cast<sockaddr*>(&peer), &len);
+    const auto* v4 = reinterpret_cast<const sockaddr_in*>(&peer);
+    const asio::ip::address address = asio::ip::make_address_v4(ntohl(v4->sin_addr.s_addr));
+    const std::string text = fmt::format("{}:{}", address.to_string(), ntohs(v4->sin_port));
+    const AccessPolicy& access = parts.service.access();
+    if (!access.may_connect(address) || clients.size() >= static_cast<size_t>(limits.max_clients)) {
+      spdlog::warn("modbus: refused {} ({})", text,
+                   access.may_connect(address) ? "daemon.max_clients reached" : "not in daemon.allow");
       ::close(client);
       return;
     }
-    clients.push_back(client);
+    spdlog::info("modbus: client {} connected", text);
+    clients.push_back({client,
+                       {.id = new_caller_id(), .peer = text, .may_control = access.may_control(address)},
+                       std::chrono::steady_clock::now()});
   }
 
-  void drop(int fd) {
+  void drop_idle() {
+    const auto now = std::chrono::steady_clock::now();
+    std::vector<int> idle;
+    for (const Client& c : clients)
+      if (now - c.last > limits.idle_timeout) idle.push_back(c.fd);
+    for (int fd : idle) drop(fd, "idle, closed");
+  }
+
+  void drop(int fd, std::string_view why) {
+    const auto it = std::ranges::find(clients, fd, &Client::fd);
+    spdlog::info("modbus: client {} {}", it->caller.peer, why);
     ::close(fd);
-    std::erase(clients, fd);
+    clients.erase(it);
   }
 };
 
-Result<std::unique_ptr<ModbusServer>> ModbusServer::start(Parts parts, const std::string& listen,
-                                                          std::uint16_t port) {
+Result<std::unique_ptr<ModbusServer>> ModbusServer::start(Parts parts, const Options& options) {
   auto impl = std::make_unique<Impl>(parts);
-  if (auto ok = impl->listen(listen, port); !ok) return std::unexpected(ok.error());
+  impl->limits = options.limits;
+  if (auto ok = impl->listen(options.address, options.port); !ok) return std::unexpected(ok.error());
   Impl* raw = impl.get();
   impl->thread = std::thread([raw] { raw->serve(); });
   return std::unique_ptr<ModbusServer>(new ModbusServer(std::move(impl)));

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "calib/error.hpp"
+#include "daemon/access.hpp"
 #include "daemon/calibrator.hpp"
 #include "daemon/run_store.hpp"
 #include "daemon/service.hpp"
@@ -26,9 +27,14 @@ class ModbusServer {
     const Calibrator& calibrator;
     const RunStore& store;
   };
-  // Listens on listen:port (numeric IPv4; port 0: any free one) and serves until destroyed.
-  static Result<std::unique_ptr<ModbusServer>> start(Parts parts, const std::string& listen,
-                                                     std::uint16_t port);
+  struct Options {
+    std::string address;     // numeric IPv4
+    std::uint16_t port = 0;  // 0: any free one
+    ClientLimits limits;
+  };
+  // Listens and serves until destroyed. Who may connect and write commands is the service's AccessPolicy
+  // (with daemon.token set, commands need AUTH, which Modbus cannot send: they get 401 in register 4).
+  static Result<std::unique_ptr<ModbusServer>> start(Parts parts, const Options& options);
   ~ModbusServer();
   ModbusServer(const ModbusServer&) = delete;
   ModbusServer& operator=(const ModbusServer&) = delete;

@@ -124,11 +124,6 @@ void Worker::post(std::function<void()> job) {
   wake_.notify_one();
 }
 
-bool Worker::idle() const {
-  std::lock_guard lock(mutex_);
-  return jobs_.empty() && !running_job_;
-}
-
 void Worker::loop() {
   std::unique_lock lock(mutex_);
   while (true) {
@@ -141,19 +136,18 @@ void Worker::loop() {
     if (stopping_) return;
     std::function<void()> job = std::move(jobs_.front());
     jobs_.pop_front();
-    running_job_ = true;
     lock.unlock();
     job();
     lock.lock();
-    running_job_ = false;
   }
 }
 
-Service::Service(asio::io_context& io, Calibrator& calibrator, RunStore& store)
+Service::Service(asio::io_context& io, Calibrator& calibrator, RunStore& store, AccessPolicy access)
     : io_(io),
       calibrator_(calibrator),
       store_(store),
-      worker_(std::make_unique<Worker>([this] { calibrator_.keep_alive(); }, std::chrono::seconds(1))) {}
+      worker_(std::make_unique<Worker>([this] { calibrator_.keep_alive(); }, std::chrono::seconds(1))),
+      access_(std::move(access)) {}
 
 Service::~Service() = default;
 
@@ -179,19 +173,46 @@ void Service::on_worker(std::function<std::string()> job, Reply reply) {
   });
 }
 
-void Service::handle(const proto::Request& request, Reply reply) {
-  if (proto::refused_while_busy(request) && busy()) {
+void Service::on_devices(const Caller& caller, std::function<std::string()> job, Reply reply) {
+  devices_owner_ = caller.id;
+  // Released before the reply goes out, so that the client's next command finds the devices free.
+  on_worker(std::move(job), [this, reply = std::move(reply)](std::string line) {
+    devices_owner_.reset();
+    reply(std::move(line));
+  });
+}
+
+// ERR 409 for a control command that would disturb a run or another client's command; "" when it may go.
+std::string Service::refused_busy(const Caller& caller, const proto::Request& request) const {
+  if (busy()) {
     const CalibStatus s = calibrator_.status();
-    return reply(proto::format_err(
+    return proto::format_err(
         Code::busy, fmt::format("run {} is {} ({}/{}): {} refused until it ends or CALIB ABORT", s.run,
-                                status_word(s.state), s.progress, s.total, proto::name(request))));
+                                status_word(s.state), s.progress, s.total, proto::name(request)));
   }
-  if (proto::refused_while_busy(request) && !worker_->idle())  // another client's CAPTURE, SOLVE, LASER
-    return reply(proto::format_err(
+  if (devices_owner_ && *devices_owner_ != caller.id)
+    return proto::format_err(
         Code::busy,
-        fmt::format("{} refused: another client's command is using the devices", proto::name(request))));
+        fmt::format("{} refused: another client's command is using the devices", proto::name(request)));
+  return {};
+}
+
+void Service::handle(Caller& caller, const proto::Request& request, Reply reply) {
+  if (auto refused = refusal(access_, caller, request)) {
+    spdlog::warn("{}: {}", caller.peer, *refused);
+    return reply(*refused);
+  }
+  if (proto::refused_while_busy(request))
+    if (std::string refused = refused_busy(caller, request); !refused.empty()) return reply(refused);
   std::string failure = guarded([&] {
-    std::visit([&](const auto& r) { on(r, reply); }, request);
+    std::visit(
+        [&](const auto& r) {
+          if constexpr (requires { on(r, caller, reply); })
+            on(r, caller, reply);
+          else
+            on(r, reply);
+        },
+        request);
     return std::string();
   });
   if (!failure.empty()) reply(failure);
@@ -205,8 +226,9 @@ void Service::on(const proto::Status&, Reply reply) {
   reply(status());
 }
 
-void Service::on(const proto::Laser& r, Reply reply) {
-  on_worker(
+void Service::on(const proto::Laser& r, const Caller& caller, Reply reply) {
+  on_devices(
+      caller,
       [this, on = r.on] {
         auto ok = calibrator_.set_laser(on);
         return ok ? proto::format_ok(Fields().add("laser", on ? "on" : "off")) : error_reply(ok.error());
@@ -216,16 +238,21 @@ void Service::on(const proto::Laser& r, Reply reply) {
 
 void Service::on(const proto::Pose&, Reply reply) {
   if (busy()) return run_pose(reply, std::chrono::steady_clock::now() + std::chrono::seconds(10));
+  pose_waiting_.push_back(std::move(reply));
+  if (pose_waiting_.size() > 1) return;  // the reading in hand answers this one too
   on_worker(
       [this] {
         auto p = calibrator_.pose();
         return p ? proto::format_ok(Fields().add("pose", pose_text(*p))) : error_reply(p.error());
       },
-      reply);
+      [this](const std::string& line) {
+        for (const Reply& waiting : std::exchange(pose_waiting_, {})) waiting(line);
+      });
 }
 
-void Service::on(const proto::Capture& r, Reply reply) {
-  on_worker(
+void Service::on(const proto::Capture& r, const Caller& caller, Reply reply) {
+  on_devices(
+      caller,
       [this, id = r.id] {
         auto c = calibrator_.capture(id);
         return c ? capture_reply(*c, calibrator_.status().captures) : error_reply(c.error());
@@ -253,11 +280,12 @@ void Service::on(const proto::VerifyResult&, Reply reply) {
   reply(verify_result());
 }
 
-void Service::on(const proto::CalibSolve&, Reply reply) {
+void Service::on(const proto::CalibSolve&, const Caller& caller, Reply reply) {
   if (calibrator_.status().run.empty())
     return reply(
         proto::format_err(Code::not_found, "no run to solve: CAPTURE at some poses, or CALIB START"));
-  on_worker(
+  on_devices(
+      caller,
       [this] {
         auto o = calibrator_.solve_current();
         return o ? solve_reply(*o) : error_reply(o.error());
@@ -275,6 +303,21 @@ void Service::on(const proto::CalibAbort&, Reply reply) {
 
 void Service::on(const proto::Runs& r, Reply reply) {
   reply(runs(r.from));
+}
+
+// A wrong token is answered after a second, so that guessing it costs a second a try on each connection.
+void Service::on(const proto::Auth& r, Caller& caller, Reply reply) {
+  if (access_.token.empty()) return reply(proto::format_ok(Fields().add("auth", "not_required")));
+  caller.authenticated = token_matches(access_.token, r.token);
+  if (caller.authenticated) {
+    spdlog::info("{}: authenticated", caller.peer);
+    return reply(proto::format_ok(Fields().word("auth")));
+  }
+  spdlog::warn("{}: AUTH with a wrong token", caller.peer);
+  auto timer = std::make_shared<asio::steady_timer>(io_, std::chrono::seconds(1));
+  timer->async_wait([timer, reply](const asio::error_code&) {
+    reply(proto::format_err(Code::unauthorized, "wrong token"));
+  });
 }
 
 void Service::on(const proto::Help&, Reply reply) {

@@ -1,7 +1,10 @@
 #pragma once
 // What each PLC command does. Runs on the io thread and never blocks it: work that touches the devices
 // goes to the device worker (one thread, jobs in order), and its reply comes back through `reply`
-// (called on the io thread). A command that would disturb a running or solving run gets ERR 409.
+// (called on the io thread). A command that would disturb a running or solving run gets ERR 409, and so
+// does a control command while another client's is on the devices; a client's own commands are served in
+// order, never refused for its previous one. POSE readings are shared: however many clients poll, at most
+// one waits on the worker, so polling never holds control back.
 
 #include <asio/io_context.hpp>
 #include <condition_variable>
@@ -10,7 +13,9 @@
 #include <mutex>
 #include <string>
 #include <thread>
+#include <vector>
 
+#include "daemon/access.hpp"
 #include "daemon/calibrator.hpp"
 #include "proto/protocol.hpp"
 
@@ -23,14 +28,12 @@ class Worker {
   Worker(std::function<void()> on_idle, std::chrono::milliseconds interval);
   ~Worker();  // finishes the job in hand, drops the rest
   void post(std::function<void()> job);
-  bool idle() const;
 
  private:
   void loop();
-  mutable std::mutex mutex_;
+  std::mutex mutex_;
   std::condition_variable wake_;
   std::deque<std::function<void()>> jobs_;
-  bool running_job_ = false;
   bool stopping_ = false;
   std::function<void()> on_idle_;
   std::chrono::milliseconds interval_;
@@ -40,10 +43,12 @@ class Worker {
 class Service {
  public:
   using Reply = std::function<void(std::string line)>;
-  Service(asio::io_context& io, Calibrator& calibrator, RunStore& store);
+  Service(asio::io_context& io, Calibrator& calibrator, RunStore& store, AccessPolicy access = {});
   ~Service();
 
-  void handle(const proto::Request& request, Reply reply);
+  // `caller` is the connection's (AUTH marks it); `reply` may be called later, on the io thread.
+  void handle(Caller& caller, const proto::Request& request, Reply reply);
+  const AccessPolicy& access() const { return access_; }
   // For SIGTERM: abort a run, wait for the worker to finish its job.
   void shutdown();
   std::string status_line() const;  // the systemd STATUS= text
@@ -61,15 +66,18 @@ class Service {
   std::string run_automatic(const Start& start, const std::function<void(std::string)>& post);
   // Runs job on the worker; its reply line is delivered on the io thread.
   void on_worker(std::function<std::string()> job, Reply reply);
+  // The same for a control command of `caller`, which holds the devices until its reply is delivered.
+  void on_devices(const Caller& caller, std::function<std::string()> job, Reply reply);
+  std::string refused_busy(const Caller& caller, const proto::Request& request) const;
 
   // One per command.
   void on(const proto::Ping&, Reply reply);
   void on(const proto::Status&, Reply reply);
-  void on(const proto::Laser& r, Reply reply);
+  void on(const proto::Laser& r, const Caller& caller, Reply reply);
   void on(const proto::Pose&, Reply reply);
-  void on(const proto::Capture& r, Reply reply);
+  void on(const proto::Capture& r, const Caller& caller, Reply reply);
   void on(const proto::CalibStart& r, Reply reply);
-  void on(const proto::CalibSolve&, Reply reply);
+  void on(const proto::CalibSolve&, const Caller& caller, Reply reply);
   void on(const proto::CalibResult&, Reply reply);
   void on(const proto::CalibAbort&, Reply reply);
   void on(const proto::SensorStart& r, Reply reply);
@@ -77,6 +85,7 @@ class Service {
   void on(const proto::VerifyStart& r, Reply reply);
   void on(const proto::VerifyResult&, Reply reply);
   void on(const proto::Runs&, Reply reply);
+  void on(const proto::Auth& r, Caller& caller, Reply reply);
   void on(const proto::Help&, Reply reply);
   void on(const proto::Quit&, Reply reply);
 
@@ -93,7 +102,11 @@ class Service {
   Calibrator& calibrator_;
   RunStore& store_;
   std::unique_ptr<Worker> worker_;
+  AccessPolicy access_;
   bool starting_ = false;  // a CALIB START is queued or connecting (io thread only)
+  // The client whose control command is on the worker, until its reply is delivered (io thread only).
+  std::optional<unsigned long> devices_owner_;
+  std::vector<Reply> pose_waiting_;  // POSE replies waiting on the one reading in hand (io thread only)
 };
 
 }  // namespace handeye

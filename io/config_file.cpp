@@ -53,6 +53,14 @@ struct ConfigFile::Impl {
     problems.push_back(fmt::format("{}: {}: expected {}, got {}", where(node), key, what, type_name(*node)));
   }
 
+  // TOML has nan and inf, and a NaN passes every range check: no setting may be either (a NaN in a pose
+  // would be sent to the robot).
+  bool finite(const toml::node* node, std::string_view key, double value) {
+    if (std::isfinite(value)) return true;
+    problems.push_back(fmt::format("{}: {}: expected a finite number, got {}", where(node), key, value));
+    return false;
+  }
+
   void out_of_range(const toml::node* node, std::string_view key, double value, double min, double max) {
     problems.push_back(fmt::format("{}: {}: {} is outside {}..{}", where(node), key, value, min, max));
   }
@@ -104,6 +112,7 @@ double ConfigFile::number(std::string_view key, double fallback, double min, dou
     impl_->expected(node, key, "a number");
     return fallback;
   }
+  if (!impl_->finite(node, key, *v)) return fallback;
   if (*v < min || *v > max) {
     impl_->out_of_range(node, key, *v, min, max);
     return fallback;
@@ -179,7 +188,23 @@ std::optional<std::vector<double>> ConfigFile::numbers(std::string_view key, siz
   std::vector<double> values;
   for (size_t i = 0; a && a->size() == count && i < count && (*a)[i].is_number(); ++i)
     values.push_back(*(*a)[i].value<double>());
-  if (values.size() == count) return values;
+  if (values.size() != count) {
+    impl_->problems.push_back(fmt::format("{}: {}: expected {}", impl_->where(node), key, what));
+    return std::nullopt;
+  }
+  for (size_t i = 0; i < count; ++i)
+    if (!impl_->finite(&(*a)[i], fmt::format("{}[{}]", key, i), values[i])) return std::nullopt;
+  return values;
+}
+
+std::optional<std::vector<std::string>> ConfigFile::strings(std::string_view key, std::string_view what) {
+  const toml::node* node = impl_->find(key);
+  if (!node) return std::nullopt;
+  const toml::array* a = node->as_array();
+  std::vector<std::string> values;
+  for (size_t i = 0; a && i < a->size() && (*a)[i].is_string(); ++i)
+    values.push_back(*(*a)[i].value<std::string>());
+  if (a && values.size() == a->size()) return values;
   impl_->problems.push_back(fmt::format("{}: {}: expected {}", impl_->where(node), key, what));
   return std::nullopt;
 }

@@ -26,7 +26,8 @@ class ConfigFile {
   ConfigFile& operator=(ConfigFile&&) noexcept;
   ~ConfigFile();
 
-  // Dotted keys ("robot.port"). Absent keys give the fallback; numbers are checked against [min, max].
+  // Dotted keys ("robot.port"). Absent keys give the fallback; numbers must be finite (TOML's nan and inf
+  // are errors) and are checked against [min, max].
   bool has(std::string_view key) const;
   double number(std::string_view key, double fallback, double min, double max);
   int integer(std::string_view key, int fallback, int min, int max);
@@ -38,8 +39,11 @@ class ConfigFile {
   std::chrono::milliseconds seconds(std::string_view key, std::chrono::milliseconds fallback, double max_s);
   // A line terminator by name: "crlf", "cr" or "lf"; returns its bytes (terminator_name() is the inverse).
   std::string terminator(std::string_view key, std::string_view fallback);
-  // An array of `count` numbers; `what` says what they are in the error. Nothing when absent or wrong.
+  // An array of `count` finite numbers; `what` says what they are in the error. Nothing when absent or
+  // wrong.
   std::optional<std::vector<double>> numbers(std::string_view key, size_t count, std::string_view what);
+  // An array of strings; `what` says what they are in the error. Nothing when absent or wrong.
+  std::optional<std::vector<std::string>> strings(std::string_view key, std::string_view what);
   // An array of six numbers: an Epson pose X, Y, Z, U, V, W (mm, deg).
   std::optional<EpsonPose> pose(std::string_view key);
   // Records a problem the caller found in a value it read (a cross-field check).

@@ -27,14 +27,17 @@ inline constexpr int kMaxPoses = 500;
 
 // The number in `ERR <code> <message>`. parse_reply keeps any three-digit code, so a value may be unnamed.
 enum class Code : int {
-  bad_request = 400,  // syntax, unknown parameter, bad value
-  not_found = 404,    // unknown command, no result, no such run
-  busy = 409,         // refused while a run is busy; state conflicts
-  too_long = 413,     // request line over kMaxLineBytes
-  rejected = 422,     // capture, solve or validation failed
+  bad_request = 400,   // syntax, unknown parameter, bad value
+  unauthorized = 401,  // a control command before AUTH with the token (daemon.token), or a wrong token
+  forbidden = 403,     // a control command from an address outside daemon.control_allow
+  not_found = 404,     // unknown command, no result, no such run
+  busy = 409,          // refused while a run is busy; state conflicts
+  too_long = 413,      // request line over kMaxLineBytes
+  rejected = 422,      // capture, solve or validation failed
   internal = 500,
-  unavailable = 503,  // robot not ready, e-stop, laser unreachable
+  unavailable = 503,  // robot not ready, e-stop, laser unreachable; too many clients
   timeout = 504,      // a device did not answer in time
+  no_space = 507,     // the disk is full: nothing more can be recorded
 };
 std::string_view to_string(Code code);  // "bad request", ...; "error" for an unnamed code
 
@@ -115,6 +118,12 @@ struct Runs {
   int from = 0;  // the page from this run on (0: the oldest); a reply lists what fits and where to go on
   bool operator==(const Runs&) const = default;
 };
+// The token of daemon.token, once per connection before its first control command.
+struct Auth {
+  static constexpr std::string_view kName = "AUTH";
+  std::string token;
+  bool operator==(const Auth&) const = default;
+};
 struct Help {
   static constexpr std::string_view kName = "HELP";
   bool operator==(const Help&) const = default;
@@ -126,11 +135,12 @@ struct Quit {
 
 using Request =
     std::variant<Ping, Status, Laser, Pose, Capture, CalibStart, CalibSolve, CalibResult, CalibAbort,
-                 SensorStart, SensorResult, VerifyStart, VerifyResult, Runs, Help, Quit>;
+                 SensorStart, SensorResult, VerifyStart, VerifyResult, Runs, Auth, Help, Quit>;
 
 // The first words of the commands, in the order HELP lists them (`commands=PING,STATUS,...`).
-inline constexpr std::array<std::string_view, 11> kCommandNames = {
-    "PING", "STATUS", "LASER", "POSE", "CAPTURE", "CALIB", "SENSOR", "VERIFY", "RUNS", "HELP", "QUIT"};
+inline constexpr std::array<std::string_view, 12> kCommandNames = {"PING",    "STATUS", "LASER",  "POSE",
+                                                                   "CAPTURE", "CALIB",  "SENSOR", "VERIFY",
+                                                                   "RUNS",    "AUTH",   "HELP",   "QUIT"};
 
 // One request line without its LF (a trailing CR is stripped here too). Checks everything that does not
 // depend on the daemon's state: syntax, arity, keywords, parameter names, duplicates, ranges, ids.
@@ -142,6 +152,9 @@ std::string_view name(const Request& request);  // Request::kName: "CALIB START"
 // The control commands (LASER, CAPTURE, CALIB START, CALIB SOLVE, SENSOR START, VERIFY START), which get ERR
 // 409 while a run is running or solving; all others are answered in every state.
 bool refused_while_busy(const Request& request);
+// The commands that move the robot, switch the laser, start, abort or write: the control commands above and
+// CALIB ABORT. Only clients in daemon.control_allow (and after AUTH, with daemon.token) may send them.
+bool is_control(const Request& request);
 
 // A run or capture id: 1..64 of [A-Za-z0-9_.-], not starting with '.' or '-'. Ids become file and
 // directory names, so this excludes "..", hidden files and names a shell tool takes for options.

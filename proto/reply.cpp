@@ -64,6 +64,10 @@ std::string_view to_string(Code code) {
   switch (code) {
     case Code::bad_request:
       return "bad request";
+    case Code::unauthorized:
+      return "unauthorized";
+    case Code::forbidden:
+      return "forbidden";
     case Code::not_found:
       return "not found";
     case Code::busy:
@@ -76,6 +80,8 @@ std::string_view to_string(Code code) {
       return "internal error";
     case Code::unavailable:
       return "device unavailable";
+    case Code::no_space:
+      return "disk full";
     case Code::timeout:
       return "device timeout";
   }

@@ -150,6 +150,12 @@ Parsed verify_start(Args args) {
   return targeted_start<VerifyStart>(args, {"circle", "sphere", "sawtooth"});
 }
 
+// The token as written (its characters are checked against the configured one, not here).
+Parsed auth(Args args) {
+  if (args.size() != 1) return bad_request("AUTH: expected the token (one word)");
+  return Auth{.token = std::string(args[0].text)};
+}
+
 Parsed runs(Args args) {
   const auto values = parameters(Runs::kName, args, {"from"});
   if (!values) return std::unexpected(values.error());
@@ -180,6 +186,7 @@ constexpr Command kCommands[] = {
     {VerifyStart::kName, verify_start},
     {VerifyResult::kName, no_parameters<VerifyResult>},
     {Runs::kName, runs},
+    {Auth::kName, auth},
     {Help::kName, no_parameters<Help>},
     {Quit::kName, no_parameters<Quit>},
 };
@@ -237,6 +244,10 @@ bool refused_while_busy(const Request& request) {
   return std::holds_alternative<Laser>(request) || std::holds_alternative<Capture>(request) ||
          std::holds_alternative<CalibStart>(request) || std::holds_alternative<CalibSolve>(request) ||
          std::holds_alternative<SensorStart>(request) || std::holds_alternative<VerifyStart>(request);
+}
+
+bool is_control(const Request& request) {
+  return refused_while_busy(request) || std::holds_alternative<CalibAbort>(request);
 }
 
 bool valid_id(std::string_view id) {

@@ -92,6 +92,9 @@ handeye_test(sim_ports_test NETNS LIBS handeye_drivers handeye_proto handeye_sim
 # and a half under the sanitizers.
 handeye_test(daemon_test NETNS LIBS PkgConfig::MODBUS handeye_drivers handeye_proto handeye_io handeye_sim
              LOCK gvcp_127_0_0_1 COST 10)
+# Access control and client limits (DESIGN.md 12): the daemon binary with a [daemon] section of the test's.
+handeye_test(access_test NETNS LIBS PkgConfig::MODBUS handeye_daemon handeye_drivers handeye_proto handeye_sim
+             LOCK gvcp_127_0_0_1 COST 10)
 handeye_test(run_policy_test)
 handeye_test(run_store_test LIBS handeye_daemon)
 # The run engine and the calibrator in-process against a fake cell that renders the simulated world.

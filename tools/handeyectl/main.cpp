@@ -28,6 +28,7 @@ struct Options {
   std::uint16_t port = proto::kDefaultPort;
   bool json = false;
   int timeout_s = 120;  // CAPTURE and CALIB SOLVE answer when done
+  std::string token;    // daemon.token: sent as AUTH on connecting
 };
 
 class Client {
@@ -38,7 +39,14 @@ class Client {
   std::optional<proto::Reply> request(const std::string& line) {
     if (!line_.is_open()) {
       if (auto ok = line_.connect(5s); !ok) return unreachable(ok.error());
+      if (!o_.token.empty())
+        if (auto auth = send("AUTH " + o_.token); !auth || !auth->ok) return auth;
     }
+    return send(line);
+  }
+
+ private:
+  std::optional<proto::Reply> send(const std::string& line) {
     auto text = line_.request(line, std::chrono::seconds(o_.timeout_s));
     if (!text) return unreachable(text.error());
     auto reply = proto::parse_reply(*text);
@@ -46,7 +54,6 @@ class Client {
     return *reply;
   }
 
- private:
   std::nullopt_t unreachable(const Error& e) {
     fmt::print(stderr, "handeyectl: {}:{}: {}\n", o_.host, o_.port, e.message);
     return std::nullopt;
@@ -211,6 +218,8 @@ int main(int argc, char** argv) {
   app.add_option("--port", o.port, "The daemon's PLC port")->capture_default_str();
   app.add_flag("--json", o.json, "Print each reply as one JSON object");
   app.add_option("--timeout", o.timeout_s, "Seconds to wait for a reply")->capture_default_str();
+  app.add_option("--token", o.token, "daemon.token, sent as AUTH first (better: the environment variable)")
+      ->envname("HANDEYE_TOKEN");
   app.require_subcommand(1);
   int code = 0;
   auto simple = [&](const std::string& name, const std::string& line, const std::string& help) {

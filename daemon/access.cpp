@@ -1,0 +1,91 @@
+#include "daemon/access.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+
+#include "calib/parse_number.hpp"
+
+namespace handeye {
+namespace {
+
+// The address as 16 bytes (IPv4 as IPv4-mapped IPv6), and how many leading bits of it a prefix of an
+// address of its own family covers.
+std::array<unsigned char, 16> bytes16(const asio::ip::address& a) {
+  return a.is_v4() ? asio::ip::make_address_v6(asio::ip::v4_mapped, a.to_v4()).to_bytes()
+                   : a.to_v6().to_bytes();
+}
+
+int mapped_prefix(const asio::ip::address& a, int prefix) {
+  return a.is_v4() ? 96 + prefix : prefix;
+}
+
+bool in_list(const std::vector<Network>& list, const asio::ip::address& peer) {
+  return std::ranges::any_of(list, [&](const Network& n) { return n.contains(peer); });
+}
+
+}  // namespace
+
+bool Network::contains(const asio::ip::address& address) const {
+  const auto want = bytes16(base);
+  const auto have = bytes16(address);
+  const int bits = mapped_prefix(base, prefix);
+  for (int i = 0; i < bits; ++i) {
+    const int byte = i / 8, bit = 7 - i % 8;
+    if (((want[byte] >> bit) & 1) != ((have[byte] >> bit) & 1)) return false;
+  }
+  return true;
+}
+
+Result<Network> parse_network(std::string_view text) {
+  const size_t slash = text.find('/');
+  asio::error_code ec;
+  const auto base = asio::ip::make_address(std::string(text.substr(0, slash)), ec);
+  if (ec)
+    return fail(
+        ErrorKind::invalid,
+        fmt::format("\"{}\": expected a numeric address or network (10.0.0.5, 10.0.0.0/24, fd00::/8)", text));
+  const int max = base.is_v4() ? 32 : 128;
+  if (slash == std::string_view::npos) return Network{base, max};
+  const auto prefix = parse_number<int>(text.substr(slash + 1));
+  if (!prefix || *prefix < 0 || *prefix > max)
+    return fail(ErrorKind::invalid, fmt::format("\"{}\": the prefix length must be 0..{}", text, max));
+  return Network{base, *prefix};
+}
+
+bool AccessPolicy::may_connect(const asio::ip::address& peer) const {
+  return allow.empty() || in_list(allow, peer);
+}
+
+bool AccessPolicy::may_control(const asio::ip::address& peer) const {
+  return control_allow ? in_list(*control_allow, peer) : may_connect(peer);
+}
+
+std::optional<std::string> refusal(const AccessPolicy& policy, const Caller& caller,
+                                   const proto::Request& request) {
+  if (!proto::is_control(request)) return std::nullopt;
+  if (!caller.may_control)
+    return proto::format_err(
+        proto::Code::forbidden,
+        fmt::format("{}: {} may only read (daemon.control_allow)", proto::name(request), caller.peer));
+  if (!policy.token.empty() && !caller.authenticated)
+    return proto::format_err(proto::Code::unauthorized,
+                             fmt::format("{}: send AUTH <token> first", proto::name(request)));
+  return std::nullopt;
+}
+
+unsigned long new_caller_id() {
+  static std::atomic<unsigned long> last{0};
+  return ++last;
+}
+
+bool token_matches(std::string_view expected, std::string_view given) {
+  unsigned char diff = expected.size() == given.size() ? 0 : 1;
+  for (size_t i = 0; i < given.size(); ++i)
+    diff |= static_cast<unsigned char>(given[i] ^ expected[i % std::max<size_t>(expected.size(), 1)]);
+  return diff == 0 && !expected.empty();
+}
+
+}  // namespace handeye

@@ -1,0 +1,351 @@
+// Who may command the robot and how much a client may take (DESIGN.md 12): the address lists and the
+// token on their own, then the daemon binary on the simulated cell with a [daemon] section of the test's,
+// over both PLC interfaces.
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <fstream>
+
+#include "daemon/access.hpp"
+#include "daemon/config.hpp"
+#include "tests/support/daemon_fixture.hpp"
+#include "tests/support/modbus_plc.hpp"
+
+namespace handeye::testing {
+namespace {
+
+asio::ip::address ip(const char* text) {
+  return asio::ip::make_address(text);
+}
+
+TEST(Network, HoldsItsAddressesAndNoOthers) {
+  const auto net = parse_network("192.168.10.0/24");
+  ASSERT_TRUE(net);
+  EXPECT_TRUE(net->contains(ip("192.168.10.0")));
+  EXPECT_TRUE(net->contains(ip("192.168.10.255")));
+  EXPECT_FALSE(net->contains(ip("192.168.11.1")));
+  EXPECT_FALSE(net->contains(ip("10.192.168.10")));
+  // A dual-stack socket reports IPv4 peers IPv4-mapped.
+  EXPECT_TRUE(net->contains(ip("::ffff:192.168.10.7")));
+  EXPECT_FALSE(net->contains(ip("::ffff:192.168.12.7")));
+  const auto host = parse_network("10.0.0.5");
+  ASSERT_TRUE(host);
+  EXPECT_TRUE(host->contains(ip("10.0.0.5")));
+  EXPECT_FALSE(host->contains(ip("10.0.0.4")));
+  const auto v6 = parse_network("fd00::/8");
+  ASSERT_TRUE(v6);
+  EXPECT_TRUE(v6->contains(ip("fd12:3456::1")));
+  EXPECT_FALSE(v6->contains(ip("fe80::1")));
+  EXPECT_FALSE(v6->contains(ip("127.0.0.1")));
+  const auto any = parse_network("0.0.0.0/0");
+  ASSERT_TRUE(any);
+  EXPECT_TRUE(any->contains(ip("8.8.8.8")));
+  EXPECT_FALSE(any->contains(ip("::1")));  // every IPv4 address, not every address
+}
+
+TEST(Network, RefusesWhatIsNotANumericAddressOrPrefix) {
+  for (const char* bad :
+       {"localhost", "10.0.0.0/33", "10.0.0.0/-1", "10.0.0.0/", "fd00::/129", "10.0.0.0/8x", ""})
+    EXPECT_FALSE(parse_network(bad)) << bad;
+}
+
+TEST(AccessPolicy, ControlFollowsAllowUnlessItsOwnListIsGiven) {
+  AccessPolicy p;
+  EXPECT_TRUE(p.may_connect(ip("203.0.113.9")));  // no list: anyone who reaches the port
+  p.allow = {*parse_network("192.168.0.0/24")};
+  EXPECT_FALSE(p.may_connect(ip("203.0.113.9")));
+  EXPECT_TRUE(p.may_control(ip("192.168.0.20")));
+  p.control_allow = std::vector<Network>{*parse_network("192.168.0.10")};
+  EXPECT_TRUE(p.may_control(ip("192.168.0.10")));
+  EXPECT_FALSE(p.may_control(ip("192.168.0.20")));
+}
+
+TEST(AccessPolicy, ControlCommandsNeedTheRightsReadingOnesNever) {
+  AccessPolicy p;
+  p.token = "0123456789abcdef";
+  Caller reader{.id = 1, .peer = "10.0.0.9:4000", .may_control = false};
+  Caller controller{.id = 2, .peer = "10.0.0.10:4000", .may_control = true};
+  const proto::Request laser = proto::Laser{.on = true}, abort = proto::CalibAbort{}, pose = proto::Pose{};
+  EXPECT_EQ(refusal(p, reader, pose), std::nullopt);
+  EXPECT_EQ(refusal(p, reader, laser)->substr(0, 7), "ERR 403");
+  EXPECT_EQ(refusal(p, reader, abort)->substr(0, 7), "ERR 403");
+  EXPECT_EQ(refusal(p, controller, laser)->substr(0, 7), "ERR 401");
+  controller.authenticated = true;
+  EXPECT_EQ(refusal(p, controller, laser), std::nullopt);
+  for (const char* command :
+       {"CALIB START", "SENSOR START", "VERIFY START", "CALIB SOLVE", "CAPTURE", "LASER OFF"})
+    EXPECT_TRUE(refusal(p, reader, *proto::parse_request(command))) << command;
+  for (const char* command : {"PING", "STATUS", "POSE", "CALIB RESULT", "SENSOR RESULT", "VERIFY RESULT",
+                              "RUNS", "HELP", "AUTH x", "QUIT"})
+    EXPECT_FALSE(refusal(p, reader, *proto::parse_request(command))) << command;
+}
+
+TEST(AccessPolicy, TheTokenMatchesOnlyItself) {
+  EXPECT_TRUE(token_matches("0123456789abcdef", "0123456789abcdef"));
+  EXPECT_FALSE(token_matches("0123456789abcdef", "0123456789abcdeF"));
+  EXPECT_FALSE(token_matches("0123456789abcdef", "0123456789abcde"));
+  EXPECT_FALSE(token_matches("0123456789abcdef", "0123456789abcdef0"));
+  EXPECT_FALSE(token_matches("0123456789abcdef", ""));
+  EXPECT_FALSE(token_matches("", ""));  // no token configured is not a token of ""
+}
+
+TEST(Auth, TheTokenIsOneWordAsWritten) {
+  const auto r = proto::parse_request("auth abc=+/X");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(std::get<proto::Auth>(*r).token, "abc=+/X");
+  EXPECT_FALSE(proto::parse_request("AUTH"));
+  EXPECT_FALSE(proto::parse_request("AUTH one two"));
+}
+
+// The [daemon] section alone, as handeyed --sim --config reads it.
+class DaemonSection : public ::testing::Test {
+ protected:
+  Result<void> apply(const std::string& toml) {
+    const fs::path file =
+        fs::temp_directory_path() / ("daemon_section_" + std::to_string(::getpid()) + ".toml");
+    std::ofstream(file) << toml;
+    auto ok = apply_daemon_section(file, config_);
+    fs::remove(file);
+    return ok;
+  }
+  DaemonConfig config_;
+};
+
+TEST_F(DaemonSection, ShipsListeningOnLoopbackOnly) {
+  EXPECT_EQ(config_.listen, "127.0.0.1");
+  std::ifstream shipped(kTestData + "/../../systemd/handeyed.toml");
+  std::string text((std::istreambuf_iterator<char>(shipped)), {});
+  EXPECT_NE(text.find("\nlisten = \"127.0.0.1\"\n"), std::string::npos);
+}
+
+TEST_F(DaemonSection, AHostNameIsAConfigErrorNotAStartFailure) {
+  const auto ok = apply("[daemon]\nlisten = \"localhost\"\n");
+  ASSERT_FALSE(ok);
+  EXPECT_NE(ok.error().message.find(":2:"), std::string::npos) << ok.error().message;
+  EXPECT_NE(ok.error().message.find("daemon.listen"), std::string::npos) << ok.error().message;
+}
+
+TEST_F(DaemonSection, ReadsTheListsTheTokenAndTheLimits) {
+  ASSERT_TRUE(
+      apply("[daemon]\nallow = [\"192.168.0.0/24\", \"::1\"]\ncontrol_allow = [\"192.168.0.10\"]\n"
+            "token = \"abcdefghijkl=+/\"\nmax_clients = 4\nidle_timeout_s = 30\n"));
+  EXPECT_EQ(config_.access.allow.size(), 2u);
+  ASSERT_TRUE(config_.access.control_allow);
+  EXPECT_TRUE(config_.access.may_control(ip("192.168.0.10")));
+  EXPECT_FALSE(config_.access.may_control(ip("192.168.0.11")));
+  EXPECT_EQ(config_.access.token, "abcdefghijkl=+/");
+  EXPECT_EQ(config_.limits.max_clients, 4);
+  EXPECT_EQ(config_.limits.idle_timeout, std::chrono::seconds(30));
+}
+
+TEST_F(DaemonSection, RefusesBadListsTokensAndOtherSections) {
+  for (const char* bad : {"[daemon]\nallow = [\"10.0.0.0/40\"]\n", "[daemon]\nallow = \"10.0.0.1\"\n",
+                          "[daemon]\ncontrol_allow = [1]\n", "[daemon]\ntoken = \"short\"\n",
+                          "[daemon]\ntoken = \"has a space in it\"\n", "[daemon]\nmax_clients = 0\n",
+                          "[daemon]\nidle_timeout_s = 0\n", "[robot]\nhost = \"10.0.0.1\"\n"})
+    EXPECT_FALSE(apply(bad)) << bad;
+}
+
+// A raw connection, for what a line client cannot do: send several requests in one write, see a close.
+class Raw {
+ public:
+  explicit Raw(std::uint16_t port) : fd_(::socket(AF_INET, SOCK_STREAM, 0)) {
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(port);
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    connected_ = ::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+    timeval tv{10, 0};
+    ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  }
+  ~Raw() { ::close(fd_); }
+  bool connected() const { return connected_; }
+  void send(const std::string& bytes) {
+    EXPECT_EQ(::send(fd_, bytes.data(), bytes.size(), MSG_NOSIGNAL), ssize_t(bytes.size()));
+  }
+  // The next reply line without CR LF; "" when the connection closed (or nothing came in 10 s).
+  std::string line() {
+    while (true) {
+      if (const size_t end = pending_.find("\r\n"); end != std::string::npos) {
+        std::string out = pending_.substr(0, end);
+        pending_.erase(0, end + 2);
+        return out;
+      }
+      char buffer[4096];
+      const ssize_t n = ::recv(fd_, buffer, sizeof buffer, 0);
+      if (n <= 0) return "";
+      pending_.append(buffer, static_cast<size_t>(n));
+    }
+  }
+
+ private:
+  int fd_;
+  bool connected_ = false;
+  std::string pending_;
+};
+
+class Access : public Daemon {
+ protected:
+  // handeyed --sim with `daemon` as the body of its [daemon] section.
+  std::unique_ptr<ChildProcess> start(const std::string& daemon, std::vector<std::string> extra = {}) {
+    const fs::path file = dir_ / "handeyed.toml";
+    std::ofstream(file) << "[daemon]\n" << daemon;
+    extra.insert(extra.end(), {"--config", file.string()});
+    return start_sim_daemon({}, std::move(extra));
+  }
+  bool log_has(const std::string& text) {
+    std::ifstream in(dir_ / "handeyed.log");
+    return std::string((std::istreambuf_iterator<char>(in)), {}).find(text) != std::string::npos;
+  }
+};
+
+TEST_F(Access, OutsideControlAllowAClientMayOnlyRead) {
+  auto daemon = start("control_allow = [\"10.9.9.9\"]\n");
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  EXPECT_TRUE(plc.ask("PING").ok);
+  EXPECT_TRUE(plc.ask("STATUS").ok);
+  EXPECT_TRUE(plc.ask("POSE").ok);
+  for (const char* command :
+       {"LASER ON", "CAPTURE", "CALIB START", "CALIB ABORT", "SENSOR START", "CALIB SOLVE"}) {
+    const auto r = plc.ask(command);
+    EXPECT_FALSE(r.ok) << command;
+    EXPECT_EQ(r.code, proto::Code::forbidden) << command << ": " << r.message;
+  }
+  EXPECT_EQ(plc.get("STATUS", "state"), "idle");  // nothing started
+  EXPECT_TRUE(log_has("may only read (daemon.control_allow)"));
+}
+
+TEST_F(Access, OutsideAllowAConnectionIsClosedAtOnceAndLogged) {
+  auto daemon = start("allow = [\"10.0.0.0/8\"]\n");
+  // The daemon is up when its log says it listens.
+  for (int i = 0; i < 600 && !log_has("listening on"); ++i) std::this_thread::sleep_for(100ms);
+  Raw raw(port_);
+  ASSERT_TRUE(raw.connected());
+  raw.send("PING\n");
+  EXPECT_EQ(raw.line(), "");
+  EXPECT_TRUE(log_has("(not in daemon.allow)"));
+}
+
+TEST_F(Access, WithATokenControlWaitsForAuth) {
+  auto daemon = start("token = \"cell-7-secret-token\"\n");
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  auto r = plc.ask("LASER ON");
+  EXPECT_EQ(r.code, proto::Code::unauthorized) << r.message;
+  EXPECT_TRUE(plc.ask("STATUS").ok);  // reading needs no token
+  const auto before = std::chrono::steady_clock::now();
+  r = plc.ask("AUTH cell-7-secret-tokeN");
+  EXPECT_EQ(r.code, proto::Code::unauthorized);
+  EXPECT_GE(std::chrono::steady_clock::now() - before, 900ms);  // a guess costs a second
+  EXPECT_EQ(plc.ask("LASER ON").code, proto::Code::unauthorized);
+  EXPECT_TRUE(plc.ask("AUTH cell-7-secret-token").ok);
+  EXPECT_TRUE(plc.ask("LASER ON").ok);
+  EXPECT_TRUE(plc.ask("LASER OFF").ok);
+  // Per connection: a new one starts without.
+  Plc other(port_);
+  ASSERT_TRUE(other.connect());
+  EXPECT_EQ(other.ask("LASER ON").code, proto::Code::unauthorized);
+  EXPECT_FALSE(log_has("cell-7-secret-token"));  // never logged, not even at debug
+}
+
+TEST_F(Access, OverMaxClientsTheNextIsToldAndClosedAndIdleOnesAreClosed) {
+  auto daemon = start("max_clients = 2\nidle_timeout_s = 2\n");
+  Plc first(port_), second(port_);
+  ASSERT_TRUE(first.connect());
+  ASSERT_TRUE(second.connect());
+  EXPECT_TRUE(first.ask("PING").ok);
+  EXPECT_TRUE(second.ask("PING").ok);
+  {
+    Raw third(port_);
+    EXPECT_EQ(third.line(), "ERR 503 too many clients");
+    EXPECT_EQ(third.line(), "");
+  }
+  // Two seconds without a request: both are closed, and a PLC gets in.
+  std::this_thread::sleep_for(3s);
+  Raw again(port_);
+  again.send("PING\n");
+  EXPECT_EQ(again.line().substr(0, 7), "OK pong");
+  EXPECT_FALSE(first.line().request("PING", 2s));
+}
+
+// A client may send its next request before the reply to the last (PROTOCOL.md): never refused for its
+// own previous command.
+TEST_F(Access, AClientsPipelinedCommandsAreServedInOrder) {
+  auto daemon = start("");
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  Raw raw(port_);
+  std::string burst;
+  constexpr int kPairs = 200;
+  for (int i = 0; i < kPairs; ++i) burst += "LASER ON\nLASER OFF\n";
+  raw.send(burst);
+  int refused = 0;
+  for (int i = 0; i < kPairs; ++i) {
+    refused += raw.line() != "OK laser=on";
+    refused += raw.line() != "OK laser=off";
+  }
+  EXPECT_EQ(refused, 0);
+  raw.send("CAPTURE id=a\nLASER OFF\nCAPTURE id=b\nLASER OFF\n");
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(raw.line().substr(0, 2), "OK");
+    EXPECT_EQ(raw.line(), "OK laser=off");
+  }
+}
+
+// Clients polling POSE as fast as they can do not keep another out of the devices.
+TEST_F(Access, PollingNeverLocksControlOut) {
+  auto daemon = start("");
+  Plc control(port_);
+  ASSERT_TRUE(control.connect());
+  std::atomic<bool> done{false};
+  std::atomic<int> polls{0};
+  std::vector<std::thread> pollers;
+  for (int i = 0; i < 4; ++i)
+    pollers.emplace_back([&] {
+      Raw raw(port_);
+      while (!done) {
+        raw.send("POSE\n");
+        if (raw.line().substr(0, 7) == "OK pose") ++polls;
+      }
+    });
+  int refused = 0;
+  for (int i = 0; i < 20; ++i) refused += !control.ask(i % 2 ? "LASER OFF" : "LASER ON").ok;
+  const auto start = control.ask("CALIB START poses=6");
+  done = true;
+  for (auto& t : pollers) t.join();
+  EXPECT_EQ(refused, 0);
+  EXPECT_TRUE(start.ok) << start.message;
+  EXPECT_GT(polls, 20);
+  EXPECT_TRUE(control.ask("CALIB ABORT").ok);
+}
+
+// With a token, Modbus (which cannot send AUTH) may read but not command; outside control_allow likewise.
+TEST_F(Access, ModbusCommandsFollowTheSameRules) {
+  const auto modbus_port = static_cast<std::uint16_t>(free_tcp_port());
+  auto daemon = start("token = \"cell-7-secret-token\"\n", {"--modbus-port", std::to_string(modbus_port)});
+  ModbusPlc registers(modbus_port);
+  ASSERT_TRUE(registers.connect());
+  EXPECT_EQ(registers.write(proto::modbus::kCommand, 5), 0);  // LASER ON
+  const auto r = registers.wait_for([](const auto& x) { return x[proto::modbus::kCommand] == 0; }, 10s);
+  EXPECT_EQ(r[proto::modbus::kErrorCode], 401);
+  EXPECT_EQ(r[proto::modbus::kState], 0);
+}
+
+TEST_F(Access, ModbusOutsideControlAllowGets403) {
+  const auto modbus_port = static_cast<std::uint16_t>(free_tcp_port());
+  auto daemon = start("control_allow = [\"10.9.9.9\"]\n", {"--modbus-port", std::to_string(modbus_port)});
+  ModbusPlc registers(modbus_port);
+  ASSERT_TRUE(registers.connect());
+  EXPECT_EQ(registers.write(proto::modbus::kCommand, 4), 0);  // SENSOR START
+  const auto r = registers.wait_for([](const auto& x) { return x[proto::modbus::kCommand] == 0; }, 10s);
+  EXPECT_EQ(r[proto::modbus::kErrorCode], 403);
+  EXPECT_EQ(r[proto::modbus::kState], 0);
+}
+
+}  // namespace
+}  // namespace handeye::testing
