@@ -3,12 +3,20 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <limits>
 #include <set>
+#include <utility>
 
 namespace handeye {
 namespace {
 
 using nlohmann::json;
+
+// Guide lines on a circle target: they run k * 180 / n degrees apart, so past a few dozen they merge into
+// the plate at any camera's resolution; 90 (2 degrees apart) is handeyed.toml's limit too.
+constexpr int kMaxGuideLines = 90;
+// A sawtooth gauge's crests: the paper's has 10; a thousand is a gauge metres long.
+constexpr int kMaxCrests = 1000;
 
 // Each accessor names the field it wanted and what it expected, for the operator.
 Result<const json*> member(const json& object, std::string_view key, std::string_view where) {
@@ -33,6 +41,22 @@ Result<double> number_field(const json& object, std::string_view key, std::strin
   if (!(*m)->is_number())
     return fail(ErrorKind::invalid, fmt::format("{}: field '{}' must be a number", where, key));
   return (*m)->get<double>();
+}
+
+// A value as a message shows it: a number or string as written, an array or object by its type (dumping
+// one nested a million deep would recurse as deep).
+std::string describe(const json& v) {
+  return v.is_primitive() ? v.dump() : v.type_name();
+}
+
+// An integer's value when it is one that fits an int: a huge one must not wrap into a valid range.
+std::optional<int> int_value(const json& v) {
+  if (v.is_number_unsigned())
+    return v.get<std::uint64_t>() <= std::numeric_limits<int>::max() ? std::optional(v.get<int>())
+                                                                     : std::nullopt;
+  if (!v.is_number_integer()) return std::nullopt;
+  const std::int64_t i = v.get<std::int64_t>();
+  return std::in_range<int>(i) ? std::optional(static_cast<int>(i)) : std::nullopt;
 }
 
 Result<DatasetCapture> parse_capture(const json& c, const std::string& where) {
@@ -64,12 +88,14 @@ Result<ChessboardSpec> parse_chessboard(const json& t, const std::string& where)
   ChessboardSpec spec;
   auto corners = member(t, "inner_corners", where);
   if (!corners) return std::unexpected(corners.error());
-  if (!(*corners)->is_array() || (*corners)->size() != 2 || !(**corners)[0].is_number_integer() ||
-      !(**corners)[1].is_number_integer())
+  const std::optional<int> cols =
+      (*corners)->is_array() && (*corners)->size() == 2 ? int_value((**corners)[0]) : std::nullopt;
+  const std::optional<int> rows = cols ? int_value((**corners)[1]) : std::nullopt;
+  if (!rows)
     return fail(ErrorKind::invalid,
                 fmt::format("{}: field 'inner_corners' must be [cols, rows], two integers", where));
-  spec.cols = (**corners)[0].get<int>();
-  spec.rows = (**corners)[1].get<int>();
+  spec.cols = *cols;
+  spec.rows = *rows;
   auto square = number_field(t, "square_mm", where);
   if (!square) return std::unexpected(square.error());
   spec.square_mm = *square;
@@ -95,11 +121,13 @@ Result<void> positive_field(const json& t, std::string_view key, const std::stri
 
 Result<void> parse_circle(const json& t, const std::string& where, TargetSpec& spec) {
   if (auto ok = positive_field(t, "diameter_mm", where, spec.diameter_mm); !ok) return ok;
-  if (t.contains("guide_lines")) {
-    auto g = number_field(t, "guide_lines", where);
-    if (!g) return std::unexpected(g.error());
-    spec.guide_lines = static_cast<int>(*g);
-  }
+  if (!t.contains("guide_lines")) return {};
+  const std::optional<int> g = int_value(t["guide_lines"]);
+  if (!g || *g < 0 || *g > kMaxGuideLines)
+    return fail(ErrorKind::invalid,
+                fmt::format("{}: field 'guide_lines' must be an integer in [0, {}], got {}", where,
+                            kMaxGuideLines, describe(t["guide_lines"])));
+  spec.guide_lines = *g;
   return {};
 }
 
@@ -109,10 +137,11 @@ Result<void> parse_sawtooth(const json& t, const std::string& where, SawtoothSpe
   if (auto ok = positive_field(t, "width_mm", where, spec.width_mm, false); !ok) return ok;
   auto crests = member(t, "crests", where);
   if (!crests) return std::unexpected(crests.error());
-  if (!(*crests)->is_number_integer() || (*crests)->get<std::int64_t>() < 2 ||
-      (*crests)->get<std::int64_t>() > 1000)
-    return fail(ErrorKind::invalid, fmt::format("{}: field 'crests' must be an integer in [2, 1000]", where));
-  spec.crests = static_cast<int>((*crests)->get<std::int64_t>());
+  const std::optional<int> n = int_value(**crests);
+  if (!n || *n < 2 || *n > kMaxCrests)
+    return fail(ErrorKind::invalid,
+                fmt::format("{}: field 'crests' must be an integer in [2, {}]", where, kMaxCrests));
+  spec.crests = *n;
   return {};
 }
 
@@ -192,7 +221,7 @@ Result<Dataset> parse_dataset_json(std::string_view text, std::string_view sourc
   json root;
   try {
     root = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number like 1e400
     return fail(ErrorKind::invalid, fmt::format("{}: not JSON: {}", source, e.what()));
   }
   auto format = string_field(root, "format", source);

@@ -1,8 +1,12 @@
 #include "calib/epson_pose.hpp"
 
+#include <algorithm>
+#include <array>
 #include <cassert>
 #include <cmath>
 #include <numbers>
+
+#include "calib/parse_number.hpp"
 
 namespace handeye {
 namespace {
@@ -14,6 +18,21 @@ double deg(double rad) {
 }
 
 }  // namespace
+
+std::optional<EpsonPose> parse_epson_pose(std::string_view text) {
+  constexpr std::string_view kSeparators = " ,\t";
+  std::array<double, 6> v{};
+  size_t pos = 0;
+  for (double& x : v) {
+    const size_t start = std::min(text.find_first_not_of(kSeparators, pos), text.size());
+    pos = std::min(text.find_first_of(kSeparators, start), text.size());
+    const std::optional<double> number = parse_number<double>(text.substr(start, pos - start));
+    if (!number || !std::isfinite(*number)) return std::nullopt;
+    x = *number;
+  }
+  if (text.find_first_not_of(kSeparators, pos) != std::string_view::npos) return std::nullopt;
+  return EpsonPose{v[0], v[1], v[2], v[3], v[4], v[5]};
+}
 
 double wrap_deg(double angle_deg) {
   double a = std::remainder(angle_deg, 360.0);  // in [-180, 180]

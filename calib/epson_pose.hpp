@@ -7,6 +7,8 @@
 // for TLSet (T_flange_tool). Degrees exist only in this struct; everything else uses radians.
 
 #include <Eigen/Geometry>
+#include <optional>
+#include <string_view>
 
 namespace handeye {
 
@@ -25,6 +27,10 @@ struct EpsonPose {
   // Near the lock U and W are individually ill-conditioned, but the pose they give stays exact.
   static EpsonPose from_isometry(const Eigen::Isometry3d& T);
 };
+
+// A pose as text, "X Y Z U V W" (mm, deg; spaces or commas between, as the controller prints it): the
+// pose server's POSE reply after its first word. Six numbers, each finite, or nothing.
+std::optional<EpsonPose> parse_epson_pose(std::string_view text);
 
 // Wraps an angle in degrees to (-180, 180].
 double wrap_deg(double angle_deg);

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <map>
@@ -16,12 +17,23 @@ constexpr std::array<std::string_view, 10> kColumns = {"id", "X", "Y", "Z", "U",
 constexpr std::string_view kTargetColumn = "target";
 constexpr std::string_view kHeader = "id,X,Y,Z,U,V,W,x,y,z[,target]";
 
+// The solver's dense matrices grow with captures times targets (3 rows per capture, 3 unknowns per
+// target), so both are bounded well past any calibration's (a run plans at most 500 poses; the paper uses
+// one target): 10,000 captures of 100 targets keep them under 100 MB, where a target of 2e9 asked for 8 GB.
+constexpr size_t kMaxCaptures = 10000;
+constexpr int kMaxTarget = 99;
+
 std::string_view trim(std::string_view s) {
   const auto first = s.find_first_not_of(" \t\r");
   if (first == std::string_view::npos) return {};
   return s.substr(first, s.find_last_not_of(" \t\r") - first + 1);
 }
 
+size_t field_count(std::string_view line) {
+  return static_cast<size_t>(std::count(line.begin(), line.end(), ',')) + 1;
+}
+
+// Callers check field_count() first: a line of a million commas must not become a million fields.
 std::vector<std::string_view> split(std::string_view line) {
   std::vector<std::string_view> fields;
   size_t start = 0;
@@ -62,7 +74,9 @@ class Parser {
   }
 
   Result<void> header(std::string_view line) {
-    const std::vector<std::string_view> names = split(line);
+    const size_t count = field_count(line);
+    const std::vector<std::string_view> names =
+        count <= kColumns.size() + 1 ? split(line) : std::vector<std::string_view>{};
     const bool base_ok =
         names.size() >= kColumns.size() && std::equal(kColumns.begin(), kColumns.end(), names.begin());
     has_target_ = names.size() == kColumns.size() + 1 && names.back() == kTargetColumn;
@@ -73,9 +87,11 @@ class Parser {
   }
 
   Result<void> row(std::string_view line) {
+    if (out_.size() == kMaxCaptures)
+      return error(fmt::format("more than {} captures, the most a points CSV may hold", kMaxCaptures));
+    if (const size_t count = field_count(line); count != columns_)
+      return error(fmt::format("{} fields, expected {} ('{}')", count, columns_, kHeader));
     const std::vector<std::string_view> f = split(line);
-    if (f.size() != columns_)
-      return error(fmt::format("{} fields, expected {} ('{}')", f.size(), columns_, kHeader));
     Observation o;
     o.id = std::string(f[0]);
     if (o.id.empty()) return error("field 'id' is empty");
@@ -92,8 +108,9 @@ class Parser {
     o.p_sensor = Eigen::Vector3d(v[6], v[7], v[8]);
     if (has_target_) {
       const std::optional<int> target = parse_number<int>(f.back(), LeadingPlus::accepted);
-      if (!target || *target < 0)
-        return error(fmt::format("field 'target': expected a whole number >= 0, got '{}'", f.back()));
+      if (!target || *target < 0 || *target > kMaxTarget)
+        return error(fmt::format("field 'target': expected a whole number in [0, {}], got '{}'", kMaxTarget,
+                                 f.back()));
       o.target = *target;
     }
     out_.push_back(std::move(o));

@@ -6,6 +6,10 @@
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
 
+#include <algorithm>
+#include <cctype>
+#include <cstdint>
+
 namespace handeye {
 namespace {
 
@@ -16,6 +20,17 @@ Result<cv::Mat> read_matrix(const cv::FileStorage& fs, const char* key, int rows
   if (node.empty())
     return fail(ErrorKind::invalid,
                 fmt::format("{}: key '{}' is missing (expected a {}x{} matrix)", source, key, rows, cols));
+  const auto wrong_shape = [&](int r, int c) {
+    return fail(ErrorKind::invalid,
+                fmt::format("{}: key '{}' is {}x{}, expected {}x{}", source, key, r, c, rows, cols));
+  };
+  // The declared shape first: OpenCV allocates what the node says before it reads the data (rows: 100000
+  // and cols: 100000 asked for 80 GB).
+  if (node.isMap()) {
+    const int declared_rows = node["rows"], declared_cols = node["cols"];
+    if (std::int64_t{declared_rows} * declared_cols != std::int64_t{rows} * cols)
+      return wrong_shape(declared_rows, declared_cols);
+  }
   cv::Mat m;
   try {
     node >> m;
@@ -23,9 +38,12 @@ Result<cv::Mat> read_matrix(const cv::FileStorage& fs, const char* key, int rows
     return fail(ErrorKind::invalid,
                 fmt::format("{}: key '{}' is not a matrix (expected {}x{})", source, key, rows, cols));
   }
-  if (m.empty() || m.total() != static_cast<size_t>(rows * cols))
-    return fail(ErrorKind::invalid, fmt::format("{}: key '{}' is {}x{}, expected {}x{}", source, key, m.rows,
-                                                m.cols, rows, cols));
+  // One channel: a 4x4 of three would reshape to 4x12, and overrun the Eigen 4x4 it is copied into.
+  if (m.channels() != 1)
+    return fail(ErrorKind::invalid,
+                fmt::format("{}: key '{}' has {} channels, expected a {}x{} matrix of numbers", source, key,
+                            m.channels(), rows, cols));
+  if (m.empty() || m.total() != static_cast<size_t>(rows * cols)) return wrong_shape(m.rows, m.cols);
   m = m.reshape(1, rows);
   m.convertTo(m, CV_64F);
   if (!cv::checkRange(m))
@@ -51,16 +69,38 @@ cv::Mat distortion_cv(const std::array<double, 5>& d) {
   return cv::Mat(1, 5, CV_64F, const_cast<double*>(d.data())).clone();
 }
 
-}  // namespace
-
-Result<SensorModel> SensorModel::parse_yaml(const std::string& text, std::string_view source) {
-  cv::FileStorage fs;
-  try {
-    fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
-  } catch (const cv::Exception& e) {
-    return fail(ErrorKind::invalid, fmt::format("{}: not OpenCV FileStorage YAML ({})", source, e.err));
+// OpenCV 4.6's YAML parser loops for ever on some malformed text ("%YAML:1.0\n---l: 0\n1:.-data-\nx", found
+// by the sensor_yaml fuzzer), so only lines of the shape sensor.yaml has reach it: the two header lines,
+// then keys (an identifier and ':', at the start of a line or indented), comments, and the continuation
+// lines of a matrix's data. The number (from 1) of the first other line, or 0.
+size_t first_foreign_line(std::string_view text) {
+  const auto is_key = [](std::string_view s) {
+    const size_t colon = s.find(':');
+    if (colon == 0 || colon == std::string_view::npos || (colon + 1 < s.size() && s[colon + 1] != ' '))
+      return false;
+    return std::isalpha(static_cast<unsigned char>(s[0])) &&
+           std::all_of(s.begin(), s.begin() + colon,
+                       [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; });
+  };
+  size_t number = 0;
+  for (size_t pos = 0; pos < text.size(); ++number) {
+    const size_t eol = std::min(text.find('\n', pos), text.size());
+    std::string_view line = text.substr(pos, eol - pos);
+    pos = eol + 1;
+    if (line.ends_with('\r')) line.remove_suffix(1);
+    const std::string_view body = line.substr(std::min(line.find_first_not_of(' '), line.size()));
+    const bool ok = number == 0 ? line == "%YAML:1.0" || line == "%YAML 1.0"
+                    : number == 1
+                        ? line == "---"
+                        : body.empty() || body.starts_with('#') || is_key(body) ||
+                              (body.size() < line.size() &&
+                               body.find_first_not_of("0123456789+-.eE,[] ") == std::string_view::npos);
+    if (!ok) return number + 1;
   }
-  if (!fs.isOpened()) return fail(ErrorKind::invalid, fmt::format("{}: not OpenCV FileStorage YAML", source));
+  return 0;
+}
+
+Result<SensorModel> read_model(const cv::FileStorage& fs, std::string_view source) {
   SensorModel s;
   auto w = read_positive_int(fs, "image_width", source);
   if (!w) return std::unexpected(w.error());
@@ -91,6 +131,27 @@ Result<SensorModel> SensorModel::parse_yaml(const std::string& text, std::string
         ErrorKind::invalid,
         fmt::format("{}: key 'camera_matrix' must be [fx 0 cx; 0 fy cy; 0 0 1] with fx, fy > 0", source));
   return s;
+}
+
+}  // namespace
+
+Result<SensorModel> SensorModel::parse_yaml(const std::string& text, std::string_view source) {
+  if (const size_t line = first_foreign_line(text); line > 0)
+    return fail(ErrorKind::invalid,
+                fmt::format("{}:{}: not a line of sensor.yaml (expected %YAML:1.0, then ---, then key: value "
+                            "lines and a matrix's numbers)",
+                            source, line));
+  // FileStorage throws on what it cannot parse, and asserts (throws) where a node is not of the kind asked
+  // for (a document that was a list, before first_foreign_line()): all of it the file's fault.
+  try {
+    cv::FileStorage fs;
+    fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+    if (!fs.isOpened())
+      return fail(ErrorKind::invalid, fmt::format("{}: not OpenCV FileStorage YAML", source));
+    return read_model(fs, source);
+  } catch (const cv::Exception& e) {
+    return fail(ErrorKind::invalid, fmt::format("{}: not OpenCV FileStorage YAML ({})", source, e.err));
+  }
 }
 
 std::string SensorModel::to_yaml() const {

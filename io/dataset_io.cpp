@@ -4,10 +4,37 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <array>
+#include <cstdint>
+
 #include "calib/sphere.hpp"
 #include "io/files.hpp"
 
 namespace handeye {
+namespace {
+
+// The largest image decoded. The cameras of a line sensor have 0.3 to 25 megapixels; a header that claims
+// more is a broken or hostile file, and decoding it would take gigabytes (a 60000 x 60000 PNG of a few
+// bytes asks OpenCV for 3.6 GB, and OpenCV throws on it).
+constexpr std::uint64_t kMaxImagePixels = 64u << 20;
+// The largest image file read: the largest image, 16-bit and stored uncompressed, with room for the rest.
+constexpr std::uintmax_t kMaxImageFileBytes = std::uintmax_t{160} << 20;
+
+// A PNG's size from its header (signature, then IHDR: width and height, 4 bytes big-endian each), before
+// anything is decoded; nullopt when the bytes do not start as a PNG does.
+std::optional<std::pair<std::uint32_t, std::uint32_t>> png_size(std::string_view bytes) {
+  constexpr std::string_view kSignature = "\x89PNG\r\n\x1a\n";
+  if (bytes.size() < 24 || !bytes.starts_with(kSignature) || bytes.substr(12, 4) != "IHDR")
+    return std::nullopt;
+  const auto be32 = [&](size_t at) {
+    std::uint32_t v = 0;
+    for (size_t i = 0; i < 4; ++i) v = v << 8 | static_cast<unsigned char>(bytes[at + i]);
+    return v;
+  };
+  return std::pair{be32(16), be32(20)};
+}
+
+}  // namespace
 
 Result<LoadedDataset> load_dataset(const std::filesystem::path& dir) {
   if (!std::filesystem::is_directory(dir))
@@ -29,7 +56,21 @@ Result<LoadedDataset> load_dataset(const std::filesystem::path& dir) {
 Result<cv::Mat> load_image(const std::filesystem::path& path) {
   if (!std::filesystem::exists(path))
     return fail(ErrorKind::io, fmt::format("{}: no such image", path.string()));
-  cv::Mat image = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+  auto bytes = read_file(path, kMaxImageFileBytes);
+  if (!bytes) return std::unexpected(bytes.error());
+  const auto size = png_size(*bytes);
+  if (!size) return fail(ErrorKind::invalid, fmt::format("{}: not a PNG image", path.string()));
+  if (std::uint64_t{size->first} * size->second > kMaxImagePixels)
+    return fail(ErrorKind::invalid,
+                fmt::format("{}: a {}x{} image; at most {} megapixels are read", path.string(), size->first,
+                            size->second, kMaxImagePixels >> 20));
+  cv::Mat image;
+  try {  // what libpng finds past the header
+    image =
+        cv::imdecode(cv::Mat(1, static_cast<int>(bytes->size()), CV_8U, bytes->data()), cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    return fail(ErrorKind::invalid, fmt::format("{}: not a readable image ({})", path.string(), e.err));
+  }
   if (image.empty()) return fail(ErrorKind::invalid, fmt::format("{}: not a readable image", path.string()));
   if (image.channels() != 1 || (image.depth() != CV_8U && image.depth() != CV_16U))
     return fail(ErrorKind::invalid,

@@ -1,6 +1,7 @@
 // The `handeye` binary as a user runs it: summary, result files, and errors with exit codes.
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 
 #include <array>
@@ -143,6 +144,33 @@ TEST_F(HandeyeCli, BadInputFailsWithLocationAndExitCode) {
   r = handeye("solve " + table2_ + " --method best");
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("--method"), std::string::npos) << r.output;
+}
+
+// Files that crashed or hung handeye solve: an error naming the file and exit code 1 now.
+TEST_F(HandeyeCli, BadFilesAreErrorsNotCrashes) {
+  // A target index of 2e9 sized the solver's matrices (std::bad_alloc).
+  const std::string huge_target =
+      write("target.csv", "id,X,Y,Z,U,V,W,x,y,z,target\n1,1,2,3,4,5,6,7,8,9,2000000000\n");
+  CliRun r = handeye("solve " + huge_target);
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find(huge_target + ":2: field 'target': expected a whole number in [0, 99]"),
+            std::string::npos)
+      << r.output;
+
+  // A device never ends (/dev/zero read 4 GB, then std::bad_alloc); a FIFO blocked on open.
+  r = handeye("solve /dev/zero");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("/dev/zero: not a regular file"), std::string::npos) << r.output;
+  ASSERT_EQ(::mkfifo(path("fifo.csv").c_str(), 0600), 0);
+  r = handeye("solve " + path("fifo.csv"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("fifo.csv: not a regular file"), std::string::npos) << r.output;
+
+  // Larger than any points CSV may be: refused before it is read.
+  fs::resize_file(write("big.csv", ""), (64u << 20) + 1);
+  r = handeye("solve " + path("big.csv"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("big.csv: larger than 67108864 bytes"), std::string::npos) << r.output;
 }
 
 TEST_F(HandeyeCli, UndeterminedDataIsAnErrorNotANumber) {

@@ -8,11 +8,14 @@
 
 #include <Eigen/Geometry>
 
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <numbers>
+#include <string_view>
+#include <tuple>
 
 #include "tests/support/test_paths.hpp"
 
@@ -124,6 +127,111 @@ TEST_F(DatasetCli, BrokenDatasetNamesTheFile) {
   std::ifstream err(dir_ / "err.txt");
   std::string text((std::istreambuf_iterator<char>(err)), {});
   EXPECT_NE(text.find("0003-on.png: no such image"), std::string::npos) << text;
+}
+
+// A PNG of width x height that is only its header (signature, IHDR, an empty IDAT, IEND; CRCs right): what
+// a decoder reads before it allocates the image.
+std::string png_header(std::uint32_t width, std::uint32_t height) {
+  const auto be32 = [](std::uint32_t v) {
+    return std::string{static_cast<char>(v >> 24), static_cast<char>(v >> 16), static_cast<char>(v >> 8),
+                       static_cast<char>(v)};
+  };
+  const auto crc32 = [](std::string_view bytes) {
+    std::uint32_t c = 0xffffffffu;
+    for (unsigned char b : bytes) {
+      c ^= b;
+      for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
+    }
+    return ~c;
+  };
+  const std::string ihdr = "IHDR" + be32(width) + be32(height) + std::string("\x08\x00\x00\x00\x00", 5);
+  const auto chunk = [&](const std::string& type_and_data) {
+    return be32(static_cast<std::uint32_t>(type_and_data.size() - 4)) + type_and_data +
+           be32(crc32(type_and_data));
+  };
+  return "\x89PNG\r\n\x1a\n" + chunk(ihdr) + chunk("IDAT") + chunk("IEND");
+}
+
+// Files that crashed handeye solve, or were taken as valid: each an error naming the file, exit code 1.
+TEST_F(DatasetCli, BadFilesAreErrorsNotCrashes) {
+  ASSERT_EQ(run("render --out " + dir_.string() + " --poses 4 > /dev/null"), 0);
+  const nlohmann::json good = read_json(dir_ / "dataset.json");
+  const auto solve_with = [&](const nlohmann::json& index) {
+    std::ofstream(dir_ / "dataset.json") << index.dump();
+    const int code = run("solve " + dir_.string() + " -q 2> " + (dir_ / "err.txt").string());
+    std::ifstream err(dir_ / "err.txt");
+    return std::pair{code, std::string((std::istreambuf_iterator<char>(err)), {})};
+  };
+
+  nlohmann::json index = good;
+  index["sensor"] = "/dev/zero";  // read 4.2 GB, then std::bad_alloc
+  auto [code, message] = solve_with(index);
+  EXPECT_EQ(code, 1);
+  EXPECT_NE(message.find("/dev/zero: not a regular file"), std::string::npos) << message;
+
+  for (const nlohmann::json& lines : {nlohmann::json(1e300), nlohmann::json(-5), nlohmann::json(91)}) {
+    index = good;
+    index["target"]["guide_lines"] = lines;  // taken (1e300 to int: undefined behaviour)
+    std::tie(code, message) = solve_with(index);
+    EXPECT_EQ(code, 1) << lines;
+    EXPECT_NE(message.find("target: field 'guide_lines' must be an integer in [0, 90], got " + lines.dump()),
+              std::string::npos)
+        << message;
+  }
+
+  // sensor.yaml: a matrix whose rows OpenCV cannot read (it asked for 80 GB: the sensor_yaml fuzzer's), and
+  // a 3x3 of three channels (copied as 3x9 into the camera matrix: a stack overflow).
+  std::ifstream in(dir_ / "sensor.yaml");
+  const std::string yaml((std::istreambuf_iterator<char>(in)), {});
+  in.close();
+  const auto zeros = [](int n) {
+    std::string out;
+    for (int i = 0; i < n; ++i) out += "0, ";
+    return out;
+  };
+  const auto solve_with_sensor = [&](const std::string& from, const std::string& to) {
+    std::string bad = yaml;
+    const size_t at = bad.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    std::ofstream(dir_ / "bad.yaml") << bad.replace(at, from.size(), to);
+    index = good;
+    index["sensor"] = "bad.yaml";
+    return solve_with(index);
+  };
+  std::tie(code, message) = solve_with_sensor("rows: 1\n", "rows: (\n");
+  EXPECT_EQ(code, 1);
+  // What OpenCV reads "(" as (0, or INT_MAX) differs between builds; that the shape is refused does not.
+  EXPECT_NE(message.find("bad.yaml: key 'distortion_coefficients' is "), std::string::npos) << message;
+  EXPECT_NE(message.find("x5, expected 1x5"), std::string::npos) << message;
+  std::tie(code, message) =
+      solve_with_sensor("dt: d\n   data: [ 1250., 0., 6.4129999999999995e+02, 0., 1250.,",
+                        "dt: \"3d\"\n   data: [ 1250., 0., 6.4129999999999995e+02, 0., 1250., " + zeros(18));
+  EXPECT_EQ(code, 1);
+  EXPECT_NE(message.find("bad.yaml: key 'camera_matrix' has 3 channels, expected a 3x3 matrix of numbers"),
+            std::string::npos)
+      << message;
+
+  // A document that is a list (the sensor_yaml fuzzer's): OpenCV threw from its node lookup, uncaught.
+  std::tie(code, message) = solve_with_sensor(yaml, "%YAML:1.0\n---\n- i\n");
+  EXPECT_EQ(code, 1);
+  EXPECT_NE(message.find("bad.yaml:3: not a line of sensor.yaml"), std::string::npos) << message;
+
+  // Text on which OpenCV's YAML parser loops for ever (the sensor_yaml fuzzer's): refused before it.
+  std::tie(code, message) = solve_with_sensor(yaml, "%YAML:1.0\n---l: 0\n1:.-data-\nx");
+  EXPECT_EQ(code, 1);
+  EXPECT_NE(message.find("bad.yaml:2: not a line of sensor.yaml"), std::string::npos) << message;
+
+  // A 60000 x 60000 PNG header: OpenCV threw from imread (uncaught), or would allocate 3.6 GB.
+  std::ofstream(dir_ / "images" / "0002-on.png") << png_header(60000, 60000);
+  std::tie(code, message) = solve_with(good);
+  EXPECT_EQ(code, 1);
+  EXPECT_NE(message.find("0002-on.png: a 60000x60000 image; at most 64 megapixels are read"),
+            std::string::npos)
+      << message;
+  std::ofstream(dir_ / "images" / "0002-on.png") << "not a PNG";
+  std::tie(code, message) = solve_with(good);
+  EXPECT_EQ(code, 1);
+  EXPECT_NE(message.find("0002-on.png: not a PNG image"), std::string::npos) << message;
 }
 
 // Ten views of the chessboard: sensor.yaml's camera and the report's X against truth.json.

@@ -1,5 +1,6 @@
 // The points CSV parser: the paper's Table 2 as shipped, and every kind of bad input with its location;
-// parse_number, which it and the protocol, the Epson driver and its simulator read numbers with.
+// parse_number, which it and the protocol, the Epson driver and its simulator read numbers with; and the
+// Epson pose as text, read with it.
 
 #include <gtest/gtest.h>
 
@@ -7,6 +8,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "calib/epson_pose.hpp"
 #include "calib/parse_number.hpp"
 #include "calib/points_csv.hpp"
 #include "tests/support/test_paths.hpp"
@@ -92,9 +94,28 @@ TEST(PointsCsv, NotANumber) {
 
 TEST(PointsCsv, BadTarget) {
   EXPECT_EQ(error_of("id,X,Y,Z,U,V,W,x,y,z,target\n1,1,2,3,4,5,6,7,8,9,-1\n"),
-            "pts.csv:2: field 'target': expected a whole number >= 0, got '-1'");
+            "pts.csv:2: field 'target': expected a whole number in [0, 99], got '-1'");
   EXPECT_NE(error_of("id,X,Y,Z,U,V,W,x,y,z,target\n1,1,2,3,4,5,6,7,8,9,0.5\n").find("field 'target'"),
             std::string::npos);
+}
+
+// The target index and the capture count size the solver's matrices: a target of 2e9 asked handeye solve
+// for gigabytes (std::bad_alloc), 1e9 took 4 GB.
+TEST(PointsCsv, TargetAndCaptureCountAreBounded) {
+  const std::string targets = "id,X,Y,Z,U,V,W,x,y,z,target\n";
+  EXPECT_EQ(error_of(targets + "1,1,2,3,4,5,6,7,8,9,2000000000\n"),
+            "pts.csv:2: field 'target': expected a whole number in [0, 99], got '2000000000'");
+  EXPECT_EQ(error_of(targets + "1,1,2,3,4,5,6,7,8,9,100\n"),
+            "pts.csv:2: field 'target': expected a whole number in [0, 99], got '100'");
+  EXPECT_TRUE(parse_points_csv(targets + "1,1,2,3,4,5,6,7,8,9,99\n", "t.csv"));
+
+  std::string many = kHeader;
+  for (int i = 1; i <= 10001; ++i) many += std::to_string(i) + ",1,2,3,4,5,6,7,8,9\n";
+  EXPECT_EQ(error_of(many), "pts.csv:10002: more than 10000 captures, the most a points CSV may hold");
+  many.resize(many.rfind("10001,"));
+  auto r = parse_points_csv(many, "t.csv");
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_EQ(r->size(), 10000u);
 }
 
 TEST(PointsCsv, DuplicateAndEmptyId) {
@@ -150,6 +171,19 @@ TEST(ParseNumber, InfinityAndNanAreNumbers) {
   EXPECT_EQ(parse_number<double>("inf"), INFINITY);
   EXPECT_TRUE(std::isnan(parse_number<double>("nan").value_or(0.0)));
   EXPECT_EQ(parse_number<int>("inf"), std::nullopt);
+}
+
+// The pose server's POSE reply after its first word: a NaN or infinite coordinate is no pose (it reached
+// the solver as a flange pose: parse_number reads "nan" as a number).
+TEST(EpsonPoseText, SixFiniteNumbers) {
+  const std::optional<EpsonPose> p = parse_epson_pose("-32.2530 367.4530,506.0160  89.6210 2.3820 171.8040");
+  ASSERT_TRUE(p);
+  EXPECT_EQ(p->x_mm, -32.253);
+  EXPECT_EQ(p->y_mm, 367.453);
+  EXPECT_EQ(p->w_deg, 171.804);
+  for (const char* bad : {"1 2 3 4 5 nan", "1 2 3 4 5 inf", "1 2 3 4 5 -inf", "1 2 3 4 5", "1 2 3 4 5 6 7",
+                          "1 2 3 4 5 6x", "", "1 2 3 4 5 1e999", "+1 2 3 4 5 6"})
+    EXPECT_FALSE(parse_epson_pose(bad).has_value()) << bad;
 }
 
 }  // namespace

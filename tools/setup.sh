@@ -3,7 +3,8 @@
 # present), then configures and builds into build/ (binaries in build/bin/).
 #
 #   tools/setup.sh           install + build
-#   tools/setup.sh --test    install + build + every test, then the same tests under ASan + UBSan (build-asan/)
+#   tools/setup.sh --test    install + build + every test, then the same tests under ASan + UBSan (build-asan/),
+#                            then the parsers' fuzzers (build-fuzz/, clang)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -12,6 +13,8 @@ packages=(
   libeigen3-dev libceres-dev libfmt-dev libspdlog-dev libcli11-dev nlohmann-json3-dev libtomlplusplus-dev
   libopencv-dev libasio-dev libmodbus-dev libgpiod-dev libsystemd-dev libaravis-dev libusb-1.0-0-dev libgtest-dev libgmock-dev libbenchmark-dev mbpoll
   chromium  # report_test renders handeye report's HTML headless
+  dpkg-dev  # systemd_deb: dpkg-shlibdeps fills the package's Depends
+  clang-16 libclang-rt-16-dev  # the parsers' libFuzzer fuzzers (--test; clang 14 cannot build std::expected)
 )
 
 run_tests=0
@@ -43,4 +46,8 @@ if ((run_tests)); then
   cmake --preset asan >/dev/null
   cmake --build --preset asan -j "$jobs"
   ctest --preset asan -j "$jobs"
+  # The parsers' fuzzers (tests/fuzz): built alone, each run for HANDEYE_FUZZ_SECONDS over its seed corpus.
+  cmake --preset fuzz >/dev/null
+  cmake --build --preset fuzz -j "$jobs"
+  ctest --preset fuzz -j 2
 fi

@@ -243,18 +243,16 @@ Result<std::string> EpsonRobot::server(std::string_view line, std::chrono::milli
 Result<EpsonPose> EpsonRobot::flange_pose() {
   auto reply = server("POSE", config_.timeout);
   if (!reply) return std::unexpected(reply.error());
-  const auto t = tokens(*reply);
-  double v[6];
-  if (t.size() != 7 || t[0] != "POSE")
-    return fail(ErrorKind::device, fmt::format("Epson pose server: bad POSE reply '{}'", *reply));
-  for (int i = 0; i < 6; ++i) {
-    const std::optional<double> x = parse_number<double>(t[i + 1]);
-    if (!x)
-      return fail(ErrorKind::device,
-                  fmt::format("Epson pose server: bad number '{}' in POSE reply", t[i + 1]));
-    v[i] = *x;
-  }
-  return EpsonPose{v[0], v[1], v[2], v[3], v[4], v[5]};
+  constexpr std::string_view kPose = "POSE ";
+  // Six finite numbers: a NaN pose would reach the solver as a capture's flange pose.
+  const std::optional<EpsonPose> pose = reply->starts_with(kPose)
+                                            ? parse_epson_pose(std::string_view(*reply).substr(kPose.size()))
+                                            : std::nullopt;
+  if (!pose)
+    return fail(
+        ErrorKind::device,
+        fmt::format("Epson pose server: bad POSE reply '{}': expected POSE and six finite numbers", *reply));
+  return *pose;
 }
 
 Result<void> EpsonRobot::move_to(const EpsonPose& T_base_flange, std::chrono::milliseconds timeout) {

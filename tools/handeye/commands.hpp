@@ -3,7 +3,15 @@
 
 #include <CLI/CLI.hpp>
 
+#include <functional>
+#include <string_view>
+
 namespace handeye::cli {
+
+// A command's body run at its edge: whatever escapes it (std::bad_alloc, an exception from OpenCV or the
+// JSON library on a file no check foresaw) is printed as "handeye <command>: error: ..." and gives exit
+// code 1, never an abort. Expected failures are Result values, reported by the body itself.
+int run_guarded(std::string_view command, const std::function<int()>& body);
 
 // Adds `handeye solve`. The subcommand's callback stores its exit code in *exit_code.
 void add_solve_command(CLI::App& app, int* exit_code);

@@ -1,6 +1,22 @@
 // handeye: the offline tool: solve, render, sensor-calib, sim.
 
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <exception>
+
 #include "tools/handeye/commands.hpp"
+
+int handeye::cli::run_guarded(std::string_view command, const std::function<int()>& body) {
+  try {
+    return body();
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "handeye {}: error: {}\n", command, e.what());
+  } catch (...) {
+    fmt::print(stderr, "handeye {}: error: an unknown exception\n", command);
+  }
+  return 1;
+}
 
 int main(int argc, char** argv) {
   CLI::App app{

@@ -159,7 +159,8 @@ void add_measure_command(CLI::App& app, int* exit_code) {
   cmd->add_option("--ply", args->ply, "Write every profile point in the base frame to this PLY file");
   cmd->add_flag("--ascii", args->ascii, "Write the PLY file as text (default binary little-endian)");
   cmd->add_flag("-q,--quiet", args->quiet, "Print nothing but errors");
-  cmd->callback([args, exit_code] { *exit_code = run_measure(*args); });
+  cmd->callback(
+      [args, exit_code] { *exit_code = run_guarded("measure", [&] { return run_measure(*args); }); });
 }
 
 }  // namespace handeye::cli

@@ -208,7 +208,7 @@ void add_render_command(CLI::App& app, int* exit_code) {
   cmd->add_option("--depth", args->depth, "Image depth, 8 or 16 bits")->check(CLI::IsMember({8, 16}));
   cmd->add_option("--laser-miss", args->laser_miss_mm,
                   "Plan with a nominal X off by this across the laser plane, mm");
-  cmd->callback([args, exit_code] { *exit_code = run(*args); });
+  cmd->callback([args, exit_code] { *exit_code = run_guarded("render", [&] { return run(*args); }); });
 }
 
 }  // namespace handeye::cli

@@ -94,7 +94,7 @@ void add_report_command(CLI::App& app, int* exit_code) {
   cmd->add_flag(
       "--each", args->each,
       "The per-calibration tables (and plots) for more than two calibrations too, after the summary");
-  cmd->callback([args, exit_code] { *exit_code = report_run(*args); });
+  cmd->callback([args, exit_code] { *exit_code = run_guarded("report", [&] { return report_run(*args); }); });
 }
 
 }  // namespace handeye::cli

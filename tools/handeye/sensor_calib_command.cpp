@@ -89,7 +89,7 @@ void add_sensor_calib_command(CLI::App& app, int* exit_code) {
   cmd->add_option("--out", args->out, "sensor.yaml to write (default DIR/sensor.yaml)");
   cmd->add_option("--json", args->json, "Report to write (default DIR/sensor-report.json)");
   cmd->add_flag("-q,--quiet", args->quiet, "Print nothing but errors");
-  cmd->callback([args, exit_code] { *exit_code = run(*args); });
+  cmd->callback([args, exit_code] { *exit_code = run_guarded("sensor-calib", [&] { return run(*args); }); });
 }
 
 }  // namespace handeye::cli

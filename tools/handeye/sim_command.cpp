@@ -88,7 +88,7 @@ void add_sim_command(CLI::App& app, int* exit_code) {
       ->capture_default_str();
   sub->add_option("--data-dir", args->data_dir, "The data directory written into handeyed.toml")
       ->capture_default_str();
-  sub->callback([args, exit_code] { *exit_code = run(*args); });
+  sub->callback([args, exit_code] { *exit_code = run_guarded("sim", [&] { return run(*args); }); });
 }
 
 }  // namespace handeye::cli

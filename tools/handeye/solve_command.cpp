@@ -185,7 +185,7 @@ void add_solve_command(CLI::App& app, int* exit_code) {
                   "Dataset: largest accepted distance of the laser from the circle centre, mm (default 1)")
       ->check(CLI::PositiveNumber);
   cmd->add_flag("-q,--quiet", args->quiet, "Do not print the summary");
-  cmd->callback([args, exit_code] { *exit_code = run(*args); });
+  cmd->callback([args, exit_code] { *exit_code = run_guarded("solve", [&] { return run(*args); }); });
 }
 
 }  // namespace handeye::cli

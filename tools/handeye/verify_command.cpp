@@ -95,7 +95,7 @@ void add_verify_command(CLI::App& app, int* exit_code) {
   cmd->add_option("--json", args->json, "Write the verification (handeye-verify/1) to this file");
   cmd->add_option("--truth", args->truth, "Compare the mean with this truth file (default DIR/truth.json)");
   cmd->add_flag("-q,--quiet", args->quiet, "Print nothing but errors");
-  cmd->callback([args, exit_code] { *exit_code = run(*args); });
+  cmd->callback([args, exit_code] { *exit_code = run_guarded("verify", [&] { return run(*args); }); });
 }
 
 }  // namespace handeye::cli
