@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 
@@ -59,6 +61,23 @@ Result<void> PosePlanOptions::validate() const {
     return fail(ErrorKind::invalid, "pose plan: guide_offset_deg must be in (-90, 90)");
   if (first < 0 || first > 100000) return fail(ErrorKind::invalid, "pose plan: first must be in [0, 100000]");
   return {};
+}
+
+Result<void> check_move(const EpsonPose& move, const EpsonPose& taught,
+                        const Eigen::Isometry3d& T_flange_sensor, double max_mm,
+                        std::string_view taught_key) {
+  const std::array six{move.x_mm, move.y_mm, move.z_mm, move.u_deg, move.v_deg, move.w_deg};
+  const std::string pose = fmt::format("({:.1f})", fmt::join(six, ", "));
+  if (!std::ranges::all_of(six, [](double v) { return std::isfinite(v); }))
+    return fail(ErrorKind::refused,
+                fmt::format("move to {} refused: a pose is six finite numbers (X, Y, Z, U, V, W)", pose));
+  const auto sensor = [&](const EpsonPose& p) { return (p.to_isometry() * T_flange_sensor).translation(); };
+  const double mm = (sensor(move) - sensor(taught)).norm();
+  if (mm <= max_mm) return {};
+  return fail(ErrorKind::refused,
+              fmt::format("move to {} refused: the sensor would be {:.0f} mm from where {} puts it (limit "
+                          "plan.max_approach_mm = {:.0f}): is the target's configured pose right?",
+                          pose, mm, taught_key, max_mm));
 }
 
 Eigen::Isometry3d pose_for(const Eigen::Isometry3d& T_base_target, const Eigen::Isometry3d& T_flange_sensor,

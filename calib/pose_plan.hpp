@@ -9,6 +9,7 @@
 
 #include <Eigen/Geometry>
 #include <optional>
+#include <string_view>
 #include <vector>
 
 #include "calib/chessboard.hpp"
@@ -32,6 +33,15 @@ struct PosePlanOptions {
 
   Result<void> validate() const;
 };
+
+// Every move a run sends, planned or re-centred: six finite numbers, and the sensor (under the nominal
+// T_flange_sensor) within max_mm (plan.max_approach_mm) of where the taught pose of the target in use
+// puts it. A target pose configured far off, or a NaN in it, must not take the robot across the cell. The
+// sensor, not the flange: a plan turns the sensor about the target, and a long tool swings the flange by
+// more than the limit (330 mm from flange to sensor: 400 mm in the sensor calibration's plan). Refused
+// (ErrorKind::refused) otherwise, naming the pose, the distance, the limit and taught_key.
+Result<void> check_move(const EpsonPose& move, const EpsonPose& taught,
+                        const Eigen::Isometry3d& T_flange_sensor, double max_mm, std::string_view taught_key);
 
 struct PlannedPose {
   EpsonPose flange;             // T_base_flange to command

@@ -30,7 +30,7 @@ constexpr Transition kTransitions[] = {
     {S::interrupted, E::resume, S::running}, {S::failed, E::resume, S::running},
 };
 
-constexpr std::array<std::pair<S, std::string_view>, 8> kStateNames{{
+constexpr std::array<std::pair<S, std::string_view>, 9> kStateNames{{
     {S::manual, "manual"},
     {S::running, "running"},
     {S::solving, "solving"},
@@ -39,6 +39,7 @@ constexpr std::array<std::pair<S, std::string_view>, 8> kStateNames{{
     {S::error, "error"},
     {S::aborted, "aborted"},
     {S::interrupted, "interrupted"},
+    {S::broken, "broken"},
 }};
 
 }  // namespace
@@ -87,6 +88,8 @@ std::string_view status_word(std::optional<RunState> state) {
       return "idle";
     case S::failed:
       return "done";
+    case S::broken:
+      return "error";
     default:
       return to_string(*state);
   }

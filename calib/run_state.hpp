@@ -12,7 +12,8 @@
 //   CALIB SOLVE solves any run that is not running or solving: done, failed, error, aborted, interrupted.
 //
 // Resumable: error, aborted, interrupted and failed automatic runs (failed ones have every pose and are
-// only solved again).
+// only solved again). A run whose files cannot be read (or, found running, not marked interrupted) is
+// broken: it is listed with the reason, and no event applies to it.
 
 #include <optional>
 #include <string_view>
@@ -28,6 +29,7 @@ enum class RunState {
   error,        // stopped by a fault (a device, the disk), or the evaluation itself failed
   aborted,      // stopped by CALIB ABORT
   interrupted,  // the daemon stopped while it ran (SIGTERM, crash, power loss)
+  broken,       // its files cannot be read: only ever listed (RUNS), never written to run.json
 };
 
 enum class RunEvent {
@@ -53,7 +55,8 @@ std::string_view to_string(RunPhase phase);
 std::optional<RunState> parse_run_state(std::string_view text);
 
 // STATUS state= of DESIGN.md section 7 for the current run (nothing: no run): a failed result is still
-// `done` (solved, not accepted); a manual or interrupted run is `idle`.
+// `done` (solved, not accepted); a manual or interrupted run is `idle`; a broken one (never current) is
+// `error`.
 std::string_view status_word(std::optional<RunState> state);
 
 }  // namespace handeye

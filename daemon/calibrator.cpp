@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <cassert>
 #include <nlohmann/json.hpp>
 
 #include "calib/verify.hpp"
@@ -93,7 +94,8 @@ Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& st
   if (auto active = store_.active_sensor(); active && *active) status_.sensor = (*active)->run;
   engine_.set_hooks({.phase = [this](RunPhase p) { update([&](CalibStatus& s) { s.phase = p; }); },
                      .pose = [this](const EpsonPose& p) { update([&](CalibStatus& s) { s.pose = p; }); },
-                     .stop = [this] { return stop_ != Stop::none; }});
+                     .stop = [this] { return stop_ != Stop::none; },
+                     .check_move = [this](const EpsonPose& p) { return check_run_move(p); }});
 }
 
 CalibStatus Calibrator::status() const {
@@ -235,6 +237,12 @@ std::optional<std::pair<EpsonPose, std::string_view>> Calibrator::taught_pose_of
       break;
   }
   return std::pair{config_.run.taught_pose, std::string_view("target.taught_pose")};
+}
+
+Result<void> Calibrator::check_run_move(const EpsonPose& move) const {
+  const auto taught = taught_pose_of(current_->index().kind());
+  assert(taught);  // ready_to_run refused a run on a target without one
+  return check_move(move, taught->first, config_.run.nominal_X, config_.run.max_approach_mm, taught->second);
 }
 
 Result<void> Calibrator::ready_to_run(std::string_view kind, TargetKind target) {

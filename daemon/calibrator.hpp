@@ -78,6 +78,8 @@ class Calibrator {
   // is also STATUS's error.
   Result<void> ready_to_run(std::string_view kind, TargetKind target);
   std::optional<std::pair<EpsonPose, std::string_view>> taught_pose_of(TargetKind target) const;
+  // The engine's check of every move of the current run: near the taught pose of its target.
+  Result<void> check_run_move(const EpsonPose& move) const;
   Result<RunDir> open_run(std::string_view kind, TargetKind target, int poses);
   // The target a run of `kind` plans and measures on; nullptr when it is not configured.
   const RunTarget* target_of(std::string_view kind, TargetKind target) const;

@@ -62,7 +62,7 @@ Result<std::pair<Frame, Frame>> RunEngine::grab_pair() {
   return frames;
 }
 
-Result<CaptureOutcome> RunEngine::capture_here(RunDir& run, const std::string& id, const RunTarget& target) {
+Result<RunEngine::Take> RunEngine::take(const std::string& id, const RunTarget& target) {
   if (auto ok = connect(); !ok) return std::unexpected(ok.error());
   hooks_.phase(RunPhase::grabbing);
   auto frames = grab_pair();
@@ -72,16 +72,28 @@ Result<CaptureOutcome> RunEngine::capture_here(RunDir& run, const std::string& i
   if (!pose) return lost(pose.error(), "robot: ");
   hooks_.pose(*pose);
   hooks_.phase(RunPhase::processing);
-  CaptureOutcome out{id, *pose, target.measure(frames->first.image, frames->second.image)};
-  if (auto ok = run.add_capture(id, *pose, frames->first, frames->second); !ok)
+  return Take{{id, *pose, target.measure(frames->first.image, frames->second.image)},
+              std::move(frames->first),
+              std::move(frames->second)};
+}
+
+Result<CaptureOutcome> RunEngine::record(RunDir& run, const Take& take) {
+  if (auto ok = run.add_capture(take.outcome.id, take.outcome.pose, take.laser_on, take.laser_off); !ok)
     return std::unexpected(ok.error());
-  return out;
+  return take.outcome;
+}
+
+Result<CaptureOutcome> RunEngine::capture_here(RunDir& run, const std::string& id, const RunTarget& target) {
+  auto here = take(id, target);
+  if (!here) return std::unexpected(here.error());
+  return record(run, *here);
 }
 
 Result<CaptureOutcome> RunEngine::capture_at(RunDir& run, const std::string& id, EpsonPose planned,
                                              const RunTarget& target) {
   for (int attempt = 0;; ++attempt) {
     if (hooks_.stop()) return fail(ErrorKind::refused, "stopped by request");
+    if (auto ok = hooks_.check_move(planned); !ok) return std::unexpected(ok.error());
     if (auto ok = connect(); !ok) return std::unexpected(ok.error());
     hooks_.phase(RunPhase::moving);
     if (auto ok = devices_.robot->move_to(planned, settings_.move_timeout); !ok)
@@ -89,10 +101,10 @@ Result<CaptureOutcome> RunEngine::capture_at(RunDir& run, const std::string& id,
     if (auto p = pose(); !p) return std::unexpected(p.error());  // for POSE while the run holds the robot
     hooks_.phase(RunPhase::settling);
     std::this_thread::sleep_for(settings_.settle);
-    auto c = capture_here(run, id, target);
-    if (!c) return c;
-    auto again = target.retake(planned, c->measurement, attempt);
-    if (!again) return c;
+    auto here = take(id, target);
+    if (!here) return std::unexpected(here.error());
+    auto again = target.retake(planned, here->outcome.measurement, attempt);
+    if (!again) return record(run, *here);
     planned = *again;
   }
 }

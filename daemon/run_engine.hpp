@@ -42,6 +42,10 @@ struct EngineHooks {
   std::function<void(RunPhase)> phase = [](RunPhase) {};
   std::function<void(const EpsonPose&)> pose = [](const EpsonPose&) {};  // every flange pose read
   std::function<bool()> stop = [] { return false; };                     // stop before the next move
+  // Every move, planned or re-centred, before it is sent: a refusal fails the capture and the robot stays.
+  std::function<Result<void>(const EpsonPose&)> check_move = [](const EpsonPose&) -> Result<void> {
+    return {};
+  };
 };
 
 struct CaptureOutcome {
@@ -64,7 +68,9 @@ class RunEngine {
 
   // One capture where the robot stands, recorded in `run` under `id`.
   Result<CaptureOutcome> capture_here(RunDir& run, const std::string& id, const RunTarget& target);
-  // Moves to `planned` and captures; takes it again while the target asks. The last take is recorded.
+  // Moves to `planned` and captures; takes it again while the target asks. Only the last take is
+  // recorded: until then the pose has no capture, so a run stopped while it re-centres (a stop, an abort,
+  // a crash) takes the pose again when it resumes, rather than keep a take that missed.
   Result<CaptureOutcome> capture_at(RunDir& run, const std::string& id, EpsonPose planned,
                                     const RunTarget& target);
   // Every pose of the run's plan whose capture is not yet recorded, in order; done(i, c) after pose i
@@ -76,6 +82,13 @@ class RunEngine {
   static std::string plan_capture_id(size_t i);
 
  private:
+  // One take where the robot stands, not yet recorded: both frames, the flange pose, the measurement.
+  struct Take {
+    CaptureOutcome outcome;
+    Frame laser_on, laser_off;
+  };
+  Result<Take> take(const std::string& id, const RunTarget& target);
+  Result<CaptureOutcome> record(RunDir& run, const Take& take);
   Result<std::pair<Frame, Frame>> grab_pair();
   std::unexpected<Error> lost(const Error& error, std::string_view context = "");
 

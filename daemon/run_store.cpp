@@ -2,10 +2,12 @@
 
 #include <fmt/chrono.h>
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <chrono>
+#include <iterator>
 
 #include "io/dataset_io.hpp"
 #include "io/files.hpp"
@@ -28,6 +30,16 @@ nlohmann::json record_json(const RunRecord& r) {
   return j;
 }
 
+// A pose of the plan: x, y, z in mm and u, v, w in degrees.
+Result<EpsonPose> plan_pose(const nlohmann::json& p) {
+  if (!p.is_array() || p.size() != 6 ||
+      !std::all_of(p.begin(), p.end(), [](const nlohmann::json& v) { return v.is_number(); }))
+    return fail(ErrorKind::invalid,
+                fmt::format("expected 6 numbers [x, y, z, u, v, w], got {:.60}", p.dump()));
+  return EpsonPose{p[0].get<double>(), p[1].get<double>(), p[2].get<double>(),
+                   p[3].get<double>(), p[4].get<double>(), p[5].get<double>()};
+}
+
 Result<RunRecord> parse_record(const fs::path& file) {
   auto text = read_text_file(file);
   if (!text) return std::unexpected(text.error());
@@ -40,15 +52,49 @@ Result<RunRecord> parse_record(const fs::path& file) {
     r.kind = j.at("kind").get<std::string>();
     const std::string state = j.at("state").get<std::string>();
     const auto parsed = parse_run_state(state);
-    if (!parsed)
+    if (!parsed || *parsed == RunState::broken)
       return fail(ErrorKind::invalid, fmt::format("{}: unknown run state \"{}\"", file.string(), state));
     r.state = *parsed;
-    for (const auto& p : j.at("plan")) r.plan.push_back({p[0], p[1], p[2], p[3], p[4], p[5]});
+    const nlohmann::json& plan = j.at("plan");
+    if (!plan.is_array())
+      return fail(ErrorKind::invalid, fmt::format("{}: plan: expected an array of poses", file.string()));
+    for (size_t i = 0; i < plan.size(); ++i) {
+      auto pose = plan_pose(plan[i]);
+      if (!pose) return fail(pose.error(), fmt::format("{}: plan[{}]: ", file.string(), i));
+      r.plan.push_back(*pose);
+    }
     r.sensor_run = j.value("sensor_run", "");
   } catch (const nlohmann::json::exception& e) {
     return fail(ErrorKind::invalid, fmt::format("{}: {}", file.string(), e.what()));
   }
   return r;
+}
+
+// A finished run: nothing more happens to it unless an operator takes it up again; retention may delete it.
+bool finished(RunState state) {
+  switch (state) {
+    case RunState::done:
+    case RunState::failed:
+    case RunState::error:
+    case RunState::aborted:
+    case RunState::broken:
+      return true;
+    default:
+      return false;
+  }
+}
+
+std::uintmax_t bytes_in(const fs::path& dir) {
+  std::uintmax_t bytes = 0;
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator();
+       it.increment(ec))
+    if (it->is_regular_file(ec)) bytes += it->file_size(ec);
+  return bytes;
+}
+
+double megabytes(std::uintmax_t bytes) {
+  return static_cast<double>(bytes) / (1 << 20);
 }
 
 }  // namespace
@@ -72,22 +118,35 @@ std::string RunDir::image_stem(const std::string& id) const {
 
 Result<void> RunDir::add_capture(const std::string& id, const EpsonPose& pose, const Frame& laser_on,
                                  const Frame& laser_off) {
+  if (store_)
+    if (auto room = store_->make_room(record_.id); !room) return room;
   const std::string stem = image_stem(id);
   DatasetCapture c{id, pose, stem + "-on.png", stem + "-off.png"};
-  if (auto ok = write_image(dir_ / c.laser_on, laser_on.image); !ok) return ok;
-  if (auto ok = write_image(dir_ / c.laser_off, laser_off.image); !ok) return ok;
+  std::error_code ec;
+  const auto remove_pair = [&](const DatasetCapture& pair) {
+    fs::remove(dir_ / pair.laser_on, ec);
+    fs::remove(dir_ / pair.laser_off, ec);
+  };
+  auto written = write_image(dir_ / c.laser_on, laser_on.image);
+  if (written) written = write_image(dir_ / c.laser_off, laser_off.image);
+  if (!written) {
+    remove_pair(c);  // named by no index: the space back, on a full disk too
+    return written;
+  }
+  Dataset next = index_;
   std::vector<DatasetCapture> replaced;
-  std::erase_if(index_.captures, [&](const DatasetCapture& old) {
+  std::erase_if(next.captures, [&](const DatasetCapture& old) {
     if (old.id == id) replaced.push_back(old);
     return old.id == id;
   });
-  index_.captures.push_back(std::move(c));
-  if (auto ok = write_file_atomic(dir_ / "dataset.json", dataset_json(index_)); !ok) return ok;
-  std::error_code ec;  // the superseded pair: no longer named anywhere
-  for (const DatasetCapture& old : replaced) {
-    fs::remove(dir_ / old.laser_on, ec);
-    fs::remove(dir_ / old.laser_off, ec);
-  }
+  next.captures.push_back(std::move(c));
+  // On failure the new pair stays: the index may name it (only the directory's fsync after the rename
+  // failed), and a stray pair costs less than a run whose index names images that are gone.
+  auto indexed = write_file_atomic(dir_ / "dataset.json", dataset_json(next));
+  changed();  // a failed one too: its pair stays
+  if (!indexed) return indexed;
+  index_ = std::move(next);
+  for (const DatasetCapture& old : replaced) remove_pair(old);  // no longer named anywhere
   return {};
 }
 
@@ -101,22 +160,54 @@ Result<void> RunDir::apply(RunEvent event) {
 }
 
 Result<void> RunDir::write_result(const nlohmann::json& result) {
-  return write_file_atomic(dir_ / "result.json", result.dump(2) + "\n");
+  auto ok = write_file_atomic(dir_ / "result.json", result.dump(2) + "\n");
+  changed();
+  return ok;
 }
 
 Result<void> RunDir::write_record() const {
-  return write_file_atomic(dir_ / "run.json", record_json(record_).dump(2) + "\n");
+  auto ok = write_file_atomic(dir_ / "run.json", record_json(record_).dump(2) + "\n");
+  if (ok && store_) store_->written(record_, true);
+  return ok;
+}
+
+void RunDir::changed() const {
+  if (store_) store_->written(record_, false);
 }
 
 Result<void> RunStore::open() {
   std::error_code ec;
   fs::create_directories(runs_dir(), ec);
   if (ec) return fail(ErrorKind::io, fmt::format("data directory {}: {}", runs_dir().string(), ec.message()));
-  for (const RunRecord& r : list()) {
-    if (!next_state(r.state, RunEvent::stop)) continue;
-    auto run = load(r.id);
-    if (auto ok = run ? run->apply(RunEvent::stop) : std::unexpected(run.error()); !ok) return ok;
+  std::map<std::string, Entry> found;
+  for (auto it = fs::directory_iterator(runs_dir(), ec); !ec && it != fs::directory_iterator();
+       it.increment(ec))
+    if (it->is_directory(ec)) found.emplace(it->path().filename().string(), Entry{record_in(it->path()), {}});
+  {
+    std::lock_guard lock(mutex_);
+    index_ = std::move(found);
   }
+  for (const RunRecord& r : list()) {
+    auto ok = r.state == RunState::broken ? fail(ErrorKind::invalid, r.problem) : recover(r);
+    if (ok) continue;
+    std::lock_guard lock(mutex_);
+    RunRecord& broken = index_[r.id].record = r;
+    broken.state = RunState::broken;
+    broken.problem = ok.error().message;
+    spdlog::warn("run {} is broken: {}", r.id, broken.problem);
+  }
+  return {};
+}
+
+// A run as the last daemon left it: readable, and interrupted if it was running or solving.
+Result<void> RunStore::recover(const RunRecord& r) const {
+  auto run = load(r.id);
+  if (!run) return std::unexpected(run.error());
+  if (!next_state(r.state, RunEvent::stop)) return {};
+  if (auto ok = run->apply(RunEvent::stop); !ok)
+    return fail(ok.error(), fmt::format("found {}, and cannot mark it interrupted (make room, then restart "
+                                        "to resume it): ",
+                                        to_string(r.state)));
   return {};
 }
 
@@ -131,21 +222,33 @@ std::string RunStore::new_id() const {
 
 Result<RunDir> RunStore::create(RunRecord record, Dataset index, const SensorModel& sensor) {
   RunDir run;
+  run.store_ = this;
   run.record_ = std::move(record);
   run.record_.id = new_id();
+  if (auto room = make_room(run.record_.id); !room) return std::unexpected(room.error());
   run.record_.state = run.record_.kind == kManualRun ? RunState::manual : RunState::running;
   run.dir_ = runs_dir() / run.record_.id;
   run.index_ = std::move(index);
   std::error_code ec;
   fs::create_directories(run.dir_ / "images", ec);
-  if (ec) return fail(ErrorKind::io, fmt::format("{}: {}", run.dir_.string(), ec.message()));
-  if (auto ok = write_dataset_index(run.dir_, run.index_, sensor); !ok) return std::unexpected(ok.error());
-  if (auto ok = run.write_record(); !ok) return std::unexpected(ok.error());
+  auto written = ec ? fail(ErrorKind::io, fmt::format("{}: {}", run.dir_.string(), ec.message()))
+                    : write_dataset_index(run.dir_, run.index_, sensor);
+  if (written) written = run.write_record();
+  if (!written) {
+    fs::remove_all(run.dir_, ec);  // a run never started (a full disk): not left broken
+    return std::unexpected(written.error());
+  }
   return run;
 }
 
 Result<RunDir> RunStore::load(const std::string& id) const {
+  {
+    std::lock_guard lock(mutex_);
+    if (const auto e = index_.find(id); e != index_.end() && e->second.record.state == RunState::broken)
+      return fail(ErrorKind::invalid, fmt::format("run {} is broken: {}", id, e->second.record.problem));
+  }
   RunDir run;
+  run.store_ = this;
   run.dir_ = runs_dir() / id;
   std::error_code ec;
   if (!fs::is_directory(run.dir_, ec))
@@ -175,14 +278,113 @@ Result<RunDir> RunStore::load_resumable(const std::string& id, std::string_view 
   return run;
 }
 
+// The run in `dir` as open() indexes it: broken, with the reason, when it cannot be read.
+RunRecord RunStore::record_in(const fs::path& dir) const {
+  const std::string id = dir.filename().string();
+  auto r = parse_record(dir / "run.json");
+  if (r) return std::move(*r);
+  return {.id = id, .kind = "", .state = RunState::broken, .problem = r.error().message};
+}
+
 std::vector<RunRecord> RunStore::list() const {
-  std::vector<RunRecord> runs;
+  return list(0, std::numeric_limits<size_t>::max()).runs;
+}
+
+RunStore::Page RunStore::list(size_t from, size_t max) const {
+  std::lock_guard lock(mutex_);
+  Page page{{}, index_.size()};
+  auto e = index_.begin();
+  std::advance(e, std::min(from, index_.size()));
+  for (; e != index_.end() && page.runs.size() < max; ++e) page.runs.push_back(e->second.record);
+  return page;
+}
+
+// A run's files changed (its size is to be measured again), and with a new state its record.
+void RunStore::written(const RunRecord& record, bool state_changed) const {
+  std::lock_guard lock(mutex_);
+  Entry& e = index_[record.id];
+  if (state_changed || e.record.id.empty()) e.record = record;
+  e.bytes.reset();
+}
+
+Result<void> RunStore::make_room(const std::string& current) const {
+  const std::set<std::string> kept = runs_in_use(current);
+  for (;;) {
+    const std::uintmax_t bytes = measured_bytes();
+    size_t runs = 0;
+    {
+      std::lock_guard lock(mutex_);
+      runs = index_.size() + (index_.contains(current) ? 0 : 1);
+    }
+    const bool too_many = runs > retention_.keep_runs, too_big = bytes > retention_.max_bytes;
+    if (!too_many && !too_big) return {};
+    const auto oldest = deletable(kept);
+    if (oldest) {
+      const std::string why = too_many
+                                  ? fmt::format("more than daemon.keep_runs = {} runs", retention_.keep_runs)
+                                  : fmt::format("the runs hold {:.1f} MB, over daemon.max_data_mb = {:.0f}",
+                                                megabytes(bytes), megabytes(retention_.max_bytes));
+      if (auto ok = remove_run(*oldest, why); !ok) return ok;
+    } else if (too_big) {
+      return fail(
+          ErrorKind::no_space,
+          fmt::format("data directory {} holds {:.1f} MB, over daemon.max_data_mb = {:.0f}: every run "
+                      "left is unfinished or in use (the active result's or sensor's, or this one); "
+                      "delete runs, or raise the limit",
+                      data_dir_.string(), megabytes(bytes), megabytes(retention_.max_bytes)));
+    } else {
+      return {};  // over keep_runs with unfinished runs only: they are kept
+    }
+  }
+}
+
+// The runs retention must not delete: `current`, and those of the active result and sensor model.
+std::set<std::string> RunStore::runs_in_use(const std::string& current) const {
+  std::set<std::string> in_use{current};
+  if (const auto result = active_result()) in_use.insert(result->value("run", ""));
+  if (const auto sensor = active_sensor(); sensor && *sensor) in_use.insert((*sensor)->run);
+  return in_use;
+}
+
+// The size of all runs; those not measured since they were last written are measured now, outside the
+// lock (the one writer is the caller's thread: nothing writes them meanwhile).
+std::uintmax_t RunStore::measured_bytes() const {
+  std::vector<std::string> unknown;
+  {
+    std::lock_guard lock(mutex_);
+    for (const auto& [id, e] : index_)
+      if (!e.bytes) unknown.push_back(id);
+  }
+  std::vector<std::uintmax_t> sizes;
+  for (const std::string& id : unknown) sizes.push_back(bytes_in(runs_dir() / id));
+  std::lock_guard lock(mutex_);
+  for (size_t i = 0; i < unknown.size(); ++i)
+    if (const auto e = index_.find(unknown[i]); e != index_.end()) e->second.bytes = sizes[i];
+  std::uintmax_t total = 0;
+  for (const auto& [id, e] : index_) total += e.bytes.value_or(0);
+  return total;
+}
+
+std::optional<std::string> RunStore::deletable(const std::set<std::string>& kept) const {
+  std::lock_guard lock(mutex_);
+  for (const auto& [id, e] : index_)
+    if (finished(e.record.state) && !kept.contains(id)) return id;
+  return std::nullopt;
+}
+
+Result<void> RunStore::remove_run(const std::string& id, const std::string& why) const {
   std::error_code ec;
-  for (auto it = fs::directory_iterator(runs_dir(), ec); !ec && it != fs::directory_iterator();
-       it.increment(ec))
-    if (auto r = parse_record(it->path() / "run.json")) runs.push_back(std::move(*r));
-  std::ranges::sort(runs, {}, &RunRecord::id);
-  return runs;
+  fs::remove_all(runs_dir() / id, ec);
+  std::lock_guard lock(mutex_);
+  if (ec) {
+    index_[id].bytes.reset();  // some of it may be gone
+    return fail(ErrorKind::io,
+                fmt::format("cannot delete run {} to keep to the data directory's limits ({}): {}",
+                            (runs_dir() / id).string(), why, ec.message()));
+  }
+  index_.erase(id);
+  spdlog::info("run {} deleted: {}", id, why);
+  return {};
 }
 
 std::optional<nlohmann::json> RunStore::read_json(const fs::path& file) const {
@@ -194,10 +396,15 @@ std::optional<nlohmann::json> RunStore::read_json(const fs::path& file) const {
 }
 
 std::optional<RunStore::LatestRun> RunStore::latest_run(std::string_view kind) const {
-  const std::vector<RunRecord> runs = list();
-  for (auto r = runs.rbegin(); r != runs.rend(); ++r)
-    if (r->kind == kind) return LatestRun{*r, read_json(runs_dir() / r->id / "result.json")};
-  return std::nullopt;
+  std::optional<RunRecord> latest;
+  {
+    std::lock_guard lock(mutex_);
+    const auto e = std::find_if(index_.rbegin(), index_.rend(),
+                                [&](const auto& entry) { return entry.second.record.kind == kind; });
+    if (e == index_.rend()) return std::nullopt;
+    latest = e->second.record;
+  }
+  return LatestRun{*latest, read_json(runs_dir() / latest->id / "result.json")};
 }
 
 std::optional<nlohmann::json> RunStore::active_result() const {

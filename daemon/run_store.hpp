@@ -6,10 +6,19 @@
 // interrupted, and can be resumed. The accepted result is <data_dir>/active-result.json; a new result
 // replaces it only once it is accepted. A sensor run's accepted model is <data_dir>/active-sensor.yaml,
 // one file (one commit point) that also names its run in a comment; the run's result.json is its report.
+// The store opens whatever it finds: a run it cannot read is broken, listed with the reason.
+// The store keeps an index of the runs (read once, by open(); kept by every write through it), so that
+// RUNS costs a page, not a walk of every run. It keeps to its Retention: the oldest finished runs go
+// first, before a new run or a capture would pass a limit.
 
+#include <cstdint>
 #include <filesystem>
+#include <limits>
+#include <map>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -36,7 +45,10 @@ struct RunRecord {
   RunState state = RunState::running;
   std::vector<EpsonPose> plan{};  // automatic runs: the poses to visit, in order
   std::string sensor_run{};       // the sensor run whose model the run used; empty: the configured one
+  std::string problem{};          // state broken: why (the file, and what is wrong with it)
 };
+
+class RunStore;
 
 class RunDir {
  public:
@@ -47,6 +59,7 @@ class RunDir {
 
   // Writes both images, then the index that names them: on return the capture is on disk for good. An id
   // already in the run is replaced (its old images are removed once the new index names the new ones).
+  // On failure (a full disk, the store's max_bytes reached) the run is as it was, in memory and on disk.
   Result<void> add_capture(const std::string& id, const EpsonPose& pose, const Frame& laser_on,
                            const Frame& laser_off);
   // Applies the event to the run's state and writes it; an event the state does not allow is refused.
@@ -57,24 +70,43 @@ class RunDir {
   friend class RunStore;
   Result<void> write_record() const;
   std::string image_stem(const std::string& id) const;
+  void changed() const;  // tells the store: the run's size is to be measured again
+  const RunStore* store_ = nullptr;
   std::filesystem::path dir_;
   RunRecord record_;
   Dataset index_;
 };
 
+// What the store keeps (daemon.keep_runs, daemon.max_data_mb): at most keep_runs runs, of at most
+// max_bytes together, as far as finished runs can be deleted to keep to it.
+struct Retention {
+  size_t keep_runs = std::numeric_limits<size_t>::max();
+  std::uintmax_t max_bytes = std::numeric_limits<std::uintmax_t>::max();
+};
+
+// Thread-safe for one writer (the device worker: create, make_room, the RunDirs' writes) and any number of
+// readers (list, latest_run, the active files).
 class RunStore {
  public:
-  explicit RunStore(std::filesystem::path data_dir) : data_dir_(std::move(data_dir)) {}
+  explicit RunStore(std::filesystem::path data_dir, Retention retention = {})
+      : data_dir_(std::move(data_dir)), retention_(retention) {}
 
-  // Creates the directories; runs left running or solving by a daemon that died are marked interrupted.
+  // Creates the directories (the one failure); runs left running or solving by a daemon that died are
+  // marked interrupted. A run that cannot be read, or marked, is broken: logged, and listed with the reason.
   Result<void> open();
   // A run of `record`'s kind, plan and sensor_run (its id and state are the store's), whose index starts
-  // as `index` (target, sensor key) with `sensor` as its sensor.yaml.
+  // as `index` (target, sensor key) with `sensor` as its sensor.yaml; after make_room.
   Result<RunDir> create(RunRecord record, Dataset index, const SensorModel& sensor);
-  Result<RunDir> load(const std::string& id) const;
+  Result<RunDir> load(const std::string& id) const;  // a broken run: invalid, with the reason
   // An automatic run of `kind` that START resume=<id> may continue: not_found, or refused with the reason.
   Result<RunDir> load_resumable(const std::string& id, std::string_view kind) const;
-  std::vector<RunRecord> list() const;  // oldest first
+  std::vector<RunRecord> list() const;  // oldest first, broken ones too
+  // At most `max` of them from the `from`-th on, and how many there are in all.
+  struct Page {
+    std::vector<RunRecord> runs;
+    size_t total = 0;
+  };
+  Page list(size_t from, size_t max) const;
   // The newest run of `kind`, if any, and its result.json if it has one (a run that is running, or that
   // stopped before its evaluation, has none: an older run's result does not stand in for it).
   struct LatestRun {
@@ -98,13 +130,35 @@ class RunStore {
   std::optional<nlohmann::json> active_sensor_result() const;
   Result<void> accept_sensor(const SensorModel& sensor, const std::string& run);
 
+  // Room for run `current` (one to come, when the store has none of that id) and its next capture: while
+  // there are more than keep_runs runs, or they hold more than max_bytes, deletes the oldest finished run
+  // (done, failed, error, aborted, broken) that is neither `current` nor the active result's or sensor's.
+  // Unfinished runs are kept, over keep_runs too; over max_bytes with nothing left to delete: no_space.
+  // Const as the writes of a loaded RunDir are: it keeps the runs on disk to the limits, as they grow.
+  Result<void> make_room(const std::string& current) const;
+
   const std::filesystem::path& data_dir() const { return data_dir_; }
 
  private:
+  friend class RunDir;
+  struct Entry {
+    RunRecord record;
+    std::optional<std::uintmax_t> bytes;  // on disk; unknown until make_room measures, forgotten on a write
+  };
   std::filesystem::path runs_dir() const { return data_dir_ / "runs"; }
   std::string new_id() const;
   std::optional<nlohmann::json> read_json(const std::filesystem::path& file) const;
+  RunRecord record_in(const std::filesystem::path& dir) const;
+  Result<void> recover(const RunRecord& r) const;
+  void written(const RunRecord& record, bool state_changed) const;
+  std::uintmax_t measured_bytes() const;
+  std::optional<std::string> deletable(const std::set<std::string>& kept) const;
+  Result<void> remove_run(const std::string& id, const std::string& why) const;
+  std::set<std::string> runs_in_use(const std::string& current) const;
   std::filesystem::path data_dir_;
+  Retention retention_;
+  mutable std::mutex mutex_;                    // guards index_
+  mutable std::map<std::string, Entry> index_;  // what is on disk, kept by every write through the store
 };
 
 }  // namespace handeye

@@ -41,6 +41,7 @@ struct LaserSim::Impl {
   int unit_id = 1;  // TCP: the unit behind the gateway (RTU: the context's slave id)
   int connections = 0;
   std::atomic<std::chrono::milliseconds> idle_close{std::chrono::milliseconds(0)};
+  std::atomic<bool> reset_on_close{false};
 
   Impl(std::uint16_t p, int a, std::uint16_t on) : address(a), on_value(on) {
     ctx = modbus_new_tcp("127.0.0.1", p);
@@ -148,7 +149,9 @@ struct LaserSim::Impl {
     for (const auto& c : clients) ::close(c.first);
   }
 
-  static int close_fd(int fd) {
+  int close_fd(int fd) const {
+    const linger reset{1, 0};  // a zero linger time: close sends RST and drops what is unsent
+    if (reset_on_close) ::setsockopt(fd, SOL_SOCKET, SO_LINGER, &reset, sizeof reset);
     ::close(fd);
     return -1;
   }
@@ -211,6 +214,10 @@ void LaserSim::set_idle_close(std::chrono::milliseconds after) {
 void LaserSim::set_unit_id(int unit_id) {
   std::lock_guard lock(impl_->mutex);
   impl_->unit_id = unit_id;
+}
+
+void LaserSim::set_reset_on_close(bool reset) {
+  impl_->reset_on_close = reset;
 }
 
 int LaserSim::connections() const {

@@ -37,6 +37,9 @@ class LaserSim {
   void drop_next_requests(int n = 1);
   // TCP: a connection idle this long is closed, as Modbus gateways do (0: never).
   void set_idle_close(std::chrono::milliseconds after);
+  // TCP: connections it closes (idle, or dropping a request) are reset (RST) rather than closed in order
+  // (FIN), as a gateway that restarts its link, or runs out of connections, does.
+  void set_reset_on_close(bool reset);
   // TCP: the unit behind the gateway; a request for another gets exception 0x0B (gateway target device
   // failed to respond). Default 1.
   void set_unit_id(int unit_id);

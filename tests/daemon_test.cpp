@@ -165,43 +165,6 @@ TEST_F(Daemon, TheControllersFailuresKeepTheirCodes) {
   }
 }
 
-// A PLC socket that sends raw bytes and reads reply lines (CR LF), as a Siemens or Rockwell PLC does.
-class RawPlc {
- public:
-  explicit RawPlc(std::uint16_t port) : fd_(::socket(AF_INET, SOCK_STREAM, 0)) {
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_port = htons(port);
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    connected_ = ::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
-    timeval tv{5, 0};
-    ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-  }
-  ~RawPlc() { ::close(fd_); }
-  bool connected() const { return connected_; }
-  void send(std::string_view bytes) {
-    ASSERT_EQ(::send(fd_, bytes.data(), bytes.size(), 0), ssize_t(bytes.size()));
-  }
-  // The next reply line with its CR LF; empty on timeout.
-  std::string line() {
-    while (buffer_.find("\r\n") == std::string::npos) {
-      char b[512];
-      const ssize_t n = ::recv(fd_, b, sizeof b, 0);
-      if (n <= 0) return {};
-      buffer_.append(b, n);
-    }
-    const size_t end = buffer_.find("\r\n") + 2;
-    std::string l = buffer_.substr(0, end);
-    buffer_.erase(0, end);
-    return l;
-  }
-
- private:
-  int fd_;
-  bool connected_ = false;
-  std::string buffer_;
-};
-
 // What PLCs send (DESIGN.md section 11): NUL padding, CR only, tags; every reply within 254 bytes.
 TEST_F(Daemon, NulPaddedCrOnlyAndTaggedRequestsAreAnswered) {
   auto daemon = start_sim_daemon();
@@ -242,6 +205,12 @@ TEST_F(Daemon, RunsArePagedAndEveryPageFits) {
         {"kind", "auto"},
         {"state", "failed"},
         {"plan", nlohmann::json::array()}}.dump();
+    std::ofstream(dir_ / "data" / "runs" / id / "dataset.json") << nlohmann::json{
+        {"format", "handeye-dataset/1"},
+        {"robot", {{"convention", "epson-xyzuvw"}}},
+        {"sensor", "sensor.yaml"},
+        {"target", {{"kind", "circle"}, {"diameter_mm", 35.0}, {"guide_lines", 9}}},
+        {"captures", nlohmann::json::array()}}.dump();
     ids.insert(id);
   }
   auto daemon = start_sim_daemon();

@@ -90,21 +90,32 @@ TEST(ModbusLaser, DroppedConnectionIsAnErrorThenRecovers) {
   expect_recovers_from_a_drop(laser, sim, ErrorKind::unavailable, 2);
 }
 
-// A gateway that closes idle connections: the first switch after it is still done, on a new connection.
+// A gateway that closes idle connections: the first switch after it is still done, on a new connection;
+// and so is one whose connection is lost mid-request. Closed in order (FIN) or reset (RST) alike.
 TEST(ModbusLaser, AnIdleCloseIsReconnectedTransparently) {
-  LaserSim sim;
-  sim.set_idle_close(200ms);
-  ModbusLaser laser(tcp_config(sim));
-  ASSERT_TRUE(laser.set(true));
-  std::this_thread::sleep_for(500ms);  // the gateway has closed it
-  auto off = laser.set(false);
-  ASSERT_TRUE(off) << off.error().message;
-  EXPECT_FALSE(sim.is_on());
-  EXPECT_EQ(sim.connections(), 2);
-  sim.drop_next_requests(1);  // a single lost link mid-use: the same
-  ASSERT_TRUE(laser.set(true));
-  EXPECT_TRUE(sim.is_on());
-  EXPECT_EQ(sim.connections(), 3);
+  for (const bool reset : {false, true}) {
+    SCOPED_TRACE(reset ? "reset" : "closed");
+    LaserSim sim;
+    sim.set_idle_close(200ms);
+    sim.set_reset_on_close(reset);
+    ModbusLaser laser(tcp_config(sim));
+    ASSERT_TRUE(laser.set(true));
+    std::this_thread::sleep_for(500ms);  // the gateway has closed it
+    auto off = laser.set(false);
+    ASSERT_TRUE(off) << off.error().message;
+    EXPECT_FALSE(sim.is_on());
+    EXPECT_EQ(sim.connections(), 2);
+    sim.drop_next_requests(1);  // a single lost link mid-use: the same
+    auto on = laser.set(true);
+    ASSERT_TRUE(on) << on.error().message;
+    EXPECT_TRUE(sim.is_on());
+    EXPECT_EQ(sim.connections(), 3);
+    sim.drop_next_requests(1);  // a read: the same
+    auto state = laser.state();
+    ASSERT_TRUE(state) << state.error().message;
+    EXPECT_TRUE(*state);
+    EXPECT_EQ(sim.connections(), 4);
+  }
 }
 
 // Several masters at once (the daemon and, say, a commissioning tool), as a gateway serves them.

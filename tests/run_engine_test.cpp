@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <random>
 
@@ -276,6 +277,36 @@ TEST_F(RunEngineTest, ALaserThatMissesTheCentreIsReCentredOnIt) {
   EXPECT_EQ(calibrator.status().captures, 3);  // each pose ends accepted
 }
 
+// A pose is done when its last take is recorded: a stop or an abort while the laser is re-centred on a
+// missed centre leaves the pose without a capture (not with the missed take), and the resumed run takes
+// it again, so that every pose ends accepted.
+TEST_F(RunEngineTest, APoseWhoseReCentringWasStoppedIsTakenAgainOnResume) {
+  config_.run.nominal_X.translation() += cell_.world.T_flange_sensor.linear() * Eigen::Vector3d(0, 2.0, 0);
+  config_.run.target_pose = EpsonPose::from_isometry(cell_.world.T_base_target);
+  config_.run.plan.poses = 3;
+  config_.run.limits.min_used = 3;
+  for (const bool abort : {true, false}) {
+    Calibrator calibrator(config_, devices(), store_);
+    cell_.pose = config_.run.taught_pose;
+    cell_.moves = 0;
+    // The request arrives while the first pose's first take is grabbed: the laser misses its centre by
+    // some 2 mm, and the next move would re-centre it.
+    cell_.on_grab = [&] {
+      if (cell_.moves == 1) abort ? calibrator.request_abort() : calibrator.request_stop();
+    };
+    ASSERT_FALSE(run(calibrator));
+    EXPECT_EQ(cell_.moves, 1);
+    EXPECT_EQ(stored_state(started_), abort ? RunState::aborted : RunState::interrupted);
+    EXPECT_FALSE(store_.load(started_)->has_capture(RunEngine::plan_capture_id(0)))
+        << "a missed take is not the pose's capture";
+    cell_.on_grab = [] {};
+    cell_.pose = config_.run.taught_pose;
+    (void)run(calibrator, started_);  // three captures make no accepted result; the captures are the point
+    EXPECT_EQ(calibrator.status().captures, 3) << "every pose ends accepted";
+    EXPECT_EQ(store_.load(started_)->index().captures.size(), 3u);
+  }
+}
+
 TEST_F(RunEngineTest, AFaultStopsTheRunWhichResumesWhereItStopped) {
   config_.run.plan.poses = 7;
   config_.run.limits.min_used = 7;
@@ -425,6 +456,66 @@ TEST_F(RunEngineTest, ASensorRunThatNeverSeesTheBoardChangesNothing) {
   EXPECT_EQ(stored_state(started_), RunState::error);
   EXPECT_FALSE(fs::exists(dir_ / "active-sensor.yaml"));
   EXPECT_TRUE(calibrator.status().sensor.empty());
+}
+
+// A target.pose far from where the taught pose puts the target (793 mm, as a typo would): the robot starts
+// at the taught pose, so the approach check passes, but the first planned move would cross the cell. It is
+// refused before it is sent, naming the distance and the limit, and the run fails where it stands.
+TEST_F(RunEngineTest, AMoveFarFromTheTaughtPoseIsRefusedBeforeItIsSent) {
+  EpsonPose far = EpsonPose::from_isometry(cell_.world.T_base_target);
+  far.x_mm += 793.0;
+  config_.run.target_pose = far;
+  Calibrator calibrator(config_, devices(), store_);
+  auto refused = run(calibrator);
+  ASSERT_FALSE(refused);
+  EXPECT_EQ(refused.error().kind, ErrorKind::refused);
+  EXPECT_NE(refused.error().message.find(
+                "mm from where target.taught_pose puts it (limit plan.max_approach_mm = 250)"),
+            std::string::npos)
+      << refused.error().message;
+  EXPECT_EQ(cell_.moves, 0);
+  EXPECT_EQ(cell_.grabs, 0);
+  EXPECT_EQ(stored_state(started_), RunState::error);
+}
+
+// Each target's moves are checked against its own taught pose: a chessboard.pose off by 600 mm.
+TEST_F(RunEngineTest, ASensorRunsMovesAreCheckedAgainstTheBoardsTaughtPose) {
+  configure_sensor_run(6);
+  EpsonPose far = EpsonPose::from_isometry(cell_.world.T_base_board);
+  far.y_mm -= 600.0;
+  config_.chessboard.pose = far;
+  Calibrator calibrator(config_, devices(), store_);
+  auto refused = run(calibrator, {}, kSensorRun);
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.error().message.find("mm from where chessboard.taught_pose puts it"), std::string::npos)
+      << refused.error().message;
+  EXPECT_EQ(cell_.moves, 0);
+}
+
+// The check measures at the sensor: a turn about it that swings the flange 283 mm passes; a shift of
+// 300 mm, or a NaN or an infinity, does not.
+TEST(CheckMove, RefusesWhatIsNotFiniteOrTooFarFromTheTaughtSensorPose) {
+  const EpsonPose taught{0, 400, 480, 0, 0, 180};
+  const Eigen::Isometry3d X(Eigen::Translation3d(200.0, 0.0, 250.0));  // the sensor beside the flange
+  const Eigen::Isometry3d turn(Eigen::AngleAxisd(M_PI / 2.0, Eigen::Vector3d::UnitZ()));
+  const EpsonPose turned = EpsonPose::from_isometry(taught.to_isometry() * X * turn * X.inverse());
+  ASSERT_GT((turned.to_isometry().translation() - taught.to_isometry().translation()).norm(), 250.0);
+  EXPECT_TRUE(check_move(turned, taught, X, 250.0, "target.taught_pose"));
+  for (const double bad : {std::nan(""), std::numeric_limits<double>::infinity()}) {
+    EpsonPose p = taught;
+    p.v_deg = bad;
+    auto r = check_move(p, taught, X, 250.0, "target.taught_pose");
+    ASSERT_FALSE(r);
+    EXPECT_EQ(r.error().kind, ErrorKind::refused);
+    EXPECT_NE(r.error().message.find("six finite numbers"), std::string::npos) << r.error().message;
+  }
+  auto far = check_move({0, 400, 780, 0, 0, 180}, taught, X, 250.0, "sphere.taught_pose");
+  ASSERT_FALSE(far);
+  EXPECT_EQ(far.error().kind, ErrorKind::refused);
+  EXPECT_EQ(far.error().message,
+            "move to (0.0, 400.0, 780.0, 0.0, 0.0, 180.0) refused: the sensor would be 300 mm from where "
+            "sphere.taught_pose puts it (limit plan.max_approach_mm = 250): is the target's configured pose "
+            "right?");
 }
 
 }  // namespace

@@ -2,10 +2,16 @@
 // crash recovery, and its captures on disk.
 
 #include <gtest/gtest.h>
+#include <sched.h>
+#include <sys/mount.h>
+
+#include <fmt/format.h>
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "calib/pose_plan.hpp"
 #include "daemon/config.hpp"
@@ -38,15 +44,133 @@ class RunStoreTest : public ::testing::Test {
                                         ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
   }
-  void TearDown() override { fs::remove_all(dir_); }
+  void TearDown() override {
+    ::umount2(dir_.c_str(), MNT_DETACH);  // a small disk's (nothing mounted: a harmless EINVAL)
+    fs::remove_all(dir_);
+  }
   static Frame frame(int value) {
     Frame f;
     f.image = cv::Mat(8, 10, CV_8UC1, cv::Scalar(value));
     return f;
   }
+  // A run as the daemon left it, then its file `name` replaced by `text` (a crash, a hand edit).
+  std::string run_with(RunStore& store, const std::string& name, const std::string& text) {
+    auto run = store.create({.kind = std::string(kAutoRun), .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
+    EXPECT_TRUE(run);
+    std::ofstream(run->path() / name) << text;
+    return run->record().id;
+  }
   fs::path dir_;
   SensorModel sensor_ = default_sim_world().sensor;
 };
+
+std::string run_json(const std::string& id, const std::string& plan) {
+  return R"({"format": "handeyed-run/1", "id": ")" + id +
+         R"(", "kind": "auto", "state": "running", "plan": )" + plan + "}";
+}
+
+// The daemon starts whatever it finds: a run.json whose plan is not poses (a segfault once), a
+// truncated dataset.json or run.json, is a broken run, listed with the reason; the others are as they were.
+TEST_F(RunStoreTest, ARunThatCannotBeReadIsBrokenWithTheReasonAndTheStoreOpens) {
+  RunStore store(dir_);
+  ASSERT_TRUE(store.open());
+  std::map<std::string, std::string> why;  // id -> what the reason names
+  for (const std::string plan :
+       {"[[]]", "[[1, 2, 3]]", R"([["a", 2, 3, 4, 5, 6]])", "{}", "[[1, 2, 3, 4, 5, 6, 7]]"}) {
+    const std::string id = run_with(store, "run.json", "");
+    std::ofstream(dir_ / "runs" / id / "run.json") << run_json(id, plan);
+    why[id] = "plan";
+  }
+  const std::string truncated_index = run_with(store, "dataset.json", R"({"format": "handeye-datas)");
+  why[truncated_index] = "dataset.json";
+  const std::string truncated_record = run_with(store, "run.json", R"({"format": "handeyed-run/1", "id)");
+  why[truncated_record] = "run.json";
+  const std::string good = run_with(store, "notes.txt", "");  // running when the daemon died
+
+  RunStore again(dir_);
+  ASSERT_TRUE(again.open());
+  const auto runs = again.list();
+  ASSERT_EQ(runs.size(), why.size() + 1);
+  for (const RunRecord& r : runs) {
+    if (r.id == good) {
+      EXPECT_EQ(r.state, RunState::interrupted);
+      continue;
+    }
+    EXPECT_EQ(to_string(r.state), "broken") << r.id;
+    EXPECT_NE(r.problem.find(why[r.id]), std::string::npos) << r.id << ": " << r.problem;
+    auto resume = again.load_resumable(r.id, kAutoRun);
+    ASSERT_FALSE(resume) << r.id;
+    EXPECT_NE(resume.error().message.find(why[r.id]), std::string::npos) << resume.error().message;
+  }
+  EXPECT_TRUE(again.load_resumable(good, kAutoRun));
+}
+
+// The data directory on a file system of `size` of its own (a tmpfs, in a mount namespace of the test's
+// own; needs root); false where it cannot be made.
+bool mount_small_disk(const fs::path& dir, const std::string& size) {
+  fs::create_directories(dir);
+  return ::unshare(CLONE_NEWNS) == 0 && ::mount(nullptr, "/", nullptr, MS_REC | MS_PRIVATE, nullptr) == 0 &&
+         ::mount("tmpfs", dir.c_str(), "tmpfs", 0, ("size=" + size).c_str()) == 0;
+}
+
+// Files the file system holds that the run's index does not name: temporaries and orphaned images.
+std::vector<std::string> unnamed_files(const RunDir& run) {
+  std::set<std::string> named{"run.json", "dataset.json", "sensor.yaml"};
+  for (const DatasetCapture& c : run.index().captures) named.insert({c.laser_on, c.laser_off});
+  std::vector<std::string> extra;
+  for (const auto& e : fs::recursive_directory_iterator(run.path()))
+    if (const std::string rel = fs::relative(e.path(), run.path()).string();
+        e.is_regular_file() && !named.contains(rel))
+      extra.push_back(rel);
+  return extra;
+}
+
+// A full disk during a run: the capture fails saying so, and leaves no temporary or orphaned file; the run
+// in memory is the run on disk, and a new run is not left half made. A daemon that starts on the full disk
+// lists the run broken (it cannot be marked interrupted); once there is room it is interrupted and
+// resumable.
+TEST_F(RunStoreTest, AFullDiskFailsTheCaptureCleanlyAndTheStoreStillOpens) {
+  if (!mount_small_disk(dir_, "256k")) GTEST_SKIP() << "no tmpfs of our own here (needs root)";
+  RunStore store(dir_);
+  ASSERT_TRUE(store.open());
+  auto run = store.create({.kind = std::string(kAutoRun), .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
+  ASSERT_TRUE(run);
+  Frame noise;  // incompressible: each PNG some 40 KB
+  noise.image = cv::Mat(200, 200, CV_8UC1);
+  Result<void> added;
+  int n = 0;
+  for (; n < 20; ++n) {
+    cv::randu(noise.image, 0, 255);
+    if (added = run->add_capture(fmt::format("{:04d}", n + 1), {}, noise, noise); !added) break;
+  }
+  ASSERT_FALSE(added) << "the disk did not fill";
+  EXPECT_EQ(added.error().kind, ErrorKind::no_space) << added.error().message;
+  EXPECT_EQ(unnamed_files(*run), std::vector<std::string>{});
+  EXPECT_EQ(run->index().captures.size(), static_cast<size_t>(n));
+  EXPECT_EQ(RunStore(dir_).load(run->record().id)->index().captures.size(), static_cast<size_t>(n));
+
+  {  // the rest of the disk, to the last byte
+    std::ofstream filler(dir_ / "filler", std::ios::binary);
+    const std::string block(4096, 'x');
+    while (filler.write(block.data(), block.size())) {
+    }
+  }
+  RunStore full(dir_);
+  ASSERT_TRUE(full.open());
+  auto none = full.create({.kind = std::string(kAutoRun), .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
+  ASSERT_FALSE(none);
+  EXPECT_EQ(none.error().kind, ErrorKind::no_space) << none.error().message;
+  ASSERT_EQ(full.list().size(), 1u) << "a run that could not be made is not left behind";
+  EXPECT_EQ(to_string(full.list()[0].state), "broken");
+  EXPECT_NE(full.list()[0].problem.find("cannot mark it interrupted"), std::string::npos)
+      << full.list()[0].problem;
+  EXPECT_FALSE(full.load_resumable(run->record().id, kAutoRun));
+  fs::remove(dir_ / "filler");
+  RunStore room(dir_);
+  ASSERT_TRUE(room.open());
+  EXPECT_EQ(room.list()[0].state, RunState::interrupted);
+  EXPECT_TRUE(room.load_resumable(run->record().id, kAutoRun));
+}
 
 TEST_F(RunStoreTest, CapturesAreOnDiskAndARunningRunIsInterruptedAfterARestart) {
   RunStore store(dir_);
@@ -149,6 +273,99 @@ TEST_F(RunStoreTest, TheActiveSensorIsReadBackOrRefused) {
   auto broken = store.active_sensor();
   ASSERT_FALSE(broken);
   EXPECT_NE(broken.error().message.find("active-sensor.yaml"), std::string::npos) << broken.error().message;
+}
+
+// RUNS reads the store's index, not every run.json on each request: what the store wrote is listed at once,
+// and a run.json gone behind its back since open() does not change the listing.
+TEST_F(RunStoreTest, TheListingComesFromTheIndexAndShowsEachWriteAtOnce) {
+  RunStore store(dir_);
+  ASSERT_TRUE(store.open());
+  auto first = store.create({.kind = std::string(kAutoRun), .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
+  auto second = store.create({.kind = std::string(kManualRun)}, {}, sensor_);
+  ASSERT_TRUE(first && second);
+  ASSERT_TRUE(first->apply(RunEvent::abort));
+  fs::remove(first->path() / "run.json");
+  const auto runs = store.list();
+  ASSERT_EQ(runs.size(), 2u);
+  EXPECT_EQ(runs[0].id, first->record().id);
+  EXPECT_EQ(runs[0].state, RunState::aborted);
+  EXPECT_EQ(runs[1].state, RunState::manual);
+  const RunStore::Page page = store.list(1, 5);
+  ASSERT_EQ(page.runs.size(), 1u);
+  EXPECT_EQ(page.runs[0].id, second->record().id);
+  EXPECT_EQ(page.total, 2u);
+}
+
+std::vector<std::string> ids(const std::vector<RunRecord>& runs) {
+  std::vector<std::string> out;
+  for (const RunRecord& r : runs) out.push_back(r.id);
+  return out;
+}
+
+// daemon.keep_runs: a new run deletes the oldest finished runs, but never the active result's or sensor's
+// run, nor an unfinished one (an interrupted run resumes); with only those left the store keeps more.
+TEST_F(RunStoreTest, KeepRunsDeletesTheOldestFinishedRunsOnly) {
+  std::vector<std::string> id;
+  {  // five runs, made before the limit was set
+    RunStore unlimited(dir_);
+    ASSERT_TRUE(unlimited.open());
+    for (const RunEvent end :
+         {RunEvent::abort, RunEvent::abort, RunEvent::stop, RunEvent::abort, RunEvent::fault}) {
+      auto run = unlimited.create({.kind = std::string(kAutoRun), .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
+      ASSERT_TRUE(run) << run.error().message;
+      ASSERT_TRUE(run->apply(end));
+      id.push_back(run->record().id);
+    }
+    ASSERT_TRUE(unlimited.accept({{"run", id[0]}}));
+    ASSERT_TRUE(unlimited.accept_sensor(sensor_, id[1]));
+  }
+  RunStore store(dir_, {.keep_runs = 3});
+  ASSERT_TRUE(store.open());
+  auto next = store.create({.kind = std::string(kManualRun)}, {}, sensor_);
+  ASSERT_TRUE(next) << next.error().message;
+  const std::vector<std::string> kept{id[0], id[1], id[2], next->record().id};
+  EXPECT_EQ(ids(store.list()), kept);
+  EXPECT_FALSE(fs::exists(dir_ / "runs" / id[3]));
+  EXPECT_FALSE(fs::exists(dir_ / "runs" / id[4]));
+  RunStore again(dir_);
+  ASSERT_TRUE(again.open());
+  EXPECT_EQ(ids(again.list()), kept);
+  EXPECT_EQ(again.list()[2].state, RunState::interrupted);
+}
+
+// daemon.max_data_mb: CAPTURE in a loop deletes the older finished run, then is refused with no_space (ERR
+// 507) once only the run itself is left, and so is a new run; the run is as it was, within one capture of
+// the limit.
+TEST_F(RunStoreTest, MaxBytesRefusesTheCaptureWhenNothingCanBeDeleted) {
+  constexpr std::uintmax_t kMaxBytes = 40000;
+  RunStore store(dir_, {.max_bytes = kMaxBytes});
+  ASSERT_TRUE(store.open());
+  Frame noise;  // incompressible: each PNG some 4 KB
+  noise.image = cv::Mat(64, 64, CV_8UC1);
+  auto old = store.create({.kind = std::string(kManualRun)}, {}, sensor_);
+  ASSERT_TRUE(old);
+  ASSERT_TRUE(old->add_capture("0001", {}, noise, noise));
+  ASSERT_TRUE(old->apply(RunEvent::solve) && old->apply(RunEvent::rejected));
+  auto run = store.create({.kind = std::string(kManualRun)}, {}, sensor_);
+  ASSERT_TRUE(run);
+  Result<void> added;
+  for (int n = 1; n <= 20 && added; ++n) {
+    cv::randu(noise.image, 0, 255);
+    added = run->add_capture(fmt::format("{:04d}", n), {}, noise, noise);
+  }
+  ASSERT_FALSE(added) << "the limit was never reached";
+  EXPECT_EQ(added.error().kind, ErrorKind::no_space);
+  EXPECT_NE(added.error().message.find("over daemon.max_data_mb"), std::string::npos)
+      << added.error().message;
+  EXPECT_EQ(ids(store.list()), std::vector<std::string>{run->record().id}) << "the older run goes first";
+  EXPECT_EQ(RunStore(dir_).load(run->record().id)->index().captures.size(), run->index().captures.size());
+  std::uintmax_t bytes = 0;
+  for (const auto& e : fs::recursive_directory_iterator(dir_ / "runs"))
+    if (e.is_regular_file()) bytes += e.file_size();
+  EXPECT_LT(bytes, kMaxBytes + 12000) << "over the limit by more than one capture";
+  auto refused = store.create({.kind = std::string(kManualRun)}, {}, sensor_);
+  ASSERT_FALSE(refused);
+  EXPECT_EQ(refused.error().kind, ErrorKind::no_space);
 }
 
 }  // namespace
