@@ -32,6 +32,8 @@ option(HANDEYE_BENCHMARKS "Build the Google Benchmark programs" ON)
 # Label slow is for a test too slow to run under the sanitizers (the asan preset skips it). None is, at
 # present: the whole rendered runs take about a minute there, and every test runs in both builds.
 option(HANDEYE_SLOW_TESTS "Build the tests labelled slow (too slow for the sanitizers)" ON)
+# libFuzzer fuzzers of the parsers (tests/fuzz, target fuzzers, CTest label fuzz); clang only: the fuzz preset.
+option(HANDEYE_FUZZ "Build the libFuzzer fuzzers of the parsers (clang; cmake --preset fuzz)" OFF)
 
 # Project-wide warnings apply to our own targets only (not to third-party headers, which are SYSTEM).
 add_library(handeye_warnings INTERFACE)
@@ -63,12 +65,36 @@ add_subdirectory(tools)
 add_subdirectory(daemon)
 add_subdirectory(systemd)
 add_subdirectory(tests)
+if(HANDEYE_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
 
 # cmake --install: the programs, the Epson controller's program and its instructions (the service's unit,
 # user and configuration: systemd/).
-install(TARGETS handeyed handeye RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-if(TARGET handeyectl)
-  install(TARGETS handeyectl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-endif()
+install(TARGETS handeyed handeye handeyectl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES drivers/epson/handeye_server.prg drivers/epson/INSTALL.md
         DESTINATION ${CMAKE_INSTALL_DATADIR}/handeyed/epson)
+
+# cmake --build build --target package: the Debian package a sensor PC is set up from (README
+# "Installing on a sensor PC"), what cmake --install installs, under /usr (and the configuration in
+# /etc/handeyed) whatever prefix this tree was configured for: the unit's paths follow (systemd/).
+# packaging/: the configuration is a conffile, shipped 0640 (stage.cmake) and given the service's
+# group by postinst, which also creates the user; prerm stops and disables the service.
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME handeyed)
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "hand-eye calibration service for a robot-mounted laser line sensor")
+set(CPACK_PACKAGE_CONTACT "handeyed maintainers <handeyed@localhost>"
+    CACHE STRING "The Debian package's Maintainer field")
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SECTION science)
+set(CPACK_STRIP_FILES ON)
+set(CPACK_PRE_BUILD_SCRIPTS ${PROJECT_SOURCE_DIR}/packaging/stage.cmake)
+set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${PROJECT_SOURCE_DIR}/packaging/conffiles ${PROJECT_SOURCE_DIR}/packaging/postinst
+                                       ${PROJECT_SOURCE_DIR}/packaging/prerm ${PROJECT_SOURCE_DIR}/packaging/postrm)
+set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
+# systemd: the unit, systemd-sysusers in postinst. The libraries the programs link: dpkg-shlibdeps
+# (package dpkg-dev; stage.cmake refuses to make a package without it).
+set(CPACK_DEBIAN_PACKAGE_DEPENDS systemd)
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+include(CPack)

@@ -82,10 +82,11 @@ unsigned long new_caller_id() {
 }
 
 bool token_matches(std::string_view expected, std::string_view given) {
+  if (expected.empty()) return false;  // no token configured is not a token of ""
   unsigned char diff = expected.size() == given.size() ? 0 : 1;
   for (size_t i = 0; i < given.size(); ++i)
-    diff |= static_cast<unsigned char>(given[i] ^ expected[i % std::max<size_t>(expected.size(), 1)]);
-  return diff == 0 && !expected.empty();
+    diff |= static_cast<unsigned char>(given[i] ^ expected[i % expected.size()]);
+  return diff == 0;
 }
 
 }  // namespace handeye

@@ -29,6 +29,7 @@ milliseconds ms(ConfigFile& f, std::string_view key, milliseconds fallback, int 
 std::optional<std::vector<Network>> networks(ConfigFile& f, std::string_view key) {
   const auto texts = f.strings(key, "a list of addresses or networks [\"10.0.0.5\", \"10.0.0.0/24\"]");
   if (!texts) return std::nullopt;
+  if (texts->empty()) f.reject(key, "empty: it would let nobody in (leave the key out to let anyone)");
   std::vector<Network> list;
   for (const std::string& text : *texts) {
     if (auto n = parse_network(text))
@@ -58,6 +59,10 @@ void read_daemon(ConfigFile& f, DaemonConfig& c) {
              fmt::format("expected a numeric address (127.0.0.1, 0.0.0.0, ::), got \"{}\"", c.listen));
   c.port = port(f, "daemon.port", c.port);
   c.modbus_port = static_cast<std::uint16_t>(f.integer("daemon.modbus_port", c.modbus_port, 0, 65535));
+  if (!ec && c.modbus_port != 0 && !asio::ip::make_address(c.listen, ec).is_v4())
+    f.reject("daemon.listen",
+             "the Modbus interface (daemon.modbus_port) listens on IPv4 only: an IPv4 "
+             "address, or daemon.modbus_port = 0");
   c.line_end = *proto::parse_line_end(f.choice("daemon.line_end", "any", {"any", "lf", "cr"}));
   c.data_dir = f.string("daemon.data_dir", c.data_dir.string());
   c.log_level = f.choice("daemon.log_level", c.log_level, {"trace", "debug", "info", "warn", "error"});

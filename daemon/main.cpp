@@ -140,7 +140,7 @@ void raise_file_limit(const DaemonConfig& config) {
   rlimit limit{};
   if (::getrlimit(RLIMIT_NOFILE, &limit) != 0) return;
   limit.rlim_cur = limit.rlim_max;
-  ::setrlimit(RLIMIT_NOFILE, &limit);
+  if (::setrlimit(RLIMIT_NOFILE, &limit) != 0) ::getrlimit(RLIMIT_NOFILE, &limit);
   const rlim_t needed =
       static_cast<rlim_t>(config.limits.max_clients) * (config.modbus_port ? 2 : 1) + kRunNeeds;
   if (limit.rlim_cur < needed)
@@ -150,7 +150,8 @@ void raise_file_limit(const DaemonConfig& config) {
 
 int serve(const DaemonConfig& config) {
   raise_file_limit(config);
-  RunStore store(config.data_dir);
+  RunStore store(config.data_dir, {static_cast<size_t>(config.keep_runs),
+                                   static_cast<std::uintmax_t>(config.max_data_mb) << 20});
   if (auto ok = store.open(); !ok) {
     spdlog::critical("{}", ok.error().message);
     return 1;

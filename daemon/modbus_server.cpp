@@ -98,6 +98,9 @@ struct ModbusServer::Impl {
     ctx = modbus_new_tcp(address.c_str(), wanted);
     map = modbus_mapping_new(0, 0, mb::kRegisterCount, 0);
     if (!ctx || !map) return fail(ErrorKind::invalid, fmt::format("Modbus server: cannot serve {}", address));
+    // A client that sends its request a byte at a time must not hold the one Modbus thread.
+    modbus_set_byte_timeout(ctx, 0, 100000);
+    modbus_set_indication_timeout(ctx, 1, 0);
     listen_fd = modbus_tcp_listen(ctx, kBacklog);
     if (listen_fd < 0)
       return fail(ErrorKind::unavailable, fmt::format("Modbus server: cannot listen on {}:{}: {}", address,
@@ -163,7 +166,9 @@ struct ModbusServer::Impl {
     });
   }
 
-  // One request of a client: registers 1..19 are read-only, register 0 takes a command.
+  // One request of a client: registers 0..19 may be read; register 0 alone written, one value at a time,
+  // by a client that may command (Modbus cannot send AUTH: with a token set, none may). Other functions
+  // (mask write, write-and-read) are refused: they would write where a plain write may not.
   bool answer(Client& client) {
     client.last = std::chrono::steady_clock::now();
     modbus_set_socket(ctx, client.fd);
@@ -175,11 +180,19 @@ struct ModbusServer::Impl {
     const int function = query[h];
     const int address = be16(query + h + 1);
     const int count = function == MODBUS_FC_WRITE_MULTIPLE_REGISTERS ? be16(query + h + 3) : 1;
-    const bool writes = function == MODBUS_FC_WRITE_SINGLE_REGISTER ||
-                        function == MODBUS_FC_WRITE_MULTIPLE_REGISTERS ||
-                        function == MODBUS_FC_WRITE_AND_READ_REGISTERS;
+    const bool reads =
+        function == MODBUS_FC_READ_HOLDING_REGISTERS || function == MODBUS_FC_READ_INPUT_REGISTERS;
+    const bool writes =
+        function == MODBUS_FC_WRITE_SINGLE_REGISTER || function == MODBUS_FC_WRITE_MULTIPLE_REGISTERS;
+    if (!reads && !writes) return modbus_reply_exception(ctx, query, MODBUS_EXCEPTION_ILLEGAL_FUNCTION) >= 0;
     if (writes && (address != mb::kCommand || count != 1))
       return modbus_reply_exception(ctx, query, MODBUS_EXCEPTION_ILLEGAL_DATA_ADDRESS) >= 0;
+    if (writes && (!client.caller.may_control || !parts.service.access().token.empty())) {
+      spdlog::warn("modbus: {}: command refused ({})", client.caller.peer,
+                   client.caller.may_control ? "daemon.token is set, and Modbus cannot send AUTH"
+                                             : "not in daemon.control_allow");
+      return modbus_reply_exception(ctx, query, MODBUS_EXCEPTION_ILLEGAL_FUNCTION) >= 0;
+    }
     refresh();
     if (modbus_reply(ctx, query, n, map) < 0) return false;
     if (const std::uint16_t command = map->tab_registers[mb::kCommand]; writes && command != 0)
@@ -208,7 +221,12 @@ struct ModbusServer::Impl {
     const int client = modbus_get_socket(ctx);
     sockaddr_storage peer{};
     socklen_t len = sizeof peer;
-    ::getpeername(client, reinterpret_cast<sockaddr*>(&peer), &len);
+    // libmodbus select()s on the socket: a descriptor past FD_SETSIZE would overrun its fd_set.
+    if (::getpeername(client, reinterpret_cast<sockaddr*>(&peer), &len) != 0 || peer.ss_family != AF_INET ||
+        client >= FD_SETSIZE) {
+      ::close(client);
+      return;
+    }
     const auto* v4 = reinterpret_cast<const sockaddr_in*>(&peer);
     const asio::ip::address address = asio::ip::make_address_v4(ntohl(v4->sin_addr.s_addr));
     const std::string text = fmt::format("{}:{}", address.to_string(), ntohs(v4->sin_port));

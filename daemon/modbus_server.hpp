@@ -33,7 +33,7 @@ class ModbusServer {
     ClientLimits limits;
   };
   // Listens and serves until destroyed. Who may connect and write commands is the service's AccessPolicy
-  // (with daemon.token set, commands need AUTH, which Modbus cannot send: they get 401 in register 4).
+  // (with daemon.token set, commands need AUTH, which Modbus cannot send: a write gets exception 1).
   static Result<std::unique_ptr<ModbusServer>> start(Parts parts, const Options& options);
   ~ModbusServer();
   ModbusServer(const ModbusServer&) = delete;

@@ -43,12 +43,7 @@ class Session : public std::enable_shared_from_this<Session> {
   void read() {
     if (*stopped_) return close();
     if (!lines_.empty()) return next();
-    idle_.expires_after(idle_timeout_);
-    idle_.async_wait([self = shared_from_this()](const asio::error_code& ec) {
-      if (ec) return;  // data came first
-      spdlog::info("client {}: idle for {} s, closing", self->caller_.peer, self->idle_timeout_.count());
-      self->close();
-    });
+    watch("idle");
     socket_.async_read_some(
         asio::buffer(buffer_), [self = shared_from_this()](const asio::error_code& ec, size_t n) {
           self->idle_.cancel();
@@ -57,6 +52,18 @@ class Session : public std::enable_shared_from_this<Session> {
             self->lines_.push_back(std::move(line));
           self->read();
         });
+  }
+
+  // Closes the connection when the read or write in hand takes idle_timeout: a client that sends nothing,
+  // or one that does not read its replies, must not hold a place for good.
+  void watch(const char* what) {
+    idle_.expires_after(idle_timeout_);
+    idle_.async_wait([self = shared_from_this(), what](const asio::error_code& ec) {
+      // Cancelled, or re-armed after this expiry was already queued (data came at the same moment).
+      if (ec || self->idle_.expiry() > std::chrono::steady_clock::now()) return;
+      spdlog::info("client {}: {} for {} s, closing", self->caller_.peer, what, self->idle_timeout_.count());
+      self->close();
+    });
   }
 
   // Handles the oldest line; the next is read once its reply is written.
@@ -83,8 +90,10 @@ class Session : public std::enable_shared_from_this<Session> {
     auto out = std::make_shared<std::string>((tag ? *tag + " " : std::string()) +
                                              proto::fit_reply(std::move(reply)) +
                                              std::string(proto::kReplyTerminator));
+    watch("not reading its replies");
     asio::async_write(socket_, asio::buffer(*out),
                       [self = shared_from_this(), out, then_close](const asio::error_code& ec, size_t) {
+                        self->idle_.cancel();
                         if (ec || then_close) return self->close();
                         self->read();
                       });
@@ -111,11 +120,13 @@ class Session : public std::enable_shared_from_this<Session> {
   std::deque<proto::LineSplitter::Line> lines_;
 };
 
-// A connection that is not served: told why where it may hear it, and closed.
+// A connection that is not served: told why where it may hear it (one try: a peer that does not read must
+// not stall the io thread), and closed.
 void turn_away(tcp::socket& socket, std::string_view reply) {
   asio::error_code ec;
+  socket.non_blocking(true, ec);
   if (!reply.empty())
-    asio::write(socket, asio::buffer(std::string(reply) + std::string(proto::kReplyTerminator)), ec);
+    socket.write_some(asio::buffer(std::string(reply) + std::string(proto::kReplyTerminator)), ec);
   socket.close(ec);
 }
 

@@ -175,9 +175,11 @@ void Service::on_worker(std::function<std::string()> job, Reply reply) {
 
 void Service::on_devices(const Caller& caller, std::function<std::string()> job, Reply reply) {
   devices_owner_ = caller.id;
-  // Released before the reply goes out, so that the client's next command finds the devices free.
+  ++devices_pending_;
+  // Released before the reply goes out, so that the client's next command finds the devices free; a
+  // client with several queued (Modbus writes without waiting) holds them until the last is answered.
   on_worker(std::move(job), [this, reply = std::move(reply)](std::string line) {
-    devices_owner_.reset();
+    if (--devices_pending_ == 0) devices_owner_.reset();
     reply(std::move(line));
   });
 }
@@ -447,23 +449,25 @@ std::string Service::sensor_result() const {
   }
 }
 
-// As many runs from `from` on as fit in one reply line; next= says where the next page starts.
+// As many runs from `from` on as fit in one reply line; next= says where the next page starts. Only the
+// runs that may fit are taken from the store's index: a request costs a page, however many runs there are.
 std::string Service::runs(int from) const {
-  const std::vector<RunRecord> all = store_.list();
-  const auto page = [&](size_t first, size_t count) {
+  constexpr size_t kShortestItem = 6;  // "a:done"
+  const size_t first = static_cast<size_t>(from);
+  const RunStore::Page runs = store_.list(first, proto::kMaxReplyBody / kShortestItem);
+  const auto page = [&](size_t count) {
     std::vector<std::string> items;
-    for (size_t i = first; i < first + count; ++i)
-      items.push_back(fmt::format("{}:{}", all[i].id, to_string(all[i].state)));
+    for (size_t i = 0; i < count; ++i)
+      items.push_back(fmt::format("{}:{}", runs.runs[i].id, to_string(runs.runs[i].state)));
     const size_t next = first + count;
     return proto::format_ok(Fields()
                                 .add("runs", fmt::format("{}", fmt::join(items, ",")))
-                                .add("total", static_cast<int>(all.size()))
-                                .add("next", next < all.size() ? std::to_string(next) : "-"));
+                                .add("total", static_cast<int>(runs.total))
+                                .add("next", next < runs.total ? std::to_string(next) : "-"));
   };
-  const size_t first = std::min(static_cast<size_t>(from), all.size());
   size_t count = 0;
-  while (first + count < all.size() && page(first, count + 1).size() <= proto::kMaxReplyBody) ++count;
-  return page(first, count);
+  while (count < runs.runs.size() && page(count + 1).size() <= proto::kMaxReplyBody) ++count;
+  return page(count);
 }
 
 void Service::start(const Start& start, Reply reply) {

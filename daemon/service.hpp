@@ -106,6 +106,7 @@ class Service {
   bool starting_ = false;  // a CALIB START is queued or connecting (io thread only)
   // The client whose control command is on the worker, until its reply is delivered (io thread only).
   std::optional<unsigned long> devices_owner_;
+  int devices_pending_ = 0;          // its commands on the worker
   std::vector<Reply> pose_waiting_;  // POSE replies waiting on the one reading in hand (io thread only)
 };
 

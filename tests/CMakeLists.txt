@@ -95,6 +95,12 @@ handeye_test(daemon_test NETNS LIBS PkgConfig::MODBUS handeye_drivers handeye_pr
 # Access control and client limits (DESIGN.md 12): the daemon binary with a [daemon] section of the test's.
 handeye_test(access_test NETNS LIBS PkgConfig::MODBUS handeye_daemon handeye_drivers handeye_proto handeye_sim
              LOCK gvcp_127_0_0_1 COST 10)
+# handeyed starting on a data directory of runs it cannot read.
+handeye_test(daemon_start_test NETNS LIBS handeye_drivers handeye_proto handeye_io handeye_sim
+             LOCK gvcp_127_0_0_1)
+# Clients sending every command while the daemon is SIGKILLed and restarted: no acknowledged capture lost
+# (HANDEYE_SOAK_S long, 20 s by default).
+handeye_test(soak_test NETNS LIBS handeye_drivers handeye_proto handeye_sim LOCK gvcp_127_0_0_1 COST 25)
 handeye_test(run_policy_test)
 handeye_test(run_store_test LIBS handeye_daemon)
 # The run engine and the calibrator in-process against a fake cell that renders the simulated world.
@@ -109,6 +115,8 @@ handeye_test(cli_test)
 # handeye report on hand-written run directories; its HTML rendered by headless Chromium.
 handeye_test(report_test COST 10)
 handeye_test(proto_test LIBS handeye_proto)
+# The TOML reader under the configuration: located errors, non-finite numbers.
+handeye_test(config_file_test LIBS handeye_io)
 
 if(HANDEYE_BENCHMARKS)
   find_package(benchmark REQUIRED)

@@ -142,51 +142,18 @@ TEST_F(DaemonSection, ReadsTheListsTheTokenAndTheLimits) {
   EXPECT_EQ(config_.limits.idle_timeout, std::chrono::seconds(30));
 }
 
+TEST_F(DaemonSection, AnIPv6ListenAddressNeedsTheModbusInterfaceOff) {
+  EXPECT_TRUE(apply("[daemon]\nlisten = \"::\"\nmodbus_port = 0\n"));
+}
+
 TEST_F(DaemonSection, RefusesBadListsTokensAndOtherSections) {
   for (const char* bad : {"[daemon]\nallow = [\"10.0.0.0/40\"]\n", "[daemon]\nallow = \"10.0.0.1\"\n",
                           "[daemon]\ncontrol_allow = [1]\n", "[daemon]\ntoken = \"short\"\n",
                           "[daemon]\ntoken = \"has a space in it\"\n", "[daemon]\nmax_clients = 0\n",
-                          "[daemon]\nidle_timeout_s = 0\n", "[robot]\nhost = \"10.0.0.1\"\n"})
+                          "[daemon]\nidle_timeout_s = 0\n", "[robot]\nhost = \"10.0.0.1\"\n",
+                          "[daemon]\nallow = []\n", "[daemon]\nlisten = \"::\"\n"})
     EXPECT_FALSE(apply(bad)) << bad;
 }
-
-// A raw connection, for what a line client cannot do: send several requests in one write, see a close.
-class Raw {
- public:
-  explicit Raw(std::uint16_t port) : fd_(::socket(AF_INET, SOCK_STREAM, 0)) {
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_port = htons(port);
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    connected_ = ::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
-    timeval tv{10, 0};
-    ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-  }
-  ~Raw() { ::close(fd_); }
-  bool connected() const { return connected_; }
-  void send(const std::string& bytes) {
-    EXPECT_EQ(::send(fd_, bytes.data(), bytes.size(), MSG_NOSIGNAL), ssize_t(bytes.size()));
-  }
-  // The next reply line without CR LF; "" when the connection closed (or nothing came in 10 s).
-  std::string line() {
-    while (true) {
-      if (const size_t end = pending_.find("\r\n"); end != std::string::npos) {
-        std::string out = pending_.substr(0, end);
-        pending_.erase(0, end + 2);
-        return out;
-      }
-      char buffer[4096];
-      const ssize_t n = ::recv(fd_, buffer, sizeof buffer, 0);
-      if (n <= 0) return "";
-      pending_.append(buffer, static_cast<size_t>(n));
-    }
-  }
-
- private:
-  int fd_;
-  bool connected_ = false;
-  std::string pending_;
-};
 
 class Access : public Daemon {
  protected:
@@ -224,7 +191,7 @@ TEST_F(Access, OutsideAllowAConnectionIsClosedAtOnceAndLogged) {
   auto daemon = start("allow = [\"10.0.0.0/8\"]\n");
   // The daemon is up when its log says it listens.
   for (int i = 0; i < 600 && !log_has("listening on"); ++i) std::this_thread::sleep_for(100ms);
-  Raw raw(port_);
+  RawPlc raw(port_, 10);
   ASSERT_TRUE(raw.connected());
   raw.send("PING\n");
   EXPECT_EQ(raw.line(), "");
@@ -232,7 +199,7 @@ TEST_F(Access, OutsideAllowAConnectionIsClosedAtOnceAndLogged) {
 }
 
 TEST_F(Access, WithATokenControlWaitsForAuth) {
-  auto daemon = start("token = \"cell-7-secret-token\"\n");
+  auto daemon = start("token = \"cell-7-secret-token\"\nlog_level = \"debug\"\n");
   Plc plc(port_);
   ASSERT_TRUE(plc.connect());
   auto r = plc.ask("LASER ON");
@@ -261,16 +228,67 @@ TEST_F(Access, OverMaxClientsTheNextIsToldAndClosedAndIdleOnesAreClosed) {
   EXPECT_TRUE(first.ask("PING").ok);
   EXPECT_TRUE(second.ask("PING").ok);
   {
-    Raw third(port_);
-    EXPECT_EQ(third.line(), "ERR 503 too many clients");
+    RawPlc third(port_);
+    EXPECT_EQ(third.line(), "ERR 503 too many clients\r\n");
     EXPECT_EQ(third.line(), "");
   }
   // Two seconds without a request: both are closed, and a PLC gets in.
   std::this_thread::sleep_for(3s);
-  Raw again(port_);
+  RawPlc again(port_);
   again.send("PING\n");
   EXPECT_EQ(again.line().substr(0, 7), "OK pong");
   EXPECT_FALSE(first.line().request("PING", 2s));
+}
+
+// A client that sends requests but never reads the replies is closed once the daemon's writes have
+// waited idle_timeout: it must not hold its place for good.
+TEST_F(Access, AClientThatDoesNotReadItsRepliesIsClosed) {
+  auto daemon = start("idle_timeout_s = 2\n");
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  const int small = 4096;
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(port_);
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  // Requests until the daemon stops taking them: its replies fill both buffers, its write waits.
+  std::string burst;
+  for (int i = 0; i < 1000; ++i) burst += "HELP\n";
+  for (int refused = 0; refused < 20;)
+    if (::send(fd, burst.data(), burst.size(), MSG_NOSIGNAL | MSG_DONTWAIT) < 0) {
+      ++refused;
+      std::this_thread::sleep_for(20ms);
+    }
+  for (int i = 0; i < 100 && !log_has("not reading its replies"); ++i) std::this_thread::sleep_for(100ms);
+  EXPECT_TRUE(log_has("not reading its replies for 2 s, closing"));
+  ::close(fd);
+}
+
+// Clients cannot take the file handles a run needs: with a limit of 160 (the daemon's own sockets and
+// files take some 60), 300 connections leave CAPTURE able to write its images.
+TEST_F(Access, ConnectionsNeverTakeTheHandlesACaptureNeeds) {
+  const fs::path file = dir_ / "handeyed.toml";
+  std::ofstream(file) << "[daemon]\n";
+  ChildProcess daemon({"/usr/bin/prlimit", "--nofile=160:160", kBin + "/handeyed", "--sim", "--data-dir",
+                       (dir_ / "data").string(), "--port", std::to_string(port_), "--config", file.string()},
+                      (dir_ / "handeyed.log").string());
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  std::vector<std::unique_ptr<RawPlc>> crowd;
+  for (int i = 0; i < 300; ++i) crowd.push_back(std::make_unique<RawPlc>(port_));
+  std::this_thread::sleep_for(500ms);  // all accepted or turned away
+  for (const char* id : {"a", "b", "c"}) {
+    const auto r = plc.ask(std::string("CAPTURE id=") + id);
+    EXPECT_TRUE(r.ok || r.code == proto::Code::rejected) << r.message;  // measured or not, but recorded
+  }
+  int images = 0;
+  for (const auto& e : fs::recursive_directory_iterator(dir_ / "data"))
+    images += e.path().extension() == ".png";
+  EXPECT_EQ(images, 6);  // laser on and off, each
+  EXPECT_TRUE(log_has("daemon.max_clients"));
 }
 
 // A client may send its next request before the reply to the last (PROTOCOL.md): never refused for its
@@ -279,21 +297,21 @@ TEST_F(Access, AClientsPipelinedCommandsAreServedInOrder) {
   auto daemon = start("");
   Plc plc(port_);
   ASSERT_TRUE(plc.connect());
-  Raw raw(port_);
+  RawPlc raw(port_, 10);
   std::string burst;
   constexpr int kPairs = 200;
   for (int i = 0; i < kPairs; ++i) burst += "LASER ON\nLASER OFF\n";
   raw.send(burst);
   int refused = 0;
   for (int i = 0; i < kPairs; ++i) {
-    refused += raw.line() != "OK laser=on";
-    refused += raw.line() != "OK laser=off";
+    refused += raw.line() != "OK laser=on\r\n";
+    refused += raw.line() != "OK laser=off\r\n";
   }
   EXPECT_EQ(refused, 0);
   raw.send("CAPTURE id=a\nLASER OFF\nCAPTURE id=b\nLASER OFF\n");
   for (int i = 0; i < 2; ++i) {
     EXPECT_EQ(raw.line().substr(0, 2), "OK");
-    EXPECT_EQ(raw.line(), "OK laser=off");
+    EXPECT_EQ(raw.line(), "OK laser=off\r\n");
   }
 }
 
@@ -307,7 +325,7 @@ TEST_F(Access, PollingNeverLocksControlOut) {
   std::vector<std::thread> pollers;
   for (int i = 0; i < 4; ++i)
     pollers.emplace_back([&] {
-      Raw raw(port_);
+      RawPlc raw(port_, 10);
       while (!done) {
         raw.send("POSE\n");
         if (raw.line().substr(0, 7) == "OK pose") ++polls;
@@ -324,27 +342,30 @@ TEST_F(Access, PollingNeverLocksControlOut) {
   EXPECT_TRUE(control.ask("CALIB ABORT").ok);
 }
 
-// With a token, Modbus (which cannot send AUTH) may read but not command; outside control_allow likewise.
+// With a token, Modbus (which cannot send AUTH) may read but not command: the write gets exception 1
+// (illegal function), and takes nothing; outside control_allow likewise.
 TEST_F(Access, ModbusCommandsFollowTheSameRules) {
   const auto modbus_port = static_cast<std::uint16_t>(free_tcp_port());
   auto daemon = start("token = \"cell-7-secret-token\"\n", {"--modbus-port", std::to_string(modbus_port)});
   ModbusPlc registers(modbus_port);
   ASSERT_TRUE(registers.connect());
-  EXPECT_EQ(registers.write(proto::modbus::kCommand, 5), 0);  // LASER ON
-  const auto r = registers.wait_for([](const auto& x) { return x[proto::modbus::kCommand] == 0; }, 10s);
-  EXPECT_EQ(r[proto::modbus::kErrorCode], 401);
+  EXPECT_EQ(registers.write(proto::modbus::kCommand, 5), EMBXILFUN);  // LASER ON
+  const auto r = registers.read();
+  EXPECT_EQ(r[proto::modbus::kCommand], 0);  // not taken: the PLC's own command, if any, stays there
+  EXPECT_EQ(r[proto::modbus::kErrorCode], 0);
   EXPECT_EQ(r[proto::modbus::kState], 0);
 }
 
-TEST_F(Access, ModbusOutsideControlAllowGets403) {
+TEST_F(Access, ModbusOutsideControlAllowMayOnlyRead) {
   const auto modbus_port = static_cast<std::uint16_t>(free_tcp_port());
   auto daemon = start("control_allow = [\"10.9.9.9\"]\n", {"--modbus-port", std::to_string(modbus_port)});
   ModbusPlc registers(modbus_port);
   ASSERT_TRUE(registers.connect());
-  EXPECT_EQ(registers.write(proto::modbus::kCommand, 4), 0);  // SENSOR START
-  const auto r = registers.wait_for([](const auto& x) { return x[proto::modbus::kCommand] == 0; }, 10s);
-  EXPECT_EQ(r[proto::modbus::kErrorCode], 403);
+  EXPECT_EQ(registers.write(proto::modbus::kCommand, 4), EMBXILFUN);  // SENSOR START
+  const auto r = registers.read();
+  EXPECT_EQ(r[proto::modbus::kCommand], 0);
   EXPECT_EQ(r[proto::modbus::kState], 0);
+  EXPECT_TRUE(log_has("command refused (not in daemon.control_allow)"));
 }
 
 }  // namespace

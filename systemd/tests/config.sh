@@ -1,38 +1,18 @@
 #!/usr/bin/env bash
-# The shipped configuration through handeyed --check-config, beside a valid sensor.yaml (which the
-# integrator supplies on a real cell).
-#   config.sh default HANDEYED CONFIG DIR   exits 0 and says OK
-#   config.sh typo HANDEYED CONFIG DIR      a misspelt key: exits 1 naming file:line and the key
-#   config.sh every_key HANDEYED CONFIG DIR "SOURCES"
+# The shipped configuration through handeyed --check-config, beside a valid sensor.yaml (SENSOR: which
+# the integrator supplies on a real cell).
+#   config.sh default HANDEYED CONFIG DIR SENSOR   exits 0 and says OK
+#   config.sh typo HANDEYED CONFIG DIR SENSOR      a misspelt key: exits 1 naming file:line and the key
+#   config.sh every_key HANDEYED CONFIG DIR SENSOR "SOURCES"
 #                                           every key the sources read (daemon/config.cpp, the
 #                                           driver registry daemon/devices.cpp) is in the file, and with
 #                                           every commented default uncommented the file still passes
 set -euo pipefail
-mode=$1 handeyed=$2 config=$3 dir=$4 source=${5:-}
+mode=$1 handeyed=$2 config=$3 dir=$4 sensor=$5 source=${6:-}
 rm -rf "$dir"
 mkdir -p "$dir"
 cp "$config" "$dir/handeyed.toml"
-cat >"$dir/sensor.yaml" <<'YAML'
-%YAML:1.0
----
-image_width: 1280
-image_height: 1024
-camera_matrix: !!opencv-matrix
-   rows: 3
-   cols: 3
-   dt: d
-   data: [ 2400., 0., 640., 0., 2400., 512., 0., 0., 1. ]
-distortion_coefficients: !!opencv-matrix
-   rows: 1
-   cols: 5
-   dt: d
-   data: [ -0.05, 0.02, 0., 0., 0. ]
-T_camera_laser: !!opencv-matrix
-   rows: 4
-   cols: 4
-   dt: d
-   data: [ 1., 0., 0., 0., 0., 0.8660254037844387, -0.5, 0., 0., 0.5, 0.8660254037844387, 0., 0., 0., 0., 1. ]
-YAML
+cp "$sensor" "$dir/sensor.yaml"
 
 case $mode in
   default)
@@ -101,6 +81,6 @@ case $mode in
         { echo "FAIL: inner_corners = $corners passed, or its line $line is not named"; exit 1; }
     done
     ;;
-  *) echo "usage: config.sh default|typo|every_key|chessboard HANDEYED CONFIG DIR [DAEMON_CONFIG_CPP]" >&2; exit 2 ;;
+  *) echo "usage: config.sh default|typo|every_key|chessboard HANDEYED CONFIG DIR SENSOR [SOURCES]" >&2; exit 2 ;;
 esac
 echo "OK"

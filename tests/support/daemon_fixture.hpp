@@ -2,7 +2,9 @@
 // handeyed as a process, over its PLC port, as a PLC uses it: a PLC client and a fixture that starts the
 // daemon against the simulated cell in a directory of its own.
 
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <sys/wait.h>
@@ -68,6 +70,43 @@ class Plc {
 
  private:
   LineClient line_;
+};
+
+// A PLC socket that sends raw bytes and reads reply lines (CR LF), as a Siemens or Rockwell PLC does.
+class RawPlc {
+ public:
+  explicit RawPlc(std::uint16_t port, int timeout_s = 5) : fd_(::socket(AF_INET, SOCK_STREAM, 0)) {
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(port);
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    connected_ = ::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+    timeval tv{timeout_s, 0};
+    ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  }
+  ~RawPlc() { ::close(fd_); }
+  bool connected() const { return connected_; }
+  void send(std::string_view bytes) {
+    ASSERT_EQ(::send(fd_, bytes.data(), bytes.size(), MSG_NOSIGNAL), ssize_t(bytes.size()));
+  }
+  // The next reply line with its CR LF; empty on timeout or when the daemon closed the connection.
+  std::string line() {
+    while (buffer_.find("\r\n") == std::string::npos) {
+      char b[512];
+      const ssize_t n = ::recv(fd_, b, sizeof b, 0);
+      if (n <= 0) return {};
+      buffer_.append(b, n);
+    }
+    const size_t end = buffer_.find("\r\n") + 2;
+    std::string l = buffer_.substr(0, end);
+    buffer_.erase(0, end);
+    return l;
+  }
+
+ private:
+  int fd_;
+  bool connected_ = false;
+  std::string buffer_;
 };
 
 class Daemon : public ::testing::Test {
