@@ -71,7 +71,10 @@ Result<void> check_move(const EpsonPose& move, const EpsonPose& taught,
   if (!std::ranges::all_of(six, [](double v) { return std::isfinite(v); }))
     return fail(ErrorKind::refused,
                 fmt::format("move to {} refused: a pose is six finite numbers (X, Y, Z, U, V, W)", pose));
-  const auto sensor = [&](const EpsonPose& p) { return (p.to_isometry() * T_flange_sensor).translation(); };
+  // A Vector3d, not an expression: translation() of the temporary product would outlive it.
+  const auto sensor = [&](const EpsonPose& p) -> Eigen::Vector3d {
+    return (p.to_isometry() * T_flange_sensor).translation();
+  };
   const double mm = (sensor(move) - sensor(taught)).norm();
   if (mm <= max_mm) return {};
   return fail(ErrorKind::refused,
