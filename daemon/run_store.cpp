@@ -308,7 +308,7 @@ void RunStore::written(const RunRecord& record, bool state_changed) const {
 }
 
 Result<void> RunStore::make_room(const std::string& current) const {
-  const std::set<std::string> kept = runs_in_use(current);
+  std::optional<std::set<std::string>> kept;  // read only when something must go (not on every capture)
   for (;;) {
     const std::uintmax_t bytes = measured_bytes();
     size_t runs = 0;
@@ -318,7 +318,8 @@ Result<void> RunStore::make_room(const std::string& current) const {
     }
     const bool too_many = runs > retention_.keep_runs, too_big = bytes > retention_.max_bytes;
     if (!too_many && !too_big) return {};
-    const auto oldest = deletable(kept);
+    if (!kept) kept = runs_in_use(current);
+    const auto oldest = deletable(*kept);
     if (oldest) {
       const std::string why = too_many
                                   ? fmt::format("more than daemon.keep_runs = {} runs", retention_.keep_runs)

@@ -16,8 +16,8 @@ namespace {
 using S = RunState;
 using E = RunEvent;
 
-constexpr S kStates[] = {S::manual, S::running, S::solving,     S::done,
-                         S::failed, S::error,   S::aborted, S::interrupted, S::broken};
+constexpr S kStates[] = {S::manual, S::running, S::solving,     S::done,  S::failed,
+                         S::error,  S::aborted, S::interrupted, S::broken};
 constexpr E kEvents[] = {E::capture, E::poses_done, E::solve, E::accepted, E::rejected,
                          E::fault,   E::abort,      E::stop,  E::resume};
 
@@ -64,7 +64,7 @@ TEST(RunState, WordsOnDiskRoundTripAndStatusUsesTheProtocolsSix) {
   EXPECT_EQ(status_word(S::manual), "idle");
   EXPECT_EQ(status_word(S::interrupted), "idle");
   EXPECT_EQ(status_word(S::broken), "error");  // unreadable: nothing to resume or solve
-  EXPECT_EQ(status_word(S::failed), "done");  // solved, not accepted
+  EXPECT_EQ(status_word(S::failed), "done");   // solved, not accepted
   EXPECT_EQ(status_word(S::running), "running");
   EXPECT_EQ(status_word(S::solving), "solving");
   EXPECT_EQ(status_word(S::done), "done");
