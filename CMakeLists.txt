@@ -28,6 +28,9 @@ include(GNUInstallDirs)
 
 option(HANDEYE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(HANDEYE_WERROR "Treat warnings as errors" ON)
+# The tests and benchmarks (GoogleTest, Google Benchmark): off for the product alone (tools/setup.sh without
+# --test), which then needs neither.
+option(HANDEYE_TESTS "Build the tests and benchmarks" ON)
 option(HANDEYE_BENCHMARKS "Build the Google Benchmark programs" ON)
 # Label slow is for a test too slow to run under the sanitizers (the asan preset skips it). None is, at
 # present: the whole rendered runs take about a minute there, and every test runs in both builds.
@@ -64,7 +67,9 @@ add_subdirectory(proto)
 add_subdirectory(tools)
 add_subdirectory(daemon)
 add_subdirectory(systemd)
-add_subdirectory(tests)
+if(HANDEYE_TESTS)
+  add_subdirectory(tests)
+endif()
 if(HANDEYE_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()

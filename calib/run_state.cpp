@@ -80,19 +80,48 @@ std::string_view to_string(RunPhase phase) {
   return "idle";
 }
 
-std::string_view status_word(std::optional<RunState> state) {
-  if (!state) return "idle";
+StatusState status_state(std::optional<RunState> state) {
+  if (!state) return StatusState::idle;
   switch (*state) {
     case S::manual:
     case S::interrupted:
-      return "idle";
+      return StatusState::idle;
+    case S::running:
+      return StatusState::running;
+    case S::solving:
+      return StatusState::solving;
+    case S::done:
     case S::failed:
-      return "done";
+      return StatusState::done;
+    case S::error:
     case S::broken:
-      return "error";
-    default:
-      return to_string(*state);
+      return StatusState::error;
+    case S::aborted:
+      return StatusState::aborted;
   }
+  return StatusState::error;
+}
+
+std::string_view to_string(StatusState state) {
+  switch (state) {
+    case StatusState::idle:
+      return "idle";
+    case StatusState::running:
+      return "running";
+    case StatusState::solving:
+      return "solving";
+    case StatusState::done:
+      return "done";
+    case StatusState::error:
+      return "error";
+    case StatusState::aborted:
+      return "aborted";
+  }
+  return "error";
+}
+
+std::string_view status_word(std::optional<RunState> state) {
+  return to_string(status_state(state));
 }
 
 }  // namespace handeye

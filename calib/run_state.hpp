@@ -56,7 +56,10 @@ std::optional<RunState> parse_run_state(std::string_view text);
 
 // STATUS state= of DESIGN.md section 7 for the current run (nothing: no run): a failed result is still
 // `done` (solved, not accepted); a manual or interrupted run is `idle`; a broken one (never current) is
-// `error`.
-std::string_view status_word(std::optional<RunState> state);
+// `error`. Every interface shows this, each in its own form (a word, a Modbus register).
+enum class StatusState { idle, running, solving, done, error, aborted };
+StatusState status_state(std::optional<RunState> state);
+std::string_view to_string(StatusState state);
+std::string_view status_word(std::optional<RunState> state);  // to_string(status_state(state))
 
 }  // namespace handeye

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <utility>
 
 #include "calib/parse_number.hpp"
 
@@ -63,17 +64,66 @@ bool AccessPolicy::may_control(const asio::ip::address& peer) const {
   return control_allow ? in_list(*control_allow, peer) : may_connect(peer);
 }
 
-std::optional<std::string> refusal(const AccessPolicy& policy, const Caller& caller,
-                                   const proto::Request& request) {
+std::optional<proto::Reply> refusal(const AccessPolicy& policy, const Caller& caller,
+                                    const proto::Request& request) {
   if (!proto::is_control(request)) return std::nullopt;
   if (!caller.may_control)
-    return proto::format_err(
-        proto::Code::forbidden,
-        fmt::format("{}: {} may only read (daemon.control_allow)", proto::name(request), caller.peer));
+    return proto::err_reply(proto::Code::forbidden, fmt::format("{}: {} may only read (daemon.control_allow)",
+                                                                proto::name(request), caller.peer));
   if (!policy.token.empty() && !caller.authenticated)
-    return proto::format_err(proto::Code::unauthorized,
-                             fmt::format("{}: send AUTH <token> first", proto::name(request)));
+    return proto::err_reply(proto::Code::unauthorized,
+                            fmt::format("{}: send AUTH <token> first", proto::name(request)));
   return std::nullopt;
+}
+
+namespace {
+Admission refuse(std::string why) {
+  return {.admitted = false, .evict = std::nullopt, .refusal = std::move(why)};
+}
+}  // namespace
+
+Admission admit(const ClientLimits& limits, const std::vector<ClientView>& clients,
+                const asio::ip::address& host, bool may_control) {
+  const auto from_host = std::ranges::count_if(clients, [&](const ClientView& c) { return c.host == host; });
+  if (from_host >= limits.max_clients_per_host)
+    return refuse(fmt::format("too many clients from {} (daemon.max_clients_per_host = {})", host.to_string(),
+                              limits.max_clients_per_host));
+  if (std::ssize(clients) < limits.max_clients)
+    return {.admitted = true, .evict = std::nullopt, .refusal = {}};
+  if (!may_control)
+    return refuse(fmt::format("too many clients (daemon.max_clients = {})", limits.max_clients));
+  // Only a reader makes room (a client that may control could be the PLC itself): one of the host that
+  // holds the most places, the oldest request first.
+  const auto rank = [&](const ClientView& v) {
+    const auto places = std::ranges::count_if(clients, [&](const ClientView& c) { return c.host == v.host; });
+    return std::pair(-places, v.last_request);
+  };
+  const ClientView* oldest = nullptr;
+  for (const ClientView& c : clients)
+    if (c.idle && !c.may_control && (!oldest || rank(c) < rank(*oldest))) oldest = &c;
+  if (!oldest)
+    return refuse(fmt::format("too many clients (daemon.max_clients = {}), no idle reader to close",
+                              limits.max_clients));
+  return {.admitted = true, .evict = oldest->id, .refusal = {}};
+}
+
+bool LogThrottle::allow(const std::string& source, std::chrono::steady_clock::time_point now,
+                        int& suppressed) {
+  Window& w = windows_[source];
+  if (now - w.start >= period_) {
+    suppressed = w.suppressed;
+    w = Window{now, 0, 0};
+  } else {
+    suppressed = 0;
+  }
+  if (w.logged < burst_) {
+    ++w.logged;
+    return true;
+  }
+  ++w.suppressed;
+  if (windows_.size() > 1024)
+    std::erase_if(windows_, [&](const auto& kv) { return now - kv.second.start >= period_; });
+  return false;
 }
 
 unsigned long new_caller_id() {

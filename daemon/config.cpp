@@ -1,5 +1,7 @@
 #include "daemon/config.hpp"
 
+#include <sys/resource.h>
+
 #include <fmt/format.h>
 
 #include <asio/ip/address.hpp>
@@ -49,6 +51,19 @@ void read_token(ConfigFile& f, AccessPolicy& access) {
     f.reject("daemon.token", "expected 12..256 printable ASCII characters without spaces or quotes");
 }
 
+// The clients of both interfaces must leave a run the handles it needs, under the hard limit this process
+// has (the unit's LimitNOFILE when the service checks, the shell's under handeyed --check-config).
+void check_file_limit(ConfigFile& f, const DaemonConfig& c) {
+  rlimit limit{};
+  if (::getrlimit(RLIMIT_NOFILE, &limit) != 0 || limit.rlim_max == RLIM_INFINITY) return;
+  const std::uintmax_t needed = file_handles_needed(c);
+  if (needed > limit.rlim_max)
+    f.reject("daemon.max_clients",
+             fmt::format("{} clients on {} interface(s) and a run need {} file handles, but this process may "
+                         "open only {} (LimitNOFILE): lower daemon.max_clients or raise the limit",
+                         c.limits.max_clients, c.modbus_port ? 2 : 1, needed, limit.rlim_max));
+}
+
 // The [daemon] section: where the PLC interfaces listen, who may use them, how much a client may take.
 void read_daemon(ConfigFile& f, DaemonConfig& c) {
   c.listen = f.string("daemon.listen", c.listen);
@@ -69,9 +84,15 @@ void read_daemon(ConfigFile& f, DaemonConfig& c) {
   if (auto allow = networks(f, "daemon.allow")) c.access.allow = *allow;
   c.access.control_allow = networks(f, "daemon.control_allow");
   read_token(f, c.access);
+  c.framing = *proto::parse_framing(f.choice("daemon.framing", "lines", {"lines", "s7_string"}));
   c.limits.max_clients = f.integer("daemon.max_clients", c.limits.max_clients, 1, 1000);
+  c.limits.max_clients_per_host =
+      f.integer("daemon.max_clients_per_host", c.limits.max_clients_per_host, 1, c.limits.max_clients);
   c.limits.idle_timeout = std::chrono::seconds(
       f.integer("daemon.idle_timeout_s", static_cast<int>(c.limits.idle_timeout.count()), 1, 86400));
+  c.limits.request_timeout = std::chrono::seconds(
+      f.integer("daemon.request_timeout_s", static_cast<int>(c.limits.request_timeout.count()), 1, 3600));
+  check_file_limit(f, c);
   c.keep_runs = f.integer("daemon.keep_runs", c.keep_runs, 1, 1000000);
   c.max_data_mb = f.integer("daemon.max_data_mb", c.max_data_mb, 1, 100000000);
 }
@@ -227,6 +248,11 @@ Eigen::Isometry3d under_taught_pose(const EpsonPose& taught, const RunConfig& ru
 }
 
 }  // namespace
+
+std::uintmax_t file_handles_needed(const DaemonConfig& c) {
+  constexpr std::uintmax_t kRunNeeds = 64;  // images, the run's files, the device sockets, the log
+  return static_cast<std::uintmax_t>(c.limits.max_clients) * (c.modbus_port ? 2 : 1) + kRunNeeds;
+}
 
 Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file) {
   auto f = ConfigFile::load(file);

@@ -74,12 +74,13 @@ struct DaemonConfig {
   std::string source;                // the file it came from
   std::string listen = "127.0.0.1";  // numeric; the cell network's address once set
   std::uint16_t port = 5020;
-  std::uint16_t modbus_port = 5021;               // the Modbus TCP interface for PLCs; 0: off
-  proto::LineEnd line_end = proto::LineEnd::any;  // how the PLC ends its request lines
+  std::uint16_t modbus_port = 5021;                // the Modbus TCP interface for PLCs; 0: off
+  proto::LineEnd line_end = proto::LineEnd::any;   // how the PLC ends its request lines
+  proto::Framing framing = proto::Framing::lines;  // or one request per S7 STRING (Siemens TSEND)
   std::filesystem::path data_dir = "/var/lib/handeyed";
   std::string log_level = "info";
   AccessPolicy access;     // daemon.allow, daemon.control_allow, daemon.token
-  ClientLimits limits;     // daemon.max_clients, daemon.idle_timeout_s
+  ClientLimits limits;     // daemon.max_clients(_per_host), daemon.idle_timeout_s, daemon.request_timeout_s
   int keep_runs = 200;     // runs kept in data_dir/runs (the oldest finished ones go first)
   int max_data_mb = 4096;  // and at most this much of them
 
@@ -94,6 +95,8 @@ struct DaemonConfig {
 };
 
 Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file);
+// The file handles the configured clients of both interfaces and a run need at most.
+std::uintmax_t file_handles_needed(const DaemonConfig& config);
 // Only the [daemon] section of `file` over `config` (handeyed --sim --config FILE): any other section in
 // it is an error.
 Result<void> apply_daemon_section(const std::filesystem::path& file, DaemonConfig& config);

@@ -136,13 +136,11 @@ Result<void> use_active_sensor(const RunStore& store, DaemonConfig& config) {
 // (the unit's LimitNOFILE), so that what a run opens (images, the run's files, device sockets) is always
 // there. Short of that, the limit is too low for the configured clients and says so.
 void raise_file_limit(const DaemonConfig& config) {
-  constexpr rlim_t kRunNeeds = 64;
   rlimit limit{};
   if (::getrlimit(RLIMIT_NOFILE, &limit) != 0) return;
   limit.rlim_cur = limit.rlim_max;
   if (::setrlimit(RLIMIT_NOFILE, &limit) != 0) ::getrlimit(RLIMIT_NOFILE, &limit);
-  const rlim_t needed =
-      static_cast<rlim_t>(config.limits.max_clients) * (config.modbus_port ? 2 : 1) + kRunNeeds;
+  const rlim_t needed = file_handles_needed(config);
   if (limit.rlim_cur < needed)
     spdlog::warn("file handle limit {} is below the {} that {} clients and a run need: raise LimitNOFILE",
                  limit.rlim_cur, needed, config.limits.max_clients);
@@ -172,7 +170,8 @@ int serve(const DaemonConfig& config) {
   Calibrator calibrator(active, std::move(*devices), store);
   asio::io_context io;
   Service service(io, calibrator, store, config.access);
-  auto server = Server::start(io, service, {config.listen, config.port, config.line_end, config.limits});
+  auto server = Server::start(io, service,
+                              {config.listen, config.port, config.line_end, config.framing, config.limits});
   if (!server) {
     spdlog::critical("{}", server.error().message);
     return 1;

@@ -1,6 +1,7 @@
 #include "daemon/modbus_server.hpp"
 
 #include <arpa/inet.h>
+#include <fcntl.h>
 #include <modbus.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -28,10 +29,50 @@ namespace {
 
 namespace mb = proto::modbus;
 
-constexpr int kBacklog = 8;  // libmodbus' listen backlog; more wait in the kernel's queue
+constexpr int kBacklog = 8;     // libmodbus' listen backlog; more wait in the kernel's queue
+constexpr int kMbapHeader = 7;  // transaction, protocol, length, unit id: the function code follows
 
 std::uint16_t be16(const std::uint8_t* p) {
   return static_cast<std::uint16_t>((p[0] << 8) | p[1]);
+}
+
+// One Modbus TCP client: its socket (non-blocking), the bytes of the frame it is sending, and the times
+// admission and the timeouts go by.
+struct ModbusClient {
+  int fd;
+  Caller caller;
+  asio::ip::address host;
+  std::chrono::steady_clock::time_point last_request;   // its last complete frame, or its connection
+  std::chrono::steady_clock::time_point frame_started;  // the first byte of the frame in `frame`
+  std::vector<std::uint8_t> frame;
+};
+
+// The register state of STATUS's state.
+mb::State register_state(StatusState s) {
+  switch (s) {
+    case StatusState::idle:
+      return mb::State::idle;
+    case StatusState::running:
+      return mb::State::running;
+    case StatusState::solving:
+      return mb::State::solving;
+    case StatusState::done:
+      return mb::State::done;
+    case StatusState::error:
+      return mb::State::error;
+    case StatusState::aborted:
+      return mb::State::aborted;
+  }
+  return mb::State::error;
+}
+
+// A whole Modbus TCP frame (MBAP header and PDU) at the front of `bytes`: its size, 0 while incomplete, -1
+// when the header cannot be a Modbus request (protocol id not 0, length outside 2..254).
+int frame_size(const std::vector<std::uint8_t>& bytes) {
+  if (bytes.size() < kMbapHeader) return 0;
+  const int length = be16(bytes.data() + 4);  // unit id and PDU
+  if (be16(bytes.data() + 2) != 0 || length < 2 || length > MODBUS_TCP_MAX_ADU_LENGTH - 6) return -1;
+  return static_cast<int>(bytes.size()) >= 6 + length ? 6 + length : 0;
 }
 
 }  // namespace
@@ -43,12 +84,8 @@ struct ModbusServer::Impl {
   int listen_fd = -1;
   std::uint16_t port = 0;
   ClientLimits limits;
-  struct Client {
-    int fd;
-    Caller caller;
-    std::chrono::steady_clock::time_point last;  // its last request
-  };
-  std::vector<Client> clients;
+  std::vector<ModbusClient> clients;
+  LogThrottle log;
   std::atomic<bool> stopping{false};
   // The reply code of the latest command taken. Commands that reach the robot, laser or camera are
   // answered by the worker, later than those the service answers at once, so replies can come out of
@@ -74,6 +111,7 @@ struct ModbusServer::Impl {
   };
   std::shared_ptr<CommandReply> command_reply = std::make_shared<CommandReply>();
   std::string last_run_error;  // the run's error last shown (server thread)
+  bool run_was_busy = false;   // the current run was running or solving at the last refresh
   int error_code = 0;          // what register 4 shows (server thread)
   std::thread thread;
 
@@ -88,7 +126,7 @@ struct ModbusServer::Impl {
   ~Impl() {
     stopping = true;
     if (thread.joinable()) thread.join();
-    for (const Client& c : clients) ::close(c.fd);
+    for (const ModbusClient& c : clients) ::close(c.fd);
     if (listen_fd >= 0) ::close(listen_fd);
     if (map) modbus_mapping_free(map);
     if (ctx) modbus_free(ctx);
@@ -96,11 +134,9 @@ struct ModbusServer::Impl {
 
   Result<void> listen(const std::string& address, std::uint16_t wanted) {
     ctx = modbus_new_tcp(address.c_str(), wanted);
-    map = modbus_mapping_new(0, 0, mb::kRegisterCount, 0);
+    // The map on both functions 3 (holding registers) and 4 (input registers), as DESIGN.md 11 says.
+    map = modbus_mapping_new(0, 0, mb::kRegisterCount, mb::kRegisterCount);
     if (!ctx || !map) return fail(ErrorKind::invalid, fmt::format("Modbus server: cannot serve {}", address));
-    // A client that sends its request a byte at a time must not hold the one Modbus thread.
-    modbus_set_byte_timeout(ctx, 0, 100000);
-    modbus_set_indication_timeout(ctx, 1, 0);
     listen_fd = modbus_tcp_listen(ctx, kBacklog);
     if (listen_fd < 0)
       return fail(ErrorKind::unavailable, fmt::format("Modbus server: cannot listen on {}:{}: {}", address,
@@ -128,12 +164,13 @@ struct ModbusServer::Impl {
     }
   }
 
-  // The registers as they stand now; register 0 goes back to 0 once the command in it is answered.
-  void refresh() {
-    const CalibStatus s = parts.calibrator.status();
-    refresh_result(s);
+  // Register 4: the latest command's reply code; the run's own fault when it has one; and when a run
+  // ends, its outcome (0 when it ended well), so that a refusal during the run does not outlive it.
+  void refresh_error(const CalibStatus& s) {
     const std::string run_error = s.error ? s.error->message : "";
-    if (run_error != last_run_error) {  // the run's own fault, or a new run that clears it
+    const bool ended = run_was_busy && !s.busy();
+    run_was_busy = s.busy();
+    if (run_error != last_run_error || ended) {
       last_run_error = run_error;
       error_code = s.error ? static_cast<int>(protocol_code(s.error->kind)) : 0;
     }
@@ -141,9 +178,17 @@ struct ModbusServer::Impl {
       error_code = c;
       map->tab_registers[mb::kCommand] = 0;
     }
-    const mb::Registers r = mb::encode({status_word(s.state), s.progress, s.total, error_code, K_mm, tool,
-                                        static_cast<std::uint16_t>(s.results)});
+  }
+
+  // The registers as they stand now; register 0 goes back to 0 once the command in it is answered.
+  void refresh() {
+    const CalibStatus s = parts.calibrator.status();
+    refresh_result(s);
+    refresh_error(s);
+    const mb::Registers r = mb::encode({register_state(status_state(s.state)), s.progress, s.total,
+                                        error_code, K_mm, tool, static_cast<std::uint16_t>(s.results)});
     for (int i = 1; i < mb::kRegisterCount; ++i) map->tab_registers[i] = r[i];
+    std::copy(map->tab_registers, map->tab_registers + mb::kRegisterCount, map->tab_input_registers);
   }
 
   // Hands a command to the service on the io thread; its reply's code goes to register 4.
@@ -159,27 +204,24 @@ struct ModbusServer::Impl {
     spdlog::info("modbus: command {} ({})", value, proto::name(**request));
     asio::post(parts.io, [&service = parts.service, caller, r = **request, reply_to = command_reply, number] {
       Caller c = caller;  // Modbus has no AUTH: nothing in it changes
-      service.handle(c, r, [reply_to, number](std::string line) {
-        const auto reply = proto::parse_reply(line);
-        reply_to->set(number, reply && !reply->ok ? static_cast<int>(reply->code) : 0);
+      service.handle(c, r, [reply_to, number](const proto::Reply& reply) {
+        reply_to->set(number, reply.ok ? 0 : static_cast<int>(reply.code));
       });
     });
   }
 
-  // One request of a client: registers 0..19 may be read; register 0 alone written, one value at a time,
-  // by a client that may command (Modbus cannot send AUTH: with a token set, none may). Other functions
-  // (mask write, write-and-read) are refused: they would write where a plain write may not.
-  bool answer(Client& client) {
-    client.last = std::chrono::steady_clock::now();
+  // One whole request frame of a client: registers 0..19 may be read; register 0 alone written, one value
+  // at a time, by a client that may command (Modbus cannot send AUTH: with a token set, none may). Other
+  // functions (mask write, write-and-read) are refused: they would write where a plain write may not.
+  // False when the reply cannot be sent (the client does not read): it is dropped.
+  bool answer(ModbusClient& client, const std::uint8_t* query, int n) {
+    client.last_request = std::chrono::steady_clock::now();
     modbus_set_socket(ctx, client.fd);
-    std::uint8_t query[MODBUS_TCP_MAX_ADU_LENGTH];
-    const int n = modbus_receive(ctx, query);
-    if (n < 0) return false;  // the client went away, or sent garbage
-    if (n == 0) return true;
-    const int h = modbus_get_header_length(ctx);
-    const int function = query[h];
-    const int address = be16(query + h + 1);
-    const int count = function == MODBUS_FC_WRITE_MULTIPLE_REGISTERS ? be16(query + h + 3) : 1;
+    const int function = query[kMbapHeader];
+    const int address = n >= kMbapHeader + 3 ? be16(query + kMbapHeader + 1) : -1;
+    const int count = function == MODBUS_FC_WRITE_MULTIPLE_REGISTERS && n >= kMbapHeader + 5
+                          ? be16(query + kMbapHeader + 3)
+                          : 1;
     const bool reads =
         function == MODBUS_FC_READ_HOLDING_REGISTERS || function == MODBUS_FC_READ_INPUT_REGISTERS;
     const bool writes =
@@ -200,19 +242,45 @@ struct ModbusServer::Impl {
     return true;
   }
 
+  // What a readable client sent: every whole frame in it answered; false when the client is gone, sent
+  // what is not Modbus, or does not read its replies. Never waits: a client that trickles its frame
+  // holds only itself up.
+  bool receive(ModbusClient& client) {
+    std::uint8_t bytes[MODBUS_TCP_MAX_ADU_LENGTH];
+    const ssize_t got = ::recv(client.fd, bytes, sizeof bytes, MSG_DONTWAIT);
+    if (got == 0) return false;
+    if (got < 0) return errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR;
+    if (client.frame.empty()) client.frame_started = std::chrono::steady_clock::now();
+    client.frame.insert(client.frame.end(), bytes, bytes + got);
+    for (int size; (size = frame_size(client.frame)) != 0;) {
+      if (size < 0) return false;
+      if (!answer(client, client.frame.data(), size)) return false;
+      client.frame.erase(client.frame.begin(), client.frame.begin() + size);
+      client.frame_started = std::chrono::steady_clock::now();
+    }
+    return true;
+  }
+
   void serve() {
     while (!stopping) {
       std::vector<pollfd> fds{{listen_fd, POLLIN, 0}};
-      for (const Client& c : clients) fds.push_back({c.fd, POLLIN, 0});
+      for (const ModbusClient& c : clients) fds.push_back({c.fd, POLLIN, 0});
       if (::poll(fds.data(), fds.size(), 200) > 0) {  // a timeout wakes us to see `stopping`
         std::vector<int> gone;
         for (size_t i = 1; i < fds.size(); ++i)
-          if (fds[i].revents && !answer(clients[i - 1])) gone.push_back(fds[i].fd);
+          if (fds[i].revents && !receive(clients[i - 1])) gone.push_back(fds[i].fd);
         for (int fd : gone) drop(fd, "disconnected");
         if (fds[0].revents & POLLIN) accept_client();
       }
-      drop_idle();
+      drop_late();
     }
+  }
+
+  void refused(const asio::ip::address& address, const std::string& text, std::string_view why) {
+    int suppressed = 0;
+    if (log.allow(address.to_string(), std::chrono::steady_clock::now(), suppressed))
+      spdlog::warn("modbus: refused {} ({}){}", text, why,
+                   suppressed ? fmt::format(" ({} more refusals of this host not logged)", suppressed) : "");
   }
 
   void accept_client() {
@@ -221,9 +289,7 @@ struct ModbusServer::Impl {
     const int client = modbus_get_socket(ctx);
     sockaddr_storage peer{};
     socklen_t len = sizeof peer;
-    // libmodbus select()s on the socket: a descriptor past FD_SETSIZE would overrun its fd_set.
-    if (::getpeername(client, reinterpret_cast<sockaddr*>(&peer), &len) != 0 || peer.ss_family != AF_INET ||
-        client >= FD_SETSIZE) {
+    if (::getpeername(client, reinterpret_cast<sockaddr*>(&peer), &len) != 0 || peer.ss_family != AF_INET) {
       ::close(client);
       return;
     }
@@ -231,28 +297,56 @@ struct ModbusServer::Impl {
     const asio::ip::address address = asio::ip::make_address_v4(ntohl(v4->sin_addr.s_addr));
     const std::string text = fmt::format("{}:{}", address.to_string(), ntohs(v4->sin_port));
     const AccessPolicy& access = parts.service.access();
-    if (!access.may_connect(address) || clients.size() >= static_cast<size_t>(limits.max_clients)) {
-      spdlog::warn("modbus: refused {} ({})", text,
-                   access.may_connect(address) ? "daemon.max_clients reached" : "not in daemon.allow");
+    if (!access.may_connect(address)) {
+      refused(address, text, "not in daemon.allow");
       ::close(client);
       return;
     }
+    const bool may_control = access.may_control(address);
+    const auto now = std::chrono::steady_clock::now();
+    std::vector<ClientView> views;
+    for (const ModbusClient& c : clients)
+      views.push_back({.id = c.caller.id,
+                       .host = c.host,
+                       .may_control = c.caller.may_control,
+                       .idle = c.frame.empty(),
+                       .last_request = c.last_request});
+    const Admission admission = admit(limits, views, address, may_control);
+    if (!admission.admitted) {
+      refused(address, text, admission.refusal);
+      ::close(client);
+      return;
+    }
+    if (admission.evict)
+      drop(
+          std::ranges::find(clients, *admission.evict, [](const ModbusClient& c) { return c.caller.id; })->fd,
+          "closed to make room for a client that may control (daemon.max_clients)");
+    ::fcntl(client, F_SETFL, ::fcntl(client, F_GETFL) | O_NONBLOCK);
     spdlog::info("modbus: client {} connected", text);
-    clients.push_back({client,
-                       {.id = new_caller_id(), .peer = text, .may_control = access.may_control(address)},
-                       std::chrono::steady_clock::now()});
+    clients.push_back({.fd = client,
+                       .caller = {.id = new_caller_id(), .peer = text, .may_control = may_control},
+                       .host = address,
+                       .last_request = now,
+                       .frame_started = now,
+                       .frame = {}});
   }
 
-  void drop_idle() {
+  // Closes a client without a complete request for idle_timeout, or one whose frame is not complete
+  // within request_timeout.
+  void drop_late() {
     const auto now = std::chrono::steady_clock::now();
-    std::vector<int> idle;
-    for (const Client& c : clients)
-      if (now - c.last > limits.idle_timeout) idle.push_back(c.fd);
-    for (int fd : idle) drop(fd, "idle, closed");
+    std::vector<std::pair<int, const char*>> late;
+    for (const ModbusClient& c : clients) {
+      if (!c.frame.empty() && now - c.frame_started > limits.request_timeout)
+        late.emplace_back(c.fd, "sent a frame it did not complete, closed");
+      else if (now - c.last_request > limits.idle_timeout)
+        late.emplace_back(c.fd, "idle, closed");
+    }
+    for (const auto& [fd, why] : late) drop(fd, why);
   }
 
   void drop(int fd, std::string_view why) {
-    const auto it = std::ranges::find(clients, fd, &Client::fd);
+    const auto it = std::ranges::find(clients, fd, &ModbusClient::fd);
     spdlog::info("modbus: client {} {}", it->caller.peer, why);
     ::close(fd);
     clients.erase(it);

@@ -3,7 +3,8 @@
 // line is read once the reply to the last has gone out). Lines come from proto::LineSplitter, so a long or
 // malformed line gets ERR and the session goes on; a tagged request gets its tag back; no reply is longer
 // than proto::kMaxReplyBytes. Who may connect and command is the service's AccessPolicy; a connection from
-// outside daemon.allow, or over max_clients, is closed at once, one idle for idle_timeout is closed.
+// outside daemon.allow, or over the limits of admit(), is closed at once; one without a complete request
+// for idle_timeout, or with a request begun and not complete within request_timeout, is closed.
 
 #include <asio/ip/tcp.hpp>
 #include <cstdint>
@@ -21,13 +22,15 @@ class Server {
     std::string address;  // numeric
     std::uint16_t port = proto::kDefaultPort;
     proto::LineEnd line_end = proto::LineEnd::any;
+    proto::Framing framing = proto::Framing::lines;
     ClientLimits limits;
   };
   // Fails (with the address) when the port cannot be bound.
   static Result<std::unique_ptr<Server>> start(asio::io_context& io, Service& service,
                                                const Options& options);
   std::uint16_t port() const;
-  void stop();  // closes the acceptor; sessions end at their next request
+  void stop();      // closes the acceptor; sessions end at their next request
+  struct Registry;  // the open sessions (server.cpp)
 
  private:
   Server(asio::io_context& io, Service& service, const Options& options);
@@ -39,7 +42,7 @@ class Server {
   Options options_;
   asio::ip::tcp::acceptor acceptor_;
   std::shared_ptr<bool> stopped_ = std::make_shared<bool>(false);
-  std::shared_ptr<int> sessions_ = std::make_shared<int>(0);  // open now (io thread only)
+  std::shared_ptr<Registry> registry_;
 };
 
 }  // namespace handeye

@@ -70,25 +70,25 @@ std::string vs_sensor(const nlohmann::json& result) {
 }
 
 // The ERR reply for an error: its code follows the kind (daemon/codes.hpp), never the message.
-std::string error_reply(const Error& e) {
-  return proto::format_err(protocol_code(e.kind), e.message);
+proto::Reply error_reply(const Error& e) {
+  return proto::err_reply(protocol_code(e.kind), e.message);
 }
 
 // A capture whose centre was measured is OK, accepted or missed; one that could not be measured is 422.
-std::string capture_reply(const CaptureOutcome& c, int accepted) {
+proto::Reply capture_reply(const CaptureOutcome& c, int accepted) {
   const CaptureMeasurement& m = c.measurement;
   if (!m.measured())
-    return proto::format_err(Code::rejected, fmt::format("capture {} not usable: {}", c.id, m.reason));
+    return proto::err_reply(Code::rejected, fmt::format("capture {} not usable: {}", c.id, m.reason));
   const double p[] = {m.p_sensor.x(), m.p_sensor.y(), m.p_sensor.z()};
-  return proto::format_ok(Fields()
-                              .add("id", c.id)
-                              .add("captures", accepted)
-                              .add("point", proto::format_numbers(p, proto::kPoseDecimals))
-                              .add("miss_mm", proto::format_number(m.miss_mm, proto::kPoseDecimals))
-                              .add("accepted", m.accepted() ? "yes" : "no"));
+  return proto::ok_reply(Fields()
+                             .add("id", c.id)
+                             .add("captures", accepted)
+                             .add("point", proto::format_numbers(p, proto::kPoseDecimals))
+                             .add("miss_mm", proto::format_number(m.miss_mm, proto::kPoseDecimals))
+                             .add("accepted", m.accepted() ? "yes" : "no"));
 }
 
-std::string solve_reply(const RunOutcome& o) {
+proto::Reply solve_reply(const RunOutcome& o) {
   const SolveReport& r = *o.hand_eye;
   Fields f;
   f.add("run", o.run)
@@ -98,7 +98,7 @@ std::string solve_reply(const RunOutcome& o) {
       .add("used", fmt::format("{}/{}", r.used_count(), o.recorded))
       .add("accepted", o.accepted ? "yes" : "no")
       .add("vs_sensor", vs_sensor(o.document));
-  return proto::format_ok(f);
+  return proto::ok_reply(f);
 }
 
 }  // namespace
@@ -156,57 +156,57 @@ bool Service::busy() const {
 }
 
 // A bug or an unexpected system error in one command must not end the service: ERR 500, logged.
-std::string Service::guarded(const std::function<std::string()>& job) {
+proto::Reply Service::guarded(const std::function<proto::Reply()>& job) {
   try {
     return job();
   } catch (const std::exception& e) {
     spdlog::error("internal error: {}", e.what());
-    return proto::format_err(Code::internal,
-                             fmt::format("internal error: {} (see the daemon's log)", e.what()));
+    return proto::err_reply(Code::internal,
+                            fmt::format("internal error: {} (see the daemon's log)", e.what()));
   }
 }
 
-void Service::on_worker(std::function<std::string()> job, Reply reply) {
+void Service::on_worker(std::function<proto::Reply()> job, Reply reply) {
   worker_->post([this, job = std::move(job), reply = std::move(reply)] {
-    std::string line = guarded(job);
-    asio::post(io_, [reply, line = std::move(line)] { reply(line); });
+    proto::Reply r = guarded(job);
+    asio::post(io_, [reply, r = std::move(r)] { reply(r); });
   });
 }
 
-void Service::on_devices(const Caller& caller, std::function<std::string()> job, Reply reply) {
+void Service::on_devices(const Caller& caller, std::function<proto::Reply()> job, Reply reply) {
   devices_owner_ = caller.id;
   ++devices_pending_;
   // Released before the reply goes out, so that the client's next command finds the devices free; a
   // client with several queued (Modbus writes without waiting) holds them until the last is answered.
-  on_worker(std::move(job), [this, reply = std::move(reply)](std::string line) {
+  on_worker(std::move(job), [this, reply = std::move(reply)](proto::Reply r) {
     if (--devices_pending_ == 0) devices_owner_.reset();
-    reply(std::move(line));
+    reply(std::move(r));
   });
 }
 
-// ERR 409 for a control command that would disturb a run or another client's command; "" when it may go.
-std::string Service::refused_busy(const Caller& caller, const proto::Request& request) const {
+// ERR 409 for a control command that would disturb a run or another client's command; none when it may go.
+std::optional<proto::Reply> Service::refused_busy(const Caller& caller, const proto::Request& request) const {
   if (busy()) {
     const CalibStatus s = calibrator_.status();
-    return proto::format_err(
+    return proto::err_reply(
         Code::busy, fmt::format("run {} is {} ({}/{}): {} refused until it ends or CALIB ABORT", s.run,
                                 status_word(s.state), s.progress, s.total, proto::name(request)));
   }
   if (devices_owner_ && *devices_owner_ != caller.id)
-    return proto::format_err(
+    return proto::err_reply(
         Code::busy,
         fmt::format("{} refused: another client's command is using the devices", proto::name(request)));
-  return {};
+  return std::nullopt;
 }
 
 void Service::handle(Caller& caller, const proto::Request& request, Reply reply) {
   if (auto refused = refusal(access_, caller, request)) {
-    spdlog::warn("{}: {}", caller.peer, *refused);
+    spdlog::warn("{}: {} refused: {}", caller.peer, proto::name(request), refused->message);
     return reply(*refused);
   }
   if (proto::refused_while_busy(request))
-    if (std::string refused = refused_busy(caller, request); !refused.empty()) return reply(refused);
-  std::string failure = guarded([&] {
+    if (auto refused = refused_busy(caller, request)) return reply(*refused);
+  proto::Reply failure = guarded([&] {
     std::visit(
         [&](const auto& r) {
           if constexpr (requires { on(r, caller, reply); })
@@ -215,13 +215,13 @@ void Service::handle(Caller& caller, const proto::Request& request, Reply reply)
             on(r, reply);
         },
         request);
-    return std::string();
+    return proto::ok_reply({});
   });
-  if (!failure.empty()) reply(failure);
+  if (!failure.ok) reply(failure);
 }
 
 void Service::on(const proto::Ping&, Reply reply) {
-  reply(proto::format_ok(Fields().word("pong").add("version", HANDEYE_VERSION)));
+  reply(proto::ok_reply(Fields().word("pong").add("version", HANDEYE_VERSION)));
 }
 
 void Service::on(const proto::Status&, Reply reply) {
@@ -233,7 +233,7 @@ void Service::on(const proto::Laser& r, const Caller& caller, Reply reply) {
       caller,
       [this, on = r.on] {
         auto ok = calibrator_.set_laser(on);
-        return ok ? proto::format_ok(Fields().add("laser", on ? "on" : "off")) : error_reply(ok.error());
+        return ok ? proto::ok_reply(Fields().add("laser", on ? "on" : "off")) : error_reply(ok.error());
       },
       reply);
 }
@@ -245,10 +245,10 @@ void Service::on(const proto::Pose&, Reply reply) {
   on_worker(
       [this] {
         auto p = calibrator_.pose();
-        return p ? proto::format_ok(Fields().add("pose", pose_text(*p))) : error_reply(p.error());
+        return p ? proto::ok_reply(Fields().add("pose", pose_text(*p))) : error_reply(p.error());
       },
-      [this](const std::string& line) {
-        for (const Reply& waiting : std::exchange(pose_waiting_, {})) waiting(line);
+      [this](const proto::Reply& r) {
+        for (const Reply& waiting : std::exchange(pose_waiting_, {})) waiting(r);
       });
 }
 
@@ -284,8 +284,7 @@ void Service::on(const proto::VerifyResult&, Reply reply) {
 
 void Service::on(const proto::CalibSolve&, const Caller& caller, Reply reply) {
   if (calibrator_.status().run.empty())
-    return reply(
-        proto::format_err(Code::not_found, "no run to solve: CAPTURE at some poses, or CALIB START"));
+    return reply(proto::err_reply(Code::not_found, "no run to solve: CAPTURE at some poses, or CALIB START"));
   on_devices(
       caller,
       [this] {
@@ -309,56 +308,51 @@ void Service::on(const proto::Runs& r, Reply reply) {
 
 // A wrong token is answered after a second, so that guessing it costs a second a try on each connection.
 void Service::on(const proto::Auth& r, Caller& caller, Reply reply) {
-  if (access_.token.empty()) return reply(proto::format_ok(Fields().add("auth", "not_required")));
+  if (access_.token.empty()) return reply(proto::ok_reply(Fields().add("auth", "not_required")));
   caller.authenticated = token_matches(access_.token, r.token);
   if (caller.authenticated) {
     spdlog::info("{}: authenticated", caller.peer);
-    return reply(proto::format_ok(Fields().word("auth")));
+    return reply(proto::ok_reply(Fields().word("auth")));
   }
   spdlog::warn("{}: AUTH with a wrong token", caller.peer);
   auto timer = std::make_shared<asio::steady_timer>(io_, std::chrono::seconds(1));
   timer->async_wait([timer, reply](const asio::error_code&) {
-    reply(proto::format_err(Code::unauthorized, "wrong token"));
+    reply(proto::err_reply(Code::unauthorized, "wrong token"));
   });
 }
 
 void Service::on(const proto::Help&, Reply reply) {
-  reply(proto::format_ok(Fields().add("commands", fmt::format("{}", fmt::join(proto::kCommandNames, ",")))));
+  reply(proto::ok_reply(Fields().add("commands", fmt::format("{}", fmt::join(proto::kCommandNames, ",")))));
 }
 
 void Service::on(const proto::Quit&, Reply reply) {
-  reply(proto::format_ok(Fields().word("bye")));
+  reply(proto::ok_reply(Fields().word("bye")));
 }
 
 // While a run holds the robot, POSE answers with the run's latest reading (which it takes after every
 // move), waiting for the first one.
 void Service::run_pose(Reply reply, std::chrono::steady_clock::time_point deadline) {
   const CalibStatus s = calibrator_.status();
-  if (s.pose) return reply(proto::format_ok(Fields().add("pose", pose_text(*s.pose))));
+  if (s.pose) return reply(proto::ok_reply(Fields().add("pose", pose_text(*s.pose))));
   if (std::chrono::steady_clock::now() > deadline || !busy())
-    return reply(proto::format_err(Code::unavailable, "the run has not read the robot's pose"));
+    return reply(proto::err_reply(Code::unavailable, "the run has not read the robot's pose"));
   auto timer = std::make_shared<asio::steady_timer>(io_, std::chrono::milliseconds(50));
   timer->async_wait([this, timer, reply, deadline](const asio::error_code&) { run_pose(reply, deadline); });
 }
 
 // The error text is cut to what the line has room for.
-std::string Service::status() const {
+proto::Reply Service::status() const {
   const CalibStatus s = calibrator_.status();
-  const auto line = [&](std::string_view error) {
-    return proto::format_ok(Fields()
-                                .add("state", status_word(s.state))
-                                .add("progress", fmt::format("{}/{}", s.progress, s.total))
-                                .add("run", s.run.empty() ? "-" : s.run)
-                                .add("phase", to_string(s.phase))
-                                .add("captures", s.captures)
-                                .add("result", s.result.empty() ? "-" : s.result)
-                                .add("error", error));
-  };
-  if (!s.error) return line("-");
-  std::string out = line(s.error->message);
-  for (size_t room = s.error->message.size(); out.size() > proto::kMaxReplyBody && room > 0;)
-    out = line(proto::shorten(s.error->message, room -= std::min(room, out.size() - proto::kMaxReplyBody)));
-  return out;
+  Fields fields = Fields()
+                      .add("state", status_word(s.state))
+                      .add("progress", fmt::format("{}/{}", s.progress, s.total))
+                      .add("run", s.run.empty() ? "-" : s.run)
+                      .add("phase", to_string(s.phase))
+                      .add("captures", s.captures)
+                      .add("result", s.result.empty() ? "-" : s.result)
+                      .add("error", s.error ? s.error->message : "-");
+  proto::shorten_to_fit(fields, "error");
+  return proto::ok_reply(std::move(fields));
 }
 
 std::string Service::status_line() const {
@@ -368,15 +362,15 @@ std::string Service::status_line() const {
   return fmt::format("{}{}{}", status_word(s.state), s.result.empty() ? "" : ", result from run ", s.result);
 }
 
-std::string Service::result() const {
+proto::Reply Service::result() const {
   const auto r = store_.active_result();
   if (!r)
-    return proto::format_err(Code::not_found,
-                             "no accepted result yet: run CALIB START or CAPTURE + CALIB SOLVE");
+    return proto::err_reply(Code::not_found,
+                            "no accepted result yet: run CALIB START or CAPTURE + CALIB SOLVE");
   try {
     int used = 0;
     for (const auto& c : r->at("captures")) used += c.value("used", false) ? 1 : 0;
-    return proto::format_ok(
+    return proto::ok_reply(
         Fields()
             .add("run", r->value("run", "-"))
             .add("K", proto::format_number(r->at("K_mm").get<double>(), proto::kFitDecimals))
@@ -387,18 +381,18 @@ std::string Service::result() const {
             .add("used", fmt::format("{}/{}", used, r->value("captures_recorded", used)))
             .add("vs_sensor", vs_sensor(*r)));
   } catch (const nlohmann::json::exception& e) {
-    return proto::format_err(
+    return proto::err_reply(
         Code::internal, fmt::format("{}: {}", (store_.data_dir() / "active-result.json").string(), e.what()));
   }
 }
 
 // The newest verification run's result: the fixed point's scatter, or the gauge's spacings.
-std::string Service::verify_result() const {
+proto::Reply Service::verify_result() const {
   const auto latest = store_.latest_run(kVerifyRun);
-  if (!latest) return proto::format_err(Code::not_found, "no verification yet: run VERIFY START");
+  if (!latest) return proto::err_reply(Code::not_found, "no verification yet: run VERIFY START");
   const RunRecord& run = latest->record;
   if (!latest->result)
-    return proto::format_err(
+    return proto::err_reply(
         run.state == RunState::running || run.state == RunState::solving ? Code::busy : Code::not_found,
         fmt::format(
             "verification {} is {} and has no result{}", run.id, status_word(run.state),
@@ -411,28 +405,28 @@ std::string Service::verify_result() const {
       gauge_fields(*r, fields);
     else
       scatter_fields(*r, fields);
-    return proto::format_ok(fields.add("result", r->value("result_run", "-"))
-                                .add("passed", r->value("accepted", false) ? "yes" : "no"));
+    return proto::ok_reply(fields.add("result", r->value("result_run", "-"))
+                               .add("passed", r->value("accepted", false) ? "yes" : "no"));
   } catch (const nlohmann::json::exception& e) {
-    return proto::format_err(
+    return proto::err_reply(
         Code::internal,
         fmt::format("{}: {}", (store_.data_dir() / "runs" / r->value("run", "?")).string(), e.what()));
   }
 }
 
-std::string Service::sensor_result() const {
+proto::Reply Service::sensor_result() const {
   const auto r = store_.active_sensor_result();
   if (!r)
-    return proto::format_err(Code::not_found,
-                             "no accepted sensor calibration yet: run SENSOR START (the configured "
-                             "sensor.yaml is in use)");
+    return proto::err_reply(Code::not_found,
+                            "no accepted sensor calibration yet: run SENSOR START (the configured "
+                            "sensor.yaml is in use)");
   try {
     int used = 0;
     for (const auto& v : r->at("views")) used += v.value("used", false) ? 1 : 0;
     const auto tool = r->contains("hand_eye")
                           ? json_numbers(r->at("hand_eye").at("tool_xyzuvw"), proto::kPoseDecimals)
                           : std::string("-");
-    return proto::format_ok(
+    return proto::ok_reply(
         Fields()
             .add("run", r->value("run", "-"))
             .add("rms_px",
@@ -442,7 +436,7 @@ std::string Service::sensor_result() const {
             .add("tool", tool)
             .add("views", fmt::format("{}/{}", used, r->value("captures_recorded", used))));
   } catch (const nlohmann::json::exception& e) {
-    return proto::format_err(
+    return proto::err_reply(
         Code::internal,
         fmt::format("{}: {}", (store_.data_dir() / "runs" / r->value("run", "?") / "result.json").string(),
                     e.what()));
@@ -451,7 +445,7 @@ std::string Service::sensor_result() const {
 
 // As many runs from `from` on as fit in one reply line; next= says where the next page starts. Only the
 // runs that may fit are taken from the store's index: a request costs a page, however many runs there are.
-std::string Service::runs(int from) const {
+proto::Reply Service::runs(int from) const {
   constexpr size_t kShortestItem = 6;  // "a:done"
   const size_t first = static_cast<size_t>(from);
   const RunStore::Page runs = store_.list(first, proto::kMaxReplyBody / kShortestItem);
@@ -460,14 +454,15 @@ std::string Service::runs(int from) const {
     for (size_t i = 0; i < count; ++i)
       items.push_back(fmt::format("{}:{}", runs.runs[i].id, to_string(runs.runs[i].state)));
     const size_t next = first + count;
-    return proto::format_ok(Fields()
-                                .add("runs", fmt::format("{}", fmt::join(items, ",")))
-                                .add("total", static_cast<int>(runs.total))
-                                .add("next", next < runs.total ? std::to_string(next) : "-"));
+    return Fields()
+        .add("runs", fmt::format("{}", fmt::join(items, ",")))
+        .add("total", static_cast<int>(runs.total))
+        .add("next", next < runs.total ? std::to_string(next) : "-");
   };
   size_t count = 0;
-  while (count < runs.runs.size() && page(count + 1).size() <= proto::kMaxReplyBody) ++count;
-  return page(count);
+  while (count < runs.runs.size() && proto::format_ok(page(count + 1)).size() <= proto::kMaxReplyBody)
+    ++count;
+  return proto::ok_reply(page(count));
 }
 
 void Service::start(const Start& start, Reply reply) {
@@ -480,23 +475,24 @@ void Service::start(const Start& start, Reply reply) {
   calibrator_.arm();
   worker_->post([this, start, reply] {
     bool replied = false;
-    auto post = [&](std::string line) {
+    auto post = [&](proto::Reply r) {
       replied = true;
-      asio::post(io_, [this, reply, line = std::move(line)] {
+      asio::post(io_, [this, reply, r = std::move(r)] {
         starting_ = false;
-        reply(line);
+        reply(r);
       });
     };
-    std::string failure = guarded([&] { return run_automatic(start, post); });
+    proto::Reply failure = guarded([&] { return run_automatic(start, post).value_or(proto::ok_reply({})); });
     if (!replied) post(failure);
   });
 }
 
-// The run on the worker: posts one reply line (its start, or why it did not start), then goes on.
-std::string Service::run_automatic(const Start& start, const std::function<void(std::string)>& post) {
+// The run on the worker: posts one reply (its start), then goes on; why it did not start is returned.
+std::optional<proto::Reply> Service::run_automatic(const Start& start,
+                                                   const std::function<void(proto::Reply)>& post) {
   auto started = [&](const std::string& id, int total) {
     spdlog::info("{} run {}: started, {} poses", start.kind, id, total);
-    post(proto::format_ok(Fields().add("run", id).add("poses", total)));
+    post(proto::ok_reply(Fields().add("run", id).add("poses", total)));
   };
   auto outcome =
       calibrator_.run_auto(start.kind, start.target, start.poses.value_or(0), start.resume, started);
@@ -505,12 +501,12 @@ std::string Service::run_automatic(const Start& start, const std::function<void(
     return error_reply(outcome.error());
   }
   spdlog::info("run {}: {}", outcome->run, outcome->brief());
-  return {};
+  return std::nullopt;
 }
 
 void Service::abort(Reply reply) {
   const auto state_reply = [this] {
-    return proto::format_ok(Fields().add("state", status_word(calibrator_.status().state)));
+    return proto::ok_reply(Fields().add("state", status_word(calibrator_.status().state)));
   };
   if (!busy() || calibrator_.status().state == RunState::solving)
     return reply(state_reply());  // nothing to stop

@@ -42,7 +42,7 @@ class Worker {
 
 class Service {
  public:
-  using Reply = std::function<void(std::string line)>;
+  using Reply = std::function<void(proto::Reply reply)>;
   Service(asio::io_context& io, Calibrator& calibrator, RunStore& store, AccessPolicy access = {});
   ~Service();
 
@@ -55,7 +55,7 @@ class Service {
 
  private:
   bool busy() const;
-  static std::string guarded(const std::function<std::string()>& job);
+  static proto::Reply guarded(const std::function<proto::Reply()>& job);
   // An automatic run of `kind` (CALIB START, SENSOR START) with their parameters.
   struct Start {
     std::string_view kind;
@@ -63,12 +63,13 @@ class Service {
     std::optional<std::string> resume;
     std::optional<TargetKind> target;  // none: the kind's usual one (or the resumed run's)
   };
-  std::string run_automatic(const Start& start, const std::function<void(std::string)>& post);
-  // Runs job on the worker; its reply line is delivered on the io thread.
-  void on_worker(std::function<std::string()> job, Reply reply);
+  std::optional<proto::Reply> run_automatic(const Start& start,
+                                            const std::function<void(proto::Reply)>& post);
+  // Runs job on the worker; its reply is delivered on the io thread.
+  void on_worker(std::function<proto::Reply()> job, Reply reply);
   // The same for a control command of `caller`, which holds the devices until its reply is delivered.
-  void on_devices(const Caller& caller, std::function<std::string()> job, Reply reply);
-  std::string refused_busy(const Caller& caller, const proto::Request& request) const;
+  void on_devices(const Caller& caller, std::function<proto::Reply()> job, Reply reply);
+  std::optional<proto::Reply> refused_busy(const Caller& caller, const proto::Request& request) const;
 
   // One per command.
   void on(const proto::Ping&, Reply reply);
@@ -89,12 +90,12 @@ class Service {
   void on(const proto::Help&, Reply reply);
   void on(const proto::Quit&, Reply reply);
 
-  std::string status() const;
+  proto::Reply status() const;
   void run_pose(Reply reply, std::chrono::steady_clock::time_point deadline);
-  std::string result() const;
-  std::string sensor_result() const;
-  std::string verify_result() const;
-  std::string runs(int from) const;
+  proto::Reply result() const;
+  proto::Reply sensor_result() const;
+  proto::Reply verify_result() const;
+  proto::Reply runs(int from) const;
   void start(const Start& start, Reply reply);
   void abort(Reply reply);
 

@@ -20,6 +20,48 @@ std::optional<LineEnd> parse_line_end(std::string_view text) {
   return std::nullopt;
 }
 
+std::optional<Framing> parse_framing(std::string_view text) {
+  if (text == "lines") return Framing::lines;
+  if (text == "s7_string") return Framing::s7_string;
+  return std::nullopt;
+}
+
+bool LineSplitter::pending() const {
+  return !partial_.empty() || discarding_ || held_cr_ || !s7_header_.empty() || s7_left_ > 0;
+}
+
+// One byte of an S7 STRING: the two header bytes, then `max` stored bytes, of which the first `actual`
+// are the request. A string whose actual length exceeds its maximum is no S7 STRING: the stream cannot be
+// framed from there, and the error says so (the server closes such a connection).
+void LineSplitter::feed_s7(char c, std::vector<Line>& out) {
+  if (s7_left_ == 0) {
+    s7_header_ += c;
+    if (s7_header_.size() < 2) return;
+    const int max = static_cast<unsigned char>(s7_header_[0]),
+              actual = static_cast<unsigned char>(s7_header_[1]);
+    s7_header_.clear();
+    if (actual > max) {
+      out.push_back(std::unexpected(ProtoError{
+          Code::bad_request, "not an S7 STRING (actual length over its maximum): is daemon.framing right?"}));
+      return;
+    }
+    s7_left_ = max;
+    s7_take_ = actual;
+    partial_.clear();
+    if (max == 0) finish(out);  // an empty string: no request
+    return;
+  }
+  --s7_left_;
+  if (s7_take_ > 0) {
+    --s7_take_;
+    if (c == '\n' || c == '\r' || c == '\0')
+      s7_take_ = 0;  // a line end inside the text ends the request
+    else
+      partial_ += c;
+  }
+  if (s7_left_ == 0) finish(out);
+}
+
 bool LineSplitter::ends_line(char c) const {
   switch (end_) {
     case LineEnd::lf:
@@ -34,6 +76,10 @@ bool LineSplitter::ends_line(char c) const {
 
 std::vector<LineSplitter::Line> LineSplitter::feed(std::string_view bytes) {
   std::vector<Line> out;
+  if (framing_ == Framing::s7_string) {
+    for (const char c : bytes) feed_s7(c, out);
+    return out;
+  }
   for (const char c : bytes) {
     if (std::exchange(after_cr_, false) && c == '\n') continue;  // the LF of a CR LF
     if (held_cr_) {
@@ -84,13 +130,6 @@ std::string shorten(std::string_view text, std::size_t max_bytes) {
   if (text.size() <= max_bytes) return std::string(text);
   if (max_bytes < 3) return std::string(text.substr(0, max_bytes));
   return std::string(text.substr(0, max_bytes - 3)) + "...";
-}
-
-std::string fit_reply(std::string line) {
-  if (line.size() <= kMaxReplyBody) return line;
-  if (line.starts_with("ERR ")) return shorten(line, kMaxReplyBody);
-  return format_err(Code::internal, "internal error: a reply over " + std::to_string(kMaxReplyBytes) +
-                                        " bytes (see the daemon's log)");
 }
 
 }  // namespace handeye::proto

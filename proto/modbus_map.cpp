@@ -10,8 +10,6 @@
 namespace handeye::proto::modbus {
 namespace {
 
-constexpr std::string_view kStates[] = {"idle", "running", "solving", "done", "error", "aborted"};
-
 // Rounded to the nearest unit, clamped to int32 (no real value comes near; a NaN is 0).
 std::int32_t fixed(double value, double units_per_one) {
   const double v = std::round(value * units_per_one);
@@ -28,19 +26,13 @@ void put_int32(Registers& r, int at, std::int32_t value) {
 
 }  // namespace
 
-std::uint16_t state_code(std::string_view state) {
-  for (std::uint16_t i = 0; i < std::size(kStates); ++i)
-    if (kStates[i] == state) return i;
-  return 0;
-}
-
 std::int32_t int32_at(const Registers& r, int at) {
   return static_cast<std::int32_t>((std::uint32_t(r[at]) << 16) | r[at + 1]);
 }
 
 Registers encode(const Snapshot& s) {
   Registers r{};
-  r[kState] = state_code(s.state);
+  r[kState] = static_cast<std::uint16_t>(s.state);
   r[kProgressDone] = static_cast<std::uint16_t>(std::clamp(s.progress_done, 0, 65535));
   r[kProgressTotal] = static_cast<std::uint16_t>(std::clamp(s.progress_total, 0, 65535));
   r[kErrorCode] = static_cast<std::uint16_t>(std::clamp(s.error_code, 0, 65535));

@@ -37,9 +37,12 @@ enum class Command : std::uint16_t {
   laser_off = 6,
 };
 
-// What the registers show: the daemon's state (STATUS's word), progress, the last error and the result.
+// Register 1: STATUS's state, as a number.
+enum class State : std::uint16_t { idle = 0, running = 1, solving = 2, done = 3, error = 4, aborted = 5 };
+
+// What the registers show: the daemon's state, progress, the last error and the result.
 struct Snapshot {
-  std::string_view state = "idle";
+  State state = State::idle;
   int progress_done = 0, progress_total = 0;
   int error_code = 0;
   std::optional<double> K_mm;
@@ -51,8 +54,6 @@ using Registers = std::array<std::uint16_t, kRegisterCount>;
 
 // Registers 1..19 from the snapshot; register 0 (the command) is 0.
 Registers encode(const Snapshot& s);
-// The register value of STATUS's state word (0 for a word it does not know).
-std::uint16_t state_code(std::string_view state);
 // The int32 at registers r, r+1 (high word first).
 std::int32_t int32_at(const Registers& registers, int r);
 

@@ -195,6 +195,8 @@ inline constexpr int kFitDecimals = 4;   // K=, rms=, std_t=, std_r= (mm, deg)
 std::string format_number(double value, int decimals);
 std::string format_numbers(std::span<const double> values, int decimals);  // "1.000,-2.500,330.125"
 
+// A reply as the daemon's service gives it and a client reads it: every interface (the line protocol,
+// Modbus) formats its own from this, none parses another's text.
 struct Reply {
   bool ok = false;
   Fields fields;               // OK only
@@ -203,6 +205,13 @@ struct Reply {
 
   std::optional<std::string_view> get(std::string_view key) const { return fields.get(key); }
 };
+Reply ok_reply(Fields fields);
+Reply err_reply(Code code, std::string message);
+// The reply's line without its terminator, at most kMaxReplyBody: an ERR's message is shortened (ending
+// "..."); an OK that does not fit is the daemon's mistake and becomes ERR 500.
+std::string format_reply(const Reply& reply);
+// An OK whose `key` holds free text (STATUS error=): that value shortened until the line fits.
+void shorten_to_fit(Fields& fields, std::string_view key);
 
 // One reply line (a trailing CR is stripped). Fails on anything that is not `OK[ items]` or
 // `ERR <3 digits> [message]`.
@@ -220,28 +229,47 @@ enum class LineEnd {
 };
 std::optional<LineEnd> parse_line_end(std::string_view text);  // "lf", "cr", "any"
 
+// How requests are framed on the stream (daemon.framing). A Siemens TSEND of a STRING variable sends the
+// variable as it is stored: a byte of its maximum length, a byte of its actual length, then the maximum
+// length of characters, of which the first `actual` are the request (the rest is whatever the variable
+// held before). The PLC must send the whole variable (TSEND LEN = 0, or the maximum length + 2).
+enum class Framing {
+  lines,      // lines ended as LineEnd says (the default)
+  s7_string,  // one request per S7 STRING, as above; line ends and NULs in it end the request early
+};
+std::optional<Framing> parse_framing(std::string_view text);  // "lines", "s7_string"
+
 // Cuts a TCP byte stream into request lines, ended as `end` says (and by NUL). Blank lines (empty, or only
 // spaces and tabs), and so a run of NULs, are dropped: they get no reply. A line longer than kMaxLineBytes
 // gives one too_long error as soon as it is known to be too long, and its bytes are discarded up to the
 // next line end, so at most kMaxLineBytes + 1 bytes are ever held. Bytes after the last line end wait for
-// the next feed; they are lost if the connection ends.
+// the next feed (pending()); they are lost if the connection ends.
 class LineSplitter {
  public:
   using Line = std::expected<std::string, ProtoError>;
 
-  explicit LineSplitter(LineEnd end = LineEnd::any) : end_(end) {}
+  explicit LineSplitter(LineEnd end = LineEnd::any, Framing framing = Framing::lines)
+      : end_(end), framing_(framing) {}
   std::vector<Line> feed(std::string_view bytes);
+  // Bytes of a request not yet complete are held: the server gives such a request a deadline.
+  bool pending() const;
 
  private:
   bool ends_line(char c) const;
   void append(char c, std::vector<Line>& out);
   void finish(std::vector<Line>& out);
+  void feed_s7(char c, std::vector<Line>& out);
 
   LineEnd end_;
+  Framing framing_;
   std::string partial_;
   bool discarding_ = false;  // inside an overlong line, until its end
   bool held_cr_ = false;     // lf mode: a CR that is part of the ending if an LF follows
   bool after_cr_ = false;    // the last byte was a CR that ended a line: an LF now is part of that ending
+  // s7_string: the header bytes read of the string in hand, and how many of its stored bytes are to come.
+  std::string s7_header_;
+  int s7_left_ = 0;  // stored bytes still to come
+  int s7_take_ = 0;  // of them, the request's
 };
 
 // A request may start with a tag, `#` and 1 to 9 digits, then a space: its reply starts with the same tag
@@ -256,9 +284,6 @@ std::expected<Tagged, ProtoError> split_tag(std::string_view line);
 // kMaxReplyBody leaves room for the longest tag ("#123456789 ").
 inline constexpr std::size_t kMaxReplyBytes = 254;
 inline constexpr std::size_t kMaxReplyBody = kMaxReplyBytes - kReplyTerminator.size() - 11;
-// A reply cut to kMaxReplyBody: an ERR's message is shortened (ending "..."); an OK that does not fit
-// is the daemon's mistake and becomes ERR 500.
-std::string fit_reply(std::string line);
 // Text shortened to at most max_bytes, ending "..." when it was cut.
 std::string shorten(std::string_view text, std::size_t max_bytes);
 

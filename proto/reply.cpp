@@ -146,6 +146,45 @@ std::string format_numbers(std::span<const double> values, int decimals) {
   return text;
 }
 
+Reply ok_reply(Fields fields) {
+  return Reply{.ok = true, .fields = std::move(fields), .code = Code::internal, .message = {}};
+}
+
+Reply err_reply(Code code, std::string message) {
+  return Reply{.ok = false, .fields = {}, .code = code, .message = std::move(message)};
+}
+
+std::string format_reply(const Reply& reply) {
+  if (!reply.ok) return shorten(format_err(reply.code, reply.message), kMaxReplyBody);
+  std::string line = format_ok(reply.fields);
+  if (line.size() <= kMaxReplyBody) return line;
+  return format_err(Code::internal, "internal error: a reply over " + std::to_string(kMaxReplyBytes) +
+                                        " bytes (see the daemon's log)");
+}
+
+// Quoting may lengthen a value, so the line is measured again after each cut.
+void shorten_to_fit(Fields& fields, std::string_view key) {
+  const auto value = fields.get(key);
+  if (!value) return;
+  const std::string full(*value);
+  const auto with = [&](size_t room) {
+    Fields out;
+    for (const Field& f : fields.items()) {
+      if (!f.value)
+        out.word(f.key);
+      else
+        out.add(f.key, f.key == key ? shorten(full, room) : *f.value);
+    }
+    return out;
+  };
+  Fields out = fields;
+  for (size_t room = full.size(); format_ok(out).size() > kMaxReplyBody && room > 0;) {
+    room -= std::min(room, format_ok(out).size() - kMaxReplyBody);
+    out = with(room);
+  }
+  fields = std::move(out);
+}
+
 Result<Reply> parse_reply(std::string_view line) {
   if (line.ends_with('\r')) line.remove_suffix(1);
   if (std::string bad = detail::check_printable(line); !bad.empty()) return malformed(line, bad);

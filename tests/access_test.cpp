@@ -3,6 +3,7 @@
 // over both PLC interfaces.
 
 #include <arpa/inet.h>
+#include <fmt/format.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -70,12 +71,12 @@ TEST(AccessPolicy, ControlCommandsNeedTheRightsReadingOnesNever) {
   Caller reader{.id = 1, .peer = "10.0.0.9:4000", .may_control = false};
   Caller controller{.id = 2, .peer = "10.0.0.10:4000", .may_control = true};
   const proto::Request laser = proto::Laser{.on = true}, abort = proto::CalibAbort{}, pose = proto::Pose{};
-  EXPECT_EQ(refusal(p, reader, pose), std::nullopt);
-  EXPECT_EQ(refusal(p, reader, laser)->substr(0, 7), "ERR 403");
-  EXPECT_EQ(refusal(p, reader, abort)->substr(0, 7), "ERR 403");
-  EXPECT_EQ(refusal(p, controller, laser)->substr(0, 7), "ERR 401");
+  EXPECT_FALSE(refusal(p, reader, pose));
+  EXPECT_EQ(refusal(p, reader, laser)->code, proto::Code::forbidden);
+  EXPECT_EQ(refusal(p, reader, abort)->code, proto::Code::forbidden);
+  EXPECT_EQ(refusal(p, controller, laser)->code, proto::Code::unauthorized);
   controller.authenticated = true;
-  EXPECT_EQ(refusal(p, controller, laser), std::nullopt);
+  EXPECT_FALSE(refusal(p, controller, laser));
   for (const char* command :
        {"CALIB START", "SENSOR START", "VERIFY START", "CALIB SOLVE", "CAPTURE", "LASER OFF"})
     EXPECT_TRUE(refusal(p, reader, *proto::parse_request(command))) << command;
@@ -91,6 +92,53 @@ TEST(AccessPolicy, TheTokenMatchesOnlyItself) {
   EXPECT_FALSE(token_matches("0123456789abcdef", "0123456789abcdef0"));
   EXPECT_FALSE(token_matches("0123456789abcdef", ""));
   EXPECT_FALSE(token_matches("", ""));  // no token configured is not a token of ""
+}
+
+// Admission (DESIGN.md 12): one host holds at most its share; when every place is taken, only a client that
+// may control gets in, by closing the idle client with the oldest request, a reader first.
+TEST(Admission, OneHostHoldsItsShareAndControlClosesTheOldestIdleReader) {
+  using clock = std::chrono::steady_clock;
+  const auto t0 = clock::now();
+  const ClientLimits limits{.max_clients = 4, .max_clients_per_host = 2};
+  std::vector<ClientView> clients = {
+      {.id = 1, .host = ip("10.0.0.2"), .may_control = false, .idle = true, .last_request = t0 + 5s},
+      {.id = 2, .host = ip("10.0.0.2"), .may_control = false, .idle = true, .last_request = t0 + 1s},
+  };
+  const Admission third = admit(limits, clients, ip("10.0.0.2"), true);
+  EXPECT_FALSE(third.admitted);
+  EXPECT_NE(third.refusal.find("too many clients from 10.0.0.2"), std::string::npos) << third.refusal;
+  EXPECT_TRUE(admit(limits, clients, ip("10.0.0.3"), false).admitted);  // another host still gets in
+  clients.push_back({.id = 3, .host = ip("10.0.0.3"), .may_control = true, .idle = true, .last_request = t0});
+  clients.push_back(
+      {.id = 4, .host = ip("10.0.0.4"), .may_control = false, .idle = false, .last_request = t0});
+  // Full: a reader is refused; the PLC closes the oldest idle reader (2), not the older controller (3) nor
+  // the busy one (4).
+  EXPECT_FALSE(admit(limits, clients, ip("10.0.0.9"), false).admitted);
+  const Admission plc = admit(limits, clients, ip("10.0.0.1"), true);
+  ASSERT_TRUE(plc.admitted);
+  EXPECT_EQ(plc.evict, 2u);
+  clients.push_back(
+      {.id = 5, .host = ip("10.0.0.5"), .may_control = false, .idle = true, .last_request = t0 + 500ms});
+  clients.push_back(
+      {.id = 6, .host = ip("10.0.0.2"), .may_control = false, .idle = true, .last_request = t0 + 7s});
+  const ClientLimits six{.max_clients = 6, .max_clients_per_host = 3};
+  // Readers 1, 2, 6 on 10.0.0.2 and 5 alone on 10.0.0.5: the crowded host gives its oldest, not the oldest.
+  clients[1].idle = false;
+  EXPECT_EQ(admit(six, clients, ip("10.0.0.1"), true).evict, 1u);
+  for (ClientView& c : clients) c.idle = c.may_control;  // only the controller is idle: it is never closed
+  EXPECT_FALSE(admit(six, clients, ip("10.0.0.1"), true).admitted);
+}
+
+TEST(LogThrottle, ABurstPerSourceThenOneLineSayingHowManyWereLeftOut) {
+  using clock = std::chrono::steady_clock;
+  const auto t0 = clock::now();
+  LogThrottle throttle(3, 10s);
+  int logged = 0, suppressed = 0, reported = 0;
+  for (int i = 0; i < 1000; ++i) logged += throttle.allow("10.0.0.5", t0 + i * 1ms, suppressed);
+  EXPECT_EQ(logged, 3);
+  EXPECT_TRUE(throttle.allow("10.0.0.6", t0 + 2s, suppressed));  // another source has its own burst
+  EXPECT_TRUE(throttle.allow("10.0.0.5", t0 + 11s, reported));
+  EXPECT_EQ(reported, 997);
 }
 
 TEST(Auth, TheTokenIsOneWordAsWritten) {
@@ -221,7 +269,8 @@ TEST_F(Access, WithATokenControlWaitsForAuth) {
 }
 
 TEST_F(Access, OverMaxClientsTheNextIsToldAndClosedAndIdleOnesAreClosed) {
-  auto daemon = start("max_clients = 2\nidle_timeout_s = 2\n");
+  // Readers (outside control_allow): none of them can make room for another.
+  auto daemon = start("max_clients = 2\nidle_timeout_s = 2\ncontrol_allow = [\"127.0.0.2\"]\n");
   Plc first(port_), second(port_);
   ASSERT_TRUE(first.connect());
   ASSERT_TRUE(second.connect());
@@ -229,7 +278,7 @@ TEST_F(Access, OverMaxClientsTheNextIsToldAndClosedAndIdleOnesAreClosed) {
   EXPECT_TRUE(second.ask("PING").ok);
   {
     RawPlc third(port_);
-    EXPECT_EQ(third.line(), "ERR 503 too many clients\r\n");
+    EXPECT_TRUE(third.line().starts_with("ERR 503 too many clients (daemon.max_clients = 2)"));
     EXPECT_EQ(third.line(), "");
   }
   // Two seconds without a request: both are closed, and a PLC gets in.
@@ -278,7 +327,8 @@ TEST_F(Access, ConnectionsNeverTakeTheHandlesACaptureNeeds) {
   Plc plc(port_);
   ASSERT_TRUE(plc.connect());
   std::vector<std::unique_ptr<RawPlc>> crowd;
-  for (int i = 0; i < 300; ++i) crowd.push_back(std::make_unique<RawPlc>(port_));
+  for (int i = 0; i < 300; ++i)  // three a host, so that max_clients, not the hosts' share, turns them away
+    crowd.push_back(std::make_unique<RawPlc>(port_, 5, fmt::format("127.0.0.{}", 2 + i / 3).c_str()));
   std::this_thread::sleep_for(500ms);  // all accepted or turned away
   for (const char* id : {"a", "b", "c"}) {
     const auto r = plc.ask(std::string("CAPTURE id=") + id);
@@ -324,8 +374,8 @@ TEST_F(Access, PollingNeverLocksControlOut) {
   std::atomic<int> polls{0};
   std::vector<std::thread> pollers;
   for (int i = 0; i < 4; ++i)
-    pollers.emplace_back([&] {
-      RawPlc raw(port_, 10);
+    pollers.emplace_back([&, i] {
+      RawPlc raw(port_, 10, fmt::format("127.0.0.{}", 2 + i).c_str());
       while (!done) {
         raw.send("POSE\n");
         if (raw.line().substr(0, 7) == "OK pose") ++polls;
@@ -366,6 +416,130 @@ TEST_F(Access, ModbusOutsideControlAllowMayOnlyRead) {
   EXPECT_EQ(r[proto::modbus::kCommand], 0);
   EXPECT_EQ(r[proto::modbus::kState], 0);
   EXPECT_TRUE(log_has("command refused (not in daemon.control_allow)"));
+}
+
+// One host (127.0.0.2, say a PC that polls) holds at most max_clients_per_host; with every place taken by
+// readers, the PLC still gets in to send CALIB ABORT, and the oldest idle reader makes room.
+TEST_F(Access, NoHostCanKeepThePlcOut) {
+  auto daemon = start("max_clients = 9\ncontrol_allow = [\"127.0.0.1\"]\n");
+  Plc plc(port_);  // an idle controller: its place is the ninth
+  ASSERT_TRUE(plc.connect());
+  std::vector<std::unique_ptr<RawPlc>> readers;
+  for (const char* host : {"127.0.0.2", "127.0.0.3"}) {
+    for (int i = 0; i < 4; ++i) {
+      readers.push_back(std::make_unique<RawPlc>(port_, 5, host));
+      readers.back()->send("PING\n");
+      ASSERT_EQ(readers.back()->line().substr(0, 7), "OK pong") << host << " " << i;
+    }
+    RawPlc fifth(port_, 5, host);
+    EXPECT_TRUE(fifth.line().starts_with("ERR 503 too many clients from " + std::string(host))) << host;
+    EXPECT_TRUE(fifth.closed());
+  }
+  RawPlc another_reader(port_, 5, "127.0.0.4");
+  EXPECT_EQ(another_reader.line().substr(0, 24), "ERR 503 too many clients");
+  RawPlc control(port_, 5);
+  control.send("CALIB ABORT\n");
+  EXPECT_EQ(control.line(), "OK state=idle\r\n");
+  EXPECT_EQ(readers.front()->line(), "ERR 503 closed: too many clients\r\n");  // the oldest request
+  EXPECT_TRUE(readers.front()->closed());
+  readers[1]->send("PING\n");
+  EXPECT_EQ(readers[1]->line().substr(0, 7), "OK pong");  // the others stay
+}
+
+// The idle clock runs from the last complete request: bytes that end no request (one a second, say) do not
+// keep a place longer than silence does.
+TEST_F(Access, TricklingHoldsAPlaceNoLongerThanSilence) {
+  auto daemon = start("idle_timeout_s = 2\nrequest_timeout_s = 60\n");
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  RawPlc trickle(port_, 1);
+  trickle.send("PING\n");
+  ASSERT_EQ(trickle.line().substr(0, 7), "OK pong");
+  const auto start = std::chrono::steady_clock::now();
+  bool closed = false;
+  while (!closed && std::chrono::steady_clock::now() - start < 8s) {
+    closed = !trickle.try_send("S") || trickle.closed();  // a byte a second, never a line end
+  }
+  EXPECT_TRUE(closed) << "still open after 8 s of trickling";
+  EXPECT_TRUE(log_has("no request for 2 s, closing"));
+}
+
+// A request begun must end within request_timeout, however long idle_timeout is.
+TEST_F(Access, ARequestBegunMustEndInTime) {
+  auto daemon = start("idle_timeout_s = 600\nrequest_timeout_s = 1\n");
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  RawPlc slow(port_, 5);
+  slow.send("STAT");
+  EXPECT_TRUE(slow.closed());
+  EXPECT_TRUE(log_has("a request not completed for 1 s, closing"));
+}
+
+// A Siemens TSEND of a STRING[254] variable: two header bytes (maximum and actual length), then the whole
+// stored string, of which the rest is whatever the variable held before.
+TEST_F(Access, S7StringFramingReadsWhatATsendOfAStringSends) {
+  auto daemon = start("framing = \"s7_string\"\n");
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  plc.line().close();
+  RawPlc s7(port_);
+  const auto s7_string = [](std::string_view text, std::string_view old) {
+    std::string bytes = {char(254), char(text.size())};
+    bytes += text;
+    bytes += old;
+    bytes.resize(2 + 254, 'x');
+    return bytes;
+  };
+  s7.send(s7_string("PING", "STATUS and older text"));
+  EXPECT_EQ(s7.line().substr(0, 8), "OK pong ");
+  const std::string status = s7_string("#4 STATUS", "");
+  s7.send(status.substr(0, 100));  // split across segments
+  s7.send(status.substr(100));
+  EXPECT_EQ(s7.line().substr(0, 15), "#4 OK state=idl");
+  s7.send(std::string{char(10), char(20)});  // actual over maximum: not an S7 STRING
+  EXPECT_EQ(s7.line().substr(0, 7), "ERR 400");
+  EXPECT_TRUE(s7.closed());
+}
+
+// Function 4 serves the same map as function 3; a request whose body comes a second after its header
+// (a retransmission) is answered, and a client that trickles its frame holds up no other.
+TEST_F(Access, ModbusServesBothFunctionsAndWaitsForASlowBodyWithoutStallingOthers) {
+  namespace mb = proto::modbus;
+  const auto modbus_port = static_cast<std::uint16_t>(free_tcp_port());
+  auto daemon = start("", {"--modbus-port", std::to_string(modbus_port)});
+  ModbusPlc registers(modbus_port);
+  ASSERT_TRUE(registers.connect());
+  EXPECT_EQ(registers.read_input(), registers.read());
+  // Read holding registers 0..19, transaction 7: the header now, the body 1.2 s later.
+  const std::string header = {0, 7, 0, 0, 0, 6, 1}, body = {3, 0, 0, 0, mb::kRegisterCount};
+  RawPlc slow(modbus_port, 5);
+  slow.send(header);
+  const auto start = std::chrono::steady_clock::now();
+  int reads = 0;
+  while (std::chrono::steady_clock::now() - start < 1200ms) {
+    registers.read();  // each answered at once (a 2 s response timeout) while the slow frame waits
+    ++reads;
+  }
+  EXPECT_GT(reads, 5);
+  slow.send(body);
+  char reply[64];
+  const ssize_t n = ::recv(slow.fd(), reply, sizeof reply, MSG_WAITALL);
+  ASSERT_EQ(n, 9 + 2 * mb::kRegisterCount);
+  EXPECT_EQ(reply[1], 7);  // its transaction
+  EXPECT_EQ(reply[7], 3);  // function 3, no exception
+}
+
+// Modbus too: one host holds at most max_clients_per_host.
+TEST_F(Access, ModbusHoldsAtMostTheHostsShare) {
+  const auto modbus_port = static_cast<std::uint16_t>(free_tcp_port());
+  auto daemon = start("max_clients_per_host = 2\n", {"--modbus-port", std::to_string(modbus_port)});
+  ModbusPlc registers(modbus_port);
+  ASSERT_TRUE(registers.connect());
+  RawPlc second(modbus_port, 5), third(modbus_port, 5);
+  EXPECT_TRUE(third.closed());
+  RawPlc other_host(modbus_port, 2, "127.0.0.2");
+  EXPECT_FALSE(other_host.closed());  // still open when the receive times out
+  registers.read();
 }
 
 }  // namespace

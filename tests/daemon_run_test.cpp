@@ -277,11 +277,13 @@ TEST_F(Daemon, MbpollCalibratesThroughTheRegisterMap) {
   EXPECT_EQ(r[mb::kErrorCode], 409);
   r = registers.wait_for([](const auto& x) { return x[mb::kState] != 1 && x[mb::kState] != 2; }, 300s);
   ASSERT_EQ(r[mb::kState], 3) << plc.get("STATUS", "error");
+  EXPECT_EQ(r[mb::kErrorCode], 0);  // the run's outcome: the 409 of the start it refused is gone
   EXPECT_EQ(r[mb::kProgressDone], 18);
   EXPECT_EQ(r[mb::kResultCounter], 1);
 
   // The result as mbpoll reads it (int32, high word first) is the line protocol's, to the micrometre.
   const auto k = mbpoll(modbus_port, "-r 5 -c 7 -t 4:int -B 127.0.0.1");
+  EXPECT_EQ(mbpoll(modbus_port, "-r 5 -c 7 -t 3:int -B 127.0.0.1"), k);  // the same on function 4
   const proto::Reply result = plc.ask("CALIB RESULT");
   ASSERT_TRUE(result.ok) << result.message;
   EXPECT_NEAR(k.at(5) / 1000.0, std::stod(std::string(result.get("K").value_or("nan"))), 0.0006);

@@ -485,16 +485,29 @@ TEST(Tags, ATagIsHashAndOneToNineDigitsThenASpace) {
 
 TEST(ReplyLimit, ErrMessagesAreShortenedAndOverlongOksBecomeErr500) {
   EXPECT_EQ(kMaxReplyBody + 11 + 2, kMaxReplyBytes);
-  const std::string fits = format_err(Code::unavailable, std::string(kMaxReplyBody - 8, 'm'));
-  EXPECT_EQ(fit_reply(fits), fits);
-  const std::string cut = fit_reply(format_err(Code::unavailable, std::string(2000, 'm')));
+  const std::string fits = format_reply(err_reply(Code::unavailable, std::string(kMaxReplyBody - 8, 'm')));
+  EXPECT_EQ(fits, "ERR 503 " + std::string(kMaxReplyBody - 8, 'm'));
+  const std::string cut = format_reply(err_reply(Code::unavailable, std::string(2000, 'm')));
   EXPECT_EQ(cut.size(), kMaxReplyBody);
   EXPECT_TRUE(cut.starts_with("ERR 503 mmm"));
   EXPECT_TRUE(cut.ends_with("..."));
-  const std::string ok = fit_reply(format_ok(Fields().add("runs", std::string(300, 'r'))));
+  const std::string ok = format_reply(ok_reply(Fields().add("runs", std::string(300, 'r'))));
   EXPECT_TRUE(ok.starts_with("ERR 500 internal error"));
   EXPECT_EQ(shorten("abcdef", 5), "ab...");
   EXPECT_EQ(shorten("abc", 5), "abc");
+}
+
+// STATUS's error= is free text: it is cut, the other fields stay whole, and quoting is counted.
+TEST(ReplyLimit, AFreeTextFieldIsShortenedUntilTheLineFits) {
+  Fields f = Fields().add("state", "error").add("error", "a \"b\" " + std::string(400, 'e')).add("run", "r1");
+  shorten_to_fit(f, "error");
+  const std::string line = format_reply(ok_reply(f));
+  EXPECT_EQ(line.size(), kMaxReplyBody) << line;
+  EXPECT_TRUE(line.starts_with("OK state=error error=\"a \\\"b\\\" eee")) << line;
+  EXPECT_TRUE(line.ends_with("...\" run=r1")) << line;
+  Fields short_one = Fields().add("error", "disk full");
+  shorten_to_fit(short_one, "error");
+  EXPECT_EQ(short_one.get("error"), "disk full");
 }
 
 // Property: on a random stream (printable text, CR, LF, tabs, binary, long runs), the lines do not depend
@@ -557,7 +570,7 @@ TEST(LineSplitter, RandomStreamsInRandomFeeds) {
 TEST(ModbusMap, RegistersHoldTheSnapshotAsTheDesignSays) {
   namespace mb = modbus;
   const mb::Registers r =
-      mb::encode({.state = "solving",
+      mb::encode({.state = mb::State::solving,
                   .progress_done = 18,
                   .progress_total = 18,
                   .error_code = 409,
@@ -585,9 +598,6 @@ TEST(ModbusMap, RegistersHoldTheSnapshotAsTheDesignSays) {
 
 TEST(ModbusMap, StatesAndAnUnknownResultAreZeroWhereTheyMustBe) {
   namespace mb = modbus;
-  const char* states[] = {"idle", "running", "solving", "done", "error", "aborted"};
-  for (std::uint16_t i = 0; i < 6; ++i) EXPECT_EQ(mb::state_code(states[i]), i);
-  EXPECT_EQ(mb::state_code("manual"), 0);
   const mb::Registers r = mb::encode({});  // no result yet
   for (int i = 0; i < mb::kRegisterCount; ++i) EXPECT_EQ(r[i], 0) << i;
   mb::Snapshot not_a_number;

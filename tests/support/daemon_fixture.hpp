@@ -72,10 +72,16 @@ class Plc {
   LineClient line_;
 };
 
-// A PLC socket that sends raw bytes and reads reply lines (CR LF), as a Siemens or Rockwell PLC does.
+// A PLC socket that sends raw bytes and reads reply lines (CR LF), as a Siemens or Rockwell PLC does;
+// `from` is its own address (another host on loopback: 127.0.0.2, ...).
 class RawPlc {
  public:
-  explicit RawPlc(std::uint16_t port, int timeout_s = 5) : fd_(::socket(AF_INET, SOCK_STREAM, 0)) {
+  explicit RawPlc(std::uint16_t port, int timeout_s = 5, const char* from = "127.0.0.1")
+      : fd_(::socket(AF_INET, SOCK_STREAM, 0)) {
+    sockaddr_in self{};
+    self.sin_family = AF_INET;
+    ::inet_pton(AF_INET, from, &self.sin_addr);
+    ::bind(fd_, reinterpret_cast<sockaddr*>(&self), sizeof self);
     sockaddr_in a{};
     a.sin_family = AF_INET;
     a.sin_port = htons(port);
@@ -86,8 +92,22 @@ class RawPlc {
   }
   ~RawPlc() { ::close(fd_); }
   bool connected() const { return connected_; }
+  int fd() const { return fd_; }
   void send(std::string_view bytes) {
     ASSERT_EQ(::send(fd_, bytes.data(), bytes.size(), MSG_NOSIGNAL), ssize_t(bytes.size()));
+  }
+  // Sends what it can: false once the daemon has closed the connection.
+  bool try_send(std::string_view bytes) {
+    return ::send(fd_, bytes.data(), bytes.size(), MSG_NOSIGNAL) == ssize_t(bytes.size());
+  }
+  // Whether the daemon closes the connection (end of stream or reset) within the receive timeout; what
+  // it sent before is read and dropped.
+  bool closed() {
+    buffer_.clear();
+    char b[512];
+    ssize_t n;
+    while ((n = ::recv(fd_, b, sizeof b, 0)) > 0) continue;
+    return n == 0 || errno == ECONNRESET;
   }
   // The next reply line with its CR LF; empty on timeout or when the daemon closed the connection.
   std::string line() {

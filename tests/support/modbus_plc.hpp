@@ -44,6 +44,13 @@ class ModbusPlc {
         << modbus_strerror(errno);
     return r;
   }
+  proto::modbus::Registers read_input() {
+    proto::modbus::Registers r{};
+    EXPECT_EQ(modbus_read_input_registers(ctx_, 0, proto::modbus::kRegisterCount, r.data()),
+              proto::modbus::kRegisterCount)
+        << modbus_strerror(errno);
+    return r;
+  }
   // 0, or the errno of a refused write (EMBXILADD for a read-only register).
   int write(int address, std::uint16_t value) {
     return modbus_write_register(ctx_, address, value) == 1 ? 0 : errno;
