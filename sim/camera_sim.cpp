@@ -66,11 +66,13 @@ CameraSim::CameraSim(std::unique_ptr<Impl> impl, std::string address)
 
 CameraSim::~CameraSim() = default;
 
-Result<std::unique_ptr<CameraSim>> CameraSim::start(const std::string& address, const std::string& serial) {
+Result<std::unique_ptr<CameraSim>> CameraSim::start(const std::string& address, const std::string& serial,
+                                                    const std::string& genicam) {
   if (auto free = udp_port_free(address, kGvcpPort); !free)
     return fail(free.error(), "simulated camera (GigE Vision GVCP): ");
   auto impl = std::make_unique<Impl>();
-  impl->fake = arv_gv_fake_camera_new(address.c_str(), serial.c_str());
+  impl->fake = arv_gv_fake_camera_new_full(address.c_str(), serial.c_str(),
+                                           genicam.empty() ? nullptr : genicam.c_str());
   if (!impl->fake || !arv_gv_fake_camera_is_running(impl->fake))
     return fail(ErrorKind::unavailable,
                 fmt::format("simulated camera: cannot serve GigE Vision on {} (UDP 3956 in use?)", address));
@@ -92,6 +94,11 @@ void CameraSim::set_frames(const cv::Mat& laser_on, const cv::Mat& laser_off) {
 void CameraSim::set_laser(std::function<bool()> laser_is_on) {
   std::lock_guard lock(impl_->mutex);
   impl_->laser_is_on = std::move(laser_is_on);
+}
+
+void CameraSim::pulse_line() {
+  constexpr guint32 kTriggerCommand = 0x30c;  // what TriggerSoftware writes in Aravis' own GenICam XML
+  arv_fake_camera_write_register(arv_gv_fake_camera_get_fake_camera(impl_->fake), kTriggerCommand, 1);
 }
 
 void CameraSim::fail_next_frames(int n) {

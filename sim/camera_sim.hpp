@@ -20,7 +20,10 @@ class CameraSim {
  public:
   // GVCP listens on UDP 3956 of the address: one fake camera per address (127.0.0.1, 127.0.0.2, ...). Fails
   // when something else holds that port (see sim/sim_ports.hpp), rather than share it.
-  static Result<std::unique_ptr<CameraSim>> start(const std::string& address, const std::string& serial);
+  // `genicam`: a GenICam XML file to describe the camera with instead of Aravis' own (its features must
+  // be the fake camera's registers; tests/data has cameras without gain or software trigger).
+  static Result<std::unique_ptr<CameraSim>> start(const std::string& address, const std::string& serial,
+                                                  const std::string& genicam = {});
   ~CameraSim();
   CameraSim(const CameraSim&) = delete;
   CameraSim& operator=(const CameraSim&) = delete;
@@ -33,6 +36,9 @@ class CameraSim {
   // Fault: the next n frames lose their data packets on the way (sent as one datagram too large for UDP),
   // so only their leader and trailer arrive and the receiver's stream reports them incomplete. 0 cancels.
   void fail_next_frames(int n);
+  // A pulse on the camera's hardware trigger input: with the trigger on (TriggerMode On, a trigger source
+  // of register value 1), the fake camera exposes one frame at its next frame tick (25 Hz).
+  void pulse_line();
   const std::string& address() const { return address_; }
 
  private:

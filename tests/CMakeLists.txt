@@ -1,6 +1,9 @@
 find_package(GTest REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
+# The camera tests play another application on the fake camera (reading what the driver set, holding its
+# control) with Aravis itself.
+pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
 include(GoogleTest)
 
 set(HANDEYE_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
@@ -82,8 +85,8 @@ handeye_test(laser_test NETNS LIBS handeye_drivers handeye_sim)
 # One GigE Vision fake camera per interface address, and loopback has only 127.0.0.1 (Aravis binds to an
 # interface's address): in the machine's namespace, every test with a simulated camera takes 127.0.0.1's
 # GVCP port in turn.
-handeye_test(camera_test NETNS LIBS handeye_drivers handeye_sim LOCK gvcp_127_0_0_1)
-handeye_test(camera_fault_test NETNS LIBS handeye_drivers handeye_sim LOCK gvcp_127_0_0_1)
+handeye_test(camera_test NETNS LIBS handeye_drivers handeye_sim PkgConfig::ARAVIS LOCK gvcp_127_0_0_1)
+handeye_test(camera_fault_test NETNS LIBS handeye_drivers handeye_sim PkgConfig::ARAVIS LOCK gvcp_127_0_0_1)
 handeye_test(sim_test NETNS LIBS handeye_drivers handeye_sim LOCK gvcp_127_0_0_1 COST 10)
 # A second simulated cell refuses to start (handeyed --sim, handeye sim) rather than share the ports.
 handeye_test(sim_ports_test NETNS LIBS handeye_drivers handeye_proto handeye_sim LOCK gvcp_127_0_0_1)
