@@ -101,6 +101,13 @@ DeviceChoice<Camera> read_aravis(ConfigFile& f, const CameraSettings& settings) 
   c.id = f.string("camera.id", c.id);
   c.allow_discovery = f.boolean("camera.allow_discovery", c.allow_discovery);
   c.retries = f.integer("camera.retries", c.retries, 0, 100);
+  c.gain_configured = f.has("camera.gain");
+  c.trigger = f.string("camera.trigger", c.trigger);
+  if (c.trigger.empty())
+    f.reject("camera.trigger", "\"software\", \"free-run\" or an input line (\"Line1\")");
+  c.offset_x = f.integer("camera.offset_x", c.offset_x, 0, 65535);
+  c.offset_y = f.integer("camera.offset_y", c.offset_y, 0, 65535);
+  c.binning = f.integer("camera.binning", c.binning, 1, 16);
   return choice<Camera, AravisCamera>("aravis", c.id, c);
 }
 

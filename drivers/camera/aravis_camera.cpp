@@ -2,10 +2,12 @@
 
 #include <arv.h>
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <asio/ip/address.hpp>
 #include <cstring>
+#include <optional>
 #include <utility>
 
 #include "drivers/camera/device_buffer.hpp"
@@ -72,6 +74,33 @@ const char* status_text(ArvBufferStatus status) {
 }
 
 constexpr guint32 kGvcpControlChannelPrivilege = 0x0a00;  // a GigE Vision bootstrap register
+constexpr int kBuffers = 4;                               // stream buffers
+}  // namespace
+
+// A float feature that the Aravis API finds under either of its names.
+struct AravisFloatFeature {
+  const char* what;  // the config key, in messages
+  const char* names;
+  const char* unit;
+  gboolean (*available)(ArvCamera*, GError**);
+  void (*bounds)(ArvCamera*, double*, double*, GError**);
+  void (*set)(ArvCamera*, double, GError**);
+};
+
+namespace {
+
+constexpr AravisFloatFeature kExposure{"exposure_us",
+                                       "ExposureTime or ExposureTimeAbs",
+                                       " us",
+                                       arv_camera_is_exposure_time_available,
+                                       arv_camera_get_exposure_time_bounds,
+                                       arv_camera_set_exposure_time};
+constexpr AravisFloatFeature kGain{"gain",
+                                   "Gain or GainRaw",
+                                   "",
+                                   arv_camera_is_gain_available,
+                                   arv_camera_get_gain_bounds,
+                                   arv_camera_set_gain};
 
 }  // namespace
 
@@ -155,21 +184,7 @@ Result<void> AravisCamera::open_device() {
   GError* error = nullptr;
   camera_ = arv_camera_new(config_.id.c_str(), &error);
   if (!camera_) return arv_fail("cannot open", config_.id, error);
-  const ArvPixelFormat format =
-      config_.settings.format == PixelFormat::mono8 ? ARV_PIXEL_FORMAT_MONO_8 : ARV_PIXEL_FORMAT_MONO_16;
-  gint min_w = 0, max_w = 0, min_h = 0, max_h = 0;
-  arv_camera_get_width_bounds(camera_, &min_w, &max_w, &error);
-  if (!error) arv_camera_get_height_bounds(camera_, &min_h, &max_h, &error);
-  if (!error)
-    arv_camera_set_region(camera_, 0, 0, config_.settings.width ? config_.settings.width : max_w,
-                          config_.settings.height ? config_.settings.height : max_h, &error);
-  if (!error) arv_camera_set_pixel_format(camera_, format, &error);
-  if (!error) arv_camera_set_acquisition_mode(camera_, ARV_ACQUISITION_MODE_CONTINUOUS, &error);
-  // Software trigger: one frame for each grab, taken when asked for (after the laser has settled).
-  if (!error) arv_camera_set_trigger(camera_, "Software", &error);
-  if (error) return arv_fail("cannot configure", config_.id, error);
-  if (auto ok = set_exposure_us(config_.settings.exposure_us); !ok) return ok;
-  if (auto ok = set_gain(config_.settings.gain); !ok) return ok;
+  if (auto ok = configure(); !ok) return ok;
 
   gint x, y, w, h;
   arv_camera_get_region(camera_, &x, &y, &w, &h, nullptr);
@@ -179,27 +194,187 @@ Result<void> AravisCamera::open_device() {
   stream_ = arv_camera_create_stream(camera_, nullptr, nullptr, &error);
   if (!stream_) return arv_fail("cannot create the stream", config_.id, error);
   const guint payload = arv_camera_get_payload(camera_, nullptr);
-  for (int i = 0; i < 4; ++i) arv_stream_push_buffer(stream_, arv_buffer_new(payload, nullptr));
+  for (int i = 0; i < kBuffers; ++i) arv_stream_push_buffer(stream_, arv_buffer_new(payload, nullptr));
   arv_camera_start_acquisition(camera_, &error);
   if (error) return arv_fail("cannot start acquisition", config_.id, error);
   return {};
 }
 
-Result<void> AravisCamera::set_exposure_us(double exposure_us) {
-  if (!camera_) return fail(ErrorKind::unavailable, fmt::format("camera {}: not open", config_.id));
+// Everything, every time the camera is taken: another application may have changed it meanwhile.
+Result<void> AravisCamera::configure() {
   GError* error = nullptr;
-  // arv_camera_set_exposure_time finds ExposureTime or ExposureTimeAbs, whichever the device has.
-  arv_camera_set_exposure_time(camera_, exposure_us, &error);
-  if (error) return arv_fail("cannot set exposure", config_.id, error);
+  const ArvPixelFormat format =
+      config_.settings.format == PixelFormat::mono8 ? ARV_PIXEL_FORMAT_MONO_8 : ARV_PIXEL_FORMAT_MONO_16;
+  arv_camera_set_pixel_format(camera_, format, &error);
+  if (!error) arv_camera_set_acquisition_mode(camera_, ARV_ACQUISITION_MODE_CONTINUOUS, &error);
+  if (error) return arv_fail("cannot configure", config_.id, error);
+  if (auto ok = set_region(); !ok) return ok;
+  if (auto ok = set_trigger(); !ok) return ok;
+  if (auto ok = apply(kExposure, config_.settings.exposure_us); !ok) return std::unexpected(ok.error());
+  if (config_.gain_configured)
+    if (auto ok = apply(kGain, config_.settings.gain); !ok) return std::unexpected(ok.error());
+  return {};
+}
+
+// Binning, then the size (the sensor's bounds are the binned sensor's), then the offset within it.
+Result<void> AravisCamera::set_region() {
+  GError* error = nullptr;
+  const bool binning = arv_camera_is_binning_available(camera_, nullptr);
+  const bool offset = arv_camera_is_region_offset_available(camera_, nullptr);
+  if (!binning && config_.binning != 1)
+    return fail(ErrorKind::invalid, fmt::format("camera {}: binning = {} configured, but the camera has no "
+                                                "BinningHorizontal/BinningVertical",
+                                                config_.id, config_.binning));
+  if (!offset && (config_.offset_x || config_.offset_y))
+    return fail(ErrorKind::invalid,
+                fmt::format("camera {}: offset_x/offset_y configured, but the camera has no OffsetX/OffsetY",
+                            config_.id));
+  if (binning) arv_camera_set_binning(camera_, config_.binning, config_.binning, &error);
+  gint min_w = 0, max_w = 0, min_h = 0, max_h = 0;
+  if (!error) arv_camera_get_width_bounds(camera_, &min_w, &max_w, &error);
+  if (!error) arv_camera_get_height_bounds(camera_, &min_h, &max_h, &error);
+  if (error) return arv_fail("cannot configure binning", config_.id, error);
+  const int w = config_.settings.width ? config_.settings.width : max_w;
+  const int h = config_.settings.height ? config_.settings.height : max_h;
+  // Aravis writes what it is given; the camera may take a size past its sensor without a word.
+  if (config_.offset_x + w > max_w || config_.offset_y + h > max_h)
+    return fail(
+        ErrorKind::invalid,
+        fmt::format("camera {}: sensor.yaml's {}x{} image at offset ({}, {}) does not fit the camera's "
+                    "{}x{} sensor at binning {}",
+                    config_.id, w, h, config_.offset_x, config_.offset_y, max_w, max_h, config_.binning));
+  arv_camera_set_region(camera_, config_.offset_x, config_.offset_y, w, h, &error);
+  if (error) return arv_fail("cannot set the region", config_.id, error);
+  return check_region();
+}
+
+// The image must be the size sensor.yaml was calibrated at: what the camera reads back is what it sends.
+Result<void> AravisCamera::check_region() const {
+  GError* error = nullptr;
+  gint x = 0, y = 0, w = 0, h = 0;
+  arv_camera_get_region(camera_, &x, &y, &w, &h, &error);
+  if (error) return arv_fail("cannot read the region", config_.id, error);
+  const auto& s = config_.settings;
+  if ((s.width && w != s.width) || (s.height && h != s.height) || x != config_.offset_x ||
+      y != config_.offset_y)
+    return fail(
+        ErrorKind::invalid,
+        fmt::format("camera {}: delivers {}x{} at offset ({}, {}), not sensor.yaml's {}x{} at ({}, {})",
+                    config_.id, w, h, x, y, s.width, s.height, config_.offset_x, config_.offset_y));
+  return {};
+}
+
+// The trigger source the configuration names, as the camera calls it, if the camera offers it.
+Result<std::string> AravisCamera::trigger_source() const {
+  const std::string source = config_.trigger == "software" ? "Software" : config_.trigger;
+  GError* error = nullptr;
+  guint n = 0;
+  const char** sources =
+      arv_camera_dup_available_enumerations_as_strings(camera_, "TriggerSource", &n, &error);
+  if (error) return arv_fail("cannot read the trigger sources", config_.id, error);
+  const bool offered = std::ranges::find(sources, sources + n, source) != sources + n;
+  const std::string all = n ? fmt::format("{}", fmt::join(sources, sources + n, ", ")) : "none";
+  g_free(sources);
+  if (!offered)
+    return fail(ErrorKind::invalid,
+                fmt::format("camera {}: trigger = \"{}\", but the camera's trigger sources are {} (or use "
+                            "\"free-run\")",
+                            config_.id, config_.trigger, all));
+  return source;
+}
+
+Result<void> AravisCamera::set_trigger() {
+  GError* error = nullptr;
+  frame_period_ = {};
+  if (config_.trigger == "free-run") {
+    arv_camera_clear_triggers(camera_, &error);
+  } else {
+    auto source = trigger_source();
+    if (!source) return std::unexpected(source.error());
+    arv_camera_set_trigger(camera_, source->c_str(), &error);
+  }
+  if (error) return arv_fail("cannot set the trigger", config_.id, error);
+  if (config_.trigger == "software") return {};
+  const double rate = arv_camera_get_frame_rate(camera_, &error);
+  g_clear_error(&error);
+  if (!(rate > 0))
+    return fail(
+        ErrorKind::invalid,
+        fmt::format("camera {}: trigger = \"{}\" needs the camera's frame rate (AcquisitionFrameRate) "
+                    "to tell the frames exposed after a grab began",
+                    config_.id, config_.trigger));
+  frame_period_ = std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / rate));
+  return {};
+}
+
+// Out of the camera's range is an error naming it: cameras clamp such a value, or take it, silently.
+Result<AravisCamera::Applied> AravisCamera::apply(const AravisFloatFeature& feature, double value) {
+  GError* error = nullptr;
+  const bool present = feature.available(camera_, &error);
+  if (error) return arv_fail(fmt::format("cannot read {}", feature.names), config_.id, error);
+  if (!present) return Applied::absent;
+  double min = 0, max = 0;
+  feature.bounds(camera_, &min, &max, &error);
+  if (error) return arv_fail(fmt::format("cannot read the bounds of {}", feature.names), config_.id, error);
+  if (value < min || value > max)
+    return fail(ErrorKind::invalid,
+                fmt::format("camera {}: {} = {}{} is outside the camera's range {}..{}{}", config_.id,
+                            feature.what, value, feature.unit, min, max, feature.unit));
+  feature.set(camera_, value, &error);
+  if (error) return arv_fail(fmt::format("cannot set {}", feature.what), config_.id, error);
+  return Applied::set;
+}
+
+Result<void> AravisCamera::set_exposure_us(double exposure_us) {
+  config_.settings.exposure_us = exposure_us;
+  if (!camera_) return {};
+  auto applied = apply(kExposure, exposure_us);
+  if (!applied) return std::unexpected(applied.error());
+  if (*applied == Applied::absent)
+    return fail(ErrorKind::device,
+                fmt::format("camera {}: has no exposure control ({}): exposure_us not applied", config_.id,
+                            kExposure.names));
   return {};
 }
 
 Result<void> AravisCamera::set_gain(double gain) {
-  if (!camera_) return fail(ErrorKind::unavailable, fmt::format("camera {}: not open", config_.id));
-  GError* error = nullptr;
-  arv_camera_set_gain(camera_, gain, &error);
-  if (error) return arv_fail("cannot set gain", config_.id, error);
+  config_.settings.gain = gain;
+  if (!camera_ || !config_.gain_configured) return {};
+  auto applied = apply(kGain, gain);
+  if (!applied) return std::unexpected(applied.error());
+  if (*applied == Applied::absent)
+    return fail(ErrorKind::device,
+                fmt::format("camera {}: has no gain ({}): gain not applied", config_.id, kGain.names));
   return {};
+}
+
+// Frames that came before the grab were exposed before it.
+void AravisCamera::drain() {
+  for (int i = 0; i < kBuffers; ++i) {
+    ArvBuffer* buffer = arv_stream_try_pop_buffer(stream_);
+    if (!buffer) return;
+    arv_stream_push_buffer(stream_, buffer);
+  }
+}
+
+// The next frame exposed after `begun`, or none by the deadline. Without a trigger command the frame in
+// flight when the grab began was exposed before it: a frame counts only from an exposure and a frame
+// period (its readout's longest) after `begun` on (Aravis stamps a buffer when its first packet comes).
+ArvBuffer* AravisCamera::next_frame(std::chrono::steady_clock::time_point deadline,
+                                    std::chrono::system_clock::time_point begun) {
+  using namespace std::chrono;
+  const auto exposure =
+      duration_cast<nanoseconds>(duration<double, std::micro>(config_.settings.exposure_us));
+  const auto first = duration_cast<nanoseconds>(begun.time_since_epoch()) + exposure + frame_period_;
+  for (;;) {
+    const auto left = std::max(duration_cast<microseconds>(deadline - steady_clock::now()), microseconds{0});
+    ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream_, static_cast<guint64>(left.count()));
+    if (!buffer || frame_period_ == nanoseconds{0} ||
+        nanoseconds(arv_buffer_get_system_timestamp(buffer)) >= first)
+      return buffer;
+    ++stats_.stale;
+    arv_stream_push_buffer(stream_, buffer);
+  }
 }
 
 Result<Frame> AravisCamera::grab(std::chrono::milliseconds timeout) {
@@ -208,17 +383,18 @@ Result<Frame> AravisCamera::grab(std::chrono::milliseconds timeout) {
     if (auto ok = reopen(); !ok) return std::unexpected(ok.error());
   }
   const auto deadline = steady_clock::now() + timeout;
+  const auto begun = system_clock::now();
+  drain();
   int incomplete = 0;
   ArvBufferStatus status = ARV_BUFFER_STATUS_UNKNOWN;
   for (int attempt = 0; attempt <= config_.retries; ++attempt) {
     GError* error = nullptr;
-    arv_camera_software_trigger(camera_, &error);
+    if (config_.trigger == "software") arv_camera_software_trigger(camera_, &error);
     if (error) {  // the camera does not acknowledge commands any more: gone
       abandon();
       return arv_fail("lost, reopening on the next grab (software trigger)", config_.id, error);
     }
-    const auto left = std::max(duration_cast<microseconds>(deadline - steady_clock::now()), microseconds{0});
-    ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream_, static_cast<guint64>(left.count()));
+    ArvBuffer* buffer = next_frame(deadline, begun);
     if (!buffer) {
       ++stats_.timeouts;
       close();  // the frame may still come: a new stream will not take it for the next grab's
