@@ -108,6 +108,8 @@ DeviceChoice<Camera> read_aravis(ConfigFile& f, const CameraSettings& settings) 
   c.offset_x = f.integer("camera.offset_x", c.offset_x, 0, 65535);
   c.offset_y = f.integer("camera.offset_y", c.offset_y, 0, 65535);
   c.binning = f.integer("camera.binning", c.binning, 1, 16);
+  c.release_when_idle = std::chrono::seconds(
+      f.integer("camera.release_when_idle_s", static_cast<int>(c.release_when_idle.count()), 0, 86400));
   return choice<Camera, AravisCamera>("aravis", c.id, c);
 }
 

@@ -1,7 +1,9 @@
 // The Aravis driver's fault paths over the real GigE Vision stream path, against the in-process fake camera
 // on 127.0.0.1 (taking its GVCP port in turn with camera_test): frames whose data packets are lost,
-// a frame that does not come within the timeout, and the camera disappearing and coming back.
+// a frame that does not come within the timeout, the camera disappearing and coming back, and another
+// application holding the camera's control.
 
+#include <arv.h>
 #include <gtest/gtest.h>
 
 #include <thread>
@@ -42,7 +44,9 @@ bool same(const cv::Mat& a, const cv::Mat& b) {
 struct Rig {
   std::unique_ptr<CameraSim> sim;
   cv::Mat frame = noise(1);
-  AravisCamera camera{config()};
+  AravisCamera camera;
+
+  explicit Rig(AravisCameraConfig c = config()) : camera(std::move(c)) {}
 
   void start() {
     auto s = CameraSim::start(kAddress, "HE-FAULT");
@@ -179,6 +183,74 @@ TEST(AravisCameraFaults, NoCameraBacksOffBeforeTheNextAttempt) {
             std::string::npos)
       << g.error().message;
   EXPECT_EQ(g.error().kind, ErrorKind::unavailable);
+}
+
+// Another application on the camera (a vendor viewer; arv-tool-0.8 does the same): Aravis, taking control.
+struct OtherApplication {
+  ArvCamera* camera = arv_camera_new(kAddress, nullptr);
+  OtherApplication() = default;
+  OtherApplication(const OtherApplication&) = delete;
+  OtherApplication& operator=(const OtherApplication&) = delete;
+  ~OtherApplication() {
+    if (camera) g_object_unref(camera);  // leaves control
+  }
+  bool controls() const {
+    return camera && arv_gv_device_is_controller(ARV_GV_DEVICE(arv_camera_get_device(camera)));
+  }
+};
+
+void expect_conflict(const Result<void>& r, Clock::duration took) {
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().kind, ErrorKind::unavailable);
+  EXPECT_NE(r.error().message.find(
+                "camera 127.0.0.1: another application holds the camera's control (GigE Vision CCP)"),
+            std::string::npos)
+      << r.error().message;
+  EXPECT_LT(took, 500ms);  // not the GVCP timeouts (2.5 s each) of commands the camera ignores
+}
+
+TEST(AravisCameraFaults, AnotherApplicationHoldingControlIsReportedAsSuchAtOnce) {
+  auto sim = CameraSim::start(kAddress, "HE-CCP");
+  ASSERT_TRUE(sim) << sim.error().message;
+  (*sim)->set_frame(noise(4));
+  AravisCamera camera(config());
+  {
+    OtherApplication viewer;
+    ASSERT_TRUE(viewer.controls());
+    auto t0 = Clock::now();
+    auto r = camera.open();
+    expect_conflict(r, Clock::now() - t0);
+    t0 = Clock::now();
+    r = camera.open();  // the next CAPTURE asks again, no back-off in between
+    expect_conflict(r, Clock::now() - t0);
+  }
+  ASSERT_TRUE(camera.open());  // the viewer closed
+  auto grabbed = camera.grab(2000ms);
+  ASSERT_TRUE(grabbed) << grabbed.error().message;
+  EXPECT_TRUE(same(grabbed->image, noise(4)));
+}
+
+TEST(AravisCameraFaults, ControlIsReleasedWhenIdleAndTakenAgainAtTheNextGrab) {
+  AravisCameraConfig c = config();
+  c.release_when_idle = 1s;
+  Rig rig(c);
+  ASSERT_NO_FATAL_FAILURE(rig.start());
+  std::this_thread::sleep_for(1500ms);
+  EXPECT_EQ(rig.camera.stats().releases, 1);
+  {
+    OtherApplication viewer;  // looks at the camera while the cell is idle
+    ASSERT_TRUE(viewer.controls());
+    const auto t0 = Clock::now();
+    auto r = rig.camera.grab(2000ms);
+    ASSERT_FALSE(r);
+    expect_conflict(std::unexpected(r.error()), Clock::now() - t0);
+  }
+  const cv::Mat next = noise(5);
+  rig.sim->set_frame(next);
+  auto grabbed = rig.camera.grab(2000ms);  // taken again, configured afresh
+  ASSERT_TRUE(grabbed) << grabbed.error().message;
+  EXPECT_TRUE(same(grabbed->image, next));
+  EXPECT_EQ(rig.camera.stats().reopens, 1);
 }
 
 }  // namespace

@@ -4,7 +4,13 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include <arpa/inet.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <array>
 #include <asio/ip/address.hpp>
 #include <cstring>
 #include <optional>
@@ -75,6 +81,38 @@ const char* status_text(ArvBufferStatus status) {
 
 constexpr guint32 kGvcpControlChannelPrivilege = 0x0a00;  // a GigE Vision bootstrap register
 constexpr int kBuffers = 4;                               // stream buffers
+constexpr std::string_view kConflict = "another application holds the camera's control (GigE Vision CCP)";
+
+// The CCP register of the GigE Vision camera at `address`, read with one GVCP READREG of our own: Aravis
+// would first try to take control, and wait out its GVCP timeout (2.5 s) when another application has
+// it. Nothing when no answer comes within 2 x 100 ms (the caller's open reports that).
+std::optional<guint32> read_privilege(const std::string& address) {
+  sockaddr_in camera{};
+  camera.sin_family = AF_INET;
+  camera.sin_port = htons(3956);  // GVCP
+  if (inet_pton(AF_INET, address.c_str(), &camera.sin_addr) != 1) return std::nullopt;
+  const int fd = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return std::nullopt;
+  std::optional<guint32> privilege;
+  // Key 0x42, flag "acknowledge", READREG_CMD 0x0080, 4 bytes of payload, request id 1; the address.
+  constexpr guint32 a = kGvcpControlChannelPrivilege;
+  const std::array<unsigned char, 12> request{
+      0x42, 0x01, 0x00, 0x80, 0x00, 0x04, 0x00, 0x01, a >> 24, (a >> 16) & 0xff, (a >> 8) & 0xff, a & 0xff};
+  if (connect(fd, reinterpret_cast<const sockaddr*>(&camera), sizeof camera) == 0) {
+    for (int attempt = 0; attempt < 2 && !privilege; ++attempt) {
+      if (send(fd, request.data(), request.size(), 0) != static_cast<ssize_t>(request.size())) break;
+      pollfd p{fd, POLLIN, 0};
+      std::array<unsigned char, 64> ack{};
+      // Status 0 (success), READREG_ACK 0x0081, request id 1, then the value (big-endian).
+      if (poll(&p, 1, 100) == 1 && recv(fd, ack.data(), ack.size(), 0) >= 12 && ack[0] == 0 && ack[1] == 0 &&
+          ack[2] == 0x00 && ack[3] == 0x81 && ack[7] == 0x01)
+        privilege = guint32{ack[8]} << 24 | guint32{ack[9]} << 16 | guint32{ack[10]} << 8 | ack[11];
+    }
+  }
+  ::close(fd);
+  return privilege;
+}
+
 }  // namespace
 
 // A float feature that the Aravis API finds under either of its names.
@@ -104,11 +142,42 @@ constexpr AravisFloatFeature kGain{"gain",
 
 }  // namespace
 
-AravisCamera::AravisCamera(AravisCameraConfig config) : config_(std::move(config)) {}
+AravisCamera::AravisCamera(AravisCameraConfig config) : config_(std::move(config)) {
+  if (config_.release_when_idle.count() > 0)
+    idle_ = std::jthread([this](std::stop_token stop) { release_when_idle(stop); });
+}
 
 AravisCamera::~AravisCamera() {
+  idle_ = {};  // stopped and joined before the camera goes
   close();
   release_abandoned();  // waits out GVCP timeouts if the camera is still gone
+}
+
+CameraInfo AravisCamera::info() const {
+  std::lock_guard lock(mutex_);
+  return info_;
+}
+
+AravisCameraStats AravisCamera::stats() const {
+  std::lock_guard lock(mutex_);
+  return stats_;
+}
+
+void AravisCamera::release_when_idle(std::stop_token stop) {
+  std::unique_lock lock(mutex_);
+  while (!stop.stop_requested()) {
+    if (!camera_) {
+      used_.wait(lock, stop, [this] { return camera_ != nullptr; });
+      continue;
+    }
+    const auto due = last_use_ + config_.release_when_idle;
+    if (std::chrono::steady_clock::now() < due) {
+      used_.wait_until(lock, stop, due, [] { return false; });
+      continue;
+    }
+    close();  // Aravis leaves control as it lets go of the device
+    ++stats_.releases;
+  }
 }
 
 void AravisCamera::close() {
@@ -154,16 +223,22 @@ Result<void> AravisCamera::reopen() {
     }
     release_abandoned();
   }
-  return open();
+  return take();
 }
 
 Result<void> AravisCamera::open() {
+  std::lock_guard lock(mutex_);
+  return take();
+}
+
+Result<void> AravisCamera::take() {
   close();
   if (!numeric_address(config_.id) && !config_.allow_discovery)
     return fail(ErrorKind::invalid,
                 fmt::format("camera '{}': not a numeric address, and discovery (which broadcasts on every "
                             "interface) is not allowed by the configuration",
                             config_.id));
+  if (auto ok = check_control(); !ok) return ok;  // known at once: no back-off, the next grab asks again
   if (auto ok = open_device(); !ok) {
     close();
     back_off();
@@ -172,6 +247,8 @@ Result<void> AravisCamera::open() {
   if (std::exchange(opened_, true)) ++stats_.reopens;
   backoff_ = {};
   next_open_ = {};
+  last_use_ = std::chrono::steady_clock::now();
+  used_.notify_all();
   return {};
 }
 
@@ -180,10 +257,23 @@ void AravisCamera::back_off() {
   next_open_ = std::chrono::steady_clock::now() + backoff_;
 }
 
+// Before Aravis tries to take control: it would wait out a GVCP timeout on each command of the open.
+Result<void> AravisCamera::check_control() const {
+  constexpr guint32 kExclusive = 1, kControl = 2;  // the CCP's privilege bits
+  const auto privilege = numeric_address(config_.id) ? read_privilege(config_.id) : std::nullopt;
+  if (privilege && (*privilege & (kExclusive | kControl)))
+    return fail(ErrorKind::unavailable, fmt::format("camera {}: {}", config_.id, kConflict));
+  return {};
+}
+
 Result<void> AravisCamera::open_device() {
   GError* error = nullptr;
   camera_ = arv_camera_new(config_.id.c_str(), &error);
   if (!camera_) return arv_fail("cannot open", config_.id, error);
+  // Taken in the moment between the check and Aravis' attempt (or a camera that hides its CCP).
+  ArvDevice* device = arv_camera_get_device(camera_);
+  if (ARV_IS_GV_DEVICE(device) && !arv_gv_device_is_controller(ARV_GV_DEVICE(device)))
+    return fail(ErrorKind::unavailable, fmt::format("camera {}: {}", config_.id, kConflict));
   if (auto ok = configure(); !ok) return ok;
 
   gint x, y, w, h;
@@ -326,6 +416,7 @@ Result<AravisCamera::Applied> AravisCamera::apply(const AravisFloatFeature& feat
 }
 
 Result<void> AravisCamera::set_exposure_us(double exposure_us) {
+  std::lock_guard lock(mutex_);
   config_.settings.exposure_us = exposure_us;
   if (!camera_) return {};
   auto applied = apply(kExposure, exposure_us);
@@ -338,6 +429,7 @@ Result<void> AravisCamera::set_exposure_us(double exposure_us) {
 }
 
 Result<void> AravisCamera::set_gain(double gain) {
+  std::lock_guard lock(mutex_);
   config_.settings.gain = gain;
   if (!camera_ || !config_.gain_configured) return {};
   auto applied = apply(kGain, gain);
@@ -379,10 +471,12 @@ ArvBuffer* AravisCamera::next_frame(std::chrono::steady_clock::time_point deadli
 
 Result<Frame> AravisCamera::grab(std::chrono::milliseconds timeout) {
   using namespace std::chrono;
-  if (!camera_) {  // gone earlier (cable pulled, camera restarted), or given up on: reopen
+  std::lock_guard lock(mutex_);
+  if (!camera_) {  // gone earlier (cable pulled, camera restarted), released when idle, or given up on
     if (auto ok = reopen(); !ok) return std::unexpected(ok.error());
   }
-  const auto deadline = steady_clock::now() + timeout;
+  last_use_ = steady_clock::now();
+  const auto deadline = last_use_ + timeout;
   const auto begun = system_clock::now();
   drain();
   int incomplete = 0;
@@ -413,7 +507,10 @@ Result<Frame> AravisCamera::grab(std::chrono::milliseconds timeout) {
         frame = received_frame(view->clone(), arv_buffer_get_frame_id(buffer));
     }
     arv_stream_push_buffer(stream_, buffer);
-    if (frame) return std::move(*frame);
+    if (frame) {
+      last_use_ = steady_clock::now();
+      return std::move(*frame);
+    }
     ++stats_.incomplete;
     ++incomplete;
     if (steady_clock::now() >= deadline) break;
