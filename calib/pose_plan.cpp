@@ -64,23 +64,37 @@ Result<void> PosePlanOptions::validate() const {
 }
 
 Result<void> check_move(const EpsonPose& move, const EpsonPose& taught,
-                        const Eigen::Isometry3d& T_flange_sensor, double max_mm,
+                        const Eigen::Isometry3d& T_flange_sensor, const MoveLimits& limits,
                         std::string_view taught_key) {
   const std::array six{move.x_mm, move.y_mm, move.z_mm, move.u_deg, move.v_deg, move.w_deg};
   const std::string pose = fmt::format("({:.1f})", fmt::join(six, ", "));
   if (!std::ranges::all_of(six, [](double v) { return std::isfinite(v); }))
     return fail(ErrorKind::refused,
                 fmt::format("move to {} refused: a pose is six finite numbers (X, Y, Z, U, V, W)", pose));
-  // A Vector3d, not an expression: translation() of the temporary product would outlive it.
-  const auto sensor = [&](const EpsonPose& p) -> Eigen::Vector3d {
-    return (p.to_isometry() * T_flange_sensor).translation();
+  const Eigen::Isometry3d T_move = move.to_isometry() * T_flange_sensor;
+  const Eigen::Isometry3d T_taught = taught.to_isometry() * T_flange_sensor;
+  const auto refused = [&](std::string_view what, double value, std::string_view unit, std::string_view key,
+                           double limit) {
+    return fail(ErrorKind::refused,
+                fmt::format("move to {} refused: {} {:.0f} {} from where {} puts it (limit {} = {:.0f}): is "
+                            "the target's configured pose right?",
+                            pose, what, value, unit, taught_key, key, limit));
   };
-  const double mm = (sensor(move) - sensor(taught)).norm();
-  if (mm <= max_mm) return {};
-  return fail(ErrorKind::refused,
-              fmt::format("move to {} refused: the sensor would be {:.0f} mm from where {} puts it (limit "
-                          "plan.max_approach_mm = {:.0f}): is the target's configured pose right?",
-                          pose, mm, taught_key, max_mm));
+  // Vectors, not expressions: translation() of a temporary product would outlive it.
+  const Eigen::Vector3d sensor_move = T_move.translation(), sensor_taught = T_taught.translation();
+  const double sensor_mm = (sensor_move - sensor_taught).norm();
+  if (!(sensor_mm <= limits.sensor_mm))
+    return refused("the sensor would be", sensor_mm, "mm", "plan.max_approach_mm", limits.sensor_mm);
+  const Eigen::Vector3d flange_move = move.to_isometry().translation(),
+                        flange_taught = taught.to_isometry().translation();
+  const double flange_mm = (flange_move - flange_taught).norm();
+  if (!(flange_mm <= limits.flange_mm))
+    return refused("the flange would be", flange_mm, "mm", "plan.max_flange_mm", limits.flange_mm);
+  const double cos_tilt = std::clamp(T_move.linear().col(2).dot(T_taught.linear().col(2)), -1.0, 1.0);
+  const double tilt_deg = std::acos(cos_tilt) * 180.0 / M_PI;
+  if (!(tilt_deg <= limits.tilt_deg))
+    return refused("the sensor would look", tilt_deg, "deg away", "plan.max_tilt_change_deg", limits.tilt_deg);
+  return {};
 }
 
 Eigen::Isometry3d pose_for(const Eigen::Isometry3d& T_base_target, const Eigen::Isometry3d& T_flange_sensor,

@@ -34,14 +34,27 @@ struct PosePlanOptions {
   Result<void> validate() const;
 };
 
-// Every move a run sends, planned or re-centred: six finite numbers, and the sensor (under the nominal
-// T_flange_sensor) within max_mm (plan.max_approach_mm) of where the taught pose of the target in use
-// puts it. A target pose configured far off, or a NaN in it, must not take the robot across the cell. The
-// sensor, not the flange: a plan turns the sensor about the target, and a long tool swings the flange by
-// more than the limit (330 mm from flange to sensor: 400 mm in the sensor calibration's plan). Refused
-// (ErrorKind::refused) otherwise, naming the pose, the distance, the limit and taught_key.
+// How far a move may take the robot from the taught pose of the target in use (check_move).
+struct MoveLimits {
+  // The sensor (under the nominal T_flange_sensor) from where the taught pose puts it (plan.max_approach_mm).
+  double sensor_mm = 250.0;
+  // The flange from the taught pose's flange (plan.max_flange_mm): a plan turns the sensor about the
+  // target, and a long tool swings the flange by more than the sensor moves (330 mm from flange to sensor:
+  // up to 460 mm in the sensor calibration's plan), so this is the looser of the two.
+  double flange_mm = 600.0;
+  // The sensor's viewing direction (z_L) from the taught pose's (plan.max_tilt_change_deg): the plans tilt
+  // it by tens of degrees and turn it about itself freely; a pose turned over would drive the arm through
+  // the target or the table.
+  double tilt_deg = 90.0;
+};
+
+// Every move a run sends, planned or re-centred: six finite numbers, and within `limits` of the taught
+// pose of the target in use: a target pose configured far off, a resumed plan made with another X, or a
+// NaN in it, must not take the robot across the cell. Refused (ErrorKind::refused) otherwise, naming the
+// pose, what is too far, the limit's key and taught_key.
 Result<void> check_move(const EpsonPose& move, const EpsonPose& taught,
-                        const Eigen::Isometry3d& T_flange_sensor, double max_mm, std::string_view taught_key);
+                        const Eigen::Isometry3d& T_flange_sensor, const MoveLimits& limits,
+                        std::string_view taught_key);
 
 struct PlannedPose {
   EpsonPose flange;             // T_base_flange to command

@@ -153,6 +153,8 @@ void read_run(ConfigFile& f, DaemonConfig& c) {
   r.grab_timeout = ms(f, "camera.timeout_ms", r.grab_timeout, 60000);
   r.nudges = f.integer("plan.nudges", r.nudges, 0, 10);
   r.max_approach_mm = f.number("plan.max_approach_mm", r.max_approach_mm, 0.0, kBig);
+  r.max_flange_mm = f.number("plan.max_flange_mm", r.max_flange_mm, 0.0, kBig);
+  r.max_tilt_change_deg = f.number("plan.max_tilt_change_deg", r.max_tilt_change_deg, 0.0, 180.0);
   r.capture.max_miss_mm = f.number("capture.max_miss_mm", r.capture.max_miss_mm, 0.0, 100.0);
   r.capture.stripe.sigma_px = f.number("capture.stripe_sigma_px", r.capture.stripe.sigma_px, 0.3, 20.0);
   r.capture.stripe.min_contrast = f.number("capture.min_contrast", r.capture.stripe.min_contrast, 0.0, 255.0);

@@ -36,6 +36,10 @@ struct RunConfig {
   // A run starts only with the flange this close to the taught pose (mm): a taught pose left at its
   // placeholder, or a robot parked elsewhere, must not send the robot across the cell.
   double max_approach_mm = 250.0;
+  // Every move of a run (check_move): the sensor within max_approach_mm of where the taught pose puts it,
+  // the flange within max_flange_mm, the viewing direction within max_tilt_change_deg.
+  double max_flange_mm = MoveLimits{}.flange_mm;
+  double max_tilt_change_deg = MoveLimits{}.tilt_deg;
   CaptureOptions capture;
   ValidationLimits limits;
   int verify_poses = 16;  // VERIFY START's new poses (the paper's Table 3 has 16)

@@ -500,22 +500,49 @@ TEST(CheckMove, RefusesWhatIsNotFiniteOrTooFarFromTheTaughtSensorPose) {
   const Eigen::Isometry3d turn(Eigen::AngleAxisd(M_PI / 2.0, Eigen::Vector3d::UnitZ()));
   const EpsonPose turned = EpsonPose::from_isometry(taught.to_isometry() * X * turn * X.inverse());
   ASSERT_GT((turned.to_isometry().translation() - taught.to_isometry().translation()).norm(), 250.0);
-  EXPECT_TRUE(check_move(turned, taught, X, 250.0, "target.taught_pose"));
+  EXPECT_TRUE(check_move(turned, taught, X, {}, "target.taught_pose"));
   for (const double bad : {std::nan(""), std::numeric_limits<double>::infinity()}) {
     EpsonPose p = taught;
     p.v_deg = bad;
-    auto r = check_move(p, taught, X, 250.0, "target.taught_pose");
+    auto r = check_move(p, taught, X, {}, "target.taught_pose");
     ASSERT_FALSE(r);
     EXPECT_EQ(r.error().kind, ErrorKind::refused);
     EXPECT_NE(r.error().message.find("six finite numbers"), std::string::npos) << r.error().message;
   }
-  auto far = check_move({0, 400, 780, 0, 0, 180}, taught, X, 250.0, "sphere.taught_pose");
+  auto far = check_move({0, 400, 780, 0, 0, 180}, taught, X, {}, "sphere.taught_pose");
   ASSERT_FALSE(far);
   EXPECT_EQ(far.error().kind, ErrorKind::refused);
   EXPECT_EQ(far.error().message,
             "move to (0.0, 400.0, 780.0, 0.0, 0.0, 180.0) refused: the sensor would be 300 mm from where "
             "sphere.taught_pose puts it (limit plan.max_approach_mm = 250): is the target's configured pose "
             "right?");
+}
+
+// Issue 20: a resumed plan pose turned 180 deg about the sensor's x axis left the sensor where it was and
+// sent the flange 660 mm away, below the table. The flange and the viewing direction are checked too,
+// each by its own limit.
+TEST(CheckMove, RefusesAFlangeSwungFarOrASensorTurnedOver) {
+  const EpsonPose taught{0, 400, 480, 0, 0, 180};
+  const Eigen::Isometry3d X(Eigen::Translation3d(15.0, -30.0, 330.0));  // the simulated cell's tool
+  const auto about_sensor_x = [&](double deg) {
+    const Eigen::Isometry3d turn(Eigen::AngleAxisd(deg * M_PI / 180.0, Eigen::Vector3d::UnitX()));
+    return EpsonPose::from_isometry(taught.to_isometry() * X * turn * X.inverse());
+  };
+  const auto flipped = check_move(about_sensor_x(180), taught, X, {}, "target.taught_pose");
+  ASSERT_FALSE(flipped);
+  EXPECT_NE(flipped.error().message.find("the flange would be 660 mm from where target.taught_pose puts it "
+                                         "(limit plan.max_flange_mm = 600)"),
+            std::string::npos)
+      << flipped.error().message;
+  // 100 deg over: the flange 505 mm off, within its limit, but the sensor looks 100 deg away.
+  const auto over = check_move(about_sensor_x(100), taught, X, {}, "target.taught_pose");
+  ASSERT_FALSE(over);
+  EXPECT_NE(over.error().message.find("the sensor would look 100 deg away from where target.taught_pose puts "
+                                      "it (limit plan.max_tilt_change_deg = 90)"),
+            std::string::npos)
+      << over.error().message;
+  EXPECT_TRUE(check_move(about_sensor_x(100), taught, X, {.tilt_deg = 120.0}, "target.taught_pose"));
+  EXPECT_TRUE(check_move(about_sensor_x(30), taught, X, {}, "target.taught_pose"));  // a plan's tilt
 }
 
 }  // namespace
