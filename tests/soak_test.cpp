@@ -105,10 +105,13 @@ std::set<std::string> recorded_captures(const fs::path& runs) {
 
 class Soak : public Daemon {
  protected:
+  // Five clients of this one host (four and the probe): more than a host's share by default.
   std::unique_ptr<ChildProcess> start_daemon(int generation) {
+    const fs::path config = dir_ / "handeyed.toml";
+    std::ofstream(config) << "[daemon]\nmax_clients_per_host = 8\n";
     return std::make_unique<ChildProcess>(
         std::vector<std::string>{kBin + "/handeyed", "--sim", "--data-dir", (dir_ / "data").string(),
-                                 "--port", std::to_string(port_)},
+                                 "--port", std::to_string(port_), "--config", config.string()},
         (dir_ / fmt::format("handeyed-{}.log", generation)).string());
   }
 };
