@@ -34,8 +34,9 @@ struct LaserSim::Impl {
   std::atomic<bool> stopping{false};
   std::thread thread;
 
-  mutable std::mutex mutex;  // guards map, delay, drops, requests, unit_id, connections
+  mutable std::mutex mutex;  // guards map, delay, acts_first, drops, requests, unit_id, connections
   std::chrono::milliseconds delay{0};
+  bool acts_first = false;  // a write is carried out before the delay, not after it
   int drops = 0;
   int requests = 0;
   int unit_id = 1;  // TCP: the unit behind the gateway (RTU: the context's slave id)
@@ -104,6 +105,26 @@ struct LaserSim::Impl {
     return {delay, drop_now};
   }
 
+  // Waits `wait` before the reply; a slow gateway (acts_first) has carried out a write before that. The
+  // write is taken from the request as modbus_reply() takes it (which then does it again, to the same value).
+  // TCP: only for the unit behind the gateway (RTU: modbus_receive() kept this unit's requests only).
+  void delay_reply(const uint8_t* query, std::chrono::milliseconds wait) {
+    {
+      std::lock_guard lock(mutex);
+      if (acts_first && (rtu || query[6] == unit_id)) carry_out_write(query);
+    }
+    std::this_thread::sleep_for(wait);
+  }
+
+  void carry_out_write(const uint8_t* query) {
+    const uint8_t* pdu = query + modbus_get_header_length(ctx);
+    const int at = pdu[1] << 8 | pdu[2];
+    const int value = pdu[3] << 8 | pdu[4];
+    if (pdu[0] == MODBUS_FC_WRITE_SINGLE_COIL && at < map->nb_bits) map->tab_bits[at] = value == 0xFF00;
+    if (pdu[0] == MODBUS_FC_WRITE_SINGLE_REGISTER && at < map->nb_registers)
+      map->tab_registers[at] = static_cast<uint16_t>(value);
+  }
+
   // One request on the pty; requests for another unit are ignored, as on a shared RS-485 line.
   void answer_rtu() {
     uint8_t query[MODBUS_RTU_MAX_ADU_LENGTH];
@@ -111,7 +132,7 @@ struct LaserSim::Impl {
     if (n <= 0) return;  // the indication timeout (nothing asked), or another unit's request
     const auto [wait, drop_now] = faults();
     if (drop_now) return;
-    std::this_thread::sleep_for(wait);
+    delay_reply(query, wait);
     std::lock_guard lock(mutex);
     modbus_reply(ctx, query, n, map);
     ++requests;
@@ -164,7 +185,7 @@ struct LaserSim::Impl {
     if (n <= 0) return n == 0;
     const auto [wait, drop_now] = faults();
     if (drop_now) return false;
-    std::this_thread::sleep_for(wait);
+    delay_reply(query, wait);
     std::lock_guard lock(mutex);
     if (query[6] != unit_id) return modbus_reply_exception(ctx, query, MODBUS_EXCEPTION_GATEWAY_TARGET) >= 0;
     ++requests;
@@ -200,6 +221,13 @@ int LaserSim::requests() const {
 void LaserSim::set_reply_delay(std::chrono::milliseconds delay) {
   std::lock_guard lock(impl_->mutex);
   impl_->delay = delay;
+  impl_->acts_first = false;
+}
+
+void LaserSim::set_late_reply(std::chrono::milliseconds delay) {
+  std::lock_guard lock(impl_->mutex);
+  impl_->delay = delay;
+  impl_->acts_first = true;
 }
 
 void LaserSim::drop_next_requests(int n) {

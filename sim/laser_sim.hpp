@@ -32,7 +32,11 @@ class LaserSim {
   bool is_on() const;
   int requests() const;  // requests answered
 
-  void set_reply_delay(std::chrono::milliseconds delay);  // every reply that much late
+  // Every reply that much late, a write carried out only then (the request queued behind a busy link).
+  void set_reply_delay(std::chrono::milliseconds delay);
+  // A slow gateway: a write (coil or holding register) is carried out at once, but every reply comes that
+  // much late, so a client that gave up on it finds the laser switched all the same.
+  void set_late_reply(std::chrono::milliseconds delay);
   // The next n requests: TCP closes the connection instead of answering, RTU stays silent.
   void drop_next_requests(int n = 1);
   // TCP: a connection idle this long is closed, as Modbus gateways do (0: never).

@@ -46,20 +46,27 @@ void expect_recovers_from_a_drop(ModbusLaser& laser, LaserSim& sim, ErrorKind ki
   EXPECT_FALSE(sim.is_on());
 }
 
-// A request that times out (200 ms) while the simulator answers at 400 ms: the late reply must not be
-// taken for the next request's (TCP: a fresh connection; RTU: the port flushed).
-void expect_late_reply_is_not_taken(ModbusLaser& laser, LaserSim& sim) {
+// A gateway slower than the timeout (200 ms): it answers at 400 ms, having carried the switch out at once
+// (late_reply) or only then (reply_delay). The switch is read back once the link answers, and reported
+// as what the laser is: done. The late reply answers no other request: the next ones get their own.
+void expect_slow_switch_is_read_back(ModbusLaser& laser, LaserSim& sim, bool carried_out_first) {
   ASSERT_TRUE(laser.set(false));
-  sim.set_reply_delay(400ms);
+  if (carried_out_first)
+    sim.set_late_reply(400ms);
+  else
+    sim.set_reply_delay(400ms);
+  const auto t0 = std::chrono::steady_clock::now();
   auto r = laser.set(true);
-  ASSERT_FALSE(r);
-  EXPECT_NE(r.error().message.find("switching on"), std::string::npos) << r.error().message;
-  EXPECT_EQ(r.error().kind, ErrorKind::timeout);
+  EXPECT_TRUE(r) << r.error().message;
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, 400ms);  // it did time out first
+  EXPECT_TRUE(sim.is_on());
   sim.set_reply_delay(0ms);
-  std::this_thread::sleep_for(500ms);
   auto s = laser.state();
   ASSERT_TRUE(s) << s.error().message;
-  EXPECT_TRUE(*s);  // the delayed write did land
+  EXPECT_TRUE(*s);
+  ASSERT_TRUE(laser.set(false));
+  EXPECT_FALSE(sim.is_on());
+  EXPECT_EQ(laser.state().value_or(true), false);
 }
 
 TEST(ModbusLaser, SwitchesTheCoil) {
@@ -78,10 +85,27 @@ TEST(ModbusLaser, HoldingRegisterWithItsOwnValues) {
   expect_switches(laser, sim);
 }
 
-TEST(ModbusLaser, TimeoutThenReconnectAnswersTheRightRequest) {
+TEST(ModbusLaser, ASlowGatewaysSwitchIsReadBackAndReportedDone) {
+  for (const bool carried_out_first : {true, false}) {
+    SCOPED_TRACE(carried_out_first ? "carried out, answered late" : "carried out late");
+    LaserSim sim;
+    ModbusLaser laser(tcp_config(sim));
+    expect_slow_switch_is_read_back(laser, sim, carried_out_first);
+  }
+}
+
+// A late answer that is not the switch (the gateway's exception, late): the read back says the laser is
+// still off, and the timeout is reported.
+TEST(ModbusLaser, ASlowSwitchThatDidNotHappenIsTheTimeout) {
   LaserSim sim;
+  sim.set_unit_id(3);
+  sim.set_late_reply(300ms);
   ModbusLaser laser(tcp_config(sim));
-  expect_late_reply_is_not_taken(laser, sim);
+  auto r = laser.set(true);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().kind, ErrorKind::timeout) << r.error().message;
+  EXPECT_NE(r.error().message.find("read back"), std::string::npos) << r.error().message;
+  EXPECT_FALSE(sim.is_on());
 }
 
 TEST(ModbusLaser, DroppedConnectionIsAnErrorThenRecovers) {
@@ -141,10 +165,10 @@ TEST(ModbusLaser, AnotherUnitIdGetsTheGatewaysException) {
   EXPECT_EQ(r.error().kind, ErrorKind::device);
   EXPECT_NE(r.error().message.find("unit 1"), std::string::npos) << r.error().message;
   EXPECT_FALSE(sim.is_on());
-  c.unit_id = 3;
-  ModbusLaser right(c);
-  EXPECT_TRUE(right.set(true));
+  sim.set_unit_id(1);  // an answer on a link that works: the next request goes on the same connection
+  EXPECT_TRUE(laser.set(true));
   EXPECT_TRUE(sim.is_on());
+  EXPECT_EQ(sim.connections(), 1);
 }
 
 TEST(ModbusLaser, NoServerNamesTheAddress) {
@@ -213,13 +237,13 @@ TEST(ModbusLaserRtu, AnotherUnitIdTimesOutNamingTheDevice) {
   EXPECT_LT(took, 1500ms);
 }
 
-TEST(ModbusLaserRtu, LateReplyDoesNotAnswerTheNextRequest) {
-  LaserSim sim(LaserSim::RtuOverPty{.unit_id = 1});
-  ModbusLaser laser(rtu_config(sim));
-  expect_late_reply_is_not_taken(laser, sim);
-  ASSERT_TRUE(laser.set(false));
-  EXPECT_FALSE(sim.is_on());
-  EXPECT_EQ(laser.state().value_or(true), false);
+TEST(ModbusLaserRtu, ASlowSwitchIsReadBackAndItsLateReplyAnswersNoOtherRequest) {
+  for (const bool carried_out_first : {true, false}) {
+    SCOPED_TRACE(carried_out_first ? "carried out, answered late" : "carried out late");
+    LaserSim sim(LaserSim::RtuOverPty{.unit_id = 1});
+    ModbusLaser laser(rtu_config(sim));
+    expect_slow_switch_is_read_back(laser, sim, carried_out_first);
+  }
 }
 
 TEST(ModbusLaserRtu, UnansweredRequestIsAnErrorThenRecovers) {

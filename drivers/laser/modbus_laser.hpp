@@ -1,5 +1,7 @@
 #pragma once
-// The laser switched by a Modbus coil or holding register, over TCP or RTU (libmodbus).
+// The laser switched by a Modbus coil or holding register, over TCP or RTU (libmodbus). A switch that
+// times out is read back before it is reported: a gateway slower than the timeout that carried it out
+// reports success (after up to 1 + 2 * 4 timeouts), not a failure with the laser switched.
 
 #include <chrono>
 #include <cstdint>
@@ -43,9 +45,20 @@ class ModbusLaser : public Laser {
   Result<void> ensure_connected();
   template <typename Op>
   auto with_reconnect(Op op) -> decltype(op());
-  // After a failure the context is dropped: a reply that comes late would answer the next request (RTU
-  // also flushes the port when it reopens it).
+  Result<void> write(bool on);
+  Result<bool> read_state();
+  // A switch that timed out may still have been carried out by a gateway slower than the timeout: its
+  // late reply is waited for, up to kLateReplyFactor timeouts, and the output read back with the same
+  // patience. The outcome is the device's real state: success when it is `on`, else the timeout.
+  Result<void> confirm(bool on, const Error& timed_out);
+  static constexpr int kLateReplyFactor = 4;
+  void set_response_timeout(std::chrono::milliseconds timeout);
+  // After a failure of the link the context is dropped: a reply that comes late would answer the next
+  // request (RTU also flushes the port when it reopens it). A Modbus exception is an answer on a link that
+  // works: it is kept.
   std::unexpected<Error> failed(std::string_view what);
+  Error error(int error, std::string_view what) const;  // libmodbus' errno `error`, naming the device
+  void drop();
 
   ModbusLaserConfig config_;
   std::string name_;
