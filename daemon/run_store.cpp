@@ -70,18 +70,31 @@ Result<RunRecord> parse_record(const fs::path& file) {
   return r;
 }
 
-// A finished run: nothing more happens to it unless an operator takes it up again; retention may delete it.
+// A finished run: nothing more happens to it unless an operator takes it up again; retention may delete
+// it. Not a broken one: what the daemon cannot read may not be its own (an operator's copy, a backup), and
+// what is in it is for a person to look at.
 bool finished(RunState state) {
   switch (state) {
     case RunState::done:
     case RunState::failed:
     case RunState::error:
     case RunState::aborted:
-    case RunState::broken:
       return true;
     default:
       return false;
   }
+}
+
+bool digits(std::string_view text) {
+  return !text.empty() && std::ranges::all_of(text, [](char c) { return c >= '0' && c <= '9'; });
+}
+
+// A name new_id() makes: the run's start, YYYYMMDD-HHMMSS, then -N (N from 2) for another in that second.
+bool is_run_id(std::string_view name) {
+  if (name.size() < 15 || !digits(name.substr(0, 8)) || name[8] != '-' || !digits(name.substr(9, 6)))
+    return false;
+  const std::string_view n = name.substr(15);
+  return n.empty() || (n.size() >= 2 && n[0] == '-' && n[1] != '0' && digits(n.substr(1)));
 }
 
 std::uintmax_t bytes_in(const fs::path& dir) {
@@ -181,8 +194,14 @@ Result<void> RunStore::open() {
   if (ec) return fail(ErrorKind::io, fmt::format("data directory {}: {}", runs_dir().string(), ec.message()));
   std::map<std::string, Entry> found;
   for (auto it = fs::directory_iterator(runs_dir(), ec); !ec && it != fs::directory_iterator();
-       it.increment(ec))
-    if (it->is_directory(ec)) found.emplace(it->path().filename().string(), Entry{record_in(it->path()), {}});
+       it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (!it->is_directory(ec)) continue;
+    if (is_run_id(name))
+      found.emplace(name, Entry{record_in(it->path()), {}});
+    else
+      spdlog::info("{}: not a run (its name is no run id): not listed, never deleted", it->path().string());
+  }
   {
     std::lock_guard lock(mutex_);
     index_ = std::move(found);
@@ -251,7 +270,7 @@ Result<RunDir> RunStore::load(const std::string& id) const {
   run.store_ = this;
   run.dir_ = runs_dir() / id;
   std::error_code ec;
-  if (!fs::is_directory(run.dir_, ec))
+  if (!is_run_id(id) || !fs::is_directory(run.dir_, ec))
     return fail(ErrorKind::not_found, fmt::format("no run \"{}\" in {}", id, runs_dir().string()));
   auto record = parse_record(run.dir_ / "run.json");
   if (!record) return std::unexpected(record.error());
@@ -278,12 +297,16 @@ Result<RunDir> RunStore::load_resumable(const std::string& id, std::string_view 
   return run;
 }
 
-// The run in `dir` as open() indexes it: broken, with the reason, when it cannot be read.
+// The run in `dir` as open() indexes it: broken, with the reason, when it cannot be read, or when its
+// run.json is not the one the daemon wrote there (a copy of another run's).
 RunRecord RunStore::record_in(const fs::path& dir) const {
   const std::string id = dir.filename().string();
   auto r = parse_record(dir / "run.json");
-  if (r) return std::move(*r);
-  return {.id = id, .kind = "", .state = RunState::broken, .problem = r.error().message};
+  if (r && r->id == id) return std::move(*r);
+  const std::string problem =
+      r ? fmt::format("{}: names run {}, not this one", (dir / "run.json").string(), r->id)
+        : r.error().message;
+  return {.id = id, .kind = "", .state = RunState::broken, .problem = problem};
 }
 
 std::vector<RunRecord> RunStore::list() const {

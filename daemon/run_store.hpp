@@ -6,7 +6,9 @@
 // interrupted, and can be resumed. The accepted result is <data_dir>/active-result.json; a new result
 // replaces it only once it is accepted. A sensor run's accepted model is <data_dir>/active-sensor.yaml,
 // one file (one commit point) that also names its run in a comment; the run's result.json is its report.
-// The store opens whatever it finds: a run it cannot read is broken, listed with the reason.
+// The store opens whatever it finds: a run it cannot read is broken, listed with the reason. A run is a
+// directory under runs/ whose name is a run id the store makes (YYYYMMDD-HHMMSS[-N]); anything else there
+// (an operator's backup, notes) is not listed, and retention never touches it.
 // The store keeps an index of the runs (read once, by open(); kept by every write through it), so that
 // RUNS costs a page, not a walk of every run. It keeps to its Retention: the oldest finished runs go
 // first, before a new run or a capture would pass a limit.
@@ -132,8 +134,8 @@ class RunStore {
 
   // Room for run `current` (one to come, when the store has none of that id) and its next capture: while
   // there are more than keep_runs runs, or they hold more than max_bytes, deletes the oldest finished run
-  // (done, failed, error, aborted, broken) that is neither `current` nor the active result's or sensor's.
-  // Unfinished runs are kept, over keep_runs too; over max_bytes with nothing left to delete: no_space.
+  // (done, failed, error, aborted) that is neither `current` nor the active result's or sensor's. Unfinished
+  // and broken runs are kept, over keep_runs too; over max_bytes with nothing left to delete: no_space.
   // Const as the writes of a loaded RunDir are: it keeps the runs on disk to the limits, as they grow.
   Result<void> make_room(const std::string& current) const;
 

@@ -333,6 +333,58 @@ TEST_F(RunStoreTest, KeepRunsDeletesTheOldestFinishedRunsOnly) {
   EXPECT_EQ(again.list()[2].state, RunState::interrupted);
 }
 
+// What an operator puts in runs/ beside the runs: a backup of one (its run.json and all) and a folder of
+// notes. RUNS lists runs only, those named as the daemon names them; the others are no run to resume.
+TEST_F(RunStoreTest, OnlyDirectoriesNamedAsRunsAreListed) {
+  std::string id;
+  {
+    RunStore store(dir_);
+    ASSERT_TRUE(store.open());
+    id = run_with(store, "notes.txt", "");
+  }
+  fs::copy(dir_ / "runs" / id, dir_ / "runs" / "0-operator-backup", fs::copy_options::recursive);
+  fs::create_directories(dir_ / "runs" / "notes");
+  RunStore store(dir_);
+  ASSERT_TRUE(store.open());
+  EXPECT_EQ(ids(store.list()), std::vector<std::string>{id});
+  auto backup = store.load("0-operator-backup");
+  ASSERT_FALSE(backup);
+  EXPECT_EQ(backup.error().kind, ErrorKind::not_found) << backup.error().message;
+}
+
+// Retention deletes the daemon's own finished runs only: never what it cannot read (a broken run with its
+// images intact; a copy of a run under a run's name, whose run.json names the run it came from), nor what
+// is not a run at all (an operator's backup); these stay, listed as they were or not at all.
+TEST_F(RunStoreTest, RetentionDeletesOnlyTheDaemonsOwnFinishedRuns) {
+  const fs::path runs = dir_ / "runs";
+  std::string broken, finished;
+  {
+    RunStore unlimited(dir_);
+    ASSERT_TRUE(unlimited.open());
+    for (std::string* id : {&broken, &finished}) {
+      auto run = unlimited.create({.kind = std::string(kManualRun)}, {}, sensor_);
+      ASSERT_TRUE(run && run->add_capture("0001", {}, frame(200), frame(10)));
+      ASSERT_TRUE(run->apply(RunEvent::solve) && run->apply(RunEvent::rejected));
+      *id = run->record().id;
+    }
+  }
+  std::ofstream(runs / broken / "dataset.json") << R"({"format": "handeye-datas)";
+  const std::string copy = "20000101-000000";  // oldest by name
+  fs::copy(runs / finished, runs / copy, fs::copy_options::recursive);
+  fs::copy(runs / finished, runs / "0-operator-backup", fs::copy_options::recursive);
+  RunStore store(dir_, {.keep_runs = 1});
+  ASSERT_TRUE(store.open());
+  auto next = store.create({.kind = std::string(kManualRun)}, {}, sensor_);
+  ASSERT_TRUE(next) << next.error().message;
+  EXPECT_EQ(ids(store.list()), (std::vector<std::string>{copy, broken, next->record().id}));
+  EXPECT_FALSE(fs::exists(runs / finished));
+  EXPECT_TRUE(fs::exists(runs / broken / "images" / "0001-on.png"));
+  EXPECT_TRUE(fs::exists(runs / copy / "run.json"));
+  EXPECT_TRUE(fs::exists(runs / "0-operator-backup" / "images" / "0001-on.png"));
+  EXPECT_NE(store.list()[0].problem.find("names run " + finished), std::string::npos)
+      << store.list()[0].problem;
+}
+
 // daemon.max_data_mb: CAPTURE in a loop deletes the older finished run, then is refused with no_space (ERR
 // 507) once only the run itself is left, and so is a new run; the run is as it was, within one capture of
 // the limit.
