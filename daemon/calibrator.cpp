@@ -179,9 +179,12 @@ std::set<std::string> Calibrator::accepted_in(const RunDir& run) const {
   const RunTarget* target = target_of(run.record().kind, run.index().kind());
   if (!target) return ids;
   if (auto dataset = load_dataset(run.path()))
-    (void)each_capture(*dataset, [&](const DatasetCapture& c, const cv::Mat& on, const cv::Mat& off) {
-      if (target->measure(on, off).accepted()) ids.insert(c.id);
-    });
+    each_capture(
+        *dataset,
+        [&](const DatasetCapture& c, const cv::Mat& on, const cv::Mat& off) {
+          if (target->measure(on, off).accepted()) ids.insert(c.id);
+        },
+        [](const DatasetCapture&, const Error&) {});  // an image that cannot be read: not accepted
   return ids;
 }
 

@@ -96,19 +96,19 @@ Result<void> write_dataset_index(const std::filesystem::path& dir, const Dataset
   return write_file_atomic(dir / "dataset.json", dataset_json(index));
 }
 
-Result<void> each_capture(const LoadedDataset& ds, const CaptureUse& use,
-                          const std::function<void(int, int)>& progress) {
+void each_capture(const LoadedDataset& ds, const CaptureUse& use, const UnreadableCapture& unreadable,
+                  const std::function<void(int, int)>& progress) {
   const int n = static_cast<int>(ds.index.captures.size());
   for (int i = 0; i < n; ++i) {
     const DatasetCapture& c = ds.index.captures[i];
     auto on = load_image(ds.dir / c.laser_on);
-    if (!on) return std::unexpected(on.error());
-    auto off = load_image(ds.dir / c.laser_off);
-    if (!off) return std::unexpected(off.error());
-    use(c, std::move(*on), std::move(*off));
+    auto off = on ? load_image(ds.dir / c.laser_off) : std::unexpected(on.error());
+    if (off)
+      use(c, std::move(*on), std::move(*off));
+    else
+      unreadable(c, off.error());
     if (progress) progress(i + 1, n);
   }
-  return {};
 }
 
 Result<std::vector<SensorView>> load_sensor_views(const LoadedDataset& ds,
@@ -119,13 +119,17 @@ Result<std::vector<SensorView>> load_sensor_views(const LoadedDataset& ds,
                             "\"chessboard\" (DESIGN.md 9)",
                             (ds.dir / "dataset.json").string()));
   std::vector<SensorView> views;
-  auto ok = each_capture(
+  std::optional<Error> first_unreadable;
+  each_capture(
       ds,
       [&](const DatasetCapture& c, cv::Mat on, cv::Mat off) {
         views.push_back({c.id, std::move(on), std::move(off), c.pose});
       },
+      [&](const DatasetCapture&, const Error& why) {
+        if (!first_unreadable) first_unreadable = why;
+      },
       progress);
-  if (!ok) return std::unexpected(ok.error());
+  if (first_unreadable) return std::unexpected(*first_unreadable);
   return views;
 }
 
@@ -146,15 +150,17 @@ Result<DatasetMeasurement> measure_dataset(const LoadedDataset& ds, const Captur
   else
     pipeline = std::make_unique<CapturePipeline>(ds.sensor, ds.index.target, options);
   DatasetMeasurement out;
-  auto ok = each_capture(
+  each_capture(
       ds,
       [&](const DatasetCapture& c, cv::Mat on, cv::Mat off) {
         CaptureMeasurement m = pipeline->measure(on, off);
         if (m.accepted()) out.observations.push_back({c.id, c.pose, m.p_sensor, 0});
         out.captures.push_back(std::move(m));
       },
+      [&](const DatasetCapture&, const Error& why) {
+        out.captures.push_back(CaptureMeasurement{}.reject(Rejection::bad_image, why.message));
+      },
       progress);
-  if (!ok) return std::unexpected(ok.error());
   return out;
 }
 
@@ -168,7 +174,7 @@ Result<GaugeDatasetMeasurement> measure_gauge_dataset(const LoadedDataset& ds, c
                     (ds.dir / "dataset.json").string()));
   const SawtoothPipeline pipeline(ds.sensor, *ds.index.sawtooth, options);
   GaugeDatasetMeasurement out;
-  auto ok = each_capture(
+  each_capture(
       ds,
       [&](const DatasetCapture& c, cv::Mat on, cv::Mat) {
         CrestMeasurement m = pipeline.measure(on);
@@ -179,8 +185,10 @@ Result<GaugeDatasetMeasurement> measure_gauge_dataset(const LoadedDataset& ds, c
         if (m.accepted()) out.observations.push_back({c.id, T_base_sensor * m.p_sensor});
         out.captures.push_back(std::move(m));
       },
+      [&](const DatasetCapture&, const Error& why) {
+        out.captures.push_back(CrestMeasurement{}.reject(CrestRejection::bad_image, why.message));
+      },
       progress);
-  if (!ok) return std::unexpected(ok.error());
   return out;
 }
 

@@ -39,17 +39,21 @@ struct DatasetMeasurement {
   std::vector<Observation> observations;     // the accepted captures, for the solver
 };
 
-// Loads each capture's laser-on and laser-off image in turn and hands them to `use`; progress(i, n) after
-// each. The first image that cannot be read is the error.
+// Loads each capture's laser-on and laser-off image in turn and hands them to `use`; a capture whose image
+// cannot be read (truncated, missing) goes to `unreadable` with the reason instead, so that one bad file
+// costs that capture, not the run. progress(i, n) after each.
 using CaptureUse = std::function<void(const DatasetCapture&, cv::Mat laser_on, cv::Mat laser_off)>;
-Result<void> each_capture(const LoadedDataset& dataset, const CaptureUse& use,
-                          const std::function<void(int, int)>& progress = {});
+using UnreadableCapture = std::function<void(const DatasetCapture&, const Error& why)>;
+void each_capture(const LoadedDataset& dataset, const CaptureUse& use, const UnreadableCapture& unreadable,
+                  const std::function<void(int, int)>& progress = {});
 
-// The views of a chessboard dataset, images loaded, for calibrate_sensor(); progress(i, n) after each.
+// The views of a chessboard dataset, images loaded, for calibrate_sensor(); progress(i, n) after each. The
+// first image that cannot be read is the error (a view has no place for a reason).
 Result<std::vector<SensorView>> load_sensor_views(const LoadedDataset& dataset,
                                                   const std::function<void(int, int)>& progress = {});
 
-// Runs the capture pipeline on every capture; progress(i, n) is called after each.
+// Runs the capture pipeline on every capture; progress(i, n) is called after each. A capture whose image
+// cannot be read is rejected (bad_image) with the reason, and left out of the observations.
 Result<DatasetMeasurement> measure_dataset(const LoadedDataset& dataset, const CaptureOptions& options,
                                            const std::function<void(int, int)>& progress = {});
 
@@ -60,8 +64,8 @@ struct GaugeDatasetMeasurement {
 };
 
 // A sawtooth dataset measured with X (DESIGN.md 10): each capture's profile and its crest at x_L = 0,
-// mapped into the base frame (T_base_flange * X); progress(i, n) after each. Not a sawtooth dataset, or an
-// unreadable image: the error.
+// mapped into the base frame (T_base_flange * X); progress(i, n) after each. Not a sawtooth dataset: the
+// error; a capture whose image cannot be read is rejected (bad_image) with the reason.
 Result<GaugeDatasetMeasurement> measure_gauge_dataset(const LoadedDataset& dataset,
                                                       const SawtoothOptions& options,
                                                       const Eigen::Isometry3d& X,

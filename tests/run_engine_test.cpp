@@ -169,6 +169,27 @@ TEST_F(RunEngineTest, AnAutomaticRunFindsTheWorldsX) {
   EXPECT_TRUE(store_.active_result());
 }
 
+// A run whose image was cut short on disk (a crash, a full disk, a copy): CALIB SOLVE leaves that capture
+// out, with the reason, and solves the others; the run is done, not in error.
+TEST_F(RunEngineTest, ASolveLeavesOutACaptureWhoseImageCannotBeRead) {
+  Calibrator calibrator(config_, devices(), store_);
+  ASSERT_TRUE(run(calibrator));
+  const fs::path run_dir = store_.load(started_)->path();
+  const DatasetCapture cut = store_.load(started_)->index().captures[3];
+  fs::resize_file(run_dir / cut.laser_on, fs::file_size(run_dir / cut.laser_on) / 2);
+  auto resolved = calibrator.solve_current();
+  ASSERT_TRUE(resolved) << resolved.error().message;
+  EXPECT_EQ(resolved->hand_eye->used_count(), 9);
+  EXPECT_EQ(resolved->recorded, 10);
+  EXPECT_EQ(stored_state(started_), RunState::done);
+  auto measured = measure_dataset(*load_dataset(run_dir), config_.run.capture);
+  ASSERT_TRUE(measured);
+  ASSERT_EQ(measured->captures.size(), 10u);
+  EXPECT_EQ(measured->captures[3].rejection, Rejection::bad_image);
+  EXPECT_NE(measured->captures[3].reason.find(cut.laser_on), std::string::npos)
+      << measured->captures[3].reason;
+}
+
 // Table 3's check in the daemon: new poses (none of them the calibration plan's), each centre mapped to the
 // base frame with the active result's X. The true X gathers them at the true centre; an X 1 mm off spreads
 // them, and the verification does not pass.
