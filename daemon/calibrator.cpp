@@ -287,7 +287,7 @@ Result<RunDir> Calibrator::open_run(std::string_view kind, TargetKind target, in
   auto run = store_.create({.kind = std::string(kind),
                             .plan = std::move(plan),
                             .sensor_run = is_sensor_run(kind) ? "" : status().sensor},
-                           planner.dataset(), config_.sensor);
+                           planner.dataset(), config_.sensor, config_.camera.format);
   if (run && kind == kVerifyRun)
     if (auto ok = keep_verified_result(*run); !ok) {
       (void)run->apply(RunEvent::fault);  // on disk, but it could never be evaluated: not resumable
@@ -344,7 +344,7 @@ Result<CaptureOutcome> Calibrator::capture(const std::optional<std::string>& id)
   if (auto ok = engine_.connect(); !ok) return std::unexpected(ok.error());  // no empty run for a dead cell
   if (!current_ || current_->record().kind != kManualRun) {
     auto run = store_.create({.kind = std::string(kManualRun), .sensor_run = status().sensor},
-                             circle_->dataset(), config_.sensor);
+                             circle_->dataset(), config_.sensor, config_.camera.format);
     if (!run) return std::unexpected(run.error());
     accepted_.clear();
     begin(std::move(*run), 0);

@@ -239,12 +239,32 @@ std::string RunStore::new_id() const {
   return id;
 }
 
-Result<RunDir> RunStore::create(RunRecord record, Dataset index, const SensorModel& sensor) {
+// The largest a capture is on disk: two images as PNG, which stores noise no smaller than the pixels, and
+// the run's files beside them (sensor.yaml, dataset.json, run.json with its plan, their temporaries).
+Result<void> RunStore::check_free_space(const SensorModel& sensor, PixelFormat format) const {
+  constexpr std::uintmax_t kRunFilesBytes = 64 << 10;
+  const std::uintmax_t pixel_bytes = format == PixelFormat::mono16 ? 2 : 1;
+  const std::uintmax_t need =
+      2 * pixel_bytes * std::max(0, sensor.image_width) * std::max(0, sensor.image_height) + kRunFilesBytes;
+  std::error_code ec;
+  const fs::space_info space = fs::space(runs_dir(), ec);
+  if (ec) return fail(ErrorKind::io, fmt::format("data directory {}: {}", runs_dir().string(), ec.message()));
+  if (space.available >= need) return {};
+  return fail(ErrorKind::no_space,
+              fmt::format("data directory {}: {:.1f} MB free, and a capture of {}x{} images needs up to "
+                          "{:.1f} MB: make room (delete runs) before a run",
+                          data_dir_.string(), megabytes(space.available), sensor.image_width,
+                          sensor.image_height, megabytes(need)));
+}
+
+Result<RunDir> RunStore::create(RunRecord record, Dataset index, const SensorModel& sensor,
+                                PixelFormat format) {
   RunDir run;
   run.store_ = this;
   run.record_ = std::move(record);
   run.record_.id = new_id();
   if (auto room = make_room(run.record_.id); !room) return std::unexpected(room.error());
+  if (auto free = check_free_space(sensor, format); !free) return std::unexpected(free.error());
   run.record_.state = run.record_.kind == kManualRun ? RunState::manual : RunState::running;
   run.dir_ = runs_dir() / run.record_.id;
   run.index_ = std::move(index);

@@ -97,8 +97,11 @@ class RunStore {
   // marked interrupted. A run that cannot be read, or marked, is broken: logged, and listed with the reason.
   Result<void> open();
   // A run of `record`'s kind, plan and sensor_run (its id and state are the store's), whose index starts
-  // as `index` (target, sensor key) with `sensor` as its sensor.yaml; after make_room.
-  Result<RunDir> create(RunRecord record, Dataset index, const SensorModel& sensor);
+  // as `index` (target, sensor key) with `sensor` as its sensor.yaml; after make_room. The disk must have
+  // room for the run's first capture (two images of the sensor's size in `format`), or no_space: a run
+  // that is started (START answers OK) has room to record.
+  Result<RunDir> create(RunRecord record, Dataset index, const SensorModel& sensor,
+                        PixelFormat format = PixelFormat::mono8);
   Result<RunDir> load(const std::string& id) const;  // a broken run: invalid, with the reason
   // An automatic run of `kind` that START resume=<id> may continue: not_found, or refused with the reason.
   Result<RunDir> load_resumable(const std::string& id, std::string_view kind) const;
@@ -149,6 +152,7 @@ class RunStore {
   };
   std::filesystem::path runs_dir() const { return data_dir_ / "runs"; }
   std::string new_id() const;
+  Result<void> check_free_space(const SensorModel& sensor, PixelFormat format) const;
   std::optional<nlohmann::json> read_json(const std::filesystem::path& file) const;
   RunRecord record_in(const std::filesystem::path& dir) const;
   Result<void> recover(const RunRecord& r) const;

@@ -131,6 +131,7 @@ std::vector<std::string> unnamed_files(const RunDir& run) {
 // resumable.
 TEST_F(RunStoreTest, AFullDiskFailsTheCaptureCleanlyAndTheStoreStillOpens) {
   if (!mount_small_disk(dir_, "256k")) GTEST_SKIP() << "no tmpfs of our own here (needs root)";
+  sensor_.image_width = sensor_.image_height = 200;  // the frames': a run needs room for one capture
   RunStore store(dir_);
   ASSERT_TRUE(store.open());
   auto run = store.create({.kind = std::string(kAutoRun), .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
@@ -170,6 +171,32 @@ TEST_F(RunStoreTest, AFullDiskFailsTheCaptureCleanlyAndTheStoreStillOpens) {
   ASSERT_TRUE(room.open());
   EXPECT_EQ(room.list()[0].state, RunState::interrupted);
   EXPECT_TRUE(room.load_resumable(run->record().id, kAutoRun));
+}
+
+// CALIB START on a disk with room for the run's small files but not for its first capture: the run is
+// not made (no OK, then a failed capture), no_space (ERR 507), and nothing is left behind; with room, it is.
+TEST_F(RunStoreTest, ARunIsNotMadeWithoutRoomForItsFirstCapture) {
+  if (!mount_small_disk(dir_, "512k")) GTEST_SKIP() << "no tmpfs of our own here (needs root)";
+  sensor_.image_width = sensor_.image_height = 200;  // a capture: up to 80 KB of images (mono8)
+  RunStore store(dir_);
+  ASSERT_TRUE(store.open());
+  {
+    std::ofstream filler(dir_ / "filler", std::ios::binary);
+    const std::string block(4096, 'x');
+    while (filler.write(block.data(), block.size())) {
+    }
+  }
+  fs::resize_file(dir_ / "filler", fs::file_size(dir_ / "filler") - (48 << 10));  // 48 KB free
+  auto none = store.create({.kind = std::string(kAutoRun), .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
+  ASSERT_FALSE(none);
+  EXPECT_EQ(none.error().kind, ErrorKind::no_space) << none.error().message;
+  EXPECT_NE(none.error().message.find("200x200"), std::string::npos) << none.error().message;
+  EXPECT_TRUE(store.list().empty());
+  EXPECT_TRUE(fs::is_empty(dir_ / "runs"));
+  fs::resize_file(dir_ / "filler", fs::file_size(dir_ / "filler") - (256 << 10));
+  auto run = store.create({.kind = std::string(kAutoRun), .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
+  ASSERT_TRUE(run) << run.error().message;
+  EXPECT_TRUE(run->add_capture("0001", {}, frame(1), frame(2)));
 }
 
 TEST_F(RunStoreTest, CapturesAreOnDiskAndARunningRunIsInterruptedAfterARestart) {
