@@ -91,6 +91,7 @@ Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& st
       gauge_measurement_({config.run.capture.stripe, {}}, config.sawtooth.max_spacing_error_mm) {
   use_sensor(config_.sensor);
   status_.result = run_of(store_.active_result());
+  if (auto problem = store_.active_result_problem()) status_.error = std::move(*problem);  // STATUS says it
   if (auto active = store_.active_sensor(); active && *active) status_.sensor = (*active)->run;
   engine_.set_hooks({.phase = [this](RunPhase p) { update([&](CalibStatus& s) { s.phase = p; }); },
                      .pose = [this](const EpsonPose& p) { update([&](CalibStatus& s) { s.pose = p; }); },

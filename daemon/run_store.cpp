@@ -106,6 +106,20 @@ std::uintmax_t bytes_in(const fs::path& dir) {
   return bytes;
 }
 
+// A JSON document that is an object, or why the file is not one (missing, cut short, another document).
+Result<nlohmann::json> json_object(const fs::path& file) {
+  auto text = read_text_file(file);
+  if (!text) return std::unexpected(text.error());
+  try {
+    nlohmann::json j = nlohmann::json::parse(*text);
+    if (j.is_object()) return j;
+    return fail(ErrorKind::invalid,
+                fmt::format("{}: a JSON {}, not an object", file.string(), j.type_name()));
+  } catch (const nlohmann::json::exception& e) {
+    return fail(ErrorKind::invalid, fmt::format("{}: {}", file.string(), e.what()));
+  }
+}
+
 double megabytes(std::uintmax_t bytes) {
   return static_cast<double>(bytes) / (1 << 20);
 }
@@ -215,6 +229,10 @@ Result<void> RunStore::open() {
     broken.problem = ok.error().message;
     spdlog::warn("run {} is broken: {}", r.id, broken.problem);
   }
+  // Not a reason to stay down (DESIGN.md 12), nor one to keep quiet: the PLC would find no result.
+  if (const auto problem = active_result_problem())
+    spdlog::error("{}: there is no active result until a run is accepted (restore the file, or remove it)",
+                  problem->message);
   return {};
 }
 
@@ -432,11 +450,8 @@ Result<void> RunStore::remove_run(const std::string& id, const std::string& why)
 }
 
 std::optional<nlohmann::json> RunStore::read_json(const fs::path& file) const {
-  auto text = read_text_file(file);
-  if (!text) return std::nullopt;
-  nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
-  if (!j.is_object()) return std::nullopt;
-  return j;
+  auto j = json_object(file);
+  return j ? std::optional(std::move(*j)) : std::nullopt;
 }
 
 std::optional<RunStore::LatestRun> RunStore::latest_run(std::string_view kind) const {
@@ -453,6 +468,14 @@ std::optional<RunStore::LatestRun> RunStore::latest_run(std::string_view kind) c
 
 std::optional<nlohmann::json> RunStore::active_result() const {
   return read_json(data_dir_ / "active-result.json");
+}
+
+std::optional<Error> RunStore::active_result_problem() const {
+  const fs::path file = data_dir_ / "active-result.json";
+  std::error_code ec;
+  if (!fs::exists(file, ec) && !ec) return std::nullopt;
+  auto j = json_object(file);
+  return j ? std::nullopt : std::optional(j.error());
 }
 
 Result<void> RunStore::accept(const nlohmann::json& result) {

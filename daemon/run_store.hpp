@@ -122,6 +122,9 @@ class RunStore {
 
   // The accepted result (result JSON with "run"), if any.
   std::optional<nlohmann::json> active_result() const;
+  // Why active-result.json is there but cannot be read (cut short, not a JSON object); nullopt when it
+  // reads, or is not there. The daemon then goes on without an active result: open() logs it as an error.
+  std::optional<Error> active_result_problem() const;
   Result<void> accept(const nlohmann::json& result);
   // The accepted sensor model and the run that made it (empty when the file names none: put there by
   // hand), if any; an active-sensor.yaml that cannot be read is an error, not an absence: later runs

@@ -244,6 +244,20 @@ TEST_F(RunStoreTest, TheActiveResultIsReplacedOnlyByAccept) {
   ASSERT_TRUE(run);
   ASSERT_TRUE(run->write_result({{"run", run->record().id}, {"accepted", false}}));
   EXPECT_EQ(RunStore(dir_).active_result()->value("run", ""), "a");  // a rejected result changed nothing
+  EXPECT_FALSE(store.active_result_problem());
+}
+
+// An active-result.json cut short: no active result, and the reason, naming the file, for the start's log.
+TEST_F(RunStoreTest, AnActiveResultThatCannotBeReadIsAProblemNotAResult) {
+  RunStore store(dir_);
+  ASSERT_TRUE(store.open());
+  EXPECT_FALSE(store.active_result_problem());  // none yet: no problem
+  std::ofstream(dir_ / "active-result.json") << R"({"run": "20260101-000000", "K_mm": 0.0)";
+  EXPECT_FALSE(store.active_result());
+  const auto problem = store.active_result_problem();
+  ASSERT_TRUE(problem);
+  EXPECT_NE(problem->message.find("active-result.json: "), std::string::npos) << problem->message;
+  EXPECT_NE(problem->message.find("unexpected end of input"), std::string::npos) << problem->message;
 }
 
 TEST_F(RunStoreTest, NoSuchRunNamesIt) {
