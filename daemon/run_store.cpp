@@ -209,8 +209,8 @@ Result<void> RunStore::open() {
   std::map<std::string, Entry> found;
   for (auto it = fs::directory_iterator(runs_dir(), ec); !ec && it != fs::directory_iterator();
        it.increment(ec)) {
-    const std::string name = it->path().filename().string();
     if (!it->is_directory(ec)) continue;
+    const std::string name = it->path().filename().string();
     if (is_run_id(name))
       found.emplace(name, Entry{record_in(it->path()), {}});
     else
@@ -257,8 +257,8 @@ std::string RunStore::new_id() const {
   return id;
 }
 
-// The largest a capture is on disk: two images as PNG, which stores noise no smaller than the pixels, and
-// the run's files beside them (sensor.yaml, dataset.json, run.json with its plan, their temporaries).
+// Room for the run's first capture: two images as PNG (which stores noise no smaller than its pixels),
+// and the run's own files (sensor.yaml, dataset.json, run.json with its plan, their temporaries).
 Result<void> RunStore::check_free_space(const SensorModel& sensor, PixelFormat format) const {
   constexpr std::uintmax_t kRunFilesBytes = 64 << 10;
   const std::uintmax_t pixel_bytes = format == PixelFormat::mono16 ? 2 : 1;
