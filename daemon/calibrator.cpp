@@ -91,6 +91,7 @@ Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& st
       gauge_measurement_({config.run.capture.stripe, {}}, config.sawtooth.max_spacing_error_mm) {
   use_sensor(config_.sensor);
   status_.result = run_of(store_.active_result());
+  if (auto problem = store_.active_result_problem()) status_.error = std::move(*problem);  // STATUS says it
   if (auto active = store_.active_sensor(); active && *active) status_.sensor = (*active)->run;
   engine_.set_hooks({.phase = [this](RunPhase p) { update([&](CalibStatus& s) { s.phase = p; }); },
                      .pose = [this](const EpsonPose& p) { update([&](CalibStatus& s) { s.pose = p; }); },
@@ -179,9 +180,12 @@ std::set<std::string> Calibrator::accepted_in(const RunDir& run) const {
   const RunTarget* target = target_of(run.record().kind, run.index().kind());
   if (!target) return ids;
   if (auto dataset = load_dataset(run.path()))
-    (void)each_capture(*dataset, [&](const DatasetCapture& c, const cv::Mat& on, const cv::Mat& off) {
-      if (target->measure(on, off).accepted()) ids.insert(c.id);
-    });
+    each_capture(
+        *dataset,
+        [&](const DatasetCapture& c, const cv::Mat& on, const cv::Mat& off) {
+          if (target->measure(on, off).accepted()) ids.insert(c.id);
+        },
+        [](const DatasetCapture&, const Error&) {});  // an image that cannot be read: not accepted
   return ids;
 }
 
@@ -287,7 +291,7 @@ Result<RunDir> Calibrator::open_run(std::string_view kind, TargetKind target, in
   auto run = store_.create({.kind = std::string(kind),
                             .plan = std::move(plan),
                             .sensor_run = is_sensor_run(kind) ? "" : status().sensor},
-                           planner.dataset(), config_.sensor);
+                           planner.dataset(), config_.sensor, config_.camera.format);
   if (run && kind == kVerifyRun)
     if (auto ok = keep_verified_result(*run); !ok) {
       (void)run->apply(RunEvent::fault);  // on disk, but it could never be evaluated: not resumable
@@ -344,7 +348,7 @@ Result<CaptureOutcome> Calibrator::capture(const std::optional<std::string>& id)
   if (auto ok = engine_.connect(); !ok) return std::unexpected(ok.error());  // no empty run for a dead cell
   if (!current_ || current_->record().kind != kManualRun) {
     auto run = store_.create({.kind = std::string(kManualRun), .sensor_run = status().sensor},
-                             circle_->dataset(), config_.sensor);
+                             circle_->dataset(), config_.sensor, config_.camera.format);
     if (!run) return std::unexpected(run.error());
     accepted_.clear();
     begin(std::move(*run), 0);

@@ -70,18 +70,31 @@ Result<RunRecord> parse_record(const fs::path& file) {
   return r;
 }
 
-// A finished run: nothing more happens to it unless an operator takes it up again; retention may delete it.
+// A finished run: nothing more happens to it unless an operator takes it up again; retention may delete
+// it. Not a broken one: what the daemon cannot read may not be its own (an operator's copy, a backup), and
+// what is in it is for a person to look at.
 bool finished(RunState state) {
   switch (state) {
     case RunState::done:
     case RunState::failed:
     case RunState::error:
     case RunState::aborted:
-    case RunState::broken:
       return true;
     default:
       return false;
   }
+}
+
+bool digits(std::string_view text) {
+  return !text.empty() && std::ranges::all_of(text, [](char c) { return c >= '0' && c <= '9'; });
+}
+
+// A name new_id() makes: the run's start, YYYYMMDD-HHMMSS, then -N (N from 2) for another in that second.
+bool is_run_id(std::string_view name) {
+  if (name.size() < 15 || !digits(name.substr(0, 8)) || name[8] != '-' || !digits(name.substr(9, 6)))
+    return false;
+  const std::string_view n = name.substr(15);
+  return n.empty() || (n.size() >= 2 && n[0] == '-' && n[1] != '0' && digits(n.substr(1)));
 }
 
 std::uintmax_t bytes_in(const fs::path& dir) {
@@ -91,6 +104,20 @@ std::uintmax_t bytes_in(const fs::path& dir) {
        it.increment(ec))
     if (it->is_regular_file(ec)) bytes += it->file_size(ec);
   return bytes;
+}
+
+// A JSON document that is an object, or why the file is not one (missing, cut short, another document).
+Result<nlohmann::json> json_object(const fs::path& file) {
+  auto text = read_text_file(file);
+  if (!text) return std::unexpected(text.error());
+  try {
+    nlohmann::json j = nlohmann::json::parse(*text);
+    if (j.is_object()) return j;
+    return fail(ErrorKind::invalid,
+                fmt::format("{}: a JSON {}, not an object", file.string(), j.type_name()));
+  } catch (const nlohmann::json::exception& e) {
+    return fail(ErrorKind::invalid, fmt::format("{}: {}", file.string(), e.what()));
+  }
 }
 
 double megabytes(std::uintmax_t bytes) {
@@ -181,8 +208,14 @@ Result<void> RunStore::open() {
   if (ec) return fail(ErrorKind::io, fmt::format("data directory {}: {}", runs_dir().string(), ec.message()));
   std::map<std::string, Entry> found;
   for (auto it = fs::directory_iterator(runs_dir(), ec); !ec && it != fs::directory_iterator();
-       it.increment(ec))
-    if (it->is_directory(ec)) found.emplace(it->path().filename().string(), Entry{record_in(it->path()), {}});
+       it.increment(ec)) {
+    if (!it->is_directory(ec)) continue;
+    const std::string name = it->path().filename().string();
+    if (is_run_id(name))
+      found.emplace(name, Entry{record_in(it->path()), {}});
+    else
+      spdlog::info("{}: not a run (its name is no run id): not listed, never deleted", it->path().string());
+  }
   {
     std::lock_guard lock(mutex_);
     index_ = std::move(found);
@@ -196,6 +229,10 @@ Result<void> RunStore::open() {
     broken.problem = ok.error().message;
     spdlog::warn("run {} is broken: {}", r.id, broken.problem);
   }
+  // Not a reason to stay down (DESIGN.md 12), nor one to keep quiet: the PLC would find no result.
+  if (const auto problem = active_result_problem())
+    spdlog::error("{}: there is no active result until a run is accepted (restore the file, or remove it)",
+                  problem->message);
   return {};
 }
 
@@ -220,12 +257,32 @@ std::string RunStore::new_id() const {
   return id;
 }
 
-Result<RunDir> RunStore::create(RunRecord record, Dataset index, const SensorModel& sensor) {
+// Room for the run's first capture: two images as PNG (which stores noise no smaller than its pixels),
+// and the run's own files (sensor.yaml, dataset.json, run.json with its plan, their temporaries).
+Result<void> RunStore::check_free_space(const SensorModel& sensor, PixelFormat format) const {
+  constexpr std::uintmax_t kRunFilesBytes = 64 << 10;
+  const std::uintmax_t pixel_bytes = format == PixelFormat::mono16 ? 2 : 1;
+  const std::uintmax_t need =
+      2 * pixel_bytes * std::max(0, sensor.image_width) * std::max(0, sensor.image_height) + kRunFilesBytes;
+  std::error_code ec;
+  const fs::space_info space = fs::space(runs_dir(), ec);
+  if (ec) return fail(ErrorKind::io, fmt::format("data directory {}: {}", runs_dir().string(), ec.message()));
+  if (space.available >= need) return {};
+  return fail(ErrorKind::no_space,
+              fmt::format("data directory {}: {:.1f} MB free, and a capture of {}x{} images needs up to "
+                          "{:.1f} MB: make room (delete runs) before a run",
+                          data_dir_.string(), megabytes(space.available), sensor.image_width,
+                          sensor.image_height, megabytes(need)));
+}
+
+Result<RunDir> RunStore::create(RunRecord record, Dataset index, const SensorModel& sensor,
+                                PixelFormat format) {
   RunDir run;
   run.store_ = this;
   run.record_ = std::move(record);
   run.record_.id = new_id();
   if (auto room = make_room(run.record_.id); !room) return std::unexpected(room.error());
+  if (auto free = check_free_space(sensor, format); !free) return std::unexpected(free.error());
   run.record_.state = run.record_.kind == kManualRun ? RunState::manual : RunState::running;
   run.dir_ = runs_dir() / run.record_.id;
   run.index_ = std::move(index);
@@ -251,7 +308,7 @@ Result<RunDir> RunStore::load(const std::string& id) const {
   run.store_ = this;
   run.dir_ = runs_dir() / id;
   std::error_code ec;
-  if (!fs::is_directory(run.dir_, ec))
+  if (!is_run_id(id) || !fs::is_directory(run.dir_, ec))
     return fail(ErrorKind::not_found, fmt::format("no run \"{}\" in {}", id, runs_dir().string()));
   auto record = parse_record(run.dir_ / "run.json");
   if (!record) return std::unexpected(record.error());
@@ -278,12 +335,16 @@ Result<RunDir> RunStore::load_resumable(const std::string& id, std::string_view 
   return run;
 }
 
-// The run in `dir` as open() indexes it: broken, with the reason, when it cannot be read.
+// The run in `dir` as open() indexes it: broken, with the reason, when it cannot be read, or when its
+// run.json is not the one the daemon wrote there (a copy of another run's).
 RunRecord RunStore::record_in(const fs::path& dir) const {
   const std::string id = dir.filename().string();
   auto r = parse_record(dir / "run.json");
-  if (r) return std::move(*r);
-  return {.id = id, .kind = "", .state = RunState::broken, .problem = r.error().message};
+  if (r && r->id == id) return std::move(*r);
+  const std::string problem =
+      r ? fmt::format("{}: names run {}, not this one", (dir / "run.json").string(), r->id)
+        : r.error().message;
+  return {.id = id, .kind = "", .state = RunState::broken, .problem = problem};
 }
 
 std::vector<RunRecord> RunStore::list() const {
@@ -389,11 +450,8 @@ Result<void> RunStore::remove_run(const std::string& id, const std::string& why)
 }
 
 std::optional<nlohmann::json> RunStore::read_json(const fs::path& file) const {
-  auto text = read_text_file(file);
-  if (!text) return std::nullopt;
-  nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
-  if (!j.is_object()) return std::nullopt;
-  return j;
+  auto j = json_object(file);
+  return j ? std::optional(std::move(*j)) : std::nullopt;
 }
 
 std::optional<RunStore::LatestRun> RunStore::latest_run(std::string_view kind) const {
@@ -410,6 +468,14 @@ std::optional<RunStore::LatestRun> RunStore::latest_run(std::string_view kind) c
 
 std::optional<nlohmann::json> RunStore::active_result() const {
   return read_json(data_dir_ / "active-result.json");
+}
+
+std::optional<Error> RunStore::active_result_problem() const {
+  const fs::path file = data_dir_ / "active-result.json";
+  std::error_code ec;
+  if (!fs::exists(file, ec) && !ec) return std::nullopt;
+  auto j = json_object(file);
+  return j ? std::nullopt : std::optional(j.error());
 }
 
 Result<void> RunStore::accept(const nlohmann::json& result) {

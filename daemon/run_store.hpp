@@ -6,7 +6,9 @@
 // interrupted, and can be resumed. The accepted result is <data_dir>/active-result.json; a new result
 // replaces it only once it is accepted. A sensor run's accepted model is <data_dir>/active-sensor.yaml,
 // one file (one commit point) that also names its run in a comment; the run's result.json is its report.
-// The store opens whatever it finds: a run it cannot read is broken, listed with the reason.
+// The store opens whatever it finds: a run it cannot read is broken, listed with the reason. A run is a
+// directory under runs/ whose name is a run id the store makes (YYYYMMDD-HHMMSS[-N]); anything else there
+// (an operator's backup, notes) is not listed, and retention never touches it.
 // The store keeps an index of the runs (read once, by open(); kept by every write through it), so that
 // RUNS costs a page, not a walk of every run. It keeps to its Retention: the oldest finished runs go
 // first, before a new run or a capture would pass a limit.
@@ -95,8 +97,11 @@ class RunStore {
   // marked interrupted. A run that cannot be read, or marked, is broken: logged, and listed with the reason.
   Result<void> open();
   // A run of `record`'s kind, plan and sensor_run (its id and state are the store's), whose index starts
-  // as `index` (target, sensor key) with `sensor` as its sensor.yaml; after make_room.
-  Result<RunDir> create(RunRecord record, Dataset index, const SensorModel& sensor);
+  // as `index` (target, sensor key) with `sensor` as its sensor.yaml; after make_room. The disk must have
+  // room for the run's first capture (two images of the sensor's size in `format`), or no_space: a run
+  // that is started (START answers OK) has room to record.
+  Result<RunDir> create(RunRecord record, Dataset index, const SensorModel& sensor,
+                        PixelFormat format = PixelFormat::mono8);
   Result<RunDir> load(const std::string& id) const;  // a broken run: invalid, with the reason
   // An automatic run of `kind` that START resume=<id> may continue: not_found, or refused with the reason.
   Result<RunDir> load_resumable(const std::string& id, std::string_view kind) const;
@@ -117,6 +122,9 @@ class RunStore {
 
   // The accepted result (result JSON with "run"), if any.
   std::optional<nlohmann::json> active_result() const;
+  // Why active-result.json is there but cannot be read (cut short, not a JSON object); nullopt when it
+  // reads, or is not there. The daemon then goes on without an active result: open() logs it as an error.
+  std::optional<Error> active_result_problem() const;
   Result<void> accept(const nlohmann::json& result);
   // The accepted sensor model and the run that made it (empty when the file names none: put there by
   // hand), if any; an active-sensor.yaml that cannot be read is an error, not an absence: later runs
@@ -132,8 +140,8 @@ class RunStore {
 
   // Room for run `current` (one to come, when the store has none of that id) and its next capture: while
   // there are more than keep_runs runs, or they hold more than max_bytes, deletes the oldest finished run
-  // (done, failed, error, aborted, broken) that is neither `current` nor the active result's or sensor's.
-  // Unfinished runs are kept, over keep_runs too; over max_bytes with nothing left to delete: no_space.
+  // (done, failed, error, aborted) that is neither `current` nor the active result's or sensor's. Unfinished
+  // and broken runs are kept, over keep_runs too; over max_bytes with nothing left to delete: no_space.
   // Const as the writes of a loaded RunDir are: it keeps the runs on disk to the limits, as they grow.
   Result<void> make_room(const std::string& current) const;
 
@@ -147,6 +155,7 @@ class RunStore {
   };
   std::filesystem::path runs_dir() const { return data_dir_ / "runs"; }
   std::string new_id() const;
+  Result<void> check_free_space(const SensorModel& sensor, PixelFormat format) const;
   std::optional<nlohmann::json> read_json(const std::filesystem::path& file) const;
   RunRecord record_in(const std::filesystem::path& dir) const;
   Result<void> recover(const RunRecord& r) const;

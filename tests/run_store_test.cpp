@@ -131,6 +131,7 @@ std::vector<std::string> unnamed_files(const RunDir& run) {
 // resumable.
 TEST_F(RunStoreTest, AFullDiskFailsTheCaptureCleanlyAndTheStoreStillOpens) {
   if (!mount_small_disk(dir_, "256k")) GTEST_SKIP() << "no tmpfs of our own here (needs root)";
+  sensor_.image_width = sensor_.image_height = 200;  // the frames': a run needs room for one capture
   RunStore store(dir_);
   ASSERT_TRUE(store.open());
   auto run = store.create({.kind = std::string(kAutoRun), .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
@@ -170,6 +171,32 @@ TEST_F(RunStoreTest, AFullDiskFailsTheCaptureCleanlyAndTheStoreStillOpens) {
   ASSERT_TRUE(room.open());
   EXPECT_EQ(room.list()[0].state, RunState::interrupted);
   EXPECT_TRUE(room.load_resumable(run->record().id, kAutoRun));
+}
+
+// CALIB START on a disk with room for the run's small files but not for its first capture: the run is
+// not made (no OK, then a failed capture), no_space (ERR 507), and nothing is left behind; with room, it is.
+TEST_F(RunStoreTest, ARunIsNotMadeWithoutRoomForItsFirstCapture) {
+  if (!mount_small_disk(dir_, "512k")) GTEST_SKIP() << "no tmpfs of our own here (needs root)";
+  sensor_.image_width = sensor_.image_height = 200;  // a capture: up to 80 KB of images (mono8)
+  RunStore store(dir_);
+  ASSERT_TRUE(store.open());
+  {
+    std::ofstream filler(dir_ / "filler", std::ios::binary);
+    const std::string block(4096, 'x');
+    while (filler.write(block.data(), block.size())) {
+    }
+  }
+  fs::resize_file(dir_ / "filler", fs::file_size(dir_ / "filler") - (48 << 10));  // 48 KB free
+  auto none = store.create({.kind = std::string(kAutoRun), .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
+  ASSERT_FALSE(none);
+  EXPECT_EQ(none.error().kind, ErrorKind::no_space) << none.error().message;
+  EXPECT_NE(none.error().message.find("200x200"), std::string::npos) << none.error().message;
+  EXPECT_TRUE(store.list().empty());
+  EXPECT_TRUE(fs::is_empty(dir_ / "runs"));
+  fs::resize_file(dir_ / "filler", fs::file_size(dir_ / "filler") - (256 << 10));
+  auto run = store.create({.kind = std::string(kAutoRun), .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
+  ASSERT_TRUE(run) << run.error().message;
+  EXPECT_TRUE(run->add_capture("0001", {}, frame(1), frame(2)));
 }
 
 TEST_F(RunStoreTest, CapturesAreOnDiskAndARunningRunIsInterruptedAfterARestart) {
@@ -217,6 +244,20 @@ TEST_F(RunStoreTest, TheActiveResultIsReplacedOnlyByAccept) {
   ASSERT_TRUE(run);
   ASSERT_TRUE(run->write_result({{"run", run->record().id}, {"accepted", false}}));
   EXPECT_EQ(RunStore(dir_).active_result()->value("run", ""), "a");  // a rejected result changed nothing
+  EXPECT_FALSE(store.active_result_problem());
+}
+
+// An active-result.json cut short: no active result, and the reason, naming the file, for the start's log.
+TEST_F(RunStoreTest, AnActiveResultThatCannotBeReadIsAProblemNotAResult) {
+  RunStore store(dir_);
+  ASSERT_TRUE(store.open());
+  EXPECT_FALSE(store.active_result_problem());  // none yet: no problem
+  std::ofstream(dir_ / "active-result.json") << R"({"run": "20260101-000000", "K_mm": 0.0)";
+  EXPECT_FALSE(store.active_result());
+  const auto problem = store.active_result_problem();
+  ASSERT_TRUE(problem);
+  EXPECT_NE(problem->message.find("active-result.json: "), std::string::npos) << problem->message;
+  EXPECT_NE(problem->message.find("unexpected end of input"), std::string::npos) << problem->message;
 }
 
 TEST_F(RunStoreTest, NoSuchRunNamesIt) {
@@ -331,6 +372,58 @@ TEST_F(RunStoreTest, KeepRunsDeletesTheOldestFinishedRunsOnly) {
   ASSERT_TRUE(again.open());
   EXPECT_EQ(ids(again.list()), kept);
   EXPECT_EQ(again.list()[2].state, RunState::interrupted);
+}
+
+// What an operator puts in runs/ beside the runs: a backup of one (its run.json and all) and a folder of
+// notes. RUNS lists runs only, those named as the daemon names them; the others are no run to resume.
+TEST_F(RunStoreTest, OnlyDirectoriesNamedAsRunsAreListed) {
+  std::string id;
+  {
+    RunStore store(dir_);
+    ASSERT_TRUE(store.open());
+    id = run_with(store, "notes.txt", "");
+  }
+  fs::copy(dir_ / "runs" / id, dir_ / "runs" / "0-operator-backup", fs::copy_options::recursive);
+  fs::create_directories(dir_ / "runs" / "notes");
+  RunStore store(dir_);
+  ASSERT_TRUE(store.open());
+  EXPECT_EQ(ids(store.list()), std::vector<std::string>{id});
+  auto backup = store.load("0-operator-backup");
+  ASSERT_FALSE(backup);
+  EXPECT_EQ(backup.error().kind, ErrorKind::not_found) << backup.error().message;
+}
+
+// Retention deletes the daemon's own finished runs only: never what it cannot read (a broken run with its
+// images intact; a copy of a run under a run's name, whose run.json names the run it came from), nor what
+// is not a run at all (an operator's backup); these stay, listed as they were or not at all.
+TEST_F(RunStoreTest, RetentionDeletesOnlyTheDaemonsOwnFinishedRuns) {
+  const fs::path runs = dir_ / "runs";
+  std::string broken, finished;
+  {
+    RunStore unlimited(dir_);
+    ASSERT_TRUE(unlimited.open());
+    for (std::string* id : {&broken, &finished}) {
+      auto run = unlimited.create({.kind = std::string(kManualRun)}, {}, sensor_);
+      ASSERT_TRUE(run && run->add_capture("0001", {}, frame(200), frame(10)));
+      ASSERT_TRUE(run->apply(RunEvent::solve) && run->apply(RunEvent::rejected));
+      *id = run->record().id;
+    }
+  }
+  std::ofstream(runs / broken / "dataset.json") << R"({"format": "handeye-datas)";
+  const std::string copy = "20000101-000000";  // oldest by name
+  fs::copy(runs / finished, runs / copy, fs::copy_options::recursive);
+  fs::copy(runs / finished, runs / "0-operator-backup", fs::copy_options::recursive);
+  RunStore store(dir_, {.keep_runs = 1});
+  ASSERT_TRUE(store.open());
+  auto next = store.create({.kind = std::string(kManualRun)}, {}, sensor_);
+  ASSERT_TRUE(next) << next.error().message;
+  EXPECT_EQ(ids(store.list()), (std::vector<std::string>{copy, broken, next->record().id}));
+  EXPECT_FALSE(fs::exists(runs / finished));
+  EXPECT_TRUE(fs::exists(runs / broken / "images" / "0001-on.png"));
+  EXPECT_TRUE(fs::exists(runs / copy / "run.json"));
+  EXPECT_TRUE(fs::exists(runs / "0-operator-backup" / "images" / "0001-on.png"));
+  EXPECT_NE(store.list()[0].problem.find("names run " + finished), std::string::npos)
+      << store.list()[0].problem;
 }
 
 // daemon.max_data_mb: CAPTURE in a loop deletes the older finished run, then is refused with no_space (ERR
