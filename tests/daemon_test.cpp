@@ -193,11 +193,12 @@ TEST_F(Daemon, NulPaddedCrOnlyAndTaggedRequestsAreAnswered) {
   EXPECT_NE(status.find("error=\"no run"), std::string::npos) << status;
 }
 
-// RUNS pages: with thirty runs of 64-character ids on disk, each page fits, and the pages list them all.
+// RUNS pages: with thirty runs of long ids on disk (the daemon's form, YYYYMMDD-HHMMSS-N, with a large N),
+// each page fits, and the pages list them all.
 TEST_F(Daemon, RunsArePagedAndEveryPageFits) {
   std::set<std::string> ids;
   for (int i = 0; i < 30; ++i) {
-    const std::string id = fmt::format("{:02d}", i) + std::string(62, 'x');
+    const std::string id = fmt::format("20250101-000000-{}", 100000000 + i);
     fs::create_directories(dir_ / "data" / "runs" / id);
     std::ofstream(dir_ / "data" / "runs" / id / "run.json") << nlohmann::json{
         {"format", "handeyed-run/1"},

@@ -120,13 +120,17 @@ TEST_F(DatasetCli, VerifyOnNewPosesGivesKAndTheTrueFixedPoint) {
       << message;
 }
 
+// An image that is not there: that capture is left out, named with the reason, and the others solved.
 TEST_F(DatasetCli, BrokenDatasetNamesTheFile) {
-  ASSERT_EQ(run("render --out " + dir_.string() + " --poses 4 > /dev/null"), 0);
+  ASSERT_EQ(run("render --out " + dir_.string() + " --poses 5 > /dev/null"), 0);
   fs::remove(dir_ / "images" / "0003-on.png");
-  EXPECT_EQ(run("solve " + dir_.string() + " -q 2> " + (dir_ / "err.txt").string()), 1);
-  std::ifstream err(dir_ / "err.txt");
-  std::string text((std::istreambuf_iterator<char>(err)), {});
-  EXPECT_NE(text.find("0003-on.png: no such image"), std::string::npos) << text;
+  EXPECT_EQ(run("solve " + dir_.string() + " > " + (dir_ / "out.txt").string()), 0);
+  std::ifstream out(dir_ / "out.txt");
+  std::string text((std::istreambuf_iterator<char>(out)), {});
+  EXPECT_NE(text.find("left out: " + (dir_ / "images" / "0003-on.png").string() + ": no such image"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("4 of 4 captures used"), std::string::npos) << text;
 }
 
 // A PNG of width x height that is only its header (signature, IHDR, an empty IDAT, IEND; CRCs right): what
@@ -221,15 +225,22 @@ TEST_F(DatasetCli, BadFilesAreErrorsNotCrashes) {
   EXPECT_EQ(code, 1);
   EXPECT_NE(message.find("bad.yaml:2: not a line of sensor.yaml"), std::string::npos) << message;
 
-  // A 60000 x 60000 PNG header: OpenCV threw from imread (uncaught), or would allocate 3.6 GB.
+  // A 60000 x 60000 PNG header: OpenCV threw from imread (uncaught), or would allocate 3.6 GB. Now that
+  // capture is left out with the reason in the table (exit 1: 3 of 4 captures are too few).
+  const auto table = [&] {
+    const int status = run("solve " + dir_.string() + " > " + (dir_ / "out.txt").string() + " 2> /dev/null");
+    std::ifstream out(dir_ / "out.txt");
+    return std::pair{status, std::string((std::istreambuf_iterator<char>(out)), {})};
+  };
+  std::ofstream(dir_ / "dataset.json") << good.dump();
   std::ofstream(dir_ / "images" / "0002-on.png") << png_header(60000, 60000);
-  std::tie(code, message) = solve_with(good);
+  std::tie(code, message) = table();
   EXPECT_EQ(code, 1);
   EXPECT_NE(message.find("0002-on.png: a 60000x60000 image; at most 64 megapixels are read"),
             std::string::npos)
       << message;
   std::ofstream(dir_ / "images" / "0002-on.png") << "not a PNG";
-  std::tie(code, message) = solve_with(good);
+  std::tie(code, message) = table();
   EXPECT_EQ(code, 1);
   EXPECT_NE(message.find("0002-on.png: not a PNG image"), std::string::npos) << message;
 }
