@@ -228,12 +228,23 @@ void Service::on(const proto::Status&, Reply reply) {
   reply(status());
 }
 
+// A device's failure in a manual command, logged with its code (at most a few a command and period: a
+// client retrying a dead device in a loop must not flood the journal); on the worker only.
+proto::Reply Service::device_error(std::string_view command, const Error& e) {
+  const proto::Reply r = error_reply(e);
+  int suppressed = 0;
+  if (device_log_.allow(std::string(command), std::chrono::steady_clock::now(), suppressed))
+    spdlog::warn("{}: ERR {} {}{}", command, static_cast<int>(r.code), e.message,
+                 suppressed ? fmt::format(" ({} more failures of {} not logged)", suppressed, command) : "");
+  return r;
+}
+
 void Service::on(const proto::Laser& r, const Caller& caller, Reply reply) {
   on_devices(
       caller,
       [this, on = r.on] {
         auto ok = calibrator_.set_laser(on);
-        return ok ? proto::ok_reply(Fields().add("laser", on ? "on" : "off")) : error_reply(ok.error());
+        return ok ? proto::ok_reply(Fields().add("laser", on ? "on" : "off")) : device_error("LASER", ok.error());
       },
       reply);
 }
@@ -245,7 +256,7 @@ void Service::on(const proto::Pose&, Reply reply) {
   on_worker(
       [this] {
         auto p = calibrator_.pose();
-        return p ? proto::ok_reply(Fields().add("pose", pose_text(*p))) : error_reply(p.error());
+        return p ? proto::ok_reply(Fields().add("pose", pose_text(*p))) : device_error("POSE", p.error());
       },
       [this](const proto::Reply& r) {
         for (const Reply& waiting : std::exchange(pose_waiting_, {})) waiting(r);
@@ -257,7 +268,7 @@ void Service::on(const proto::Capture& r, const Caller& caller, Reply reply) {
       caller,
       [this, id = r.id] {
         auto c = calibrator_.capture(id);
-        return c ? capture_reply(*c, calibrator_.status().captures) : error_reply(c.error());
+        return c ? capture_reply(*c, calibrator_.status().captures) : device_error("CAPTURE", c.error());
       },
       reply);
 }

@@ -54,6 +54,7 @@ class Service {
   std::string status_line() const;  // the systemd STATUS= text
 
  private:
+  proto::Reply device_error(std::string_view command, const Error& e);
   bool busy() const;
   static proto::Reply guarded(const std::function<proto::Reply()>& job);
   // An automatic run of `kind` (CALIB START, SENSOR START) with their parameters.
@@ -109,6 +110,7 @@ class Service {
   std::optional<unsigned long> devices_owner_;
   int devices_pending_ = 0;          // its commands on the worker
   std::vector<Reply> pose_waiting_;  // POSE replies waiting on the one reading in hand (io thread only)
+  LogThrottle device_log_;           // device failures of manual commands (worker only)
 };
 
 }  // namespace handeye

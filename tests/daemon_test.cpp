@@ -147,7 +147,8 @@ TEST_F(Daemon, TheLaserGatewaysIdleCloseIsNotAnError) {
 }
 
 // The controller's failures reach the PLC with the code of their kind: a controller too slow to answer
-// (2.5 s against robot.timeout_ms 2000) is 504, a controller in Teach mode is 503 (not ready).
+// (2.5 s against robot.timeout_ms 2000) is 504, a controller in Teach mode is 503 (not ready). Each is
+// logged with its code, a few times per period however often the PLC asks.
 TEST_F(Daemon, TheControllersFailuresKeepTheirCodes) {
   const struct {
     std::string world;
@@ -162,6 +163,15 @@ TEST_F(Daemon, TheControllersFailuresKeepTheirCodes) {
     const proto::Reply pose = plc.ask("POSE");
     EXPECT_EQ(pose.code, c.code) << c.world << pose.message;
     EXPECT_NE(pose.message.find(c.said), std::string::npos) << pose.message;
+    if (c.code == proto::Code::unavailable)
+      for (int i = 0; i < 20; ++i) EXPECT_EQ(plc.ask("POSE").code, c.code);
+    daemon.reset();
+    std::ifstream log(dir_ / "handeyed.log");
+    int logged = 0;
+    for (std::string line; std::getline(log, line);)
+      logged += line.find(fmt::format("POSE: ERR {} ", static_cast<int>(c.code))) != std::string::npos;
+    EXPECT_GE(logged, 1) << c.world;
+    EXPECT_LE(logged, 5) << c.world;
   }
 }
 
