@@ -7,6 +7,7 @@
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <condition_variable>
 #include <future>
 #include <mutex>
 #include <numbers>
@@ -43,16 +44,27 @@ std::vector<std::string> split(const std::string& s, char separator) {
   }
 }
 
-bool parse_pose(const std::vector<std::string>& t, size_t first, EpsonPose& p) {
-  if (t.size() != first + 6) return false;
+// The program's HeIsNumber: an optional leading '-', then digits with at most one '.', at least one digit.
+// SPEL's Val() reads anything else as 0 or as far as it can ("1x" is 1), so the program checks the
+// characters before it moves; "nan", "inf" and exponents are no numbers to it.
+bool spel_number(std::string_view s) {
+  if (s.starts_with('-')) s.remove_prefix(1);
+  const auto digit = [](char c) { return std::isdigit(static_cast<unsigned char>(c)) != 0; };
+  const auto digits = std::count_if(s.begin(), s.end(), digit);
+  const auto dots = std::count(s.begin(), s.end(), '.');
+  return digits > 0 && dots <= 1 && static_cast<size_t>(digits + dots) == s.size();
+}
+
+// GO's fields as the program checks them: exactly six, each a number.
+std::optional<EpsonPose> parse_go(const std::vector<std::string>& t) {
+  if (t.size() != 7) return std::nullopt;
   double v[6];
-  for (int i = 0; i < 6; ++i) {
-    const std::optional<double> x = parse_number<double>(t[first + i]);
-    if (!x) return false;
+  for (size_t i = 0; i < 6; ++i) {
+    const std::optional<double> x = spel_number(t[i + 1]) ? parse_number<double>(t[i + 1]) : std::nullopt;
+    if (!x) return std::nullopt;
     v[i] = *x;
   }
-  p = EpsonPose{v[0], v[1], v[2], v[3], v[4], v[5]};
-  return true;
+  return EpsonPose{v[0], v[1], v[2], v[3], v[4], v[5]};
 }
 
 // A Remote Ethernet request: "$Name[,arg[,arg...]]"; a comma inside double quotes does not split.
@@ -88,7 +100,7 @@ enum Need : unsigned {
   kNoEStop = 1u << 4,
   kNoSafeguard = 1u << 5,
   kRunning = 1u << 6,
-  kPaused = 1u << 7,
+  kPaused = 1u << 7,  // the program paused (by $Pause, or by the safeguard opening during a move)
 };
 constexpr unsigned kMotion = kLogin | kAuto | kReady | kNoError | kNoEStop | kNoSafeguard;
 
@@ -133,7 +145,8 @@ struct EpsonSim::Impl {
   std::shared_ptr<tcp::socket> server_client;      // the pose server's one client
   std::thread thread;
 
-  mutable std::mutex mutex;  // guards what the public members touch
+  mutable std::mutex mutex;                 // guards what the public members touch
+  mutable std::condition_variable changed;  // server_clients or listening changed
   EpsonPose pose;
   int moves = 0;
   bool estop = false, safeguard = false, teach = false, motors = false, running = false, paused = false;
@@ -142,6 +155,11 @@ struct EpsonSim::Impl {
   bool remote_busy = false;  // Remote Ethernet takes one client
   int remote_timeouts = 0;   // clients closed for silence
   int server_clients = 0;
+  bool listening = false;        // the pose server's WaitNet
+  bool moving = false;           // a GO's move is under way
+  int program_run = 0;           // one more each time the program ends: what an earlier run started is void
+  std::function<void()> parked;  // what the paused program does when it continues
+  std::optional<milliseconds> safeguard_next_move;  // open_safeguard_during_next_move()
   std::vector<bool> io_bits = std::vector<bool>(kIoBits), mem_bits = std::vector<bool>(kIoBits);
   milliseconds delay{0};
   std::string fail_move;
@@ -174,8 +192,9 @@ struct EpsonSim::Impl {
     auto timer = std::make_shared<asio::steady_timer>(io, delay_now() + r.after);
     timer->async_wait([this, s, out, timer, next, arrive = r.arrive](const asio::error_code&) {
       if (arrive) arrived(*arrive);
-      asio::async_write(*s, asio::buffer(*out), [s, out, next](const asio::error_code& ec, size_t) {
-        if (!ec) next();
+      // A reply to a client that has gone fails (the program's Print): as when its read fails.
+      asio::async_write(*s, asio::buffer(*out), [this, s, out, next](const asio::error_code& ec, size_t) {
+        ec ? forget(s) : next();
       });
     });
   }
@@ -210,9 +229,16 @@ struct EpsonSim::Impl {
     }
     if (s == server_client) {  // the program's Line Input fails: it closes the port and waits again
       server_client.reset();
-      auto timer = std::make_shared<asio::steady_timer>(io, options.server_reopen);
-      timer->async_wait([this, timer](const asio::error_code&) { open_server(); });
+      after(options.server_reopen, [this] { open_server(); });
     }
+  }
+
+  // Runs `f` on the simulator's thread `wait` from now (never once the simulator is going).
+  void after(milliseconds wait, std::function<void()> f) {
+    auto timer = std::make_shared<asio::steady_timer>(io, wait);
+    timer->async_wait([timer, f = std::move(f)](const asio::error_code& ec) {
+      if (!ec) f();
+    });
   }
 
   void arrived(const EpsonPose& target) {
@@ -267,12 +293,9 @@ struct EpsonSim::Impl {
       asio::error_code ignored;
       s->close(ignored);
       forget(s);
-      {
-        std::lock_guard lock(mutex);
-        running = paused = false;
-        ++remote_timeouts;
-      }
-      close_server();
+      std::lock_guard lock(mutex);
+      end_program();
+      ++remote_timeouts;
     });
   }
 
@@ -293,7 +316,7 @@ struct EpsonSim::Impl {
         {"Start", kMotion, 1, 1, &Impl::start},
         {"Stop", kLogin | kAuto, 0, 1, &Impl::stop},
         {"Pause", kLogin | kAuto | kRunning, 0, 0, &Impl::pause},
-        {"Continue", kLogin | kAuto | kPaused, 0, 0, &Impl::resume},
+        {"Continue", kLogin | kAuto | kPaused | kNoEStop | kNoSafeguard, 0, 0, &Impl::resume},
         {"Reset", kLogin | kAuto | kReady, 0, 1, &Impl::reset},
         {"SetMotorsOn", kLogin | kAuto | kReady | kNoEStop | kNoSafeguard, 1, 1, &Impl::motors_on},
         {"SetMotorsOff", kLogin | kAuto | kReady, 1, 1, &Impl::motors_off},
@@ -370,19 +393,43 @@ struct EpsonSim::Impl {
     return {done(req).text, options.start_time};
   }
   Reply stop(const RemoteRequest& req) {
-    running = paused = false;
-    asio::post(io, [this] { close_server(); });
+    end_program();
     return done(req);
+  }
+  // The program ends ($Stop, or the controller stopping what a silent client started): its move, paused
+  // or not, is abandoned where the arm stands, and its port closes. With the mutex held.
+  void end_program() {
+    running = paused = moving = false;
+    ++program_run;
+    parked = nullptr;
+    asio::post(io, [this] { close_server(); });
   }
   Reply pause(const RemoteRequest& req) {
     paused = true;
     running = false;
     return done(req);
   }
+  // Continue turns the motors back on, and the program goes on with what it was doing (a paused move
+  // goes on to its target).
   Reply resume(const RemoteRequest& req) {
     paused = false;
-    running = true;
+    running = motors = true;
+    if (parked) asio::post(io, std::exchange(parked, nullptr));
     return done(req);
+  }
+  // The safeguard opening during a move pauses the program and cuts motor power (Auto mode); closing it
+  // continues nothing. With the mutex held.
+  void set_safeguard(bool open) {
+    safeguard = open;
+    if (open && moving && running) {
+      paused = true;
+      running = motors = false;
+    }
+  }
+  // A paused program executes nothing: what it was about to do waits for Continue. With the mutex held.
+  bool parked_while_paused(std::function<void()> step) {
+    if (paused) parked = std::move(step);
+    return paused;
   }
   Reply reset(const RemoteRequest& req) {
     if (estop) return refuse(req, 20);  // the e-stop switch is still pressed
@@ -491,6 +538,7 @@ struct EpsonSim::Impl {
     server_acceptor.set_option(tcp::acceptor::reuse_address(true), ec);
     server_acceptor.bind({asio::ip::make_address("127.0.0.1"), server_port}, ec);
     server_acceptor.listen(1, ec);
+    set_listening(true);
     server_acceptor.async_accept([this](const asio::error_code& e, tcp::socket socket) {
       if (e) return;
       asio::error_code ignored;
@@ -501,14 +549,25 @@ struct EpsonSim::Impl {
       {
         std::lock_guard lock(mutex);
         ++server_clients;
+        listening = false;
       }
+      changed.notify_all();
       server_session(s, std::make_shared<asio::streambuf>());
     });
+  }
+
+  void set_listening(bool on) {
+    {
+      std::lock_guard lock(mutex);
+      listening = on;
+    }
+    changed.notify_all();
   }
 
   void close_server() {
     asio::error_code ec;
     server_acceptor.close(ec);
+    set_listening(false);
     if (server_client) {
       server_client->close(ec);
       sockets.erase(server_client);
@@ -517,15 +576,22 @@ struct EpsonSim::Impl {
   }
 
   void server_session(std::shared_ptr<tcp::socket> s, std::shared_ptr<asio::streambuf> buf) {
-    read_line(s, buf, "\r\n", [this, s, buf](const std::string& line) {
-      auto next = [this, s, buf] { server_session(s, buf); };
-      const std::vector<std::string> t = split(line, ' ');
-      const std::string request = lower(t[0]);  // the program compares UCase$ of the request
-      if (request == "pose" && t.size() == 1) return reply(s, {report_pose()}, "\r\n", next);
-      EpsonPose target;
-      if (request == "go" && parse_pose(t, 1, target)) return go(s, target, next);
-      reply(s, {"ERR 12 unknown request"}, "\r\n", next);
-    });
+    read_line(s, buf, "\r\n", [this, s, buf](const std::string& line) { serve(s, buf, line); });
+  }
+
+  void serve(std::shared_ptr<tcp::socket> s, std::shared_ptr<asio::streambuf> buf, const std::string& line) {
+    {
+      std::lock_guard lock(mutex);
+      if (parked_while_paused([this, s, buf, line] { serve(s, buf, line); })) return;
+    }
+    auto next = [this, s, buf] { server_session(s, buf); };
+    const std::vector<std::string> t = split(line, ' ');
+    const std::string request = lower(t[0]);  // the program compares UCase$ of the request
+    if (request == "pose" && t.size() == 1) return reply(s, {report_pose()}, "\r\n", next);
+    if (request != "go") return reply(s, {"ERR 12 unknown request"}, "\r\n", next);
+    const std::optional<EpsonPose> target = parse_go(t);
+    if (!target) return reply(s, {"ERR 12 GO needs six numbers"}, "\r\n", next);
+    go(s, *target, next);
   }
 
   std::string report_pose() {
@@ -539,30 +605,62 @@ struct EpsonSim::Impl {
   // Exactly one reply: ERR with the reason, or OK on arrival.
   template <typename Next>
   void go(std::shared_ptr<tcp::socket> s, const EpsonPose& target, Next next) {
-    std::string refusal;
-    milliseconds duration{0};
+    const std::string refusal = move_refusal();
+    if (!refusal.empty()) return reply(s, {refusal}, "\r\n", next);
+    move(s, target, next);
+  }
+
+  std::string move_refusal() {
+    std::lock_guard lock(mutex);
+    if (estop) return "ERR 4001 emergency stop";
+    if (safeguard) return "ERR 4004 safeguard open";
+    if (!motors) return "ERR 4002 motors are off";
+    if (!fail_move.empty()) return "ERR 4003 " + std::exchange(fail_move, {});
+    return {};
+  }
+
+  // The move takes its time, during which the safeguard may pause the program.
+  template <typename Next>
+  void move(std::shared_ptr<tcp::socket> s, const EpsonPose& target, Next next) {
+    milliseconds duration;
+    int run;
+    std::optional<milliseconds> open_for;
     {
       std::lock_guard lock(mutex);
-      if (estop)
-        refusal = "ERR 4001 emergency stop";
-      else if (safeguard)
-        refusal = "ERR 4004 safeguard open";
-      else if (!motors)
-        refusal = "ERR 4002 motors are off";
-      else if (!fail_move.empty())
-        refusal = "ERR 4003 " + std::exchange(fail_move, {});
-      else
-        duration = move_time(pose, target);
+      duration = move_time(pose, target);
+      run = program_run;
+      moving = true;
+      open_for = std::exchange(safeguard_next_move, std::nullopt);
     }
-    if (!refusal.empty()) return reply(s, {refusal}, "\r\n", next);
-    auto timer = std::make_shared<asio::steady_timer>(io, duration);
-    timer->async_wait([this, s, target, timer, next](const asio::error_code&) {
+    if (open_for) safeguard_midway(duration / 2, *open_for);
+    after(duration, [this, s, target, next, run] { arrive(s, target, next, run); });
+  }
+
+  template <typename Next>
+  void arrive(std::shared_ptr<tcp::socket> s, const EpsonPose& target, Next next, int run) {
+    {
+      std::lock_guard lock(mutex);
+      if (run != program_run) return;  // the program ended: the move is void, and nothing answers
+      // Paused, the arm stopped short of the target (here: where it started); Continue moves on.
+      if (parked_while_paused([this, s, target, next] { move(s, target, next); })) return;
+      moving = false;
+      ++moves;
+    }
+    arrived(target);  // before OK: what depends on the pose is in place when the client hears of it
+    reply(s, {"OK"}, "\r\n", next);
+  }
+
+  void safeguard_midway(milliseconds at, milliseconds open_for) {
+    after(at, [this, open_for] {
       {
         std::lock_guard lock(mutex);
-        ++moves;
+        set_safeguard(true);
       }
-      arrived(target);  // before OK: what depends on the pose is in place when the client hears of it
-      reply(s, {"OK"}, "\r\n", next);
+      if (open_for.count() > 0)
+        after(open_for, [this] {
+          std::lock_guard lock(mutex);
+          set_safeguard(false);
+        });
     });
   }
 };
@@ -601,6 +699,16 @@ int EpsonSim::server_clients() const {
   return impl_->server_clients;
 }
 
+bool EpsonSim::wait_server_clients(int count, std::chrono::milliseconds timeout) const {
+  std::unique_lock lock(impl_->mutex);
+  return impl_->changed.wait_for(lock, timeout, [&] { return impl_->server_clients >= count; });
+}
+
+bool EpsonSim::wait_server_listening(std::chrono::milliseconds timeout) const {
+  std::unique_lock lock(impl_->mutex);
+  return impl_->changed.wait_for(lock, timeout, [&] { return impl_->listening; });
+}
+
 void EpsonSim::set_estop(bool on) {
   std::lock_guard lock(impl_->mutex);
   impl_->estop = on;
@@ -608,7 +716,12 @@ void EpsonSim::set_estop(bool on) {
 
 void EpsonSim::set_safeguard(bool open) {
   std::lock_guard lock(impl_->mutex);
-  impl_->safeguard = open;
+  impl_->set_safeguard(open);
+}
+
+void EpsonSim::open_safeguard_during_next_move(std::chrono::milliseconds open_for) {
+  std::lock_guard lock(impl_->mutex);
+  impl_->safeguard_next_move = open_for;
 }
 
 void EpsonSim::set_teach_mode(bool teach) {

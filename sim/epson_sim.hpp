@@ -6,9 +6,14 @@
 //    (10-21, 98, 99), the terminator a controller setting, one client at a time, a client silent longer
 //    than the Remote Ethernet timeout closed (and the program it started stopped), motor power and
 //    program start that take their time.
+//  - The pause, as the RC+ reference describes it: the safeguard opening during a move pauses the program
+//    (Paused=1, Running=0, Ready=0, motors off, the move stopped short of its target); closing the
+//    safeguard leaves it paused until $Continue (the move goes on) or $Stop (the move is abandoned); in
+//    between $Start and $SetMotorsOn are refused with error 20, and the paused program answers nothing.
 //  - The pose server of drivers/epson/handeye_server.prg (POSE, GO) with the program's semantics: its port
 //    is open only while the program runs, it serves one client at a time, it accepts again shortly after
-//    its client goes (the program's CloseNet/OpenNet/WaitNet), and it answers each request exactly once.
+//    its client goes (the program's CloseNet/OpenNet/WaitNet), it answers each request exactly once, and it
+//    refuses a GO that is not six numbers as the program's character check does.
 // It keeps the robot's pose, moves it at a set speed, and injects the faults the driver must survive.
 // Runs its own thread; every public member is thread-safe. Listens on 127.0.0.1 only.
 
@@ -69,10 +74,17 @@ class EpsonSim {
   int moves() const;            // GO commands completed
   int remote_timeouts() const;  // Remote Ethernet clients closed for silence
   int server_clients() const;   // pose-server connections accepted so far
+  // For tests, without guessing how long the simulator's thread takes: true once the pose server has
+  // accepted `count` connections in all / is listening for a client, false if `timeout` passes first.
+  bool wait_server_clients(int count, std::chrono::milliseconds timeout) const;
+  bool wait_server_listening(std::chrono::milliseconds timeout) const;
 
   // Faults and the operator's hand.
-  void set_estop(bool on);                                // e-stop: motion refused, status shows it
-  void set_safeguard(bool open);                          // the safety door
+  void set_estop(bool on);        // e-stop: motion refused, status shows it
+  void set_safeguard(bool open);  // the safety door; open during a move: paused
+  // The safeguard opens halfway through the next GO's move (pausing the program) and closes `open_for`
+  // later (0: it stays open until set_safeguard(false)).
+  void open_safeguard_during_next_move(std::chrono::milliseconds open_for);
   void set_teach_mode(bool teach);                        // the pendant's mode switch (default Auto)
   void set_error(int code);                               // a controller error (cleared by $Reset)
   void set_reply_delay(std::chrono::milliseconds delay);  // every reply that much late

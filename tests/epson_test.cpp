@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <future>
 #include <memory>
 #include <thread>
 
@@ -49,6 +50,35 @@ class RemoteClient {
   LineClient line_;
 };
 
+// Asks $GetStatus until the reply is `expected` or 2 s pass, and returns the last reply: the simulator's
+// thread changes the state when it gets to it, not when the test asks.
+std::string status_becomes(RemoteClient& c, const std::string& expected) {
+  const auto deadline = std::chrono::steady_clock::now() + 2s;
+  std::string got = c.ask("$GetStatus");
+  while (got != expected && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(5ms);
+    got = c.ask("$GetStatus");
+  }
+  return got;
+}
+
+// A client of the simulated pose server, with the program started (motors on) over Remote Ethernet.
+struct PoseServerClient {
+  explicit PoseServerClient(EpsonSim& sim) : remote(sim), server("127.0.0.1", sim.server_port()) {
+    EXPECT_EQ(remote.ask("$Login,"), "#Login,0");
+    EXPECT_EQ(remote.ask("$SetMotorsOn,1"), "#SetMotorsOn,0");
+    EXPECT_EQ(remote.ask("$Start,0"), "#Start,0");
+    EXPECT_TRUE(sim.wait_server_listening(2s));
+    EXPECT_TRUE(server.connect(1s));
+  }
+  std::string ask(const std::string& request, std::chrono::milliseconds timeout = 2s) {
+    auto reply = server.request(request, timeout);
+    return reply ? *reply : "(" + reply.error().message + ")";
+  }
+  RemoteClient remote;
+  LineClient server;
+};
+
 // The simulated controller answers as the RC+ Remote Ethernet reference says (the expected lines are
 // written from the reference, not from the simulator): names without case and echoed as sent, the
 // argument counts, quotes for $Execute, the I/O replies in hex, the acceptance conditions (Ready for
@@ -92,6 +122,61 @@ TEST(EpsonSim, RemoteEthernetFollowsTheReference) {
   EXPECT_EQ(c.ask("$GetStatus"), "#GetStatus,00100100001,0000");  // Auto, Safeguard, Ready
   EXPECT_EQ(c.ask("$Logout"), "#Logout,0");
   EXPECT_EQ(c.ask("$GetStatus"), "!GetStatus,11");
+}
+
+// The pause as the RC+ reference describes it: the safeguard opening during a move pauses the program
+// (motors off, the arm stopped); closing it leaves the program paused, Running and Ready off, and motor
+// power and $Start refused, until $Continue (the move goes on to its target and GO is answered) or $Stop
+// (the move is abandoned; the program and its port are gone).
+TEST(EpsonSim, ASafeguardOpenDuringAMovePausesTheProgramUntilContinueOrStop) {
+  EpsonSim sim(sim_options(100.0));
+  PoseServerClient c(sim);
+  const EpsonPose start = sim.pose();
+  sim.open_safeguard_during_next_move(0ms);  // opens halfway through the 500 ms move, stays open
+  auto go = std::async(std::launch::async, [&] { return c.ask("GO 0 400 450 0 0 180", 5s); });
+  EXPECT_EQ(status_becomes(c.remote, "#GetStatus,00100100100,0000"), "#GetStatus,00100100100,0000");
+  EXPECT_EQ(c.remote.ask("$Continue"), "!Continue,20");  // not with the safeguard open
+  sim.set_safeguard(false);
+  EXPECT_EQ(c.remote.ask("$GetStatus"), "#GetStatus,00100000100,0000");  // Auto, Paused: not Ready
+  EXPECT_EQ(c.remote.ask("$SetMotorsOn,1"), "!SetMotorsOn,20");
+  EXPECT_EQ(c.remote.ask("$Start,0"), "!Start,20");
+  EXPECT_EQ(sim.moves(), 0);
+  EXPECT_EQ(sim.pose().z_mm, start.z_mm);
+  EXPECT_EQ(c.remote.ask("$Continue"), "#Continue,0");
+  EXPECT_EQ(go.get(), "OK");
+  EXPECT_EQ(sim.moves(), 1);
+  EXPECT_EQ(sim.pose().z_mm, 450.0);
+  EXPECT_EQ(c.remote.ask("$GetStatus"), "#GetStatus,00100000010,0000");  // Running again
+  sim.open_safeguard_during_next_move(50ms);                             // closes again soon after
+  go = std::async(std::launch::async, [&] { return c.ask("GO 0 400 500 0 0 180", 5s); });
+  EXPECT_EQ(status_becomes(c.remote, "#GetStatus,00100000100,0000"), "#GetStatus,00100000100,0000");
+  EXPECT_EQ(c.remote.ask("$Stop"), "#Stop,0");
+  EXPECT_NE(go.get().find("failed"), std::string::npos);  // the program went: no reply, the port closed
+  EXPECT_EQ(sim.moves(), 1);
+  EXPECT_EQ(sim.pose().z_mm, 450.0);
+  EXPECT_EQ(c.remote.ask("$GetStatus"), "#GetStatus,00100000001,0000");  // Ready
+}
+
+// The program checks GO before it moves (SPEL's Val() reads a malformed number as 0, which would send
+// the arm towards coordinate 0): six fields, each an optional '-', digits and at most one '.'. The
+// simulated program refuses the same lines with the same reply, and the arm stays where it is.
+TEST(EpsonSim, AGarbledGoGetsErrAndDoesNotMove) {
+  EpsonSim sim(sim_options());
+  PoseServerClient c(sim);
+  const EpsonPose start = sim.pose();
+  for (const std::string go :
+       {"GO 1 2 x 4 5 6", "GO 1 2 3", "GO", "GO 0 400 450 0 0 180 7", "GO 0 400 450 0 0 nan",
+        "GO 0 400 450 0 0 inf", "GO 0 400 4.5e2 0 0 180", "GO 0 400 450 0 0 18x", "GO 0 400 450 0 0 -",
+        "GO 0 400 450.0.0 0 0 180", "GO 0 --400 450 0 0 180", "GO 0 +400 450 0 0 180",
+        "GO 0  400 450 0 0 180", "GO 0x1 400 450 0 0 180"}) {
+    EXPECT_EQ(c.ask(go), "ERR 12 GO needs six numbers") << go;
+  }
+  EXPECT_EQ(sim.moves(), 0);
+  EXPECT_EQ(sim.pose().x_mm, start.x_mm);
+  EXPECT_EQ(sim.pose().z_mm, start.z_mm);
+  EXPECT_EQ(c.ask("go -.5 400 450. 0 0 180"), "OK");  // what the program does take: names without case
+  EXPECT_EQ(sim.moves(), 1);
+  EXPECT_EQ(sim.pose().x_mm, -0.5);
 }
 
 // The terminator is a controller setting: the driver set to the same one works with each, and a driver
