@@ -256,6 +256,39 @@ TEST(Epson, ThePoseServerServesOneClientAndAcceptsAgain) {
   EXPECT_EQ(sim.server_clients(), 4);
 }
 
+// A safeguard opened during a move pauses the program; the GO is never answered (it times out). While
+// the safeguard is open the driver cannot recover and says so, naming the pause; once it is closed, the
+// next connect stops the paused program and starts it again (it does not finish the interrupted move),
+// and the robot moves again.
+TEST(Epson, AProgramPausedByTheSafeguardIsStoppedAndStartedAgain) {
+  EpsonSim sim(sim_options(100.0));
+  EpsonRobot robot(config_for(sim));
+  ASSERT_TRUE(robot.connect());
+  const EpsonPose start = sim.pose();
+  const EpsonPose target{0, 400, 450, 0, 0, 180};  // 50 mm at 100 mm/s: 500 ms
+  sim.open_safeguard_during_next_move(0ms);
+  auto moved = robot.move_to(target, 1s);
+  ASSERT_FALSE(moved);
+  EXPECT_EQ(moved.error().kind, ErrorKind::timeout) << moved.error().message;
+  auto r = robot.connect();
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().kind, ErrorKind::unavailable);
+  EXPECT_NE(r.error().message.find("safeguard open, and its program is paused: close the safeguard"),
+            std::string::npos)
+      << r.error().message;
+  sim.set_safeguard(false);
+  r = robot.connect();
+  ASSERT_TRUE(r) << r.error().message;
+  auto st = robot.status();
+  ASSERT_TRUE(st) << st.error().message;
+  EXPECT_TRUE(st->running);
+  EXPECT_EQ(sim.moves(), 0);  // stopped, not continued: the interrupted move was not finished
+  EXPECT_EQ(sim.pose().z_mm, start.z_mm);
+  moved = robot.move_to(target, 2s);
+  ASSERT_TRUE(moved) << moved.error().message;
+  EXPECT_EQ(sim.pose().z_mm, 450.0);
+}
+
 TEST(EpsonStatus, ParsesTenAndElevenFlags) {
   auto s = parse_epson_status("00100000001,0000");  // RC+ 7: Test first; Auto and Ready
   ASSERT_TRUE(s);
@@ -268,6 +301,11 @@ TEST(EpsonStatus, ParsesTenAndElevenFlags) {
   EXPECT_TRUE(s->safeguard && s->estop && s->error && s->running);
   EXPECT_FALSE(s->ready);
   EXPECT_EQ(s->code, 517);
+  EXPECT_FALSE(s->paused);
+  s = parse_epson_status("00100000100,0000");  // Auto, Paused: neither running nor ready
+  ASSERT_TRUE(s);
+  EXPECT_TRUE(s->paused && s->automatic);
+  EXPECT_FALSE(s->running || s->ready || s->error);
   EXPECT_FALSE(parse_epson_status("0010000000x,0000"));
   EXPECT_FALSE(parse_epson_status("00100000001"));
   EXPECT_FALSE(parse_epson_status("001,0000"));

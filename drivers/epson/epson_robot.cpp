@@ -53,6 +53,22 @@ ErrorKind remote_error_kind(int code) {
   }
 }
 
+// What keeps the controller from running the pose server, and what the operator must do about it. A
+// program paused by the safeguard is named: it is why motor power and $Start are refused (error 20).
+std::optional<std::string> not_ready(const EpsonStatus& st) {
+  const auto say = [&](std::string_view what, std::string_view action) {
+    return fmt::format("Epson controller {}{}: {}, then connect again{}", what,
+                       st.paused ? ", and its program is paused" : "", action,
+                       st.paused ? " (handeyed then stops the paused program and starts it afresh)" : "");
+  };
+  if (st.estop) return say("is in emergency stop", "release the emergency stop");
+  if (st.safeguard) return say("reports the safeguard open", "close the safeguard");
+  if (!st.automatic)
+    return say("is not in AUTO mode (Teach on the pendant, or RC+ holds control)",
+               "switch it to AUTO with Remote Ethernet as the control device");
+  return std::nullopt;
+}
+
 std::string pose_args(const EpsonPose& p) {
   return fmt::format("{:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f}", p.x_mm, p.y_mm, p.z_mm, p.u_deg, p.v_deg,
                      p.w_deg);
@@ -89,7 +105,7 @@ std::string epson_remote_error(int code) {
   }
 }
 
-std::optional<RobotStatus> parse_epson_status(std::string_view fields) {
+std::optional<EpsonStatus> parse_epson_status(std::string_view fields) {
   const auto t = tokens(fields, ",");
   if (t.size() != 2 || (t[0].size() != 10 && t[0].size() != 11)) return std::nullopt;
   const std::string_view f = t[0].substr(t[0].size() - 10);  // Teach .. Ready, with or without Test
@@ -97,11 +113,12 @@ std::optional<RobotStatus> parse_epson_status(std::string_view fields) {
     if (c != '0' && c != '1') return std::nullopt;
   const std::optional<int> code = parse_number<int>(t[1]);
   if (!code) return std::nullopt;
-  RobotStatus s;
+  EpsonStatus s;
   s.code = *code;
   s.safeguard = f[4] == '1';
   s.estop = f[5] == '1';
   s.error = f[6] == '1' || f[3] == '1';  // Error or SError
+  s.paused = f[7] == '1';
   s.running = f[8] == '1';
   s.automatic = f[1] == '1';
   s.ready = f[9] == '1';
@@ -189,23 +206,27 @@ Result<void> EpsonRobot::connect_server() {
                                 config_.server_accept_timeout.count()));
 }
 
+// A program left running (an earlier session's pose server) or paused is stopped, to be started afresh.
+// A paused one is not continued ($Continue): that would finish the move the safeguard interrupted, to a
+// target the daemon may have given up on (its GO timed out; the run may have been aborted, or a person
+// have stepped into the cell meanwhile), and the program would then answer a GO nobody waits for. After
+// $Stop the arm stays where it stopped, and moves only on the next GO, which the daemon checks first.
+Result<void> EpsonRobot::stop_program(bool paused) {
+  auto stopped = remote("Stop");
+  if (stopped) return {};
+  if (!paused) return std::unexpected(stopped.error());
+  return fail(stopped.error(),
+              "Epson program is paused and did not stop: stop it on the pendant or in RC+, then connect "
+              "again: ");
+}
+
 Result<void> EpsonRobot::connect() {
   remote_.close();
-  auto st = status();
+  auto st = epson_status();
   if (!st) return std::unexpected(st.error());
-  if (st->estop)
-    return fail(ErrorKind::unavailable,
-                "Epson controller is in emergency stop: release it, then connect again");
-  if (st->safeguard)
-    return fail(ErrorKind::unavailable,
-                "Epson controller reports the safeguard open: close it, then connect again");
-  if (!st->automatic)
-    return fail(
-        ErrorKind::unavailable,
-        "Epson controller is not in AUTO mode (Teach on the pendant, or RC+ holds control): switch it "
-        "to AUTO with Remote Ethernet as the control device, then connect again");
-  if (st->running) {  // an earlier session's pose server may still run: restart it cleanly
-    if (auto stopped = remote("Stop"); !stopped) return std::unexpected(stopped.error());
+  if (auto why = not_ready(*st)) return fail(ErrorKind::unavailable, *why);
+  if (st->running || st->paused) {
+    if (auto stopped = stop_program(st->paused); !stopped) return stopped;
   }
   if (st->error) {
     if (auto reset = remote("Reset"); !reset) return std::unexpected(reset.error());
@@ -217,6 +238,10 @@ Result<void> EpsonRobot::connect() {
 }
 
 Result<RobotStatus> EpsonRobot::status() {
+  return epson_status();
+}
+
+Result<EpsonStatus> EpsonRobot::epson_status() {
   auto fields = remote("GetStatus");
   if (!fields) return std::unexpected(fields.error());
   auto s = parse_epson_status(*fields);

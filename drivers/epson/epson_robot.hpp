@@ -2,7 +2,8 @@
 // Epson RC+ controllers over two TCP channels:
 //  - Remote Ethernet (supervision; default port 5000): $Login, $GetStatus, $Reset, $SetMotorsOn, $Start,
 //    $Stop. Replies #Cmd,... or !Cmd,code (command names without case); the terminator is a controller
-//    setting; one client at a time; $Start and motor power need Auto mode.
+//    setting; one client at a time; $Start and motor power need Auto mode and Ready, which a paused
+//    program (the safeguard opened during a move) is not: connect() stops it and starts it again.
 //  - the pose server, drivers/epson/handeye_server.prg, a SPEL+ program started with $Start that serves
 //    POSE (Tool 0 RealPos) and GO (joint move) over its own port (OpenNet #201 As Server).
 // See drivers/epson/INSTALL.md for the controller set-up.
@@ -36,6 +37,13 @@ struct EpsonConfig {
   std::chrono::milliseconds keepalive{20000};
 };
 
+// What $GetStatus tells beyond RobotStatus.
+struct EpsonStatus : RobotStatus {
+  // A task is paused ($Pause, or the safeguard opened during a move in Auto mode): neither running nor
+  // ready, and it stays so after the safeguard closes, until $Continue or $Stop.
+  bool paused = false;
+};
+
 // The message for a Remote Ethernet error code (EPSON RC+ User's Guide, "Remote Control").
 std::string epson_remote_error(int code);
 
@@ -60,6 +68,8 @@ class EpsonRobot : public Robot {
   Result<void> start_server();
   Result<void> connect_server();  // retried until server_accept_timeout while the program is not listening
   Result<void> open_remote();     // connect and $Login
+  Result<void> stop_program(bool paused);  // $Stop of a program left running or paused
+  Result<EpsonStatus> epson_status();
 
   EpsonConfig config_;
   LineClient remote_;
@@ -70,6 +80,6 @@ class EpsonRobot : public Robot {
 
 // Parses "#GetStatus,aaaaaaaaaaa,bbbb" fields (10 or 11 flags: [Test,] Teach, Auto, Warning, SError,
 // Safeguard, EStop, Error, Paused, Running, Ready).
-std::optional<RobotStatus> parse_epson_status(std::string_view fields);
+std::optional<EpsonStatus> parse_epson_status(std::string_view fields);
 
 }  // namespace handeye
