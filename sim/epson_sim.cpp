@@ -155,6 +155,7 @@ struct EpsonSim::Impl {
   bool remote_busy = false;  // Remote Ethernet takes one client
   int remote_timeouts = 0;   // clients closed for silence
   int server_clients = 0;
+  int remote_refusals = 0;       // clients closed at once while a session was held
   bool listening = false;        // the pose server's WaitNet
   bool moving = false;           // a GO's move is under way
   int program_run = 0;           // one more each time the program ends: what an earlier run started is void
@@ -222,10 +223,12 @@ struct EpsonSim::Impl {
 
   void forget(const std::shared_ptr<tcp::socket>& s) {
     sockets.erase(s);
-    if (s == remote_client) {
+    if (s == remote_client) {  // the controller sees the close a little later: the session is held till then
       remote_client.reset();
-      std::lock_guard lock(mutex);
-      remote_busy = false;
+      after(options.session_hold, [this] {
+        std::lock_guard lock(mutex);
+        remote_busy = false;
+      });
     }
     if (s == server_client) {  // the program's Line Input fails: it closes the port and waits again
       server_client.reset();
@@ -269,6 +272,7 @@ struct EpsonSim::Impl {
         std::lock_guard lock(mutex);
         busy = remote_busy;
         remote_busy = true;
+        remote_refusals += busy ? 1 : 0;
       }
       if (busy) {
         s->close();  // one client at a time, like the controller
@@ -697,6 +701,11 @@ int EpsonSim::remote_timeouts() const {
 int EpsonSim::server_clients() const {
   std::lock_guard lock(impl_->mutex);
   return impl_->server_clients;
+}
+
+int EpsonSim::remote_refusals() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->remote_refusals;
 }
 
 bool EpsonSim::wait_server_clients(int count, std::chrono::milliseconds timeout) const {

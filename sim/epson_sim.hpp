@@ -4,8 +4,8 @@
 //    command set with each command's input acceptance conditions (Auto mode, Ready, no error, no e-stop,
 //    safeguard closed), names matched without case and echoed as sent, #Cmd,... and !Cmd,code replies
 //    (10-21, 98, 99), the terminator a controller setting, one client at a time, a client silent longer
-//    than the Remote Ethernet timeout closed (and the program it started stopped), motor power and
-//    program start that take their time.
+//    than the Remote Ethernet timeout closed (and the program it started stopped), a closed session still
+//    held briefly (a new client refused meanwhile), motor power and program start that take their time.
 //  - The pause, as the RC+ reference describes it: the safeguard opening during a move pauses the program
 //    (Paused=1, Running=0, Ready=0, motors off, the move stopped short of its target); closing the
 //    safeguard leaves it paused until $Continue (the move goes on) or $Stop (the move is abandoned); in
@@ -52,6 +52,9 @@ struct EpsonSimOptions {
   std::chrono::milliseconds reply_delay{0};
   // The program's gap between its client leaving and WaitNet listening again.
   std::chrono::milliseconds server_reopen{100};
+  // How long Remote Ethernet still holds a session after its client closed it (the controller has not yet
+  // seen the close): a new client in that time is closed at once, as a second client always is.
+  std::chrono::milliseconds session_hold{50};
   // Global variables of the project that $GetVariable / $SetVariable reach (name -> value).
   std::map<std::string, std::string> variables;
   // Called with the exact pose each time the robot arrives (a GO or set_pose()), before GO is answered:
@@ -74,6 +77,7 @@ class EpsonSim {
   int moves() const;            // GO commands completed
   int remote_timeouts() const;  // Remote Ethernet clients closed for silence
   int server_clients() const;   // pose-server connections accepted so far
+  int remote_refusals() const;  // Remote Ethernet clients closed at once: a session was held
   // For tests, without guessing how long the simulator's thread takes: true once the pose server has
   // accepted `count` connections in all / is listening for a client, false if `timeout` passes first.
   bool wait_server_clients(int count, std::chrono::milliseconds timeout) const;

@@ -212,7 +212,6 @@ TEST(Epson, SlowMotorsOnAndStartAreWaitedFor) {
   EpsonConfig c = config_for(sim);
   auto r = EpsonRobot(c).connect();
   ASSERT_TRUE(r) << r.error().message;
-  std::this_thread::sleep_for(100ms);
   c.start_timeout = 600ms;  // less than motor power takes
   r = EpsonRobot(c).connect();
   ASSERT_FALSE(r);
@@ -229,8 +228,7 @@ TEST(Epson, TeachModeAndARefusedLoginAreNamed) {
   EXPECT_EQ(r.error().kind, ErrorKind::unavailable);
   sim.set_teach_mode(false);
   sim.refuse_login(98);
-  std::this_thread::sleep_for(50ms);
-  r = EpsonRobot(config_for(sim)).connect();
+  r = EpsonRobot(config_for(sim)).connect();  // also while the controller still holds the last session
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().message.find("error 98 (login refused"), std::string::npos) << r.error().message;
 }
@@ -287,6 +285,35 @@ TEST(Epson, AProgramPausedByTheSafeguardIsStoppedAndStartedAgain) {
   moved = robot.move_to(target, 2s);
   ASSERT_TRUE(moved) << moved.error().message;
   EXPECT_EQ(sim.pose().z_mm, 450.0);
+}
+
+// A controller that still holds the session this side has just closed refuses the next login (connect()
+// closes and logs in again at once): the driver tries again shortly, a few times within its timeout.
+TEST(Epson, ALoginRefusedWhileTheControllerHoldsTheOldSessionIsTriedAgain) {
+  EpsonSimOptions o = sim_options();
+  o.session_hold = 150ms;
+  EpsonSim sim(o);
+  EpsonRobot robot(config_for(sim));
+  ASSERT_TRUE(robot.connect());
+  auto r = robot.connect();
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_GE(sim.remote_refusals(), 1);
+  EXPECT_TRUE(robot.flange_pose());
+}
+
+// Another client holds the one session: the driver gives up after a few tries, within its timeout.
+TEST(Epson, ALoginRefusedForLongGivesUpWithinTheTimeout) {
+  EpsonSim sim(sim_options());
+  RemoteClient other(sim);
+  EXPECT_EQ(other.ask("$GetStatus"), "!GetStatus,11");  // the simulator has taken it as its client
+  const auto t0 = std::chrono::steady_clock::now();
+  auto r = EpsonRobot(config_for(sim)).connect();
+  const auto took = std::chrono::steady_clock::now() - t0;
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().kind, ErrorKind::unavailable) << r.error().message;
+  EXPECT_EQ(sim.remote_refusals(), 5);
+  EXPECT_GE(took, 300ms);  // pauses of 20, 40, 80 and 160 ms
+  EXPECT_LE(took, 600ms);  // the 500 ms timeout, and some slack
 }
 
 TEST(EpsonStatus, ParsesTenAndElevenFlags) {
@@ -396,8 +423,7 @@ TEST(Epson, EmergencyStopRefusesConnectAndMotion) {
     ASSERT_FALSE(moved);
     EXPECT_NE(moved.error().message.find("emergency stop"), std::string::npos) << moved.error().message;
     EXPECT_EQ(moved.error().kind, ErrorKind::device);  // the pose server's ERR reply
-  }  // Remote Ethernet takes one client: the first one leaves
-  std::this_thread::sleep_for(50ms);
+  }  // Remote Ethernet takes one client: the first one leaves (and is held a moment: the login is retried)
   EpsonRobot again(config_for(sim));
   auto r = again.connect();
   ASSERT_FALSE(r);
@@ -436,8 +462,7 @@ TEST(Epson, DroppedConnectionsAreReopened) {
   EpsonSim sim(sim_options());
   EpsonRobot robot(config_for(sim));
   ASSERT_TRUE(robot.connect());
-  sim.drop_connections();
-  std::this_thread::sleep_for(50ms);
+  sim.drop_connections();  // the controller holds the dropped session a moment: the login is retried
   auto pose = robot.flange_pose();
   ASSERT_TRUE(pose) << pose.error().message;
   auto st = robot.status();

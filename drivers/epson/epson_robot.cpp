@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <functional>
+#include <limits>
 #include <thread>
 #include <vector>
 
@@ -12,6 +13,9 @@
 
 namespace handeye {
 namespace {
+
+using Clock = std::chrono::steady_clock;
+using std::chrono::milliseconds;
 
 // Splits on any of the separators, dropping empty tokens: replies are parsed by tokens, not columns.
 std::vector<std::string_view> tokens(std::string_view s, std::string_view separators = " ,\t") {
@@ -51,6 +55,36 @@ ErrorKind remote_error_kind(int code) {
     default:
       return ErrorKind::device;
   }
+}
+
+// A connection or login that was refused, closed or timed out may go through on another try; an answer
+// with an error code (a wrong password, a client the controller does not take) will not.
+bool worth_retrying(const Error& e) {
+  return e.kind == ErrorKind::unavailable || e.kind == ErrorKind::timeout;
+}
+
+struct Backoff {
+  milliseconds within;     // no try starts later than this after the first
+  int tries;               // at most
+  milliseconds max_pause;  // the pauses between tries double from 20 ms up to this
+};
+
+// Calls attempt(deadline) until it succeeds, fails for a reason another try cannot change, or the tries
+// or the time run out; returns the last failure.
+Result<void> with_backoff(const Backoff& b, const std::function<Result<void>(Clock::time_point)>& attempt) {
+  const Clock::time_point deadline = Clock::now() + b.within;
+  milliseconds pause{20};
+  for (int tried = 1;; ++tried) {
+    auto ok = attempt(deadline);
+    if (ok || !worth_retrying(ok.error()) || tried >= b.tries || Clock::now() + pause >= deadline) return ok;
+    std::this_thread::sleep_for(pause);
+    pause = std::min(pause * 2, b.max_pause);
+  }
+}
+
+// The time left until the deadline, at least 1 ms (a timeout of 0 would not wait at all).
+milliseconds left(Clock::time_point deadline) {
+  return std::max(std::chrono::ceil<milliseconds>(deadline - Clock::now()), milliseconds(1));
 }
 
 // What keeps the controller from running the pose server, and what the operator must do about it. A
@@ -144,14 +178,23 @@ static Result<std::string> request_with_retry(LineClient& client, std::string_vi
   return client.request(line, timeout);
 }
 
+// The controller takes one Remote Ethernet client, and refuses a new one until it has seen the old
+// session close, which takes it a moment after this side closed it (connect() closes the session and logs
+// in again at once; so does a request that found the connection dropped). A refused try is repeated a
+// few times, all within the request timeout.
 Result<void> EpsonRobot::open_remote() {
-  if (auto ok = remote_.connect(config_.timeout); !ok) return ok;
-  auto login = remote_.request("$Login," + config_.password, config_.timeout);
-  if (!login) return std::unexpected(login.error());
-  if (!starts_with_nocase(*login, "#Login,0")) {
+  return with_backoff({config_.timeout, 5, milliseconds(200)},
+                      [this](Clock::time_point deadline) { return login(deadline); });
+}
+
+Result<void> EpsonRobot::login(Clock::time_point deadline) {
+  if (auto ok = remote_.connect(left(deadline)); !ok) return ok;
+  auto reply = remote_.request("$Login," + config_.password, left(deadline));
+  if (!reply) return std::unexpected(reply.error());
+  if (!starts_with_nocase(*reply, "#Login,0")) {
     remote_.close();
     const int code =
-        starts_with_nocase(*login, "!Login,") ? reply_code(std::string_view(*login).substr(7)) : 0;
+        starts_with_nocase(*reply, "!Login,") ? reply_code(std::string_view(*reply).substr(7)) : 0;
     return fail(remote_error_kind(code),
                 fmt::format("Epson $Login: error {} ({})", code, epson_remote_error(code)));
   }
@@ -191,19 +234,14 @@ Result<void> EpsonRobot::start_server() {
 // The program listens only while it waits for a client (its WaitNet): shortly after $Start, and shortly
 // after its last client went. Retry with a growing pause until it accepts.
 Result<void> EpsonRobot::connect_server() {
-  const auto deadline = std::chrono::steady_clock::now() + config_.server_accept_timeout;
-  std::chrono::milliseconds pause{20};
-  Error last{ErrorKind::unavailable, "not tried"};
-  while (std::chrono::steady_clock::now() < deadline) {
-    auto ok = server_.connect(config_.timeout);
-    if (ok) return {};
-    last = ok.error();
-    std::this_thread::sleep_for(pause);
-    pause = std::min(pause * 2, std::chrono::milliseconds(500));
-  }
+  auto ok = with_backoff({config_.server_accept_timeout, std::numeric_limits<int>::max(), milliseconds(500)},
+                         [this](Clock::time_point deadline) {
+                           return server_.connect(std::min(config_.timeout, left(deadline)));
+                         });
+  if (ok) return {};
   // Refused until the deadline (unavailable), or the last attempt timed out.
-  return fail(last, fmt::format("Epson pose server did not accept within {} ms: ",
-                                config_.server_accept_timeout.count()));
+  return fail(ok.error(), fmt::format("Epson pose server did not accept within {} ms: ",
+                                      config_.server_accept_timeout.count()));
 }
 
 // A program left running (an earlier session's pose server) or paused is stopped, to be started afresh.

@@ -2,8 +2,9 @@
 // Epson RC+ controllers over two TCP channels:
 //  - Remote Ethernet (supervision; default port 5000): $Login, $GetStatus, $Reset, $SetMotorsOn, $Start,
 //    $Stop. Replies #Cmd,... or !Cmd,code (command names without case); the terminator is a controller
-//    setting; one client at a time; $Start and motor power need Auto mode and Ready, which a paused
-//    program (the safeguard opened during a move) is not: connect() stops it and starts it again.
+//    setting; one client at a time (a new session is refused until the controller has seen the old one
+//    close: the login is tried again shortly); $Start and motor power need Auto mode and Ready, which a
+//    paused program (the safeguard opened during a move) is not: connect() stops it and starts it again.
 //  - the pose server, drivers/epson/handeye_server.prg, a SPEL+ program started with $Start that serves
 //    POSE (Tool 0 RealPos) and GO (joint move) over its own port (OpenNet #201 As Server).
 // See drivers/epson/INSTALL.md for the controller set-up.
@@ -67,7 +68,8 @@ class EpsonRobot : public Robot {
   Result<std::string> server(std::string_view line, std::chrono::milliseconds timeout);
   Result<void> start_server();
   Result<void> connect_server();  // retried until server_accept_timeout while the program is not listening
-  Result<void> open_remote();     // connect and $Login
+  Result<void> open_remote();     // connect and $Login, retried while the controller holds an old session
+  Result<void> login(std::chrono::steady_clock::time_point deadline);  // one try
   Result<void> stop_program(bool paused);  // $Stop of a program left running or paused
   Result<EpsonStatus> epson_status();
 
