@@ -4,15 +4,22 @@
 ' CRLF), exactly one reply per request:
 '   POSE               -> POSE x y z u v w      flange pose (Tool 0) in the base frame, mm and deg
 '   GO x y z u v w     -> OK                    after a joint move to that flange pose, posture kept
+'   GO not six numbers -> ERR 12 GO needs six numbers    (and no move)
 '   anything wrong     -> ERR <code> <message>
 ' One client at a time. When the client goes, the program closes the port and waits for the next one, so
 ' the sensor PC can reconnect without restarting the program.
 ' The sensor PC starts it with Remote Ethernet ($Start,0) and stops it with $Stop.
 ' Installation and the controller settings it needs: INSTALL.md beside this file.
+'
+' Points: the program uses only HE_POSE and HE_TARGET, in the range P990-P999 that INSTALL.md reserves
+' for it; it never writes the cell's own points. Change the two numbers here if the cell uses them.
+#define HE_POSE P990
+#define HE_TARGET P991
 
 Function main
   String req$, tok$(0)
-  Integer n, code
+  Integer n, code, i
+  Boolean wellFormed
 
   Tool 0                 ' poses are the flange's: hand-eye calibration is relative to Tool 0
   Speed 20               ' conservative for calibration moves; raise after commissioning
@@ -29,17 +36,26 @@ NextRequest:
   n = ParseStr(RTrim$(req$), tok$(), " ")
   Select UCase$(tok$(0))
     Case "POSE"
-      P1 = RealPos
-      Print #201, "POSE ", FmtStr$(CX(P1), "0.0000"), " ", FmtStr$(CY(P1), "0.0000"), " ", FmtStr$(CZ(P1), "0.0000"), " ", FmtStr$(CU(P1), "0.0000"), " ", FmtStr$(CV(P1), "0.0000"), " ", FmtStr$(CW(P1), "0.0000")
+      HE_POSE = RealPos   ' once: the six coordinates of one instant
+      Print #201, "POSE ", FmtStr$(CX(HE_POSE), "0.0000"), " ", FmtStr$(CY(HE_POSE), "0.0000"), " ", FmtStr$(CZ(HE_POSE), "0.0000"), " ", FmtStr$(CU(HE_POSE), "0.0000"), " ", FmtStr$(CV(HE_POSE), "0.0000"), " ", FmtStr$(CW(HE_POSE), "0.0000")
     Case "GO"
-      If n <> 7 Then
+      ' Val() of a malformed number is 0 (or what it read before the bad character): a garbled field
+      ' would send the arm towards coordinate 0. Every field is checked before anything moves.
+      wellFormed = False
+      If n = 7 Then
+        wellFormed = True
+        For i = 1 To 6
+          If HeIsNumber(tok$(i)) = False Then wellFormed = False
+        Next i
+      EndIf
+      If wellFormed = False Then
         Print #201, "ERR 12 GO needs six numbers"
       Else
-        P2 = XY(Val(tok$(1)), Val(tok$(2)), Val(tok$(3)), Val(tok$(4)), Val(tok$(5)), Val(tok$(6)))
+        HE_TARGET = XY(Val(tok$(1)), Val(tok$(2)), Val(tok$(3)), Val(tok$(4)), Val(tok$(5)), Val(tok$(6)))
         ' XY() gives the point default posture flags (Righty, Above, NoFlip, J4Flag 0, J6Flag 0): a move
         ' to it may flip the elbow or wrist, and near U or W = 180 deg turn J6 a full turn. LJM with the
         ' current position as reference picks the flags that move the joints least from here.
-        Go LJM(P2, Here)
+        Go LJM(HE_TARGET, Here)
         Print #201, "OK"
       EndIf
     Default
@@ -61,4 +77,26 @@ Failed:
 Reconnect:
   CloseNet #201
   GoTo WaitClient
+Fend
+
+' A number as the sensor PC writes it: an optional leading "-", then digits with at most one "." and at
+' least one digit ("12", "-0.5", ".5", "450."). Anything else (a letter, "nan", an exponent, a second
+' sign or point, an empty field) is no number, and Val() would read it as 0. Checked by character codes:
+' 45 "-", 46 ".", 48-57 "0"-"9".
+Function HeIsNumber(s$ As String) As Boolean
+  Integer i, c, digits, dots
+  HeIsNumber = False
+  digits = 0
+  dots = 0
+  For i = 1 To Len(s$)
+    c = Asc(Mid$(s$, i, 1))
+    If c >= 48 And c <= 57 Then
+      digits = digits + 1
+    ElseIf c = 46 Then
+      dots = dots + 1
+    ElseIf c <> 45 Or i <> 1 Then
+      Exit Function
+    EndIf
+  Next i
+  If digits > 0 And dots <= 1 Then HeIsNumber = True
 Fend
