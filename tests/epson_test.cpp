@@ -240,14 +240,16 @@ TEST(Epson, ThePoseServerServesOneClientAndAcceptsAgain) {
   EpsonSim sim(sim_options());
   EpsonRobot robot(config_for(sim));
   ASSERT_TRUE(robot.connect());
+  // connect() returns once the kernel has completed the handshake, before the program's WaitNet (the
+  // simulator's thread) has taken the connection.
+  ASSERT_TRUE(sim.wait_server_clients(1, 2s));
   // The kernel may complete a second handshake before the program stops listening; it is never served.
   LineClient other("127.0.0.1", sim.server_port());
   const bool served = other.connect(300ms) && other.request("POSE", 500ms);
   EXPECT_FALSE(served) << "a second client was served";
   EXPECT_EQ(sim.server_clients(), 1);
   for (int drop = 0; drop < 3; ++drop) {
-    sim.drop_connections();
-    std::this_thread::sleep_for(20ms);  // within the program's 100 ms gap
+    sim.drop_connections();  // closed on return: the next request is within the program's 100 ms gap
     auto pose = robot.flange_pose();
     ASSERT_TRUE(pose) << pose.error().message;
   }
@@ -452,7 +454,8 @@ TEST(Epson, SlowReplyTimesOutThenRecovers) {
   EXPECT_NE(pose.error().message.find("timed out after 500 ms"), std::string::npos) << pose.error().message;
   EXPECT_EQ(pose.error().kind, ErrorKind::timeout);
   sim.set_reply_delay(0ms);
-  std::this_thread::sleep_for(900ms);  // the late reply goes to the closed connection, not the next request
+  // The late reply goes to the closed connection, not the next request; then the program listens again.
+  ASSERT_TRUE(sim.wait_server_listening(2s));
   pose = robot.flange_pose();
   ASSERT_TRUE(pose) << pose.error().message;
   EXPECT_NEAR(pose->z_mm, 500.0, 1e-3);

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <thread>
 
 #include "drivers/laser/gpio_laser.hpp"
@@ -46,6 +47,17 @@ void expect_recovers_from_a_drop(ModbusLaser& laser, LaserSim& sim, ErrorKind ki
   EXPECT_FALSE(sim.is_on());
 }
 
+// True once `condition` holds, false if it does not within `timeout`: the simulator's thread gets to what
+// it does when the machine lets it, not after a fixed time.
+bool eventually(const std::function<bool()>& condition, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (!condition()) {
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(5ms);
+  }
+  return true;
+}
+
 // A request that times out (200 ms) while the simulator answers at 400 ms: the late reply must not be
 // taken for the next request's (TCP: a fresh connection; RTU: the port flushed).
 void expect_late_reply_is_not_taken(ModbusLaser& laser, LaserSim& sim) {
@@ -56,7 +68,9 @@ void expect_late_reply_is_not_taken(ModbusLaser& laser, LaserSim& sim) {
   EXPECT_NE(r.error().message.find("switching on"), std::string::npos) << r.error().message;
   EXPECT_EQ(r.error().kind, ErrorKind::timeout);
   sim.set_reply_delay(0ms);
-  std::this_thread::sleep_for(500ms);
+  // The late write lands; the simulator writes its reply under the lock is_on() takes, so once the coil
+  // reads on, the late reply is on its way to the client: the next request meets it.
+  ASSERT_TRUE(eventually([&] { return sim.is_on(); }, 3s));
   auto s = laser.state();
   ASSERT_TRUE(s) << s.error().message;
   EXPECT_TRUE(*s);  // the delayed write did land
