@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <future>
 #include <memory>
 #include <thread>
 
@@ -47,6 +48,35 @@ class RemoteClient {
 
  private:
   LineClient line_;
+};
+
+// Asks $GetStatus until the reply is `expected` or 2 s pass, and returns the last reply: the simulator's
+// thread changes the state when it gets to it, not when the test asks.
+std::string status_becomes(RemoteClient& c, const std::string& expected) {
+  const auto deadline = std::chrono::steady_clock::now() + 2s;
+  std::string got = c.ask("$GetStatus");
+  while (got != expected && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(5ms);
+    got = c.ask("$GetStatus");
+  }
+  return got;
+}
+
+// A client of the simulated pose server, with the program started (motors on) over Remote Ethernet.
+struct PoseServerClient {
+  explicit PoseServerClient(EpsonSim& sim) : remote(sim), server("127.0.0.1", sim.server_port()) {
+    EXPECT_EQ(remote.ask("$Login,"), "#Login,0");
+    EXPECT_EQ(remote.ask("$SetMotorsOn,1"), "#SetMotorsOn,0");
+    EXPECT_EQ(remote.ask("$Start,0"), "#Start,0");
+    EXPECT_TRUE(sim.wait_server_listening(2s));
+    EXPECT_TRUE(server.connect(1s));
+  }
+  std::string ask(const std::string& request, std::chrono::milliseconds timeout = 2s) {
+    auto reply = server.request(request, timeout);
+    return reply ? *reply : "(" + reply.error().message + ")";
+  }
+  RemoteClient remote;
+  LineClient server;
 };
 
 // The simulated controller answers as the RC+ Remote Ethernet reference says (the expected lines are
@@ -94,6 +124,61 @@ TEST(EpsonSim, RemoteEthernetFollowsTheReference) {
   EXPECT_EQ(c.ask("$GetStatus"), "!GetStatus,11");
 }
 
+// The pause as the RC+ reference describes it: the safeguard opening during a move pauses the program
+// (motors off, the arm stopped); closing it leaves the program paused, Running and Ready off, and motor
+// power and $Start refused, until $Continue (the move goes on to its target and GO is answered) or $Stop
+// (the move is abandoned; the program and its port are gone).
+TEST(EpsonSim, ASafeguardOpenDuringAMovePausesTheProgramUntilContinueOrStop) {
+  EpsonSim sim(sim_options(100.0));
+  PoseServerClient c(sim);
+  const EpsonPose start = sim.pose();
+  sim.open_safeguard_during_next_move(0ms);  // opens halfway through the 500 ms move, stays open
+  auto go = std::async(std::launch::async, [&] { return c.ask("GO 0 400 450 0 0 180", 5s); });
+  EXPECT_EQ(status_becomes(c.remote, "#GetStatus,00100100100,0000"), "#GetStatus,00100100100,0000");
+  EXPECT_EQ(c.remote.ask("$Continue"), "!Continue,20");  // not with the safeguard open
+  sim.set_safeguard(false);
+  EXPECT_EQ(c.remote.ask("$GetStatus"), "#GetStatus,00100000100,0000");  // Auto, Paused: not Ready
+  EXPECT_EQ(c.remote.ask("$SetMotorsOn,1"), "!SetMotorsOn,20");
+  EXPECT_EQ(c.remote.ask("$Start,0"), "!Start,20");
+  EXPECT_EQ(sim.moves(), 0);
+  EXPECT_EQ(sim.pose().z_mm, start.z_mm);
+  EXPECT_EQ(c.remote.ask("$Continue"), "#Continue,0");
+  EXPECT_EQ(go.get(), "OK");
+  EXPECT_EQ(sim.moves(), 1);
+  EXPECT_EQ(sim.pose().z_mm, 450.0);
+  EXPECT_EQ(c.remote.ask("$GetStatus"), "#GetStatus,00100000010,0000");  // Running again
+  sim.open_safeguard_during_next_move(50ms);                             // closes again soon after
+  go = std::async(std::launch::async, [&] { return c.ask("GO 0 400 500 0 0 180", 5s); });
+  EXPECT_EQ(status_becomes(c.remote, "#GetStatus,00100000100,0000"), "#GetStatus,00100000100,0000");
+  EXPECT_EQ(c.remote.ask("$Stop"), "#Stop,0");
+  EXPECT_NE(go.get().find("failed"), std::string::npos);  // the program went: no reply, the port closed
+  EXPECT_EQ(sim.moves(), 1);
+  EXPECT_EQ(sim.pose().z_mm, 450.0);
+  EXPECT_EQ(c.remote.ask("$GetStatus"), "#GetStatus,00100000001,0000");  // Ready
+}
+
+// The program checks GO before it moves (SPEL's Val() reads a malformed number as 0, which would send
+// the arm towards coordinate 0): six fields, each an optional '-', digits and at most one '.'. The
+// simulated program refuses the same lines with the same reply, and the arm stays where it is.
+TEST(EpsonSim, AGarbledGoGetsErrAndDoesNotMove) {
+  EpsonSim sim(sim_options());
+  PoseServerClient c(sim);
+  const EpsonPose start = sim.pose();
+  for (const std::string go :
+       {"GO 1 2 x 4 5 6", "GO 1 2 3", "GO", "GO 0 400 450 0 0 180 7", "GO 0 400 450 0 0 nan",
+        "GO 0 400 450 0 0 inf", "GO 0 400 4.5e2 0 0 180", "GO 0 400 450 0 0 18x", "GO 0 400 450 0 0 -",
+        "GO 0 400 450.0.0 0 0 180", "GO 0 --400 450 0 0 180", "GO 0 +400 450 0 0 180",
+        "GO 0  400 450 0 0 180", "GO 0x1 400 450 0 0 180"}) {
+    EXPECT_EQ(c.ask(go), "ERR 12 GO needs six numbers") << go;
+  }
+  EXPECT_EQ(sim.moves(), 0);
+  EXPECT_EQ(sim.pose().x_mm, start.x_mm);
+  EXPECT_EQ(sim.pose().z_mm, start.z_mm);
+  EXPECT_EQ(c.ask("go -.5 400 450. 0 0 180"), "OK");  // what the program does take: names without case
+  EXPECT_EQ(sim.moves(), 1);
+  EXPECT_EQ(sim.pose().x_mm, -0.5);
+}
+
 // The terminator is a controller setting: the driver set to the same one works with each, and a driver
 // set to another one fails clearly instead of hanging (a controller waiting for CR LF never sees LF end a
 // line: the request times out).
@@ -127,7 +212,6 @@ TEST(Epson, SlowMotorsOnAndStartAreWaitedFor) {
   EpsonConfig c = config_for(sim);
   auto r = EpsonRobot(c).connect();
   ASSERT_TRUE(r) << r.error().message;
-  std::this_thread::sleep_for(100ms);
   c.start_timeout = 600ms;  // less than motor power takes
   r = EpsonRobot(c).connect();
   ASSERT_FALSE(r);
@@ -144,8 +228,7 @@ TEST(Epson, TeachModeAndARefusedLoginAreNamed) {
   EXPECT_EQ(r.error().kind, ErrorKind::unavailable);
   sim.set_teach_mode(false);
   sim.refuse_login(98);
-  std::this_thread::sleep_for(50ms);
-  r = EpsonRobot(config_for(sim)).connect();
+  r = EpsonRobot(config_for(sim)).connect();  // also while the controller still holds the last session
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().message.find("error 98 (login refused"), std::string::npos) << r.error().message;
 }
@@ -157,18 +240,82 @@ TEST(Epson, ThePoseServerServesOneClientAndAcceptsAgain) {
   EpsonSim sim(sim_options());
   EpsonRobot robot(config_for(sim));
   ASSERT_TRUE(robot.connect());
+  // connect() returns once the kernel has completed the handshake, before the program's WaitNet (the
+  // simulator's thread) has taken the connection.
+  ASSERT_TRUE(sim.wait_server_clients(1, 2s));
   // The kernel may complete a second handshake before the program stops listening; it is never served.
   LineClient other("127.0.0.1", sim.server_port());
   const bool served = other.connect(300ms) && other.request("POSE", 500ms);
   EXPECT_FALSE(served) << "a second client was served";
   EXPECT_EQ(sim.server_clients(), 1);
   for (int drop = 0; drop < 3; ++drop) {
-    sim.drop_connections();
-    std::this_thread::sleep_for(20ms);  // within the program's 100 ms gap
+    sim.drop_connections();  // closed on return: the next request is within the program's 100 ms gap
     auto pose = robot.flange_pose();
     ASSERT_TRUE(pose) << pose.error().message;
   }
   EXPECT_EQ(sim.server_clients(), 4);
+}
+
+// A safeguard opened during a move pauses the program; the GO is never answered (it times out). While
+// the safeguard is open the driver cannot recover and says so, naming the pause; once it is closed, the
+// next connect stops the paused program and starts it again (it does not finish the interrupted move),
+// and the robot moves again.
+TEST(Epson, AProgramPausedByTheSafeguardIsStoppedAndStartedAgain) {
+  EpsonSim sim(sim_options(100.0));
+  EpsonRobot robot(config_for(sim));
+  ASSERT_TRUE(robot.connect());
+  const EpsonPose start = sim.pose();
+  const EpsonPose target{0, 400, 450, 0, 0, 180};  // 50 mm at 100 mm/s: 500 ms
+  sim.open_safeguard_during_next_move(0ms);
+  auto moved = robot.move_to(target, 1s);
+  ASSERT_FALSE(moved);
+  EXPECT_EQ(moved.error().kind, ErrorKind::timeout) << moved.error().message;
+  auto r = robot.connect();
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().kind, ErrorKind::unavailable);
+  EXPECT_NE(r.error().message.find("safeguard open, and its program is paused: close the safeguard"),
+            std::string::npos)
+      << r.error().message;
+  sim.set_safeguard(false);
+  r = robot.connect();
+  ASSERT_TRUE(r) << r.error().message;
+  auto st = robot.status();
+  ASSERT_TRUE(st) << st.error().message;
+  EXPECT_TRUE(st->running);
+  EXPECT_EQ(sim.moves(), 0);  // stopped, not continued: the interrupted move was not finished
+  EXPECT_EQ(sim.pose().z_mm, start.z_mm);
+  moved = robot.move_to(target, 2s);
+  ASSERT_TRUE(moved) << moved.error().message;
+  EXPECT_EQ(sim.pose().z_mm, 450.0);
+}
+
+// A controller that still holds the session this side has just closed refuses the next login (connect()
+// closes and logs in again at once): the driver tries again shortly, a few times within its timeout.
+TEST(Epson, ALoginRefusedWhileTheControllerHoldsTheOldSessionIsTriedAgain) {
+  EpsonSimOptions o = sim_options();
+  o.session_hold = 150ms;
+  EpsonSim sim(o);
+  EpsonRobot robot(config_for(sim));
+  ASSERT_TRUE(robot.connect());
+  auto r = robot.connect();
+  ASSERT_TRUE(r) << r.error().message;
+  EXPECT_GE(sim.remote_refusals(), 1);
+  EXPECT_TRUE(robot.flange_pose());
+}
+
+// Another client holds the one session: the driver gives up after a few tries, within its timeout.
+TEST(Epson, ALoginRefusedForLongGivesUpWithinTheTimeout) {
+  EpsonSim sim(sim_options());
+  RemoteClient other(sim);
+  EXPECT_EQ(other.ask("$GetStatus"), "!GetStatus,11");  // the simulator has taken it as its client
+  const auto t0 = std::chrono::steady_clock::now();
+  auto r = EpsonRobot(config_for(sim)).connect();
+  const auto took = std::chrono::steady_clock::now() - t0;
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().kind, ErrorKind::unavailable) << r.error().message;
+  EXPECT_EQ(sim.remote_refusals(), 5);
+  EXPECT_GE(took, 300ms);  // pauses of 20, 40, 80 and 160 ms
+  EXPECT_LE(took, 600ms);  // the 500 ms timeout, and some slack
 }
 
 TEST(EpsonStatus, ParsesTenAndElevenFlags) {
@@ -183,6 +330,11 @@ TEST(EpsonStatus, ParsesTenAndElevenFlags) {
   EXPECT_TRUE(s->safeguard && s->estop && s->error && s->running);
   EXPECT_FALSE(s->ready);
   EXPECT_EQ(s->code, 517);
+  EXPECT_FALSE(s->paused);
+  s = parse_epson_status("00100000100,0000");  // Auto, Paused: neither running nor ready
+  ASSERT_TRUE(s);
+  EXPECT_TRUE(s->paused && s->automatic);
+  EXPECT_FALSE(s->running || s->ready || s->error);
   EXPECT_FALSE(parse_epson_status("0010000000x,0000"));
   EXPECT_FALSE(parse_epson_status("00100000001"));
   EXPECT_FALSE(parse_epson_status("001,0000"));
@@ -273,8 +425,7 @@ TEST(Epson, EmergencyStopRefusesConnectAndMotion) {
     ASSERT_FALSE(moved);
     EXPECT_NE(moved.error().message.find("emergency stop"), std::string::npos) << moved.error().message;
     EXPECT_EQ(moved.error().kind, ErrorKind::device);  // the pose server's ERR reply
-  }  // Remote Ethernet takes one client: the first one leaves
-  std::this_thread::sleep_for(50ms);
+  }  // Remote Ethernet takes one client: the first one leaves (and is held a moment: the login is retried)
   EpsonRobot again(config_for(sim));
   auto r = again.connect();
   ASSERT_FALSE(r);
@@ -303,7 +454,8 @@ TEST(Epson, SlowReplyTimesOutThenRecovers) {
   EXPECT_NE(pose.error().message.find("timed out after 500 ms"), std::string::npos) << pose.error().message;
   EXPECT_EQ(pose.error().kind, ErrorKind::timeout);
   sim.set_reply_delay(0ms);
-  std::this_thread::sleep_for(900ms);  // the late reply goes to the closed connection, not the next request
+  // The late reply goes to the closed connection, not the next request; then the program listens again.
+  ASSERT_TRUE(sim.wait_server_listening(2s));
   pose = robot.flange_pose();
   ASSERT_TRUE(pose) << pose.error().message;
   EXPECT_NEAR(pose->z_mm, 500.0, 1e-3);
@@ -313,8 +465,7 @@ TEST(Epson, DroppedConnectionsAreReopened) {
   EpsonSim sim(sim_options());
   EpsonRobot robot(config_for(sim));
   ASSERT_TRUE(robot.connect());
-  sim.drop_connections();
-  std::this_thread::sleep_for(50ms);
+  sim.drop_connections();  // the controller holds the dropped session a moment: the login is retried
   auto pose = robot.flange_pose();
   ASSERT_TRUE(pose) << pose.error().message;
   auto st = robot.status();

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <functional>
+#include <limits>
 #include <thread>
 #include <vector>
 
@@ -12,6 +13,9 @@
 
 namespace handeye {
 namespace {
+
+using Clock = std::chrono::steady_clock;
+using std::chrono::milliseconds;
 
 // Splits on any of the separators, dropping empty tokens: replies are parsed by tokens, not columns.
 std::vector<std::string_view> tokens(std::string_view s, std::string_view separators = " ,\t") {
@@ -53,6 +57,52 @@ ErrorKind remote_error_kind(int code) {
   }
 }
 
+// A connection or login that was refused, closed or timed out may go through on another try; an answer
+// with an error code (a wrong password, a client the controller does not take) will not.
+bool worth_retrying(const Error& e) {
+  return e.kind == ErrorKind::unavailable || e.kind == ErrorKind::timeout;
+}
+
+struct Backoff {
+  milliseconds within;     // no try starts later than this after the first
+  int tries;               // at most
+  milliseconds max_pause;  // the pauses between tries double from 20 ms up to this
+};
+
+// Calls attempt(deadline) until it succeeds, fails for a reason another try cannot change, or the tries
+// or the time run out; returns the last failure.
+Result<void> with_backoff(const Backoff& b, const std::function<Result<void>(Clock::time_point)>& attempt) {
+  const Clock::time_point deadline = Clock::now() + b.within;
+  milliseconds pause{20};
+  for (int tried = 1;; ++tried) {
+    auto ok = attempt(deadline);
+    if (ok || !worth_retrying(ok.error()) || tried >= b.tries || Clock::now() + pause >= deadline) return ok;
+    std::this_thread::sleep_for(pause);
+    pause = std::min(pause * 2, b.max_pause);
+  }
+}
+
+// The time left until the deadline, at least 1 ms (a timeout of 0 would not wait at all).
+milliseconds left(Clock::time_point deadline) {
+  return std::max(std::chrono::ceil<milliseconds>(deadline - Clock::now()), milliseconds(1));
+}
+
+// What keeps the controller from running the pose server, and what the operator must do about it. A
+// program paused by the safeguard is named: it is why motor power and $Start are refused (error 20).
+std::optional<std::string> not_ready(const EpsonStatus& st) {
+  const auto say = [&](std::string_view what, std::string_view action) {
+    return fmt::format("Epson controller {}{}: {}, then connect again{}", what,
+                       st.paused ? ", and its program is paused" : "", action,
+                       st.paused ? " (handeyed then stops the paused program and starts it afresh)" : "");
+  };
+  if (st.estop) return say("is in emergency stop", "release the emergency stop");
+  if (st.safeguard) return say("reports the safeguard open", "close the safeguard");
+  if (!st.automatic)
+    return say("is not in AUTO mode (Teach on the pendant, or RC+ holds control)",
+               "switch it to AUTO with Remote Ethernet as the control device");
+  return std::nullopt;
+}
+
 std::string pose_args(const EpsonPose& p) {
   return fmt::format("{:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f}", p.x_mm, p.y_mm, p.z_mm, p.u_deg, p.v_deg,
                      p.w_deg);
@@ -89,7 +139,7 @@ std::string epson_remote_error(int code) {
   }
 }
 
-std::optional<RobotStatus> parse_epson_status(std::string_view fields) {
+std::optional<EpsonStatus> parse_epson_status(std::string_view fields) {
   const auto t = tokens(fields, ",");
   if (t.size() != 2 || (t[0].size() != 10 && t[0].size() != 11)) return std::nullopt;
   const std::string_view f = t[0].substr(t[0].size() - 10);  // Teach .. Ready, with or without Test
@@ -97,11 +147,12 @@ std::optional<RobotStatus> parse_epson_status(std::string_view fields) {
     if (c != '0' && c != '1') return std::nullopt;
   const std::optional<int> code = parse_number<int>(t[1]);
   if (!code) return std::nullopt;
-  RobotStatus s;
+  EpsonStatus s;
   s.code = *code;
   s.safeguard = f[4] == '1';
   s.estop = f[5] == '1';
   s.error = f[6] == '1' || f[3] == '1';  // Error or SError
+  s.paused = f[7] == '1';
   s.running = f[8] == '1';
   s.automatic = f[1] == '1';
   s.ready = f[9] == '1';
@@ -127,14 +178,23 @@ static Result<std::string> request_with_retry(LineClient& client, std::string_vi
   return client.request(line, timeout);
 }
 
+// The controller takes one Remote Ethernet client, and refuses a new one until it has seen the old
+// session close, which takes it a moment after this side closed it (connect() closes the session and logs
+// in again at once; so does a request that found the connection dropped). A refused try is repeated a
+// few times, all within the request timeout.
 Result<void> EpsonRobot::open_remote() {
-  if (auto ok = remote_.connect(config_.timeout); !ok) return ok;
-  auto login = remote_.request("$Login," + config_.password, config_.timeout);
-  if (!login) return std::unexpected(login.error());
-  if (!starts_with_nocase(*login, "#Login,0")) {
+  return with_backoff({config_.timeout, 5, milliseconds(200)},
+                      [this](Clock::time_point deadline) { return login(deadline); });
+}
+
+Result<void> EpsonRobot::login(Clock::time_point deadline) {
+  if (auto ok = remote_.connect(left(deadline)); !ok) return ok;
+  auto reply = remote_.request("$Login," + config_.password, left(deadline));
+  if (!reply) return std::unexpected(reply.error());
+  if (!starts_with_nocase(*reply, "#Login,0")) {
     remote_.close();
     const int code =
-        starts_with_nocase(*login, "!Login,") ? reply_code(std::string_view(*login).substr(7)) : 0;
+        starts_with_nocase(*reply, "!Login,") ? reply_code(std::string_view(*reply).substr(7)) : 0;
     return fail(remote_error_kind(code),
                 fmt::format("Epson $Login: error {} ({})", code, epson_remote_error(code)));
   }
@@ -174,38 +234,37 @@ Result<void> EpsonRobot::start_server() {
 // The program listens only while it waits for a client (its WaitNet): shortly after $Start, and shortly
 // after its last client went. Retry with a growing pause until it accepts.
 Result<void> EpsonRobot::connect_server() {
-  const auto deadline = std::chrono::steady_clock::now() + config_.server_accept_timeout;
-  std::chrono::milliseconds pause{20};
-  Error last{ErrorKind::unavailable, "not tried"};
-  while (std::chrono::steady_clock::now() < deadline) {
-    auto ok = server_.connect(config_.timeout);
-    if (ok) return {};
-    last = ok.error();
-    std::this_thread::sleep_for(pause);
-    pause = std::min(pause * 2, std::chrono::milliseconds(500));
-  }
+  auto ok = with_backoff({config_.server_accept_timeout, std::numeric_limits<int>::max(), milliseconds(500)},
+                         [this](Clock::time_point deadline) {
+                           return server_.connect(std::min(config_.timeout, left(deadline)));
+                         });
+  if (ok) return {};
   // Refused until the deadline (unavailable), or the last attempt timed out.
-  return fail(last, fmt::format("Epson pose server did not accept within {} ms: ",
-                                config_.server_accept_timeout.count()));
+  return fail(ok.error(), fmt::format("Epson pose server did not accept within {} ms: ",
+                                      config_.server_accept_timeout.count()));
+}
+
+// A program left running (an earlier session's pose server) or paused is stopped, to be started afresh.
+// A paused one is not continued ($Continue): that would finish the move the safeguard interrupted, to a
+// target the daemon may have given up on (its GO timed out; the run may have been aborted, or a person
+// have stepped into the cell meanwhile), and the program would then answer a GO nobody waits for. After
+// $Stop the arm stays where it stopped, and moves only on the next GO, which the daemon checks first.
+Result<void> EpsonRobot::stop_program(bool paused) {
+  auto stopped = remote("Stop");
+  if (stopped) return {};
+  if (!paused) return std::unexpected(stopped.error());
+  return fail(stopped.error(),
+              "Epson program is paused and did not stop: stop it on the pendant or in RC+, then connect "
+              "again: ");
 }
 
 Result<void> EpsonRobot::connect() {
   remote_.close();
-  auto st = status();
+  auto st = epson_status();
   if (!st) return std::unexpected(st.error());
-  if (st->estop)
-    return fail(ErrorKind::unavailable,
-                "Epson controller is in emergency stop: release it, then connect again");
-  if (st->safeguard)
-    return fail(ErrorKind::unavailable,
-                "Epson controller reports the safeguard open: close it, then connect again");
-  if (!st->automatic)
-    return fail(
-        ErrorKind::unavailable,
-        "Epson controller is not in AUTO mode (Teach on the pendant, or RC+ holds control): switch it "
-        "to AUTO with Remote Ethernet as the control device, then connect again");
-  if (st->running) {  // an earlier session's pose server may still run: restart it cleanly
-    if (auto stopped = remote("Stop"); !stopped) return std::unexpected(stopped.error());
+  if (auto why = not_ready(*st)) return fail(ErrorKind::unavailable, *why);
+  if (st->running || st->paused) {
+    if (auto stopped = stop_program(st->paused); !stopped) return stopped;
   }
   if (st->error) {
     if (auto reset = remote("Reset"); !reset) return std::unexpected(reset.error());
@@ -217,6 +276,10 @@ Result<void> EpsonRobot::connect() {
 }
 
 Result<RobotStatus> EpsonRobot::status() {
+  return epson_status();
+}
+
+Result<EpsonStatus> EpsonRobot::epson_status() {
   auto fields = remote("GetStatus");
   if (!fields) return std::unexpected(fields.error());
   auto s = parse_epson_status(*fields);
