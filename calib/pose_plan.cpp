@@ -93,7 +93,8 @@ Result<void> check_move(const EpsonPose& move, const EpsonPose& taught,
   const double cos_tilt = std::clamp(T_move.linear().col(2).dot(T_taught.linear().col(2)), -1.0, 1.0);
   const double tilt_deg = std::acos(cos_tilt) * 180.0 / M_PI;
   if (!(tilt_deg <= limits.tilt_deg))
-    return refused("the sensor would look", tilt_deg, "deg away", "plan.max_tilt_change_deg", limits.tilt_deg);
+    return refused("the sensor would look", tilt_deg, "deg away", "plan.max_tilt_change_deg",
+                   limits.tilt_deg);
   return {};
 }
 

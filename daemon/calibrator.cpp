@@ -247,9 +247,10 @@ Result<void> Calibrator::check_run_move(const EpsonPose& move) const {
   const auto taught = taught_pose_of(current_->index().kind());
   assert(taught);  // ready_to_run refused a run on a target without one
   const RunConfig& r = config_.run;
-  return check_move(move, taught->first, r.nominal_X,
-                    {.sensor_mm = r.max_approach_mm, .flange_mm = r.max_flange_mm, .tilt_deg = r.max_tilt_change_deg},
-                    taught->second);
+  return check_move(
+      move, taught->first, r.nominal_X,
+      {.sensor_mm = r.max_approach_mm, .flange_mm = r.max_flange_mm, .tilt_deg = r.max_tilt_change_deg},
+      taught->second);
 }
 
 Result<void> Calibrator::ready_to_run(std::string_view kind, TargetKind target) {

@@ -244,7 +244,8 @@ void Service::on(const proto::Laser& r, const Caller& caller, Reply reply) {
       caller,
       [this, on = r.on] {
         auto ok = calibrator_.set_laser(on);
-        return ok ? proto::ok_reply(Fields().add("laser", on ? "on" : "off")) : device_error("LASER", ok.error());
+        return ok ? proto::ok_reply(Fields().add("laser", on ? "on" : "off"))
+                  : device_error("LASER", ok.error());
       },
       reply);
 }

@@ -163,8 +163,9 @@ TEST_F(Daemon, TheControllersFailuresKeepTheirCodes) {
     const proto::Reply pose = plc.ask("POSE");
     EXPECT_EQ(pose.code, c.code) << c.world << pose.message;
     EXPECT_NE(pose.message.find(c.said), std::string::npos) << pose.message;
-    if (c.code == proto::Code::unavailable)
+    if (c.code == proto::Code::unavailable) {
       for (int i = 0; i < 20; ++i) EXPECT_EQ(plc.ask("POSE").code, c.code);
+    }
     daemon.reset();
     std::ifstream log(dir_ / "handeyed.log");
     int logged = 0;
