@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
+
 namespace handeye {
 namespace {
 
@@ -20,6 +22,52 @@ nlohmann::json observability_json(const Observability& o) {
 }
 
 }  // namespace
+
+std::optional<std::array<double, 2>> hand_eye_check_of(const nlohmann::json& document) {
+  const auto c = document.find("hand_eye_check");
+  if (c == document.end() || !c->is_object()) return std::nullopt;
+  const auto t = c->find("translation_mm"), r = c->find("rotation_deg");
+  if (t == c->end() || r == c->end() || !t->is_number() || !r->is_number()) return std::nullopt;
+  return std::array{t->get<double>(), r->get<double>()};
+}
+
+Result<ResultSummary> read_result_summary(nlohmann::json document, std::string_view source) {
+  const auto bad = [&](std::string_view field, std::string_view expected) {
+    return fail(ErrorKind::invalid, fmt::format("{}: field '{}' must be {}", source, field, expected));
+  };
+  if (!document.is_object()) return fail(ErrorKind::invalid, fmt::format("{}: not a JSON object", source));
+  const auto number = [&](const nlohmann::json& v) { return v.is_number() ? v.get<double>() : std::nan(""); };
+  const auto numbers = [&](const nlohmann::json& a, auto& out, bool nulls) {
+    if (!a.is_array() || a.size() != out.size()) return false;
+    for (size_t i = 0; i < out.size(); ++i) {
+      if (!a[i].is_number() && !(nulls && a[i].is_null())) return false;
+      out[i] = number(a[i]);
+    }
+    return true;
+  };
+  ResultSummary s;
+  if (const auto run = document.find("run"); run != document.end() && run->is_string()) s.run = run->get<std::string>();
+  const auto field = [&](const char* key) -> const nlohmann::json& {
+    static const nlohmann::json none;
+    const auto it = document.find(key);
+    return it == document.end() ? none : *it;
+  };
+  if (!field("K_mm").is_number()) return bad("K_mm", "a number");
+  if (!field("rms_mm").is_number()) return bad("rms_mm", "a number");
+  s.K_mm = field("K_mm").get<double>();
+  s.rms_mm = field("rms_mm").get<double>();
+  if (!numbers(field("tool_xyzuvw"), s.tool_xyzuvw, false)) return bad("tool_xyzuvw", "six numbers");
+  const nlohmann::json& std_dev = field("std");
+  if (!std_dev.is_object() || !numbers(std_dev.value("translation_mm", nlohmann::json()), s.std_translation_mm, true) ||
+      !numbers(std_dev.value("rotation_deg", nlohmann::json()), s.std_rotation_deg, true))
+    return bad("std", "{\"translation_mm\": [3 numbers], \"rotation_deg\": [3 numbers]}");
+  if (!field("captures").is_array()) return bad("captures", "an array");
+  for (const auto& c : field("captures")) s.used += c.is_object() && c.value("used", false) ? 1 : 0;
+  s.recorded = field("captures_recorded").is_number_integer() ? field("captures_recorded").get<int>() : s.used;
+  s.vs_sensor = hand_eye_check_of(document);
+  s.document = std::move(document);
+  return s;
+}
 
 nlohmann::json result_json(const SolveReport& r) {
   nlohmann::json j;

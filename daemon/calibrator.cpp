@@ -90,7 +90,7 @@ Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& st
       verify_(config.run.capture, config.run.limits),
       gauge_measurement_({config.run.capture.stripe, {}}, config.sawtooth.max_spacing_error_mm) {
   use_sensor(config_.sensor);
-  status_.result = run_of(store_.active_result());
+  if (const auto active = store_.active_result()) status_.result = active->run;
   if (auto problem = store_.active_result_problem()) status_.error = std::move(*problem);  // STATUS says it
   if (auto active = store_.active_sensor(); active && *active) status_.sensor = (*active)->run;
   engine_.set_hooks({.phase = [this](RunPhase p) { update([&](CalibStatus& s) { s.phase = p; }); },
@@ -378,7 +378,7 @@ Result<RunOutcome> Calibrator::solve_current() {
 Result<void> Calibrator::keep_verified_result(const RunDir& run) const {
   const auto result = store_.active_result();
   if (!result) return fail(ErrorKind::not_found, "no accepted result to verify");
-  return write_file_atomic(run.path() / VerifyEvaluation::kVerifiedResult, result->dump(2) + "\n");
+  return write_file_atomic(run.path() / VerifyEvaluation::kVerifiedResult, result->document.dump(2) + "\n");
 }
 
 // A hand-eye run made with a sensor run's model: its X against that run's AX = XB estimate.

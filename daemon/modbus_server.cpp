@@ -156,12 +156,8 @@ struct ModbusServer::Impl {
     tool.reset();
     const auto r = parts.store.active_result();
     if (!r) return;
-    if (const auto k = r->find("K_mm"); k != r->end() && k->is_number()) K_mm = k->get<double>();
-    if (const auto t = r->find("tool_xyzuvw"); t != r->end() && t->is_array() && t->size() == 6) {
-      std::array<double, 6> v{};
-      for (size_t i = 0; i < 6; ++i) v[i] = (*t)[i].is_number() ? (*t)[i].get<double>() : 0.0;
-      tool = v;
-    }
+    K_mm = r->K_mm;
+    tool = r->tool_xyzuvw;
   }
 
   // Register 4: the latest command's reply code; the run's own fault when it has one; and when a run

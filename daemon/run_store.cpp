@@ -229,11 +229,25 @@ Result<void> RunStore::open() {
     broken.problem = ok.error().message;
     spdlog::warn("run {} is broken: {}", r.id, broken.problem);
   }
+  load_active_result();
   // Not a reason to stay down (DESIGN.md 12), nor one to keep quiet: the PLC would find no result.
   if (const auto problem = active_result_problem())
     spdlog::error("{}: there is no active result until a run is accepted (restore the file, or remove it)",
                   problem->message);
   return {};
+}
+
+void RunStore::load_active_result() {
+  const fs::path file = data_dir_ / "active-result.json";
+  std::error_code ec;
+  if (!fs::exists(file, ec) && !ec) return;
+  auto j = json_object(file);
+  auto summary = j ? read_result_summary(std::move(*j), file.string()) : std::unexpected(j.error());
+  std::lock_guard lock(mutex_);
+  if (summary)
+    active_result_ = std::make_shared<const ResultSummary>(std::move(*summary));
+  else
+    active_result_problem_ = summary.error();
 }
 
 // A run as the last daemon left it: readable, and interrupted if it was running or solving.
@@ -403,7 +417,7 @@ Result<void> RunStore::make_room(const std::string& current) const {
 // The runs retention must not delete: `current`, and those of the active result and sensor model.
 std::set<std::string> RunStore::runs_in_use(const std::string& current) const {
   std::set<std::string> in_use{current};
-  if (const auto result = active_result()) in_use.insert(result->value("run", ""));
+  if (const auto result = active_result()) in_use.insert(result->run);
   if (const auto sensor = active_sensor(); sensor && *sensor) in_use.insert((*sensor)->run);
   return in_use;
 }
@@ -466,20 +480,25 @@ std::optional<RunStore::LatestRun> RunStore::latest_run(std::string_view kind) c
   return LatestRun{*latest, read_json(runs_dir() / latest->id / "result.json")};
 }
 
-std::optional<nlohmann::json> RunStore::active_result() const {
-  return read_json(data_dir_ / "active-result.json");
+std::shared_ptr<const ResultSummary> RunStore::active_result() const {
+  std::lock_guard lock(mutex_);
+  return active_result_;
 }
 
 std::optional<Error> RunStore::active_result_problem() const {
-  const fs::path file = data_dir_ / "active-result.json";
-  std::error_code ec;
-  if (!fs::exists(file, ec) && !ec) return std::nullopt;
-  auto j = json_object(file);
-  return j ? std::nullopt : std::optional(j.error());
+  std::lock_guard lock(mutex_);
+  return active_result_problem_;
 }
 
 Result<void> RunStore::accept(const nlohmann::json& result) {
-  return write_file_atomic(data_dir_ / "active-result.json", result.dump(2) + "\n");
+  const fs::path file = data_dir_ / "active-result.json";
+  auto summary = read_result_summary(result, file.string());
+  if (!summary) return std::unexpected(summary.error());
+  if (auto ok = write_file_atomic(file, result.dump(2) + "\n"); !ok) return ok;
+  std::lock_guard lock(mutex_);
+  active_result_ = std::make_shared<const ResultSummary>(std::move(*summary));
+  active_result_problem_.reset();
+  return {};
 }
 
 Result<std::optional<RunStore::ActiveSensor>> RunStore::active_sensor() const {

@@ -27,6 +27,7 @@
 #include "calib/dataset.hpp"
 #include "calib/epson_pose.hpp"
 #include "calib/error.hpp"
+#include "calib/result_format.hpp"
 #include "calib/run_state.hpp"
 #include "calib/sensor_model.hpp"
 #include "drivers/camera.hpp"
@@ -120,11 +121,14 @@ class RunStore {
   };
   std::optional<LatestRun> latest_run(std::string_view kind) const;
 
-  // The accepted result (result JSON with "run"), if any.
-  std::optional<nlohmann::json> active_result() const;
-  // Why active-result.json is there but cannot be read (cut short, not a JSON object); nullopt when it
-  // reads, or is not there. The daemon then goes on without an active result: open() logs it as an error.
+  // The accepted result, if any: active-result.json as open() read it, or as accept() last wrote it (the
+  // file is read once, never again per request).
+  std::shared_ptr<const ResultSummary> active_result() const;
+  // Why active-result.json was there at open() but could not be read (cut short, not a result); nullopt
+  // when it read, or was not there. The daemon then goes on without an active result: open() logs it.
   std::optional<Error> active_result_problem() const;
+  // A result document (with "run") becomes the active one: written, then kept. Invalid when it is not a
+  // result the summary can read (nothing written then).
   Result<void> accept(const nlohmann::json& result);
   // The accepted sensor model and the run that made it (empty when the file names none: put there by
   // hand), if any; an active-sensor.yaml that cannot be read is an error, not an absence: later runs
@@ -166,8 +170,11 @@ class RunStore {
   std::set<std::string> runs_in_use(const std::string& current) const;
   std::filesystem::path data_dir_;
   Retention retention_;
-  mutable std::mutex mutex_;                    // guards index_
+  void load_active_result();
+  mutable std::mutex mutex_;                    // guards index_ and the active result
   mutable std::map<std::string, Entry> index_;  // what is on disk, kept by every write through the store
+  std::shared_ptr<const ResultSummary> active_result_;
+  std::optional<Error> active_result_problem_;
 };
 
 }  // namespace handeye

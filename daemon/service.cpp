@@ -8,6 +8,7 @@
 
 #include <future>
 
+#include "calib/result_format.hpp"
 #include "calib/sawtooth.hpp"
 #include "daemon/codes.hpp"
 
@@ -62,11 +63,8 @@ std::string json_numbers(const nlohmann::json& a, int decimals) {
 
 // How far a result's X is from the AX = XB estimate of the sensor run whose model it used: "mm,deg",
 // "-" when it has none.
-std::string vs_sensor(const nlohmann::json& result) {
-  if (!result.contains("hand_eye_check")) return "-";
-  const nlohmann::json& c = result.at("hand_eye_check");
-  const double v[] = {c.at("translation_mm").get<double>(), c.at("rotation_deg").get<double>()};
-  return proto::format_numbers(v, proto::kFitDecimals);
+std::string vs_sensor(const std::optional<std::array<double, 2>>& check) {
+  return check ? proto::format_numbers(*check, proto::kFitDecimals) : std::string("-");
 }
 
 // The ERR reply for an error: its code follows the kind (daemon/codes.hpp), never the message.
@@ -97,7 +95,7 @@ proto::Reply solve_reply(const RunOutcome& o) {
       .add("tool", pose_text(r.tool))
       .add("used", fmt::format("{}/{}", r.used_count(), o.recorded))
       .add("accepted", o.accepted ? "yes" : "no")
-      .add("vs_sensor", vs_sensor(o.document));
+      .add("vs_sensor", vs_sensor(hand_eye_check_of(o.document)));
   return proto::ok_reply(f);
 }
 
@@ -377,25 +375,16 @@ std::string Service::status_line() const {
 proto::Reply Service::result() const {
   const auto r = store_.active_result();
   if (!r)
-    return proto::err_reply(Code::not_found,
-                            "no accepted result yet: run CALIB START or CAPTURE + CALIB SOLVE");
-  try {
-    int used = 0;
-    for (const auto& c : r->at("captures")) used += c.value("used", false) ? 1 : 0;
-    return proto::ok_reply(
-        Fields()
-            .add("run", r->value("run", "-"))
-            .add("K", proto::format_number(r->at("K_mm").get<double>(), proto::kFitDecimals))
-            .add("rms", proto::format_number(r->at("rms_mm").get<double>(), proto::kFitDecimals))
-            .add("tool", json_numbers(r->at("tool_xyzuvw"), proto::kPoseDecimals))
-            .add("std_t", json_numbers(r->at("std").at("translation_mm"), proto::kFitDecimals))
-            .add("std_r", json_numbers(r->at("std").at("rotation_deg"), proto::kFitDecimals))
-            .add("used", fmt::format("{}/{}", used, r->value("captures_recorded", used)))
-            .add("vs_sensor", vs_sensor(*r)));
-  } catch (const nlohmann::json::exception& e) {
-    return proto::err_reply(
-        Code::internal, fmt::format("{}: {}", (store_.data_dir() / "active-result.json").string(), e.what()));
-  }
+    return proto::err_reply(Code::not_found, "no accepted result yet: run CALIB START or CAPTURE + CALIB SOLVE");
+  return proto::ok_reply(Fields()
+                             .add("run", r->run.empty() ? "-" : r->run)
+                             .add("K", proto::format_number(r->K_mm, proto::kFitDecimals))
+                             .add("rms", proto::format_number(r->rms_mm, proto::kFitDecimals))
+                             .add("tool", proto::format_numbers(r->tool_xyzuvw, proto::kPoseDecimals))
+                             .add("std_t", proto::format_numbers(r->std_translation_mm, proto::kFitDecimals))
+                             .add("std_r", proto::format_numbers(r->std_rotation_deg, proto::kFitDecimals))
+                             .add("used", fmt::format("{}/{}", r->used, r->recorded))
+                             .add("vs_sensor", vs_sensor(r->vs_sensor)));
 }
 
 // The newest verification run's result: the fixed point's scatter, or the gauge's spacings.

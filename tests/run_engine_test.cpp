@@ -16,6 +16,7 @@
 #include "sim/scene_render.hpp"
 #include "sim/sim_devices.hpp"
 #include "sim/sim_world.hpp"
+#include "tests/support/result_document.hpp"
 
 namespace handeye {
 namespace {
@@ -201,9 +202,7 @@ TEST_F(RunEngineTest, AVerificationRunChecksTheActiveResultOnNewPoses) {
   ASSERT_FALSE(none);
   EXPECT_EQ(none.error().kind, ErrorKind::not_found);  // nothing to verify yet
   auto accept_X = [&](const Eigen::Isometry3d& X, const std::string& run_id) {
-    nlohmann::json T = nlohmann::json::array();
-    for (int r = 0; r < 4; ++r) T.push_back({X(r, 0), X(r, 1), X(r, 2), X(r, 3)});
-    ASSERT_TRUE(store_.accept({{"run", run_id}, {"T_flange_sensor", T}}));
+    ASSERT_TRUE(store_.accept(result_document(run_id, X)));
   };
   accept_X(cell_.world.T_flange_sensor, "truth");
   auto verified = run(calibrator, {}, kVerifyRun);
@@ -247,11 +246,7 @@ TEST_F(RunEngineTest, AVerificationResumesOnItsOwnTargetWithTheResultItChecks) {
   config_.run.verify_poses = 6;
   config_.sphere.taught_pose = SimDevices::taught_pose(cell_.world, TargetKind::sphere);
   cell_.pose = *config_.sphere.taught_pose;
-  nlohmann::json T = nlohmann::json::array();
-  for (int r = 0; r < 4; ++r)
-    T.push_back({cell_.world.T_flange_sensor(r, 0), cell_.world.T_flange_sensor(r, 1),
-                 cell_.world.T_flange_sensor(r, 2), cell_.world.T_flange_sensor(r, 3)});
-  ASSERT_TRUE(store_.accept({{"run", "truth"}, {"T_flange_sensor", T}}));
+  ASSERT_TRUE(store_.accept(result_document("truth", cell_.world.T_flange_sensor)));
   Calibrator calibrator(config_, devices(), store_);
   cell_.fail_move = 3;
   ASSERT_FALSE(run(calibrator, {}, kVerifyRun, TargetKind::sphere));

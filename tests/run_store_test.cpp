@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -14,6 +15,7 @@
 #include <set>
 
 #include "calib/pose_plan.hpp"
+#include "tests/support/result_document.hpp"
 #include "daemon/config.hpp"
 #include "daemon/run_store.hpp"
 #include "sim/sim_world.hpp"
@@ -234,25 +236,42 @@ TEST_F(RunStoreTest, CapturesAreOnDiskAndARunningRunIsInterruptedAfterARestart) 
   EXPECT_DOUBLE_EQ(retaken.pose.z_mm, 9.0);
 }
 
+// Read once: the summary is what was accepted, and a file written behind the store's back is not read.
 TEST_F(RunStoreTest, TheActiveResultIsReplacedOnlyByAccept) {
   RunStore store(dir_);
   ASSERT_TRUE(store.open());
   EXPECT_FALSE(store.active_result());
-  ASSERT_TRUE(store.accept({{"run", "a"}, {"K_mm", 0.05}}));
-  EXPECT_EQ(store.active_result()->value("run", ""), "a");
+  ASSERT_TRUE(store.accept(result_document("a")));
+  const auto active = store.active_result();
+  ASSERT_TRUE(active);
+  EXPECT_EQ(active->run, "a");
+  EXPECT_DOUBLE_EQ(active->K_mm, 0.05);
+  EXPECT_TRUE(std::isnan(active->std_translation_mm[2]));  // null: not estimated
+  EXPECT_EQ(active->used, 1);
+  EXPECT_EQ(active->recorded, 3);
   auto run = store.create({.kind = std::string(kManualRun)}, {}, sensor_);
   ASSERT_TRUE(run);
   ASSERT_TRUE(run->write_result({{"run", run->record().id}, {"accepted", false}}));
-  EXPECT_EQ(RunStore(dir_).active_result()->value("run", ""), "a");  // a rejected result changed nothing
+  RunStore again(dir_);
+  ASSERT_TRUE(again.open());
+  EXPECT_EQ(again.active_result()->run, "a");  // a rejected result changed nothing
   EXPECT_FALSE(store.active_result_problem());
+  std::ofstream(dir_ / "active-result.json") << "{}";
+  EXPECT_EQ(store.active_result()->run, "a");
+  EXPECT_FALSE(store.accept({{"run", "b"}, {"K_mm", 0.05}}));  // no result: refused, nothing written
+  EXPECT_EQ(store.active_result()->run, "a");
 }
 
 // An active-result.json cut short: no active result, and the reason, naming the file, for the start's log.
 TEST_F(RunStoreTest, AnActiveResultThatCannotBeReadIsAProblemNotAResult) {
+  {
+    RunStore store(dir_);
+    ASSERT_TRUE(store.open());
+    EXPECT_FALSE(store.active_result_problem());  // none yet: no problem
+  }
+  std::ofstream(dir_ / "active-result.json") << R"({"run": "20260101-000000", "K_mm": 0.0)";
   RunStore store(dir_);
   ASSERT_TRUE(store.open());
-  EXPECT_FALSE(store.active_result_problem());  // none yet: no problem
-  std::ofstream(dir_ / "active-result.json") << R"({"run": "20260101-000000", "K_mm": 0.0)";
   EXPECT_FALSE(store.active_result());
   const auto problem = store.active_result_problem();
   ASSERT_TRUE(problem);
@@ -357,7 +376,7 @@ TEST_F(RunStoreTest, KeepRunsDeletesTheOldestFinishedRunsOnly) {
       ASSERT_TRUE(run->apply(end));
       id.push_back(run->record().id);
     }
-    ASSERT_TRUE(unlimited.accept({{"run", id[0]}}));
+    ASSERT_TRUE(unlimited.accept(result_document(id[0])));
     ASSERT_TRUE(unlimited.accept_sensor(sensor_, id[1]));
   }
   RunStore store(dir_, {.keep_runs = 3});
