@@ -104,6 +104,8 @@ handeye_test(daemon_start_test NETNS LIBS handeye_drivers handeye_proto handeye_
 # Clients sending every command while the daemon is SIGKILLed and restarted: no acknowledged capture lost
 # (HANDEYE_SOAK_S long, 20 s by default).
 handeye_test(soak_test NETNS LIBS handeye_drivers handeye_proto handeye_sim LOCK gvcp_127_0_0_1 COST 25)
+# Recorded sessions (tests/replay/): PLCs against handeyed --sim, Remote Ethernet against the Epson driver.
+handeye_test(replay_test NETNS LIBS handeye_drivers handeye_proto handeye_sim LOCK gvcp_127_0_0_1)
 handeye_test(run_policy_test)
 handeye_test(run_store_test LIBS handeye_daemon)
 # The run engine and the calibrator in-process against a fake cell that renders the simulated world.
