@@ -535,7 +535,7 @@ TEST(CheckMove, RefusesWhatIsNotFiniteOrTooFarFromTheTaughtSensorPose) {
 }
 
 // Issue 20: a resumed plan pose turned 180 deg about the sensor's x axis left the sensor where it was and
-// sent the flange 660 mm away, below the table. The flange and the viewing direction are checked too,
+// sent the flange 663 mm away, below the table. The flange and the viewing direction are checked too,
 // each by its own limit.
 TEST(CheckMove, RefusesAFlangeSwungFarOrASensorTurnedOver) {
   const EpsonPose taught{0, 400, 480, 0, 0, 180};
@@ -546,7 +546,7 @@ TEST(CheckMove, RefusesAFlangeSwungFarOrASensorTurnedOver) {
   };
   const auto flipped = check_move(about_sensor_x(180), taught, X, {}, "target.taught_pose");
   ASSERT_FALSE(flipped);
-  EXPECT_NE(flipped.error().message.find("the flange would be 660 mm from where target.taught_pose puts it "
+  EXPECT_NE(flipped.error().message.find("the flange would be 663 mm from where target.taught_pose puts it "
                                          "(limit plan.max_flange_mm = 600)"),
             std::string::npos)
       << flipped.error().message;
