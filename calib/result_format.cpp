@@ -46,7 +46,8 @@ Result<ResultSummary> read_result_summary(nlohmann::json document, std::string_v
     return true;
   };
   ResultSummary s;
-  if (const auto run = document.find("run"); run != document.end() && run->is_string()) s.run = run->get<std::string>();
+  if (const auto run = document.find("run"); run != document.end() && run->is_string())
+    s.run = run->get<std::string>();
   const auto field = [&](const char* key) -> const nlohmann::json& {
     static const nlohmann::json none;
     const auto it = document.find(key);
@@ -58,12 +59,14 @@ Result<ResultSummary> read_result_summary(nlohmann::json document, std::string_v
   s.rms_mm = field("rms_mm").get<double>();
   if (!numbers(field("tool_xyzuvw"), s.tool_xyzuvw, false)) return bad("tool_xyzuvw", "six numbers");
   const nlohmann::json& std_dev = field("std");
-  if (!std_dev.is_object() || !numbers(std_dev.value("translation_mm", nlohmann::json()), s.std_translation_mm, true) ||
+  if (!std_dev.is_object() ||
+      !numbers(std_dev.value("translation_mm", nlohmann::json()), s.std_translation_mm, true) ||
       !numbers(std_dev.value("rotation_deg", nlohmann::json()), s.std_rotation_deg, true))
     return bad("std", "{\"translation_mm\": [3 numbers], \"rotation_deg\": [3 numbers]}");
   if (!field("captures").is_array()) return bad("captures", "an array");
   for (const auto& c : field("captures")) s.used += c.is_object() && c.value("used", false) ? 1 : 0;
-  s.recorded = field("captures_recorded").is_number_integer() ? field("captures_recorded").get<int>() : s.used;
+  s.recorded =
+      field("captures_recorded").is_number_integer() ? field("captures_recorded").get<int>() : s.used;
   s.vs_sensor = hand_eye_check_of(document);
   s.document = std::move(document);
   return s;

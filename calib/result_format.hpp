@@ -24,11 +24,11 @@ nlohmann::json result_json(const SolveReport& report);
 struct ResultSummary {
   std::string run;  // the daemon's run that made it; empty when the document names none
   double K_mm = 0.0, rms_mm = 0.0;
-  std::array<double, 6> tool_xyzuvw{};                                // X, Y, Z (mm), U, V, W (deg)
-  std::array<double, 3> std_translation_mm{}, std_rotation_deg{};     // NaN where not estimated (null)
-  int used = 0, recorded = 0;                                         // captures used, of those recorded
-  std::optional<std::array<double, 2>> vs_sensor;                     // hand_eye_check: mm, deg
-  nlohmann::json document;                                            // the handeye-result/1 itself
+  std::array<double, 6> tool_xyzuvw{};                             // X, Y, Z (mm), U, V, W (deg)
+  std::array<double, 3> std_translation_mm{}, std_rotation_deg{};  // NaN where not estimated (null)
+  int used = 0, recorded = 0;                                      // captures used, of those recorded
+  std::optional<std::array<double, 2>> vs_sensor;                  // hand_eye_check: mm, deg
+  nlohmann::json document;                                         // the handeye-result/1 itself
 };
 // Fails (invalid) naming `source` and the field when `document` lacks what the summary needs.
 Result<ResultSummary> read_result_summary(nlohmann::json document, std::string_view source);

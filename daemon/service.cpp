@@ -375,7 +375,8 @@ std::string Service::status_line() const {
 proto::Reply Service::result() const {
   const auto r = store_.active_result();
   if (!r)
-    return proto::err_reply(Code::not_found, "no accepted result yet: run CALIB START or CAPTURE + CALIB SOLVE");
+    return proto::err_reply(Code::not_found,
+                            "no accepted result yet: run CALIB START or CAPTURE + CALIB SOLVE");
   return proto::ok_reply(Fields()
                              .add("run", r->run.empty() ? "-" : r->run)
                              .add("K", proto::format_number(r->K_mm, proto::kFitDecimals))

@@ -15,10 +15,10 @@
 #include <set>
 
 #include "calib/pose_plan.hpp"
-#include "tests/support/result_document.hpp"
 #include "daemon/config.hpp"
 #include "daemon/run_store.hpp"
 #include "sim/sim_world.hpp"
+#include "tests/support/result_document.hpp"
 
 namespace handeye {
 namespace {
