@@ -509,7 +509,7 @@ TEST_F(Access, ModbusServesBothFunctionsAndWaitsForASlowBodyWithoutStallingOther
   auto daemon = start("", {"--modbus-port", std::to_string(modbus_port)});
   ModbusPlc registers(modbus_port);
   ASSERT_TRUE(registers.connect());
-  EXPECT_EQ(registers.read_input(), registers.read());
+  EXPECT_EQ(registers.read(true), registers.read());
   // Read holding registers 0..19, transaction 7: the header now, the body 1.2 s later.
   const std::string header = {0, 7, 0, 0, 0, 6, 1}, body = {3, 0, 0, 0, mb::kRegisterCount};
   RawPlc slow(modbus_port, 5);

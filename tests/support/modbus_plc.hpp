@@ -37,17 +37,11 @@ class ModbusPlc {
     }
     return false;
   }
-  proto::modbus::Registers read() {
+  // The map as holding registers (function 3), or as input registers (function 4).
+  proto::modbus::Registers read(bool input = false) {
     proto::modbus::Registers r{};
-    EXPECT_EQ(modbus_read_registers(ctx_, 0, proto::modbus::kRegisterCount, r.data()),
-              proto::modbus::kRegisterCount)
-        << modbus_strerror(errno);
-    return r;
-  }
-  proto::modbus::Registers read_input() {
-    proto::modbus::Registers r{};
-    EXPECT_EQ(modbus_read_input_registers(ctx_, 0, proto::modbus::kRegisterCount, r.data()),
-              proto::modbus::kRegisterCount)
+    const auto reader = input ? modbus_read_input_registers : modbus_read_registers;
+    EXPECT_EQ(reader(ctx_, 0, proto::modbus::kRegisterCount, r.data()), proto::modbus::kRegisterCount)
         << modbus_strerror(errno);
     return r;
   }
