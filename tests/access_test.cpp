@@ -449,7 +449,7 @@ TEST_F(Access, NoHostCanKeepThePlcOut) {
 // The idle clock runs from the last complete request: bytes that end no request (one a second, say) do not
 // keep a place longer than silence does.
 TEST_F(Access, TricklingHoldsAPlaceNoLongerThanSilence) {
-  auto daemon = start("idle_timeout_s = 2\nrequest_timeout_s = 60\n");
+  auto daemon = start("idle_timeout_s = 2\n");  // request_timeout_s (10 s) is not reached in 8 s
   Plc plc(port_);
   ASSERT_TRUE(plc.connect());
   RawPlc trickle(port_, 1);
@@ -529,14 +529,14 @@ TEST_F(Access, ModbusServesBothFunctionsAndWaitsForASlowBodyWithoutStallingOther
   EXPECT_EQ(reply[7], 3);  // function 3, no exception
 }
 
-// Modbus too: one host holds at most max_clients_per_host.
+// Modbus too: one host holds at most max_clients_per_host (4).
 TEST_F(Access, ModbusHoldsAtMostTheHostsShare) {
   const auto modbus_port = static_cast<std::uint16_t>(free_tcp_port());
-  auto daemon = start("max_clients_per_host = 2\n", {"--modbus-port", std::to_string(modbus_port)});
+  auto daemon = start("", {"--modbus-port", std::to_string(modbus_port)});
   ModbusPlc registers(modbus_port);
   ASSERT_TRUE(registers.connect());
-  RawPlc second(modbus_port, 5), third(modbus_port, 5);
-  EXPECT_TRUE(third.closed());
+  RawPlc second(modbus_port, 5), third(modbus_port, 5), fourth(modbus_port, 5), fifth(modbus_port, 5);
+  EXPECT_TRUE(fifth.closed());
   RawPlc other_host(modbus_port, 2, "127.0.0.2");
   EXPECT_FALSE(other_host.closed());  // still open when the receive times out
   registers.read();
