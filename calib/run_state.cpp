@@ -80,6 +80,34 @@ std::string_view to_string(RunPhase phase) {
   return "idle";
 }
 
+std::string_view to_string(RunKind kind) {
+  switch (kind) {
+    case RunKind::automatic:
+      return "auto";
+    case RunKind::manual:
+      return "manual";
+    case RunKind::sensor:
+      return "sensor";
+    case RunKind::verify:
+      return "verify";
+  }
+  return "auto";
+}
+
+std::optional<RunKind> parse_run_kind(std::string_view text) {
+  for (const RunKind k : {RunKind::automatic, RunKind::manual, RunKind::sensor, RunKind::verify})
+    if (to_string(k) == text) return k;
+  return std::nullopt;
+}
+
+std::string_view resume_command(RunKind kind) {
+  return kind == RunKind::sensor ? "SENSOR START" : kind == RunKind::verify ? "VERIFY START" : "CALIB START";
+}
+
+bool is_hand_eye(RunKind kind) {
+  return kind == RunKind::automatic || kind == RunKind::manual;
+}
+
 StatusState status_state(std::optional<RunState> state) {
   if (!state) return StatusState::idle;
   switch (*state) {

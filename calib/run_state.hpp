@@ -20,6 +20,16 @@
 
 namespace handeye {
 
+// What a run does (run.json "kind"): an automatic or a manual hand-eye run, an automatic sensor run
+// (chessboard), a verification run (new poses measured with the active result's X).
+enum class RunKind { automatic, manual, sensor, verify };
+std::string_view to_string(RunKind kind);  // "auto", "manual", "sensor", "verify": as run.json has it
+std::optional<RunKind> parse_run_kind(std::string_view text);
+// The command that starts and resumes runs of this kind: CALIB START, SENSOR START, VERIFY START.
+std::string_view resume_command(RunKind kind);
+// Whether a run of this kind solves X from its captures (CALIB SOLVE may solve it).
+bool is_hand_eye(RunKind kind);
+
 enum class RunState {
   manual,       // a manual run taking captures (CAPTURE)
   running,      // an automatic run moving through its plan

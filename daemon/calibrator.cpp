@@ -71,14 +71,6 @@ std::string run_of(const std::optional<nlohmann::json>& result) {
              : std::string();
 }
 
-bool is_sensor_run(std::string_view kind) {
-  return kind == kSensorRun;
-}
-
-bool is_hand_eye_run(std::string_view kind) {
-  return kind == kAutoRun || kind == kManualRun;
-}
-
 }  // namespace
 
 Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& store)
@@ -130,26 +122,39 @@ void Calibrator::use_sensor(const SensorModel& sensor) {
   if (config_.sawtooth.taught_pose) gauge_ = std::make_unique<GaugeTarget>(gauge_setup(config_));
 }
 
-const RunTarget* Calibrator::target_of(std::string_view kind, TargetKind target) const {
-  const bool verify = kind == kVerifyRun;
-  switch (target) {
-    case TargetKind::chessboard:
-      return is_sensor_run(kind) ? board_.get() : nullptr;
-    case TargetKind::sphere:
-      return verify ? verify_sphere_.get() : sphere_.get();
-    case TargetKind::sawtooth:
-      return verify ? gauge_.get() : nullptr;
-    case TargetKind::circle:
-      break;
-  }
-  return is_sensor_run(kind) ? nullptr : verify ? verify_circle_.get() : circle_.get();
+// The one table of what plans, measures and judges a run: (run kind, target) -> target, evaluation. A
+// target without its taught pose has no RunTarget (its runs are refused); a pair not in the table is a run
+// that does not exist (a sensor run on the circle, a hand-eye run on the gauge).
+std::vector<Calibrator::Pipeline> Calibrator::pipelines() const {
+  return {
+      {RunKind::automatic, TargetKind::circle, circle_.get(), &hand_eye_},
+      {RunKind::manual, TargetKind::circle, circle_.get(), &hand_eye_},
+      {RunKind::automatic, TargetKind::sphere, sphere_.get(), &hand_eye_},
+      {RunKind::manual, TargetKind::sphere, sphere_.get(), &hand_eye_},
+      {RunKind::sensor, TargetKind::chessboard, board_.get(), &sensor_},
+      {RunKind::verify, TargetKind::circle, verify_circle_.get(), &verify_},
+      {RunKind::verify, TargetKind::sphere, verify_sphere_.get(), &verify_},
+      {RunKind::verify, TargetKind::sawtooth, gauge_.get(), &gauge_measurement_},
+  };
 }
 
-const Evaluation& Calibrator::evaluation_of(std::string_view kind, TargetKind target) const {
-  if (is_sensor_run(kind)) return sensor_;
-  if (kind == kVerifyRun && target == TargetKind::sawtooth) return gauge_measurement_;
-  if (kind == kVerifyRun) return verify_;
-  return hand_eye_;
+std::optional<Calibrator::Pipeline> Calibrator::pipeline(RunKind kind, TargetKind target) const {
+  for (const Pipeline& p : pipelines())
+    if (p.kind == kind && p.target == target) return p;
+  return std::nullopt;
+}
+
+const RunTarget* Calibrator::target_of(RunKind kind, TargetKind target) const {
+  const auto p = pipeline(kind, target);
+  return p ? p->run_target : nullptr;
+}
+
+// A run on disk may name a pair the table does not hold (run.json edited, or another version's): an error,
+// never an assert.
+Result<const Evaluation*> Calibrator::evaluation_of(RunKind kind, TargetKind target) const {
+  if (const auto p = pipeline(kind, target)) return p->evaluation;
+  return fail(ErrorKind::invalid, fmt::format("a {} run on the {} target cannot be evaluated",
+                                              to_string(kind), to_string(target)));
 }
 
 template <typename F>
@@ -220,7 +225,7 @@ std::unexpected<Error> Calibrator::stop_run(const Error& error) {
   return std::unexpected(said);
 }
 
-Result<void> Calibrator::resumable(const std::string& id, std::string_view kind) {
+Result<void> Calibrator::resumable(const std::string& id, RunKind kind) {
   if (auto run = store_.load_resumable(id, kind); !run) return refuse_start(run.error());
   return {};
 }
@@ -253,7 +258,7 @@ Result<void> Calibrator::check_run_move(const EpsonPose& move) const {
       taught->second);
 }
 
-Result<void> Calibrator::ready_to_run(std::string_view kind, TargetKind target) {
+Result<void> Calibrator::ready_to_run(RunKind kind, TargetKind target) {
   const auto taught = taught_pose_of(target);
   if (!taught || !target_of(kind, target))
     return refuse_start(
@@ -262,10 +267,10 @@ Result<void> Calibrator::ready_to_run(std::string_view kind, TargetKind target) 
              ? std::string(
                    "no chessboard in the configuration: SENSOR START needs chessboard.taught_pose (and "
                    "the board's inner_corners and square_mm)")
-         : taught ? fmt::format("a {} run has no {} target", kind, to_string(target))
+         : taught ? fmt::format("a {} run has no {} target", to_string(kind), to_string(target))
                   : fmt::format("no {0} in the configuration: a run on it needs {0}.taught_pose",
                                 to_string(target))});
-  if (kind == kVerifyRun && !store_.active_result())
+  if (kind == RunKind::verify && !store_.active_result())
     return refuse_start({ErrorKind::not_found,
                          "no accepted result to verify: run CALIB START (or CAPTURE + CALIB SOLVE) first"});
   update([](CalibStatus& s) { s.pose.reset(); });  // POSE waits for this run's first reading
@@ -279,21 +284,20 @@ Result<void> Calibrator::ready_to_run(std::string_view kind, TargetKind target) 
 }
 
 // The new run a START makes: `target`'s plan, and for a verification the result it checks.
-Result<RunDir> Calibrator::open_run(std::string_view kind, TargetKind target, int poses) {
+Result<RunDir> Calibrator::open_run(RunKind kind, TargetKind target, int poses) {
   const RunTarget& planner = *target_of(kind, target);
   std::vector<EpsonPose> plan = planner.plan(poses);
   if (plan.empty())
     return fail(ErrorKind::invalid, "no pose of the plan shows the whole target in the image");
   if (const int need = config_.chessboard.limits.min_used;
-      is_sensor_run(kind) && static_cast<int>(plan.size()) < need)
+      kind == RunKind::sensor && static_cast<int>(plan.size()) < need)
     return fail(ErrorKind::invalid, fmt::format("the plan has {} views that show the whole board, fewer than "
                                                 "validate.sensor_min_views = {}: ask for more poses",
                                                 plan.size(), need));
-  auto run = store_.create({.kind = std::string(kind),
-                            .plan = std::move(plan),
-                            .sensor_run = is_sensor_run(kind) ? "" : status().sensor},
-                           planner.dataset(), config_.sensor, config_.camera.format);
-  if (run && kind == kVerifyRun)
+  auto run = store_.create(
+      {.kind = kind, .plan = std::move(plan), .sensor_run = kind == RunKind::sensor ? "" : status().sensor},
+      planner.dataset(), config_.sensor, config_.camera.format);
+  if (run && kind == RunKind::verify)
     if (auto ok = keep_verified_result(*run); !ok) {
       (void)run->apply(RunEvent::fault);  // on disk, but it could never be evaluated: not resumable
       return std::unexpected(ok.error());
@@ -301,10 +305,10 @@ Result<RunDir> Calibrator::open_run(std::string_view kind, TargetKind target, in
   return run;
 }
 
-Result<RunOutcome> Calibrator::run_auto(std::string_view kind, std::optional<TargetKind> asked, int poses,
+Result<RunOutcome> Calibrator::run_auto(RunKind kind, std::optional<TargetKind> asked, int poses,
                                         const std::optional<std::string>& resume,
                                         const std::function<void(const std::string&, int)>& started) {
-  TargetKind target = asked.value_or(is_sensor_run(kind) ? TargetKind::chessboard : TargetKind::circle);
+  TargetKind target = asked.value_or(kind == RunKind::sensor ? TargetKind::chessboard : TargetKind::circle);
   std::optional<RunDir> resumed;
   if (resume) {
     auto run = store_.load_resumable(*resume, kind);
@@ -314,7 +318,7 @@ Result<RunOutcome> Calibrator::run_auto(std::string_view kind, std::optional<Tar
           {ErrorKind::refused, fmt::format("run {} is on the {}, not the {}", *resume,
                                            to_string(run->index().kind()), to_string(*asked))});
     target = run->index().kind();
-    if (kind == kVerifyRun && !std::filesystem::exists(run->path() / VerifyEvaluation::kVerifiedResult))
+    if (kind == RunKind::verify && !std::filesystem::exists(run->path() / VerifyEvaluation::kVerifiedResult))
       return refuse_start({ErrorKind::refused, fmt::format("run {} has no {}: start a new verification",
                                                            *resume, VerifyEvaluation::kVerifiedResult)});
     resumed = std::move(*run);
@@ -324,7 +328,7 @@ Result<RunOutcome> Calibrator::run_auto(std::string_view kind, std::optional<Tar
   const RunTarget& planner = *target_of(kind, target);
   auto loaded = resumed ? Result<RunDir>(std::move(*resumed)) : open_run(kind, target, poses);
   if (!loaded) return refuse_start(loaded.error());
-  if (resume && !is_sensor_run(kind) && loaded->record().sensor_run != status().sensor)
+  if (resume && kind != RunKind::sensor && loaded->record().sensor_run != status().sensor)
     return refuse_start({ErrorKind::refused,
                          fmt::format("run {} was made with another sensor model than the active one: start a "
                                      "new run ({})",
@@ -347,9 +351,9 @@ Result<RunOutcome> Calibrator::run_auto(std::string_view kind, std::optional<Tar
 
 Result<CaptureOutcome> Calibrator::capture(const std::optional<std::string>& id) {
   if (auto ok = engine_.connect(); !ok) return std::unexpected(ok.error());  // no empty run for a dead cell
-  if (!current_ || current_->record().kind != kManualRun) {
-    auto run = store_.create({.kind = std::string(kManualRun), .sensor_run = status().sensor},
-                             circle_->dataset(), config_.sensor, config_.camera.format);
+  if (!current_ || current_->record().kind != RunKind::manual) {
+    auto run = store_.create({.kind = RunKind::manual, .sensor_run = status().sensor}, circle_->dataset(),
+                             config_.sensor, config_.camera.format);
     if (!run) return std::unexpected(run.error());
     accepted_.clear();
     begin(std::move(*run), 0);
@@ -364,11 +368,11 @@ Result<CaptureOutcome> Calibrator::capture(const std::optional<std::string>& id)
 
 Result<RunOutcome> Calibrator::solve_current() {
   if (!current_) return fail(ErrorKind::not_found, "no run to solve: CAPTURE at some poses, or CALIB START");
-  if (const RunRecord& r = current_->record(); !is_hand_eye_run(r.kind))
+  if (const RunRecord& r = current_->record(); !is_hand_eye(r.kind))
     return fail(ErrorKind::refused,
                 fmt::format("run {} is a {} run: CALIB SOLVE solves hand-eye runs ({} resume={} continues an "
                             "unfinished {} run)",
-                            r.id, r.kind, resume_command(r.kind), r.id, r.kind));
+                            r.id, to_string(r.kind), resume_command(r.kind), r.id, to_string(r.kind)));
   if (auto ok = apply(RunEvent::solve); !ok) return std::unexpected(ok.error());
   return solve_run();
 }
@@ -403,7 +407,8 @@ Result<void> Calibrator::keep(const RunOutcome& o) {
     if (auto ok = write_file_atomic(current_->path() / "sensor.yaml", o.sensor->sensor.to_yaml()); !ok)
       return ok;
   if (auto ok = current_->write_result(o.document); !ok) return ok;
-  if (!o.accepted || current_->record().kind == kVerifyRun) return {};  // a verification replaces nothing
+  if (!o.accepted || current_->record().kind == RunKind::verify)
+    return {};  // a verification replaces nothing
   if (!o.sensor) return store_.accept(o.document);
   if (auto ok = store_.accept_sensor(o.sensor->sensor, current_->record().id); !ok) return ok;
   use_sensor(o.sensor->sensor);
@@ -414,9 +419,10 @@ Result<void> Calibrator::keep(const RunOutcome& o) {
 Result<RunOutcome> Calibrator::solve_run() {
   update([](CalibStatus& s) { s.phase = RunPhase::solving; });
   const std::string& id = current_->record().id;
-  const bool sensor_run = is_sensor_run(current_->record().kind);
-  auto outcome =
-      evaluation_of(current_->record().kind, current_->index().kind()).evaluate(current_->path(), id);
+  const bool sensor_run = current_->record().kind == RunKind::sensor;
+  const auto evaluation = evaluation_of(current_->record().kind, current_->index().kind());
+  auto outcome = evaluation ? (*evaluation)->evaluate(current_->path(), id)
+                            : Result<RunOutcome>(std::unexpected(evaluation.error()));
   if (outcome) check_against_sensor_run(*outcome);
   Result<void> written = outcome ? keep(*outcome) : std::unexpected(outcome.error());
   const bool accepted = written && outcome->accepted;
@@ -429,7 +435,7 @@ Result<RunOutcome> Calibrator::solve_run() {
     s.phase = RunPhase::idle;
     if (accepted && sensor_run) {
       s.sensor = id;
-    } else if (accepted && is_hand_eye_run(current_->record().kind)) {
+    } else if (accepted && is_hand_eye(current_->record().kind)) {
       s.result = id;
       ++s.results;
     }

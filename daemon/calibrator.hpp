@@ -54,11 +54,11 @@ class Calibrator {
 
   // Whether START resume=<id> may continue run `id` of `kind` (it reads only the run's files); a refusal
   // is also STATUS's error.
-  Result<void> resumable(const std::string& id, std::string_view kind);
+  Result<void> resumable(const std::string& id, RunKind kind);
   // An automatic run of `kind` on `target` (none: the kind's usual one, or the resumed run's) and `poses`
   // poses (0: the configured number), or the rest of an interrupted one. started(id, total) is called
   // once the run is on disk, before the first move. An error before that leaves the state as it was.
-  Result<RunOutcome> run_auto(std::string_view kind, std::optional<TargetKind> target, int poses,
+  Result<RunOutcome> run_auto(RunKind kind, std::optional<TargetKind> target, int poses,
                               const std::optional<std::string>& resume,
                               const std::function<void(const std::string&, int)>& started);
   // One capture at the current pose into the current manual run (created on first use).
@@ -76,14 +76,22 @@ class Calibrator {
   // Whether a run of `kind` on `target` may begin now: the target is configured, the devices answer and
   // the flange is near its taught pose. A refusal (ErrorKind::refused or not_found, or the device's error)
   // is also STATUS's error.
-  Result<void> ready_to_run(std::string_view kind, TargetKind target);
+  Result<void> ready_to_run(RunKind kind, TargetKind target);
   std::optional<std::pair<EpsonPose, std::string_view>> taught_pose_of(TargetKind target) const;
   // The engine's check of every move of the current run: near the taught pose of its target.
   Result<void> check_run_move(const EpsonPose& move) const;
-  Result<RunDir> open_run(std::string_view kind, TargetKind target, int poses);
+  Result<RunDir> open_run(RunKind kind, TargetKind target, int poses);
   // The target a run of `kind` plans and measures on; nullptr when it is not configured.
-  const RunTarget* target_of(std::string_view kind, TargetKind target) const;
-  const Evaluation& evaluation_of(std::string_view kind, TargetKind target) const;
+  struct Pipeline {
+    RunKind kind;
+    TargetKind target;
+    const RunTarget* run_target;  // none: the target has no taught pose
+    const Evaluation* evaluation;
+  };
+  std::vector<Pipeline> pipelines() const;
+  std::optional<Pipeline> pipeline(RunKind kind, TargetKind target) const;
+  const RunTarget* target_of(RunKind kind, TargetKind target) const;
+  Result<const Evaluation*> evaluation_of(RunKind kind, TargetKind target) const;
   void use_sensor(const SensorModel& sensor);
   std::set<std::string> accepted_in(const RunDir& run) const;
   void check_against_sensor_run(RunOutcome& outcome) const;

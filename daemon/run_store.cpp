@@ -24,8 +24,11 @@ constexpr std::string_view kSensorRunComment = "# handeyed: the model of sensor 
 nlohmann::json record_json(const RunRecord& r) {
   nlohmann::json plan = nlohmann::json::array();
   for (const EpsonPose& p : r.plan) plan.push_back({p.x_mm, p.y_mm, p.z_mm, p.u_deg, p.v_deg, p.w_deg});
-  nlohmann::json j = {
-      {"format", kRunFormat}, {"id", r.id}, {"kind", r.kind}, {"state", to_string(r.state)}, {"plan", plan}};
+  nlohmann::json j = {{"format", kRunFormat},
+                      {"id", r.id},
+                      {"kind", to_string(r.kind)},
+                      {"state", to_string(r.state)},
+                      {"plan", plan}};
   if (!r.sensor_run.empty()) j["sensor_run"] = r.sensor_run;
   return j;
 }
@@ -49,7 +52,11 @@ Result<RunRecord> parse_record(const fs::path& file) {
     if (!j.is_object() || j.value("format", "") != kRunFormat)
       return fail(ErrorKind::invalid, fmt::format("{}: not a {} document", file.string(), kRunFormat));
     r.id = j.at("id").get<std::string>();
-    r.kind = j.at("kind").get<std::string>();
+    const std::string kind = j.at("kind").get<std::string>();
+    const auto parsed_kind = parse_run_kind(kind);
+    if (!parsed_kind)
+      return fail(ErrorKind::invalid, fmt::format("{}: unknown run kind \"{}\"", file.string(), kind));
+    r.kind = *parsed_kind;
     const std::string state = j.at("state").get<std::string>();
     const auto parsed = parse_run_state(state);
     if (!parsed || *parsed == RunState::broken)
@@ -125,10 +132,6 @@ double megabytes(std::uintmax_t bytes) {
 }
 
 }  // namespace
-
-std::string_view resume_command(std::string_view kind) {
-  return kind == kSensorRun ? "SENSOR START" : kind == kVerifyRun ? "VERIFY START" : "CALIB START";
-}
 
 bool RunDir::has_capture(const std::string& id) const {
   return std::ranges::any_of(index_.captures, [&](const DatasetCapture& c) { return c.id == id; });
@@ -297,7 +300,7 @@ Result<RunDir> RunStore::create(RunRecord record, Dataset index, const SensorMod
   run.record_.id = new_id();
   if (auto room = make_room(run.record_.id); !room) return std::unexpected(room.error());
   if (auto free = check_free_space(sensor, format); !free) return std::unexpected(free.error());
-  run.record_.state = run.record_.kind == kManualRun ? RunState::manual : RunState::running;
+  run.record_.state = run.record_.kind == RunKind::manual ? RunState::manual : RunState::running;
   run.dir_ = runs_dir() / run.record_.id;
   run.index_ = std::move(index);
   std::error_code ec;
@@ -335,17 +338,17 @@ Result<RunDir> RunStore::load(const std::string& id) const {
   return run;
 }
 
-Result<RunDir> RunStore::load_resumable(const std::string& id, std::string_view kind) const {
+Result<RunDir> RunStore::load_resumable(const std::string& id, RunKind kind) const {
   auto run = load(id);
   if (!run) return run;
   const RunRecord& r = run->record();
-  if (r.kind == kManualRun || !next_state(r.state, RunEvent::resume))
+  if (r.kind == RunKind::manual || !next_state(r.state, RunEvent::resume))
     return fail(ErrorKind::refused,
                 fmt::format("run {} is a {} run in state {}: only unfinished automatic runs resume", r.id,
-                            r.kind, to_string(r.state)));
+                            to_string(r.kind), to_string(r.state)));
   if (r.kind != kind)
-    return fail(ErrorKind::refused, fmt::format("run {} is a {} run: {} resume={} continues it", r.id, r.kind,
-                                                resume_command(r.kind), r.id));
+    return fail(ErrorKind::refused, fmt::format("run {} is a {} run: {} resume={} continues it", r.id,
+                                                to_string(r.kind), resume_command(r.kind), r.id));
   return run;
 }
 
@@ -358,7 +361,7 @@ RunRecord RunStore::record_in(const fs::path& dir) const {
   const std::string problem =
       r ? fmt::format("{}: names run {}, not this one", (dir / "run.json").string(), r->id)
         : r.error().message;
-  return {.id = id, .kind = "", .state = RunState::broken, .problem = problem};
+  return {.id = id, .state = RunState::broken, .problem = problem};
 }
 
 std::vector<RunRecord> RunStore::list() const {
@@ -468,7 +471,7 @@ std::optional<nlohmann::json> RunStore::read_json(const fs::path& file) const {
   return j ? std::optional(std::move(*j)) : std::nullopt;
 }
 
-std::optional<RunStore::LatestRun> RunStore::latest_run(std::string_view kind) const {
+std::optional<RunStore::LatestRun> RunStore::latest_run(RunKind kind) const {
   std::optional<RunRecord> latest;
   {
     std::lock_guard lock(mutex_);

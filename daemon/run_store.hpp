@@ -34,17 +34,9 @@
 
 namespace handeye {
 
-// The kinds of run: an automatic or a manual hand-eye run (circle target), an automatic sensor run
-// (chessboard), a verification run (new poses measured with the active result's X).
-inline constexpr std::string_view kAutoRun = "auto", kManualRun = "manual", kSensorRun = "sensor",
-                                  kVerifyRun = "verify";
-
-// The command that starts and resumes runs of this kind: CALIB START, SENSOR START, VERIFY START.
-std::string_view resume_command(std::string_view kind);
-
 struct RunRecord {
   std::string id{};
-  std::string kind{kAutoRun};
+  RunKind kind = RunKind::automatic;
   RunState state = RunState::running;
   std::vector<EpsonPose> plan{};  // automatic runs: the poses to visit, in order
   std::string sensor_run{};       // the sensor run whose model the run used; empty: the configured one
@@ -105,7 +97,7 @@ class RunStore {
                         PixelFormat format = PixelFormat::mono8);
   Result<RunDir> load(const std::string& id) const;  // a broken run: invalid, with the reason
   // An automatic run of `kind` that START resume=<id> may continue: not_found, or refused with the reason.
-  Result<RunDir> load_resumable(const std::string& id, std::string_view kind) const;
+  Result<RunDir> load_resumable(const std::string& id, RunKind kind) const;
   std::vector<RunRecord> list() const;  // oldest first, broken ones too
   // At most `max` of them from the `from`-th on, and how many there are in all.
   struct Page {
@@ -119,7 +111,7 @@ class RunStore {
     RunRecord record;
     std::optional<nlohmann::json> result;
   };
-  std::optional<LatestRun> latest_run(std::string_view kind) const;
+  std::optional<LatestRun> latest_run(RunKind kind) const;
 
   // The accepted result, if any: active-result.json as open() read it, or as accept() last wrote it (the
   // file is read once, never again per request).

@@ -273,11 +273,11 @@ void Service::on(const proto::Capture& r, const Caller& caller, Reply reply) {
 }
 
 void Service::on(const proto::CalibStart& r, Reply reply) {
-  start({kAutoRun, r.poses, r.resume, target_kind(r.target)}, reply);
+  start({RunKind::automatic, r.poses, r.resume, target_kind(r.target)}, reply);
 }
 
 void Service::on(const proto::SensorStart& r, Reply reply) {
-  start({kSensorRun, r.poses, r.resume, std::nullopt}, reply);
+  start({RunKind::sensor, r.poses, r.resume, std::nullopt}, reply);
 }
 
 void Service::on(const proto::SensorResult&, Reply reply) {
@@ -285,7 +285,7 @@ void Service::on(const proto::SensorResult&, Reply reply) {
 }
 
 void Service::on(const proto::VerifyStart& r, Reply reply) {
-  start({kVerifyRun, r.poses, r.resume, target_kind(r.target)}, reply);
+  start({RunKind::verify, r.poses, r.resume, target_kind(r.target)}, reply);
 }
 
 void Service::on(const proto::VerifyResult&, Reply reply) {
@@ -390,7 +390,7 @@ proto::Reply Service::result() const {
 
 // The newest verification run's result: the fixed point's scatter, or the gauge's spacings.
 proto::Reply Service::verify_result() const {
-  const auto latest = store_.latest_run(kVerifyRun);
+  const auto latest = store_.latest_run(RunKind::verify);
   if (!latest) return proto::err_reply(Code::not_found, "no verification yet: run VERIFY START");
   const RunRecord& run = latest->record;
   if (!latest->result)
@@ -493,7 +493,7 @@ void Service::start(const Start& start, Reply reply) {
 std::optional<proto::Reply> Service::run_automatic(const Start& start,
                                                    const std::function<void(proto::Reply)>& post) {
   auto started = [&](const std::string& id, int total) {
-    spdlog::info("{} run {}: started, {} poses", start.kind, id, total);
+    spdlog::info("{} run {}: started, {} poses", to_string(start.kind), id, total);
     post(proto::ok_reply(Fields().add("run", id).add("poses", total)));
   };
   auto outcome =

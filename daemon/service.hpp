@@ -59,7 +59,7 @@ class Service {
   static proto::Reply guarded(const std::function<proto::Reply()>& job);
   // An automatic run of `kind` (CALIB START, SENSOR START) with their parameters.
   struct Start {
-    std::string_view kind;
+    RunKind kind;
     std::optional<int> poses;
     std::optional<std::string> resume;
     std::optional<TargetKind> target;  // none: the kind's usual one (or the resumed run's)

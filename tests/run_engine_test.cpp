@@ -120,7 +120,7 @@ class RunEngineTest : public ::testing::Test {
             std::make_unique<FakeCamera>(cell_)};
   }
   Result<RunOutcome> run(Calibrator& calibrator, const std::optional<std::string>& resume = {},
-                         std::string_view kind = kAutoRun, std::optional<TargetKind> target = {}) {
+                         RunKind kind = RunKind::automatic, std::optional<TargetKind> target = {}) {
     calibrator.arm();
     return calibrator.run_auto(kind, target, 0, resume, [&](const std::string& id, int) { started_ = id; });
   }
@@ -198,14 +198,14 @@ TEST_F(RunEngineTest, AVerificationRunChecksTheActiveResultOnNewPoses) {
   config_.run.verify_poses = 8;
   config_.run.limits.max_K_mm = 0.2;
   Calibrator calibrator(config_, devices(), store_);
-  auto none = run(calibrator, {}, kVerifyRun);
+  auto none = run(calibrator, {}, RunKind::verify);
   ASSERT_FALSE(none);
   EXPECT_EQ(none.error().kind, ErrorKind::not_found);  // nothing to verify yet
   auto accept_X = [&](const Eigen::Isometry3d& X, const std::string& run_id) {
     ASSERT_TRUE(store_.accept(result_document(run_id, X)));
   };
   accept_X(cell_.world.T_flange_sensor, "truth");
-  auto verified = run(calibrator, {}, kVerifyRun);
+  auto verified = run(calibrator, {}, RunKind::verify);
   ASSERT_TRUE(verified) << verified.error().message;
   EXPECT_TRUE(verified->accepted) << verified->brief();
   const nlohmann::json& v = verified->document;
@@ -233,7 +233,7 @@ TEST_F(RunEngineTest, AVerificationRunChecksTheActiveResultOnNewPoses) {
   wrong.translation().x() += 1.0;
   accept_X(wrong, "wrong");
   cell_.pose = config_.run.taught_pose;
-  auto failed = run(calibrator, {}, kVerifyRun);
+  auto failed = run(calibrator, {}, RunKind::verify);
   ASSERT_TRUE(failed) << failed.error().message;
   EXPECT_FALSE(failed->accepted);
   EXPECT_GT(failed->document["K_mm"].get<double>(), 0.3);
@@ -249,14 +249,14 @@ TEST_F(RunEngineTest, AVerificationResumesOnItsOwnTargetWithTheResultItChecks) {
   ASSERT_TRUE(store_.accept(result_document("truth", cell_.world.T_flange_sensor)));
   Calibrator calibrator(config_, devices(), store_);
   cell_.fail_move = 3;
-  ASSERT_FALSE(run(calibrator, {}, kVerifyRun, TargetKind::sphere));
+  ASSERT_FALSE(run(calibrator, {}, RunKind::verify, TargetKind::sphere));
   const std::string id = started_;
   cell_.fail_move = -1;
   cell_.pose = *config_.sphere.taught_pose;
-  auto other = run(calibrator, id, kVerifyRun, TargetKind::circle);
+  auto other = run(calibrator, id, RunKind::verify, TargetKind::circle);
   ASSERT_FALSE(other);
   EXPECT_EQ(other.error().kind, ErrorKind::refused) << other.error().message;
-  auto resumed = run(calibrator, id, kVerifyRun);
+  auto resumed = run(calibrator, id, RunKind::verify);
   ASSERT_TRUE(resumed) << resumed.error().message;
   EXPECT_EQ(resumed->document["target"], "sphere");
   EXPECT_EQ(resumed->document["result_run"], "truth");
@@ -265,12 +265,12 @@ TEST_F(RunEngineTest, AVerificationResumesOnItsOwnTargetWithTheResultItChecks) {
 
   cell_.pose = *config_.sphere.taught_pose;
   cell_.fail_move = cell_.moves + 2;
-  ASSERT_FALSE(run(calibrator, {}, kVerifyRun, TargetKind::sphere));
+  ASSERT_FALSE(run(calibrator, {}, RunKind::verify, TargetKind::sphere));
   cell_.pose = *config_.sphere.taught_pose;
   cell_.fail_move = -1;
   fs::remove(dir_ / "runs" / started_ / "verified-result.json");
   const int moves = cell_.moves;
-  auto lost = run(calibrator, started_, kVerifyRun);
+  auto lost = run(calibrator, started_, RunKind::verify);
   ASSERT_FALSE(lost);
   EXPECT_EQ(lost.error().kind, ErrorKind::refused);
   EXPECT_EQ(cell_.moves, moves);
@@ -396,7 +396,7 @@ TEST_F(RunEngineTest, ACameraTimeoutIsATimeoutAndTheCaptureIsNotRecorded) {
 
 TEST_F(RunEngineTest, SensorStartWithoutAChessboardMovesNothing) {
   Calibrator calibrator(config_, devices(), store_);
-  auto refused = run(calibrator, {}, kSensorRun);
+  auto refused = run(calibrator, {}, RunKind::sensor);
   ASSERT_FALSE(refused);
   EXPECT_EQ(refused.error().kind, ErrorKind::not_found);
   EXPECT_NE(refused.error().message.find("chessboard.taught_pose"), std::string::npos);
@@ -409,7 +409,7 @@ TEST_F(RunEngineTest, SensorStartWithoutAChessboardMovesNothing) {
 TEST_F(RunEngineTest, AnAcceptedSensorRunIsTheModelOfTheRunsAfterIt) {
   configure_sensor_run(12);
   Calibrator calibrator(config_, devices(), store_);
-  auto outcome = run(calibrator, {}, kSensorRun);
+  auto outcome = run(calibrator, {}, RunKind::sensor);
   ASSERT_TRUE(outcome) << outcome.error().message;
   ASSERT_TRUE(outcome->accepted) << outcome->brief();
   ASSERT_TRUE(outcome->sensor);
@@ -440,13 +440,13 @@ TEST_F(RunEngineTest, ASensorRunResumesAfterAFaultAndIsNoHandEyeSolve) {
   configure_sensor_run(8);
   cell_.fail_move = 3;
   Calibrator calibrator(config_, devices(), store_);
-  auto stopped = run(calibrator, {}, kSensorRun);
+  auto stopped = run(calibrator, {}, RunKind::sensor);
   ASSERT_FALSE(stopped);
   EXPECT_EQ(stored_state(started_), RunState::error);
   const std::string id = started_;
-  EXPECT_FALSE(calibrator.resumable(id, kAutoRun));  // not as a hand-eye run
+  EXPECT_FALSE(calibrator.resumable(id, RunKind::automatic));  // not as a hand-eye run
   cell_.pose = *config_.chessboard.taught_pose;
-  auto resumed = run(calibrator, id, kSensorRun);
+  auto resumed = run(calibrator, id, RunKind::sensor);
   ASSERT_TRUE(resumed) << resumed.error().message;
   EXPECT_TRUE(resumed->accepted) << resumed->brief();
   EXPECT_EQ(resumed->recorded, 8);
@@ -465,7 +465,7 @@ TEST_F(RunEngineTest, ASensorRunThatNeverSeesTheBoardChangesNothing) {
   config_.chessboard.pose =
       EpsonPose{board.x_mm + 90.0, board.y_mm, board.z_mm, board.u_deg, board.v_deg, board.w_deg};
   Calibrator calibrator(config_, devices(), store_);
-  auto outcome = run(calibrator, {}, kSensorRun);
+  auto outcome = run(calibrator, {}, RunKind::sensor);
   ASSERT_FALSE(outcome);
   EXPECT_NE(outcome.error().message.find("0 usable chessboard views, 6 needed"), std::string::npos)
       << outcome.error().message;
@@ -501,7 +501,7 @@ TEST_F(RunEngineTest, ASensorRunsMovesAreCheckedAgainstTheBoardsTaughtPose) {
   far.y_mm -= 600.0;
   config_.chessboard.pose = far;
   Calibrator calibrator(config_, devices(), store_);
-  auto refused = run(calibrator, {}, kSensorRun);
+  auto refused = run(calibrator, {}, RunKind::sensor);
   ASSERT_FALSE(refused);
   EXPECT_NE(refused.error().message.find("mm from where chessboard.taught_pose puts it"), std::string::npos)
       << refused.error().message;

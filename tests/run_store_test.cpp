@@ -57,7 +57,7 @@ class RunStoreTest : public ::testing::Test {
   }
   // A run as the daemon left it, then its file `name` replaced by `text` (a crash, a hand edit).
   std::string run_with(RunStore& store, const std::string& name, const std::string& text) {
-    auto run = store.create({.kind = std::string(kAutoRun), .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
+    auto run = store.create({.kind = RunKind::automatic, .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
     EXPECT_TRUE(run);
     std::ofstream(run->path() / name) << text;
     return run->record().id;
@@ -100,11 +100,11 @@ TEST_F(RunStoreTest, ARunThatCannotBeReadIsBrokenWithTheReasonAndTheStoreOpens) 
     }
     EXPECT_EQ(to_string(r.state), "broken") << r.id;
     EXPECT_NE(r.problem.find(why[r.id]), std::string::npos) << r.id << ": " << r.problem;
-    auto resume = again.load_resumable(r.id, kAutoRun);
+    auto resume = again.load_resumable(r.id, RunKind::automatic);
     ASSERT_FALSE(resume) << r.id;
     EXPECT_NE(resume.error().message.find(why[r.id]), std::string::npos) << resume.error().message;
   }
-  EXPECT_TRUE(again.load_resumable(good, kAutoRun));
+  EXPECT_TRUE(again.load_resumable(good, RunKind::automatic));
 }
 
 // The data directory on a file system of `size` of its own (a tmpfs, in a mount namespace of the test's
@@ -136,7 +136,7 @@ TEST_F(RunStoreTest, AFullDiskFailsTheCaptureCleanlyAndTheStoreStillOpens) {
   sensor_.image_width = sensor_.image_height = 200;  // the frames': a run needs room for one capture
   RunStore store(dir_);
   ASSERT_TRUE(store.open());
-  auto run = store.create({.kind = std::string(kAutoRun), .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
+  auto run = store.create({.kind = RunKind::automatic, .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
   ASSERT_TRUE(run);
   Frame noise;  // incompressible: each PNG some 40 KB
   noise.image = cv::Mat(200, 200, CV_8UC1);
@@ -160,19 +160,19 @@ TEST_F(RunStoreTest, AFullDiskFailsTheCaptureCleanlyAndTheStoreStillOpens) {
   }
   RunStore full(dir_);
   ASSERT_TRUE(full.open());
-  auto none = full.create({.kind = std::string(kAutoRun), .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
+  auto none = full.create({.kind = RunKind::automatic, .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
   ASSERT_FALSE(none);
   EXPECT_EQ(none.error().kind, ErrorKind::no_space) << none.error().message;
   ASSERT_EQ(full.list().size(), 1u) << "a run that could not be made is not left behind";
   EXPECT_EQ(to_string(full.list()[0].state), "broken");
   EXPECT_NE(full.list()[0].problem.find("cannot mark it interrupted"), std::string::npos)
       << full.list()[0].problem;
-  EXPECT_FALSE(full.load_resumable(run->record().id, kAutoRun));
+  EXPECT_FALSE(full.load_resumable(run->record().id, RunKind::automatic));
   fs::remove(dir_ / "filler");
   RunStore room(dir_);
   ASSERT_TRUE(room.open());
   EXPECT_EQ(room.list()[0].state, RunState::interrupted);
-  EXPECT_TRUE(room.load_resumable(run->record().id, kAutoRun));
+  EXPECT_TRUE(room.load_resumable(run->record().id, RunKind::automatic));
 }
 
 // CALIB START on a disk with room for the run's small files but not for its first capture: the run is
@@ -189,14 +189,14 @@ TEST_F(RunStoreTest, ARunIsNotMadeWithoutRoomForItsFirstCapture) {
     }
   }
   fs::resize_file(dir_ / "filler", fs::file_size(dir_ / "filler") - (48 << 10));  // 48 KB free
-  auto none = store.create({.kind = std::string(kAutoRun), .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
+  auto none = store.create({.kind = RunKind::automatic, .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
   ASSERT_FALSE(none);
   EXPECT_EQ(none.error().kind, ErrorKind::no_space) << none.error().message;
   EXPECT_NE(none.error().message.find("200x200"), std::string::npos) << none.error().message;
   EXPECT_TRUE(store.list().empty());
   EXPECT_TRUE(fs::is_empty(dir_ / "runs"));
   fs::resize_file(dir_ / "filler", fs::file_size(dir_ / "filler") - (256 << 10));
-  auto run = store.create({.kind = std::string(kAutoRun), .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
+  auto run = store.create({.kind = RunKind::automatic, .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
   ASSERT_TRUE(run) << run.error().message;
   EXPECT_TRUE(run->add_capture("0001", {}, frame(1), frame(2)));
 }
@@ -205,7 +205,7 @@ TEST_F(RunStoreTest, CapturesAreOnDiskAndARunningRunIsInterruptedAfterARestart) 
   RunStore store(dir_);
   ASSERT_TRUE(store.open());
   const std::vector<EpsonPose> plan{{1, 2, 3, 4, 5, 6}, {7, 8, 9, 10, 11, 12}};
-  auto run = store.create({.kind = std::string(kAutoRun), .plan = plan, .sensor_run = "s1"}, {}, sensor_);
+  auto run = store.create({.kind = RunKind::automatic, .plan = plan, .sensor_run = "s1"}, {}, sensor_);
   ASSERT_TRUE(run) << run.error().message;
   ASSERT_TRUE(run->add_capture("0001", plan[0], frame(200), frame(10)));
   // The daemon dies here. A new one finds the run, its capture and its plan.
@@ -249,7 +249,7 @@ TEST_F(RunStoreTest, TheActiveResultIsReplacedOnlyByAccept) {
   EXPECT_TRUE(std::isnan(active->std_translation_mm[2]));  // null: not estimated
   EXPECT_EQ(active->used, 1);
   EXPECT_EQ(active->recorded, 3);
-  auto run = store.create({.kind = std::string(kManualRun)}, {}, sensor_);
+  auto run = store.create({.kind = RunKind::manual}, {}, sensor_);
   ASSERT_TRUE(run);
   ASSERT_TRUE(run->write_result({{"run", run->record().id}, {"accepted", false}}));
   RunStore again(dir_);
@@ -291,13 +291,12 @@ TEST_F(RunStoreTest, NoSuchRunNamesIt) {
 TEST_F(RunStoreTest, ARunResumesOnlyUnderItsOwnKind) {
   RunStore store(dir_);
   ASSERT_TRUE(store.open());
-  auto sensor_run =
-      store.create({.kind = std::string(kSensorRun), .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
+  auto sensor_run = store.create({.kind = RunKind::sensor, .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
   ASSERT_TRUE(sensor_run);
   ASSERT_TRUE(RunStore(dir_).open());  // a restart: the run is interrupted
   const std::string id = sensor_run->record().id;
-  EXPECT_TRUE(store.load_resumable(id, kSensorRun));
-  auto wrong = store.load_resumable(id, kAutoRun);
+  EXPECT_TRUE(store.load_resumable(id, RunKind::sensor));
+  auto wrong = store.load_resumable(id, RunKind::automatic);
   ASSERT_FALSE(wrong);
   EXPECT_EQ(wrong.error().kind, ErrorKind::refused);
   EXPECT_NE(wrong.error().message.find("SENSOR START resume=" + id), std::string::npos)
@@ -314,7 +313,7 @@ TEST_F(RunStoreTest, TheActiveSensorIsReadBackOrRefused) {
   EXPECT_FALSE(*none);
   SensorModel calibrated = sensor_;
   calibrated.camera_matrix(0, 0) = 1251.25;
-  auto s1 = store.create({.kind = std::string(kSensorRun)}, {}, sensor_);
+  auto s1 = store.create({.kind = RunKind::sensor}, {}, sensor_);
   ASSERT_TRUE(s1);
   ASSERT_TRUE(s1->write_result({{"run", s1->record().id}, {"reprojection_rms_px", 0.07}}));
   ASSERT_TRUE(store.accept_sensor(calibrated, s1->record().id));
@@ -340,8 +339,8 @@ TEST_F(RunStoreTest, TheActiveSensorIsReadBackOrRefused) {
 TEST_F(RunStoreTest, TheListingComesFromTheIndexAndShowsEachWriteAtOnce) {
   RunStore store(dir_);
   ASSERT_TRUE(store.open());
-  auto first = store.create({.kind = std::string(kAutoRun), .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
-  auto second = store.create({.kind = std::string(kManualRun)}, {}, sensor_);
+  auto first = store.create({.kind = RunKind::automatic, .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
+  auto second = store.create({.kind = RunKind::manual}, {}, sensor_);
   ASSERT_TRUE(first && second);
   ASSERT_TRUE(first->apply(RunEvent::abort));
   fs::remove(first->path() / "run.json");
@@ -371,7 +370,7 @@ TEST_F(RunStoreTest, KeepRunsDeletesTheOldestFinishedRunsOnly) {
     ASSERT_TRUE(unlimited.open());
     for (const RunEvent end :
          {RunEvent::abort, RunEvent::abort, RunEvent::stop, RunEvent::abort, RunEvent::fault}) {
-      auto run = unlimited.create({.kind = std::string(kAutoRun), .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
+      auto run = unlimited.create({.kind = RunKind::automatic, .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
       ASSERT_TRUE(run) << run.error().message;
       ASSERT_TRUE(run->apply(end));
       id.push_back(run->record().id);
@@ -381,7 +380,7 @@ TEST_F(RunStoreTest, KeepRunsDeletesTheOldestFinishedRunsOnly) {
   }
   RunStore store(dir_, {.keep_runs = 3});
   ASSERT_TRUE(store.open());
-  auto next = store.create({.kind = std::string(kManualRun)}, {}, sensor_);
+  auto next = store.create({.kind = RunKind::manual}, {}, sensor_);
   ASSERT_TRUE(next) << next.error().message;
   const std::vector<std::string> kept{id[0], id[1], id[2], next->record().id};
   EXPECT_EQ(ids(store.list()), kept);
@@ -422,7 +421,7 @@ TEST_F(RunStoreTest, RetentionDeletesOnlyTheDaemonsOwnFinishedRuns) {
     RunStore unlimited(dir_);
     ASSERT_TRUE(unlimited.open());
     for (std::string* id : {&broken, &finished}) {
-      auto run = unlimited.create({.kind = std::string(kManualRun)}, {}, sensor_);
+      auto run = unlimited.create({.kind = RunKind::manual}, {}, sensor_);
       ASSERT_TRUE(run && run->add_capture("0001", {}, frame(200), frame(10)));
       ASSERT_TRUE(run->apply(RunEvent::solve) && run->apply(RunEvent::rejected));
       *id = run->record().id;
@@ -434,7 +433,7 @@ TEST_F(RunStoreTest, RetentionDeletesOnlyTheDaemonsOwnFinishedRuns) {
   fs::copy(runs / finished, runs / "0-operator-backup", fs::copy_options::recursive);
   RunStore store(dir_, {.keep_runs = 1});
   ASSERT_TRUE(store.open());
-  auto next = store.create({.kind = std::string(kManualRun)}, {}, sensor_);
+  auto next = store.create({.kind = RunKind::manual}, {}, sensor_);
   ASSERT_TRUE(next) << next.error().message;
   EXPECT_EQ(ids(store.list()), (std::vector<std::string>{copy, broken, next->record().id}));
   EXPECT_FALSE(fs::exists(runs / finished));
@@ -454,11 +453,11 @@ TEST_F(RunStoreTest, MaxBytesRefusesTheCaptureWhenNothingCanBeDeleted) {
   ASSERT_TRUE(store.open());
   Frame noise;  // incompressible: each PNG some 4 KB
   noise.image = cv::Mat(64, 64, CV_8UC1);
-  auto old = store.create({.kind = std::string(kManualRun)}, {}, sensor_);
+  auto old = store.create({.kind = RunKind::manual}, {}, sensor_);
   ASSERT_TRUE(old);
   ASSERT_TRUE(old->add_capture("0001", {}, noise, noise));
   ASSERT_TRUE(old->apply(RunEvent::solve) && old->apply(RunEvent::rejected));
-  auto run = store.create({.kind = std::string(kManualRun)}, {}, sensor_);
+  auto run = store.create({.kind = RunKind::manual}, {}, sensor_);
   ASSERT_TRUE(run);
   Result<void> added;
   for (int n = 1; n <= 20 && added; ++n) {
@@ -475,7 +474,7 @@ TEST_F(RunStoreTest, MaxBytesRefusesTheCaptureWhenNothingCanBeDeleted) {
   for (const auto& e : fs::recursive_directory_iterator(dir_ / "runs"))
     if (e.is_regular_file()) bytes += e.file_size();
   EXPECT_LT(bytes, kMaxBytes + 12000) << "over the limit by more than one capture";
-  auto refused = store.create({.kind = std::string(kManualRun)}, {}, sensor_);
+  auto refused = store.create({.kind = RunKind::manual}, {}, sensor_);
   ASSERT_FALSE(refused);
   EXPECT_EQ(refused.error().kind, ErrorKind::no_space);
 }
