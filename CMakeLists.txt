@@ -80,7 +80,7 @@ install(TARGETS handeyed handeye handeyectl RUNTIME DESTINATION ${CMAKE_INSTALL_
 install(FILES drivers/epson/handeye_server.prg drivers/epson/INSTALL.md
         DESTINATION ${CMAKE_INSTALL_DATADIR}/handeyed/epson)
 
-# cmake --build build --target package: the Debian package a sensor PC is set up from (README
+# cmake --build build --target package: the Debian package a sensor PC is set up from (docs/INSTALL.md
 # "Installing on a sensor PC"), what cmake --install installs, under /usr (and the configuration in
 # /etc/handeyed) whatever prefix this tree was configured for: the unit's paths follow (systemd/).
 # packaging/: the configuration is a conffile, shipped 0640 (stage.cmake) and given the service's

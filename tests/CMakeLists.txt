@@ -127,7 +127,7 @@ if(HANDEYE_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_executable(solve_bench bench/solve_bench.cpp)
   target_link_libraries(solve_bench PRIVATE handeye_test_support handeye_calib benchmark::benchmark handeye_warnings)
-  # A short run keeps the benchmark building and working; the figures come from a full run (see README).
+  # A short run keeps the benchmark building and working; the figures come from a full run (see docs/USAGE.md "Benchmarks").
   add_test(NAME solve_bench_smoke COMMAND solve_bench --benchmark_min_time=0.01)
   add_executable(stripe_bench bench/stripe_bench.cpp)
   target_link_libraries(stripe_bench PRIVATE handeye_calib benchmark::benchmark handeye_warnings)
