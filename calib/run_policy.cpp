@@ -58,4 +58,40 @@ std::vector<std::string> sensor_problems(const SensorCalibration& c, const Senso
   return problems;
 }
 
+std::vector<std::string> verification_problems(const VerifyReport& report, const ValidationLimits& limits) {
+  if (report.K_mm <= limits.max_K_mm) return {};
+  return {fmt::format("K = {:.4f} mm exceeds {} mm", report.K_mm, limits.max_K_mm)};
+}
+
+std::vector<std::string> gauge_problems(const GaugeReport& report, double max_spacing_error_mm) {
+  std::vector<std::string> problems;
+  if (static_cast<int>(report.crests.size()) < report.crests_on_gauge)
+    problems.push_back(fmt::format("only {} of the gauge's {} crests were measured", report.crests.size(),
+                                   report.crests_on_gauge));
+  // A round is the k-th point of every crest: a crest with fewer points than the others (a capture left
+  // out) would pair points of different rounds in Table 4.
+  const int rounds = static_cast<int>(report.rounds.size());
+  for (const GaugeReport::CrestLine& c : report.crests)
+    if (static_cast<int>(c.points.size()) != rounds)
+      problems.push_back(
+          fmt::format("crest {} was measured in {} of {} rounds", c.index, c.points.size(), rounds));
+  for (const GaugeReport::Distance& d : report.table4)
+    if (!std::isfinite(d.measured_mm)) problems.push_back(fmt::format("{} was not measured", d.name));
+  for (const GaugeReport::Spacing& d : report.spacings)
+    if (!(std::abs(d.measured_mm - d.nominal_mm) <= max_spacing_error_mm))
+      problems.push_back(fmt::format("crests {} to {}: {:.4f} mm, {:+.4f} mm from nominal (limit {} mm)",
+                                     d.from, d.to, d.measured_mm, d.measured_mm - d.nominal_mm,
+                                     max_spacing_error_mm));
+  return problems;
+}
+
+Eigen::Isometry3d target_placement(const std::optional<EpsonPose>& configured, const EpsonPose& taught,
+                                   const Eigen::Isometry3d& nominal_X, double depth_mm) {
+  if (configured) return configured->to_isometry();
+  Eigen::Isometry3d T_sensor_target = Eigen::Isometry3d::Identity();
+  T_sensor_target.linear() = Eigen::Vector3d(1.0, -1.0, -1.0).asDiagonal();  // x_G = X_L, z_G = -Z_L
+  T_sensor_target.translation() = Eigen::Vector3d(0.0, 0.0, depth_mm);
+  return taught.to_isometry() * nominal_X * T_sensor_target;
+}
+
 }  // namespace handeye

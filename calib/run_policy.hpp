@@ -11,8 +11,10 @@
 #include "calib/capture.hpp"
 #include "calib/epson_pose.hpp"
 #include "calib/error.hpp"
+#include "calib/sawtooth.hpp"
 #include "calib/sensor_calib.hpp"
 #include "calib/solve.hpp"
+#include "calib/verify.hpp"
 
 namespace handeye {
 
@@ -42,6 +44,18 @@ struct ValidationLimits {
 };
 // Why the result may not be accepted; empty when it may.
 std::vector<std::string> validation_problems(const SolveReport& report, const ValidationLimits& limits);
+// Why a verification does not pass (its K over max_K_mm); empty when it does. It replaces nothing either way.
+std::vector<std::string> verification_problems(const VerifyReport& report, const ValidationLimits& limits);
+// Why a gauge measurement does not pass: a crest missing, or missing from a round (Table 4 would pair
+// points of different rounds), EF, CD or AB not measured, or a spacing more than max_spacing_error_mm
+// from nominal; empty when it passes.
+std::vector<std::string> gauge_problems(const GaugeReport& report, double max_spacing_error_mm);
+
+// Where a target stands in the base frame when only its taught pose is known: the flange at `taught`
+// puts it, under the nominal X, on the laser line at depth `depth_mm` (the middle of the range), the plate
+// facing the sensor, x_G along the line. A configured pose, when given, is where it stands.
+Eigen::Isometry3d target_placement(const std::optional<EpsonPose>& configured, const EpsonPose& taught,
+                                   const Eigen::Isometry3d& nominal_X, double depth_mm);
 
 // What an accepted sensor calibration must meet (the simulated cell's gives some 0.1 px and 0.01 mm).
 struct SensorLimits {

@@ -242,11 +242,9 @@ void read_sawtooth(ConfigFile& f, DaemonConfig& c) {
 
 // The pose of a target under its taught pose: the sensor over its centre at the middle of the range,
 // x along the laser line, the target facing the sensor.
-Eigen::Isometry3d under_taught_pose(const EpsonPose& taught, const RunConfig& run) {
-  Eigen::Isometry3d T_sensor_target = Eigen::Isometry3d::Identity();
-  T_sensor_target.linear() = Eigen::Vector3d(1.0, -1.0, -1.0).asDiagonal();  // x_G = X_L, z_G = -Z_L
-  T_sensor_target.translation() = Eigen::Vector3d(0.0, 0.0, 0.5 * (run.plan.z_min_mm + run.plan.z_max_mm));
-  return taught.to_isometry() * run.nominal_X * T_sensor_target;
+Eigen::Isometry3d placement(const std::optional<EpsonPose>& configured, const EpsonPose& taught,
+                            const RunConfig& run) {
+  return target_placement(configured, taught, run.nominal_X, 0.5 * (run.plan.z_min_mm + run.plan.z_max_mm));
 }
 
 }  // namespace
@@ -284,19 +282,19 @@ Result<void> apply_daemon_section(const std::filesystem::path& file, DaemonConfi
 }
 
 Eigen::Isometry3d target_pose(const RunConfig& run) {
-  return run.target_pose ? run.target_pose->to_isometry() : under_taught_pose(run.taught_pose, run);
+  return placement(run.target_pose, run.taught_pose, run);
 }
 
 Eigen::Isometry3d board_pose(const ChessboardConfig& chessboard, const RunConfig& run) {
-  return chessboard.pose ? chessboard.pose->to_isometry() : under_taught_pose(*chessboard.taught_pose, run);
+  return placement(chessboard.pose, *chessboard.taught_pose, run);
 }
 
 Eigen::Isometry3d sphere_pose(const SphereConfig& sphere, const RunConfig& run) {
-  return sphere.pose ? sphere.pose->to_isometry() : under_taught_pose(*sphere.taught_pose, run);
+  return placement(sphere.pose, *sphere.taught_pose, run);
 }
 
 Eigen::Isometry3d gauge_pose(const GaugeConfig& gauge, const RunConfig& run) {
-  return gauge.pose ? gauge.pose->to_isometry() : under_taught_pose(*gauge.taught_pose, run);
+  return placement(gauge.pose, *gauge.taught_pose, run);
 }
 
 }  // namespace handeye

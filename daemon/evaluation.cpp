@@ -90,9 +90,7 @@ Result<RunOutcome> VerifyEvaluation::evaluate(const std::filesystem::path& run_d
   if (!measured) return std::unexpected(measured.error());
   auto report = verify(measured->observations, checked->X);
   if (!report) return std::unexpected(report.error());
-  std::vector<std::string> problems;
-  if (!(report->K_mm <= limits_.max_K_mm))
-    problems.push_back(fmt::format("K = {:.4f} mm exceeds {} mm", report->K_mm, limits_.max_K_mm));
+  std::vector<std::string> problems = verification_problems(*report, limits_);
   nlohmann::json document = verify_json(*report);
   document["result_run"] = checked->document.value("run", "");  // an object: it held X
   return outcome(run, *dataset, std::move(document), std::move(problems));
@@ -108,24 +106,7 @@ Result<RunOutcome> GaugeEvaluation::evaluate(const std::filesystem::path& run_di
   if (!measured) return std::unexpected(measured.error());
   auto report = measure_gauge(measured->observations, *dataset->index.sawtooth);
   if (!report) return std::unexpected(report.error());
-  std::vector<std::string> problems;
-  if (static_cast<int>(report->crests.size()) < report->crests_on_gauge)
-    problems.push_back(fmt::format("only {} of the gauge's {} crests were measured", report->crests.size(),
-                                   report->crests_on_gauge));
-  // A round is the k-th point of every crest: a crest with fewer points than the others (a capture left
-  // out) would pair points of different rounds in Table 4.
-  const int rounds = static_cast<int>(report->rounds.size());
-  for (const GaugeReport::CrestLine& c : report->crests)
-    if (static_cast<int>(c.points.size()) != rounds)
-      problems.push_back(
-          fmt::format("crest {} was measured in {} of {} rounds", c.index, c.points.size(), rounds));
-  for (const GaugeReport::Distance& d : report->table4)
-    if (!std::isfinite(d.measured_mm)) problems.push_back(fmt::format("{} was not measured", d.name));
-  for (const GaugeReport::Spacing& d : report->spacings)
-    if (!(std::abs(d.measured_mm - d.nominal_mm) <= max_spacing_error_mm_))
-      problems.push_back(fmt::format("crests {} to {}: {:.4f} mm, {:+.4f} mm from nominal (limit {} mm)",
-                                     d.from, d.to, d.measured_mm, d.measured_mm - d.nominal_mm,
-                                     max_spacing_error_mm_));
+  std::vector<std::string> problems = gauge_problems(*report, max_spacing_error_mm_);
   nlohmann::json document = measure_json(*report);
   document["result_run"] = checked->document.value("run", "");
   return outcome(run, *dataset, std::move(document), std::move(problems));

@@ -128,5 +128,29 @@ TEST(RunPolicy, ValidationNamesEachLimitAndRefusesNotANumber) {
   EXPECT_NE(problems[2].find("rotation std 0.3000 deg"), std::string::npos);
 }
 
+// A verification passes on K alone; NaN (not measured) never passes.
+TEST(Validation, AVerificationPassesOnItsK) {
+  VerifyReport r;
+  r.K_mm = 0.2;
+  EXPECT_TRUE(verification_problems(r, {}).empty());
+  r.K_mm = NAN;
+  ASSERT_EQ(verification_problems(r, {}).size(), 1u);
+  EXPECT_EQ(verification_problems(r, {})[0], "K = nan mm exceeds 0.5 mm");
+}
+
+// Worked by hand: the flange at (100, 200, 500) looking down (W = 180), the sensor 300 mm out along the
+// flange's z; the target mid-range (80 mm) further along the sensor's z, its normal back at the sensor.
+TEST(Placement, ATaughtPosePutsTheTargetOnTheLaserLineAtMidRange) {
+  const EpsonPose taught{100, 200, 500, 0, 0, 180};
+  const Eigen::Isometry3d X(Eigen::Translation3d(0, 0, 300));
+  const Eigen::Isometry3d T = target_placement(std::nullopt, taught, X, 80.0);
+  EXPECT_NEAR((T.translation() - Eigen::Vector3d(100, 200, 120)).norm(), 0.0, 1e-9);
+  EXPECT_NEAR((T.linear().col(2) - Eigen::Vector3d(0, 0, 1)).norm(), 0.0, 1e-9);  // z_G up, at the sensor
+  EXPECT_NEAR((T.linear().col(0) - Eigen::Vector3d(1, 0, 0)).norm(), 0.0, 1e-9);  // x_G along x_L
+  const EpsonPose configured{1, 2, 3, 0, 0, 0};
+  EXPECT_NEAR((target_placement(configured, taught, X, 80.0).translation() - Eigen::Vector3d(1, 2, 3)).norm(),
+              0.0, 1e-12);
+}
+
 }  // namespace
 }  // namespace handeye
