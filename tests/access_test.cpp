@@ -381,14 +381,18 @@ TEST_F(Access, PollingNeverLocksControlOut) {
         if (raw.line().substr(0, 7) == "OK pose") ++polls;
       }
     });
-  int refused = 0;
-  for (int i = 0; i < 20; ++i) refused += !control.ask(i % 2 ? "LASER OFF" : "LASER ON").ok;
+  // LASER commands until the pollers have polled 20 times meanwhile (however slow the machine makes
+  // either), at least 20 of them; none may be refused.
+  int refused = 0, commands = 0;
+  const auto deadline = std::chrono::steady_clock::now() + 60s;
+  while ((commands < 20 || polls < 20) && std::chrono::steady_clock::now() < deadline)
+    refused += !control.ask(commands++ % 2 ? "LASER OFF" : "LASER ON").ok;
   const auto start = control.ask("CALIB START poses=6");
   done = true;
   for (auto& t : pollers) t.join();
-  EXPECT_EQ(refused, 0);
+  EXPECT_EQ(refused, 0) << "of " << commands;
   EXPECT_TRUE(start.ok) << start.message;
-  EXPECT_GT(polls, 20);
+  EXPECT_GE(polls, 20) << "in 60 s of " << commands << " commands";
   EXPECT_TRUE(control.ask("CALIB ABORT").ok);
 }
 
