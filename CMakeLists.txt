@@ -2,8 +2,9 @@ cmake_minimum_required(VERSION 3.25)
 project(handeyed VERSION 0.1.0 LANGUAGES CXX)
 
 # handeyed: hand-eye calibration for robot-mounted line structured-light sensors.
-# Layout, dependencies one way: calib/ (pure math and vision) <- io/ (files, datasets, configuration) <-
-# drivers/ (devices) <- sim/ (simulated cell) <- daemon/, tools/ (CLIs); proto/ (PLC protocol); systemd/; tests/.
+# Layout, dependencies one way: core/ (Error, numbers, the Epson pose) <- calib/ (pure math and vision) <- io/
+# (files, datasets, configuration), sim/ (simulated cell); core/ <- drivers/ (devices), proto/ (PLC
+# protocol); all <- daemon/, tools/ (CLIs); systemd/; tests/.
 
 set(CMAKE_CXX_STANDARD 23)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -59,11 +60,13 @@ find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 
 enable_testing()
 
+add_subdirectory(core)
 add_subdirectory(calib)
 add_subdirectory(io)
 add_subdirectory(drivers)
 add_subdirectory(sim)
 add_subdirectory(proto)
+add_subdirectory(report)
 add_subdirectory(tools)
 add_subdirectory(daemon)
 add_subdirectory(systemd)

@@ -4,7 +4,6 @@ add_library(handeye_calib
   chessboard.cpp
   conic.cpp
   dataset.cpp
-  epson_pose.cpp
   laser_profile.cpp
   linear_solve.cpp
   ml_refine.cpp
@@ -25,7 +24,7 @@ add_library(handeye_calib
 )
 target_include_directories(handeye_calib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(handeye_calib
-  PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json ${OpenCV_LIBS}
+  PUBLIC handeye_core Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json ${OpenCV_LIBS}
   PRIVATE Ceres::ceres handeye_warnings)
 # The stripe pass streams every pixel of every frame; let the compiler vectorise it fully.
 set_source_files_properties(stripe.cpp PROPERTIES COMPILE_OPTIONS "-O3")

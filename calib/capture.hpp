@@ -17,11 +17,11 @@
 #include <opencv2/core.hpp>
 #include <string>
 
-#include "calib/error.hpp"
 #include "calib/laser_profile.hpp"
 #include "calib/sensor_model.hpp"
 #include "calib/stripe.hpp"
 #include "calib/target.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "calib/error.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 

@@ -8,9 +8,9 @@
 #include <vector>
 
 #include "calib/chessboard.hpp"
-#include "calib/epson_pose.hpp"
-#include "calib/error.hpp"
 #include "calib/target.hpp"
+#include "core/epson_pose.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 

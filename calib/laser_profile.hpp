@@ -8,9 +8,9 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
-#include "calib/error.hpp"
 #include "calib/sensor_model.hpp"
 #include "calib/stripe.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 

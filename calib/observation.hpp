@@ -4,7 +4,7 @@
 #include <Eigen/Core>
 #include <string>
 
-#include "calib/epson_pose.hpp"
+#include "core/epson_pose.hpp"
 
 namespace handeye {
 

@@ -8,7 +8,7 @@
 #include <map>
 #include <string>
 
-#include "calib/parse_number.hpp"
+#include "core/parse_number.hpp"
 
 namespace handeye {
 namespace {

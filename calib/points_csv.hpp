@@ -11,8 +11,8 @@
 #include <string_view>
 #include <vector>
 
-#include "calib/error.hpp"
 #include "calib/observation.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 

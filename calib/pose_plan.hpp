@@ -13,10 +13,10 @@
 #include <vector>
 
 #include "calib/chessboard.hpp"
-#include "calib/epson_pose.hpp"
-#include "calib/error.hpp"
 #include "calib/sensor_model.hpp"
 #include "calib/target.hpp"
+#include "core/epson_pose.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 

@@ -8,8 +8,8 @@
 #include <optional>
 #include <string>
 
-#include "calib/error.hpp"
 #include "calib/solve.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 

@@ -9,12 +9,12 @@
 #include <vector>
 
 #include "calib/capture.hpp"
-#include "calib/epson_pose.hpp"
-#include "calib/error.hpp"
 #include "calib/sawtooth.hpp"
 #include "calib/sensor_calib.hpp"
 #include "calib/solve.hpp"
 #include "calib/verify.hpp"
+#include "core/epson_pose.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 

@@ -12,11 +12,11 @@
 #include "calib/capture.hpp"
 #include "calib/chessboard.hpp"
 #include "calib/dataset.hpp"
-#include "calib/epson_pose.hpp"
 #include "calib/pose_plan.hpp"
 #include "calib/run_policy.hpp"
 #include "calib/sawtooth.hpp"
 #include "calib/sphere.hpp"
+#include "core/epson_pose.hpp"
 
 namespace handeye {
 

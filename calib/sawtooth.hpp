@@ -25,11 +25,11 @@
 #include <string_view>
 #include <vector>
 
-#include "calib/error.hpp"
 #include "calib/laser_profile.hpp"
 #include "calib/sensor_model.hpp"
 #include "calib/stripe.hpp"
 #include "calib/target.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 

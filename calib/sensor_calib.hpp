@@ -26,10 +26,10 @@
 #include <vector>
 
 #include "calib/chessboard.hpp"
-#include "calib/epson_pose.hpp"
-#include "calib/error.hpp"
 #include "calib/sensor_model.hpp"
 #include "calib/stripe.hpp"
+#include "core/epson_pose.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 

@@ -13,7 +13,7 @@
 #include <string_view>
 #include <vector>
 
-#include "calib/error.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 

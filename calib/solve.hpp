@@ -17,9 +17,9 @@
 #include <string_view>
 #include <vector>
 
-#include "calib/epson_pose.hpp"
-#include "calib/error.hpp"
 #include "calib/observation.hpp"
+#include "core/epson_pose.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 

@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include "calib/error.hpp"
 #include "calib/solve.hpp"
+#include "core/error.hpp"
 
 namespace handeye::detail {
 

@@ -14,7 +14,7 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
-#include "calib/error.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 

@@ -3,6 +3,9 @@
 #include <fmt/format.h>
 
 #include <nlohmann/json.hpp>
+#include <numbers>
+
+#include "core/epson_pose.hpp"
 
 #include "calib/solve.hpp"
 
@@ -59,6 +62,18 @@ Result<Eigen::Isometry3d> T_flange_sensor_of(const nlohmann::json& doc, std::str
       M(r, c) = v.get<double>();
     }
   return Eigen::Isometry3d(M);
+}
+
+std::string truth_comparison(const Eigen::Isometry3d& X_true, const Eigen::Isometry3d& X) {
+  const double rot =
+      Eigen::AngleAxisd(X.linear() * X_true.linear().transpose()).angle() * 180.0 / std::numbers::pi;
+  const Eigen::Vector3d dt = X.translation() - X_true.translation();
+  const EpsonPose tool = EpsonPose::from_isometry(X_true);
+  return fmt::format(
+      "  true tool: {:.4f}, {:.4f}, {:.4f}, {:.4f}, {:.4f}, {:.4f}\n"
+      "  error: translation {:.4f} mm ({:+.4f}, {:+.4f}, {:+.4f}), rotation {:.4f} deg\n",
+      tool.x_mm, tool.y_mm, tool.z_mm, tool.u_deg, tool.v_deg, tool.w_deg, dt.norm(), dt.x(), dt.y(), dt.z(),
+      rot);
 }
 
 }  // namespace handeye

@@ -10,8 +10,8 @@
 #include <string_view>
 #include <vector>
 
-#include "calib/error.hpp"
 #include "calib/observation.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 
@@ -40,5 +40,8 @@ nlohmann::json verify_json(const VerifyReport& report);
 // sensor report's hand_eye object; `source` names it in the error.
 Result<Eigen::Isometry3d> parse_T_flange_sensor(std::string_view text, std::string_view source);
 Result<Eigen::Isometry3d> T_flange_sensor_of(const nlohmann::json& doc, std::string_view source);
+
+// "true tool ..., error: translation ... mm, rotation ... deg" of X against X_true (a simulator's truth).
+std::string truth_comparison(const Eigen::Isometry3d& X_true, const Eigen::Isometry3d& X);
 
 }  // namespace handeye

@@ -9,8 +9,9 @@ add_library(handeye_daemon access.cpp config.cpp run_store.cpp run_engine.cpp ev
             notify.cpp modbus_server.cpp)
 target_include_directories(handeye_daemon PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(handeye_daemon PRIVATE HANDEYE_VERSION="${PROJECT_VERSION}")
-target_link_libraries(handeye_daemon PUBLIC handeye_calib handeye_drivers handeye_proto handeye_io handeye_sim spdlog::spdlog
+target_link_libraries(handeye_daemon PUBLIC handeye_calib handeye_drivers handeye_proto handeye_io spdlog::spdlog
                       PRIVATE PkgConfig::SYSTEMD PkgConfig::MODBUS handeye_warnings)
 
 add_executable(handeyed main.cpp)
-target_link_libraries(handeyed PRIVATE handeye_daemon CLI11::CLI11 handeye_warnings)
+# The simulated cell (--sim) is linked into the daemon's program only, never into its library.
+target_link_libraries(handeyed PRIVATE handeye_daemon handeye_sim CLI11::CLI11 handeye_warnings)

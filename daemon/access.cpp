@@ -7,7 +7,7 @@
 #include <atomic>
 #include <utility>
 
-#include "calib/parse_number.hpp"
+#include "core/parse_number.hpp"
 
 namespace handeye {
 namespace {

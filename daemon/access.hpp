@@ -11,7 +11,7 @@
 #include <string_view>
 #include <vector>
 
-#include "calib/error.hpp"
+#include "core/error.hpp"
 #include "proto/protocol.hpp"
 
 namespace handeye {

@@ -3,7 +3,7 @@
 // codes"). Requests the parser rejects carry their code already (400, 404, 413); this is for what goes
 // wrong after that. Header-only, so that proto_test checks the table without linking the daemon.
 
-#include "calib/error.hpp"
+#include "core/error.hpp"
 #include "proto/protocol.hpp"
 
 namespace handeye {

@@ -8,7 +8,7 @@
 #include <memory>
 #include <string>
 
-#include "calib/error.hpp"
+#include "core/error.hpp"
 #include "daemon/run_engine.hpp"
 #include "drivers/camera.hpp"
 

@@ -11,11 +11,11 @@
 #include <vector>
 
 #include "calib/capture.hpp"
-#include "calib/error.hpp"
 #include "calib/run_policy.hpp"
 #include "calib/sawtooth.hpp"
 #include "calib/sensor_calib.hpp"
 #include "calib/solve.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 

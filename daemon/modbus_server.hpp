@@ -11,7 +11,7 @@
 #include <memory>
 #include <string>
 
-#include "calib/error.hpp"
+#include "core/error.hpp"
 #include "daemon/access.hpp"
 #include "daemon/calibrator.hpp"
 #include "daemon/run_store.hpp"

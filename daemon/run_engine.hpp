@@ -13,9 +13,9 @@
 #include <string>
 
 #include "calib/capture.hpp"
-#include "calib/epson_pose.hpp"
 #include "calib/run_state.hpp"
 #include "calib/run_target.hpp"
+#include "core/epson_pose.hpp"
 #include "daemon/run_store.hpp"
 #include "drivers/camera.hpp"
 #include "drivers/laser.hpp"

@@ -25,11 +25,11 @@
 #include <vector>
 
 #include "calib/dataset.hpp"
-#include "calib/epson_pose.hpp"
-#include "calib/error.hpp"
 #include "calib/result_format.hpp"
 #include "calib/run_state.hpp"
 #include "calib/sensor_model.hpp"
+#include "core/epson_pose.hpp"
+#include "core/error.hpp"
 #include "drivers/camera.hpp"
 
 namespace handeye {

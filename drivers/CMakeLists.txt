@@ -21,4 +21,4 @@ target_include_directories(handeye_drivers PUBLIC ${PROJECT_SOURCE_DIR})
 # new/delete everywhere; with aligned_alloc its inline aligned_new/aligned_delete can disagree across
 # translation units, which AddressSanitizer reports as alloc-dealloc-mismatch.
 target_compile_definitions(handeye_drivers PUBLIC ASIO_STANDALONE ASIO_NO_DEPRECATED ASIO_DISABLE_STD_ALIGNED_ALLOC)
-target_link_libraries(handeye_drivers PUBLIC handeye_calib fmt::fmt Threads::Threads PRIVATE PkgConfig::MODBUS PkgConfig::GPIOD PkgConfig::ARAVIS handeye_warnings)
+target_link_libraries(handeye_drivers PUBLIC handeye_core ${OpenCV_LIBS} fmt::fmt Threads::Threads PRIVATE PkgConfig::MODBUS PkgConfig::GPIOD PkgConfig::ARAVIS handeye_warnings)

@@ -7,7 +7,7 @@
 
 #include <chrono>
 
-#include "calib/error.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 

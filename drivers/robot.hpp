@@ -12,8 +12,8 @@
 #include <chrono>
 #include <string>
 
-#include "calib/epson_pose.hpp"
-#include "calib/error.hpp"
+#include "core/epson_pose.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 

@@ -12,8 +12,8 @@
 #include <string_view>
 #include <vector>
 
-#include "calib/epson_pose.hpp"
-#include "calib/error.hpp"
+#include "core/epson_pose.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 

@@ -1,5 +1,7 @@
 #include "io/dataset_io.hpp"
 
+#include "calib/verify.hpp"
+
 #include <fmt/format.h>
 
 #include <opencv2/imgcodecs.hpp>
@@ -190,6 +192,12 @@ Result<GaugeDatasetMeasurement> measure_gauge_dataset(const LoadedDataset& ds, c
       },
       progress);
   return out;
+}
+
+Result<Eigen::Isometry3d> read_truth(const std::filesystem::path& path) {
+  auto text = read_text_file(path);
+  if (!text) return std::unexpected(text.error());
+  return parse_T_flange_sensor(*text, path.string());
 }
 
 }  // namespace handeye

@@ -9,11 +9,11 @@
 
 #include "calib/capture.hpp"
 #include "calib/dataset.hpp"
-#include "calib/error.hpp"
 #include "calib/observation.hpp"
 #include "calib/sawtooth.hpp"
 #include "calib/sensor_calib.hpp"
 #include "calib/sensor_model.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 
@@ -24,6 +24,8 @@ struct LoadedDataset {
 };
 
 Result<LoadedDataset> load_dataset(const std::filesystem::path& dir);
+// The X (T_flange_sensor) of a result or truth file (handeye-result/1, handeye-truth/1).
+Result<Eigen::Isometry3d> read_truth(const std::filesystem::path& path);
 
 // An 8- or 16-bit single-channel image; anything else is an error naming the file.
 Result<cv::Mat> load_image(const std::filesystem::path& path);

@@ -7,7 +7,7 @@
 #include <string>
 #include <string_view>
 
-#include "calib/error.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 

@@ -15,7 +15,7 @@
 #include <variant>
 #include <vector>
 
-#include "calib/error.hpp"
+#include "core/error.hpp"
 
 namespace handeye::proto {
 

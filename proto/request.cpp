@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <initializer_list>
 
-#include "calib/parse_number.hpp"
+#include "core/parse_number.hpp"
 #include "proto/protocol.hpp"
 #include "proto/tokens.hpp"
 

@@ -10,7 +10,7 @@
 #include <opencv2/core.hpp>
 #include <string>
 
-#include "calib/error.hpp"
+#include "core/error.hpp"
 
 namespace handeye {
 

@@ -18,7 +18,7 @@
 #include <utility>
 #include <vector>
 
-#include "calib/parse_number.hpp"
+#include "core/parse_number.hpp"
 #include "sim/sim_world.hpp"
 
 namespace handeye {

@@ -24,7 +24,7 @@
 #include <memory>
 #include <string>
 
-#include "calib/epson_pose.hpp"
+#include "core/epson_pose.hpp"
 
 namespace handeye {
 

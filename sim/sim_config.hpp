@@ -18,7 +18,7 @@
 #include <filesystem>
 #include <string>
 
-#include "calib/error.hpp"
+#include "core/error.hpp"
 #include "sim/sim_devices.hpp"
 
 namespace handeye {

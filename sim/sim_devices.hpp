@@ -12,7 +12,7 @@
 #include <string>
 
 #include "calib/dataset.hpp"
-#include "calib/error.hpp"
+#include "core/error.hpp"
 #include "sim/camera_sim.hpp"
 #include "sim/epson_sim.hpp"
 #include "sim/laser_sim.hpp"

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "calib/error.hpp"
+#include "core/error.hpp"
 #include "sim/sim_devices.hpp"
 
 namespace handeye {

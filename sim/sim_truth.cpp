@@ -4,9 +4,8 @@
 
 #include <numbers>
 
-#include "calib/epson_pose.hpp"
 #include "calib/verify.hpp"
-#include "io/files.hpp"
+#include "core/epson_pose.hpp"
 
 namespace handeye {
 namespace {
@@ -42,24 +41,6 @@ nlohmann::json truth_json(const SimWorld& world) {
           {"T_base_gauge", matrix_json<4>(world.T_base_gauge.matrix())},
           {"robot_noise_mm", world.robot_noise_mm},
           {"robot_noise_deg", world.robot_noise_deg}};
-}
-
-Result<Eigen::Isometry3d> read_truth(const std::filesystem::path& path) {
-  auto text = read_text_file(path);
-  if (!text) return std::unexpected(text.error());
-  return parse_T_flange_sensor(*text, path.string());
-}
-
-std::string truth_comparison(const Eigen::Isometry3d& X_true, const Eigen::Isometry3d& X) {
-  const double rot =
-      Eigen::AngleAxisd(X.linear() * X_true.linear().transpose()).angle() * 180.0 / std::numbers::pi;
-  const Eigen::Vector3d dt = X.translation() - X_true.translation();
-  const EpsonPose tool = EpsonPose::from_isometry(X_true);
-  return fmt::format(
-      "  true tool: {:.4f}, {:.4f}, {:.4f}, {:.4f}, {:.4f}, {:.4f}\n"
-      "  error: translation {:.4f} mm ({:+.4f}, {:+.4f}, {:+.4f}), rotation {:.4f} deg\n",
-      tool.x_mm, tool.y_mm, tool.z_mm, tool.u_deg, tool.v_deg, tool.w_deg, dt.norm(), dt.x(), dt.y(), dt.z(),
-      rot);
 }
 
 }  // namespace handeye

@@ -11,7 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "calib/epson_pose.hpp"
+#include "core/epson_pose.hpp"
 #include "tests/support/test_paths.hpp"
 
 namespace {

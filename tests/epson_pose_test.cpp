@@ -5,7 +5,7 @@
 #include <numbers>
 #include <random>
 
-#include "calib/epson_pose.hpp"
+#include "core/epson_pose.hpp"
 
 namespace handeye {
 namespace {

@@ -8,9 +8,9 @@
 #include <fstream>
 #include <sstream>
 
-#include "calib/epson_pose.hpp"
-#include "calib/parse_number.hpp"
 #include "calib/points_csv.hpp"
+#include "core/epson_pose.hpp"
+#include "core/parse_number.hpp"
 #include "tests/support/test_paths.hpp"
 
 namespace handeye {

@@ -31,8 +31,8 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-// The series colours of calibrations [1] and [2] (tools/handeye/report_tables.cpp), and the panel fill
-// and grid of report_svg.hpp, as OpenCV's BGR.
+// The series colours of calibrations [1] and [2] (report/tables.cpp), and the panel fill
+// and grid of report/svg.hpp, as OpenCV's BGR.
 const cv::Vec3b kBlue(0xb2, 0x72, 0x00), kVermillion(0x00, 0x5e, 0xd5);
 const cv::Scalar kPanelLow(0xe8 - 3, 0xe2 - 3, 0xdd - 3), kPanelHigh(0xf8 + 3, 0xf5 + 3, 0xf3 + 3);
 
@@ -531,7 +531,7 @@ TEST_F(ReportCli, ErrorsNameTheDirectoryAndFile) {
   EXPECT_NE(err_.find((root_ / "cal-sphere" / "dataset.json").string()), std::string::npos) << err_;
 }
 
-// A panel of the screenshot (report_svg's light grey plot area) and how much of each series is in it.
+// A panel of the screenshot (report/svg.cpp: the light grey plot area) and how much of each series is in it.
 struct Panel {
   cv::Rect box;
   int blue = 0, vermillion = 0;

@@ -9,7 +9,7 @@
 #include <thread>
 #include <vector>
 
-#include "calib/parse_number.hpp"
+#include "core/parse_number.hpp"
 
 namespace handeye {
 namespace {

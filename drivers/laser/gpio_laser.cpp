@@ -6,7 +6,7 @@
 #include <cerrno>
 #include <cstring>
 
-#include "calib/parse_number.hpp"
+#include "core/parse_number.hpp"
 
 namespace handeye {
 

@@ -1,7 +1,7 @@
 // What an Epson controller sends back, on both channels: a Remote Ethernet $GetStatus reply's fields, and
 // the pose server's POSE reply (after "POSE "). A pose that parses is finite and maps to a rigid motion.
 
-#include "calib/epson_pose.hpp"
+#include "core/epson_pose.hpp"
 #include "drivers/epson/epson_robot.hpp"
 #include "tests/fuzz/fuzz_check.hpp"
 

@@ -16,7 +16,7 @@
 #include <numbers>
 #include <thread>
 
-#include "calib/epson_pose.hpp"
+#include "core/epson_pose.hpp"
 #include "drivers/net/line_client.hpp"
 #include "proto/protocol.hpp"
 #include "sim/sim_truth.hpp"

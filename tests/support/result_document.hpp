@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "calib/epson_pose.hpp"
+#include "core/epson_pose.hpp"
 
 namespace handeye {
 

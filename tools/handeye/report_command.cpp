@@ -13,11 +13,11 @@
 #include <memory>
 
 #include "io/files.hpp"
+#include "report/html.hpp"
+#include "report/model.hpp"
+#include "report/summary.hpp"
+#include "report/tables.hpp"
 #include "tools/handeye/commands.hpp"
-#include "tools/handeye/report_html.hpp"
-#include "tools/handeye/report_model.hpp"
-#include "tools/handeye/report_summary.hpp"
-#include "tools/handeye/report_tables.hpp"
 
 namespace handeye::cli {
 namespace {

@@ -12,9 +12,9 @@
 #include "calib/points_csv.hpp"
 #include "calib/result_format.hpp"
 #include "calib/solve.hpp"
+#include "calib/verify.hpp"
 #include "io/dataset_io.hpp"
 #include "io/files.hpp"
-#include "sim/sim_truth.hpp"
 #include "tools/handeye/commands.hpp"
 
 namespace handeye::cli {

@@ -13,10 +13,11 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
-#include "calib/epson_pose.hpp"
+#include "calib/verify.hpp"
+#include "core/epson_pose.hpp"
 #include "drivers/net/line_client.hpp"
+#include "io/dataset_io.hpp"
 #include "proto/protocol.hpp"
-#include "sim/sim_truth.hpp"
 
 namespace handeye {
 namespace {

@@ -1,4 +1,4 @@
-#include "calib/epson_pose.hpp"
+#include "core/epson_pose.hpp"
 
 #include <algorithm>
 #include <array>
@@ -6,7 +6,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "calib/parse_number.hpp"
+#include "core/parse_number.hpp"
 
 namespace handeye {
 namespace {

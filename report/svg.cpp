@@ -1,4 +1,4 @@
-#include "tools/handeye/report_svg.hpp"
+#include "report/svg.hpp"
 
 #include <fmt/format.h>
 

@@ -7,7 +7,7 @@
 
 #include <string>
 
-#include "tools/handeye/report_model.hpp"
+#include "report/model.hpp"
 
 namespace handeye::report {
 

@@ -1,4 +1,4 @@
-#include "tools/handeye/report_tables.hpp"
+#include "report/tables.hpp"
 
 #include <fmt/format.h>
 

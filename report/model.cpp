@@ -1,4 +1,4 @@
-#include "tools/handeye/report_model.hpp"
+#include "report/model.hpp"
 
 #include <fmt/format.h>
 

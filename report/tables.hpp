@@ -6,7 +6,7 @@
 #include <string_view>
 #include <vector>
 
-#include "tools/handeye/report_model.hpp"
+#include "report/model.hpp"
 
 namespace handeye::report {
 

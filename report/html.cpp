@@ -1,4 +1,4 @@
-#include "tools/handeye/report_html.hpp"
+#include "report/html.hpp"
 
 #include <fmt/format.h>
 
@@ -6,9 +6,9 @@
 #include <cmath>
 #include <map>
 
-#include "tools/handeye/report_summary.hpp"
-#include "tools/handeye/report_svg.hpp"
-#include "tools/handeye/report_tables.hpp"
+#include "report/summary.hpp"
+#include "report/svg.hpp"
+#include "report/tables.hpp"
 
 namespace handeye::report {
 namespace {

@@ -1,4 +1,4 @@
-#include "tools/handeye/report_summary.hpp"
+#include "report/summary.hpp"
 
 #include <fmt/format.h>
 

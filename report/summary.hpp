@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "tools/handeye/report_model.hpp"
-#include "tools/handeye/report_tables.hpp"
+#include "report/model.hpp"
+#include "report/tables.hpp"
 
 namespace handeye::report {
 
