@@ -19,6 +19,7 @@
 #include "core/epson_pose.hpp"
 #include "drivers/net/line_client.hpp"
 #include "proto/protocol.hpp"
+#include "io/dataset_io.hpp"
 #include "sim/sim_truth.hpp"
 #include "tests/support/process.hpp"
 #include "tests/support/test_paths.hpp"
