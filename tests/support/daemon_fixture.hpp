@@ -18,8 +18,8 @@
 
 #include "core/epson_pose.hpp"
 #include "drivers/net/line_client.hpp"
-#include "proto/protocol.hpp"
 #include "io/dataset_io.hpp"
+#include "proto/protocol.hpp"
 #include "sim/sim_truth.hpp"
 #include "tests/support/process.hpp"
 #include "tests/support/test_paths.hpp"
