@@ -109,6 +109,9 @@ Admission admit(const ClientLimits& limits, const std::vector<ClientView>& clien
 
 bool LogThrottle::allow(const std::string& source, std::chrono::steady_clock::time_point now,
                         int& suppressed) {
+  // Many sources once each (a scan of addresses) must not grow the map for good either.
+  if (windows_.size() > 1024)
+    std::erase_if(windows_, [&](const auto& kv) { return now - kv.second.start >= period_; });
   Window& w = windows_[source];
   if (now - w.start >= period_) {
     suppressed = w.suppressed;
@@ -121,8 +124,6 @@ bool LogThrottle::allow(const std::string& source, std::chrono::steady_clock::ti
     return true;
   }
   ++w.suppressed;
-  if (windows_.size() > 1024)
-    std::erase_if(windows_, [&](const auto& kv) { return now - kv.second.start >= period_; });
   return false;
 }
 
