@@ -195,14 +195,18 @@ Result<void> RunDir::write_result(const nlohmann::json& result) {
   return ok;
 }
 
+// The listing shows the state the daemon knows even when run.json cannot say it (no handles, a full disk):
+// RUNS said `running` for a run that had failed. A restart finds the older state and marks it interrupted.
 Result<void> RunDir::write_record() const {
   auto ok = write_file_atomic(dir_ / "run.json", record_json(record_).dump(2) + "\n");
-  if (ok && store_) store_->written(record_, true);
+  if (!ok) spdlog::error("run {} is {}, but its run.json was not written: {}", record_.id, to_string(record_.state),
+                         ok.error().message);
+  if (store_) store_->written_record(record_);
   return ok;
 }
 
 void RunDir::changed() const {
-  if (store_) store_->written(record_, false);
+  if (store_) store_->written_files(record_.id);
 }
 
 Result<void> RunStore::open() {
@@ -307,7 +311,8 @@ Result<RunDir> RunStore::create(RunRecord record, Dataset index, const SensorMod
   fs::create_directories(run.dir_ / "images", ec);
   auto written = ec ? fail(ErrorKind::io, fmt::format("{}: {}", run.dir_.string(), ec.message()))
                     : write_dataset_index(run.dir_, run.index_, sensor);
-  if (written) written = run.write_record();
+  if (written) written = write_file_atomic(run.dir_ / "run.json", record_json(run.record_).dump(2) + "\n");
+  if (written) written_record(run.record_);
   if (!written) {
     fs::remove_all(run.dir_, ec);  // a run never started (a full disk): not left broken
     return std::unexpected(written.error());
@@ -377,12 +382,18 @@ RunStore::Page RunStore::list(size_t from, size_t max) const {
   return page;
 }
 
-// A run's files changed (its size is to be measured again), and with a new state its record.
-void RunStore::written(const RunRecord& record, bool state_changed) const {
+// A run's state changed: the listing shows it at once.
+void RunStore::written_record(const RunRecord& record) const {
   std::lock_guard lock(mutex_);
   Entry& e = index_[record.id];
-  if (state_changed || e.record.id.empty()) e.record = record;
+  e.record = record;
   e.bytes.reset();
+}
+
+// A run's files changed: its size is to be measured again.
+void RunStore::written_files(const std::string& id) const {
+  std::lock_guard lock(mutex_);
+  if (const auto e = index_.find(id); e != index_.end()) e->second.bytes.reset();
 }
 
 Result<void> RunStore::make_room(const std::string& current) const {

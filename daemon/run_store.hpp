@@ -155,7 +155,8 @@ class RunStore {
   std::optional<nlohmann::json> read_json(const std::filesystem::path& file) const;
   RunRecord record_in(const std::filesystem::path& dir) const;
   Result<void> recover(const RunRecord& r) const;
-  void written(const RunRecord& record, bool state_changed) const;
+  void written_record(const RunRecord& record) const;  // its state changed
+  void written_files(const std::string& id) const;     // its size changed
   std::uintmax_t measured_bytes() const;
   std::optional<std::string> deletable(const std::set<std::string>& kept) const;
   Result<void> remove_run(const std::string& id, const std::string& why) const;

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <sched.h>
 #include <sys/mount.h>
+#include <sys/resource.h>
 
 #include <fmt/format.h>
 
@@ -353,6 +354,28 @@ TEST_F(RunStoreTest, TheListingComesFromTheIndexAndShowsEachWriteAtOnce) {
   ASSERT_EQ(page.runs.size(), 1u);
   EXPECT_EQ(page.runs[0].id, second->record().id);
   EXPECT_EQ(page.total, 2u);
+}
+
+// A run that fails for want of file handles (issue 20: 1,100 sockets, "laser: Too many open files") cannot
+// write its run.json either: the listing says what the daemon knows (error), not what the disk still says;
+// a restart finds it running and marks it interrupted, as after a crash.
+TEST_F(RunStoreTest, TheListingShowsAFailedRunThatCouldNotBeWrittenAsFailed) {
+  RunStore store(dir_);
+  ASSERT_TRUE(store.open());
+  auto run = store.create({.kind = RunKind::automatic, .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
+  ASSERT_TRUE(run);
+  rlimit was{};
+  ASSERT_EQ(::getrlimit(RLIMIT_NOFILE, &was), 0);
+  rlimit none = was;
+  none.rlim_cur = 3;  // every handle taken: the next open fails with EMFILE
+  ASSERT_EQ(::setrlimit(RLIMIT_NOFILE, &none), 0);
+  const auto failed = run->apply(RunEvent::fault);
+  ::setrlimit(RLIMIT_NOFILE, &was);
+  ASSERT_FALSE(failed) << "run.json was written with no handle free";
+  EXPECT_EQ(store.list().at(0).state, RunState::error);
+  RunStore again(dir_);
+  ASSERT_TRUE(again.open());
+  EXPECT_EQ(again.list().at(0).state, RunState::interrupted);
 }
 
 std::vector<std::string> ids(const std::vector<RunRecord>& runs) {
