@@ -1,5 +1,7 @@
 #include "calib/run_target.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 
 namespace handeye {
@@ -12,6 +14,28 @@ std::vector<EpsonPose> flanges_of(const std::vector<PlannedPose>& plan) {
 }
 
 }  // namespace
+
+Result<std::unique_ptr<FixedPointPipeline>> fixed_point_pipeline(const SensorModel& sensor,
+                                                                 const Dataset& index,
+                                                                 const CaptureOptions& options,
+                                                                 const std::string& where) {
+  switch (index.kind()) {
+    case TargetKind::circle:
+      return std::make_unique<CapturePipeline>(sensor, index.target, options);
+    case TargetKind::sphere:
+      return std::make_unique<SpherePipeline>(sensor, *index.sphere, options);
+    case TargetKind::chessboard:
+      return fail(ErrorKind::invalid,
+                  fmt::format("{}: a chessboard dataset is a sensor calibration's (handeye sensor-calib), "
+                              "not a hand-eye run's",
+                              where));
+    case TargetKind::sawtooth:
+      return fail(
+          ErrorKind::invalid,
+          fmt::format("{}: a sawtooth gauge has no fixed point: it is measured (handeye measure)", where));
+  }
+  return fail(ErrorKind::invalid, fmt::format("{}: a target without a fixed point", where));
+}
 
 CircleTarget::CircleTarget(CircleTargetSetup setup)
     : setup_(std::move(setup)), pipeline_(setup_.sensor, setup_.target, setup_.capture) {}

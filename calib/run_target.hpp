@@ -5,8 +5,10 @@
 // sensor calibration's chessboard.
 // Pure: images in, measurements and poses out.
 
+#include <memory>
 #include <opencv2/core.hpp>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "calib/capture.hpp"
@@ -19,6 +21,15 @@
 #include "core/epson_pose.hpp"
 
 namespace handeye {
+
+// What measures the fixed point of a dataset's captures, chosen by its target: the circle's pipeline or
+// the sphere's. The one place a recorded run picks its measurement (a re-solve, `handeye solve`, the
+// daemon's evaluation); a chessboard or gauge dataset, which has no fixed point, is an error naming
+// `where` and what measures it instead.
+Result<std::unique_ptr<FixedPointPipeline>> fixed_point_pipeline(const SensorModel& sensor,
+                                                                 const Dataset& index,
+                                                                 const CaptureOptions& options,
+                                                                 const std::string& where);
 
 class RunTarget {
  public:

@@ -199,8 +199,9 @@ Result<void> RunDir::write_result(const nlohmann::json& result) {
 // RUNS said `running` for a run that had failed. A restart finds the older state and marks it interrupted.
 Result<void> RunDir::write_record() const {
   auto ok = write_file_atomic(dir_ / "run.json", record_json(record_).dump(2) + "\n");
-  if (!ok) spdlog::error("run {} is {}, but its run.json was not written: {}", record_.id, to_string(record_.state),
-                         ok.error().message);
+  if (!ok)
+    spdlog::error("run {} is {}, but its run.json was not written: {}", record_.id, to_string(record_.state),
+                  ok.error().message);
   if (store_) store_->written_record(record_);
   return ok;
 }

@@ -9,7 +9,7 @@
 #include <array>
 #include <cstdint>
 
-#include "calib/sphere.hpp"
+#include "calib/run_target.hpp"
 #include "io/files.hpp"
 
 namespace handeye {
@@ -137,25 +137,13 @@ Result<std::vector<SensorView>> load_sensor_views(const LoadedDataset& ds,
 
 Result<DatasetMeasurement> measure_dataset(const LoadedDataset& ds, const CaptureOptions& options,
                                            const std::function<void(int, int)>& progress) {
-  const std::string where = (ds.dir / "dataset.json").string();
-  if (ds.index.chessboard)
-    return fail(ErrorKind::invalid, fmt::format("{}: a chessboard dataset is a sensor calibration's "
-                                                "(handeye sensor-calib), not a hand-eye run's",
-                                                where));
-  if (ds.index.sawtooth)
-    return fail(
-        ErrorKind::invalid,
-        fmt::format("{}: a sawtooth gauge has no fixed point: it is measured (handeye measure)", where));
-  std::unique_ptr<FixedPointPipeline> pipeline;
-  if (ds.index.sphere)
-    pipeline = std::make_unique<SpherePipeline>(ds.sensor, *ds.index.sphere, options);
-  else
-    pipeline = std::make_unique<CapturePipeline>(ds.sensor, ds.index.target, options);
+  auto pipeline = fixed_point_pipeline(ds.sensor, ds.index, options, (ds.dir / "dataset.json").string());
+  if (!pipeline) return std::unexpected(pipeline.error());
   DatasetMeasurement out;
   each_capture(
       ds,
       [&](const DatasetCapture& c, cv::Mat on, cv::Mat off) {
-        CaptureMeasurement m = pipeline->measure(on, off);
+        CaptureMeasurement m = (*pipeline)->measure(on, off);
         if (m.accepted()) out.observations.push_back({c.id, c.pose, m.p_sensor, 0});
         out.captures.push_back(std::move(m));
       },
