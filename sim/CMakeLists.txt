@@ -9,6 +9,7 @@ pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
 add_library(handeye_sim
   scene_render.cpp
   sim_world.cpp
+  sim_arm.cpp
   epson_sim.cpp
   laser_sim.cpp
   camera_sim.cpp
