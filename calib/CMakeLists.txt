@@ -5,6 +5,7 @@ add_library(handeye_calib
   conic.cpp
   dataset.cpp
   laser_profile.cpp
+  kinematic_error.cpp
   linear_solve.cpp
   ml_refine.cpp
   points_csv.cpp

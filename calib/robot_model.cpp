@@ -107,11 +107,10 @@ Result<Joints> inverse_kinematics(const RobotModel& model, const Eigen::Isometry
   for (int it = 0; it < 200 && e.norm() > kDone_mm; ++it) {
     const Eigen::Matrix<double, 6, 6> J = jacobian(model, q);
     const Eigen::Matrix<double, 6, 6> A = J.transpose() * J;
-    Eigen::Matrix<double, 6, 1> dq =
-        (A + lambda * Eigen::Matrix<double, 6, 6>(A.diagonal().asDiagonal()) +
-         1e-9 * Eigen::Matrix<double, 6, 6>::Identity())
-            .ldlt()
-            .solve(J.transpose() * e);
+    Eigen::Matrix<double, 6, 1> dq = (A + lambda * Eigen::Matrix<double, 6, 6>(A.diagonal().asDiagonal()) +
+                                      1e-9 * Eigen::Matrix<double, 6, 6>::Identity())
+                                         .ldlt()
+                                         .solve(J.transpose() * e);
     if (const double largest = dq.cwiseAbs().maxCoeff(); largest > kMaxStep) dq *= kMaxStep / largest;
     Joints next = q;
     for (int i = 0; i < 6; ++i) next[i] += dq[i] / kDeg;
@@ -143,8 +142,10 @@ PoseDifference pose_difference(const Eigen::Isometry3d& a, const Eigen::Isometry
 nlohmann::json robot_model_json(const RobotModel& model) {
   nlohmann::json joints = nlohmann::json::array();
   for (const DhJoint& j : model.joints)
-    joints.push_back(
-        {{"a_mm", j.a_mm}, {"alpha_deg", j.alpha_deg}, {"d_mm", j.d_mm}, {"theta_offset_deg", j.theta_offset_deg}});
+    joints.push_back({{"a_mm", j.a_mm},
+                      {"alpha_deg", j.alpha_deg},
+                      {"d_mm", j.d_mm},
+                      {"theta_offset_deg", j.theta_offset_deg}});
   return {{"format", kRobotFormat},
           {"convention", "dh"},
           {"joints", joints},

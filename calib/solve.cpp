@@ -13,6 +13,7 @@
 #include <numbers>
 #include <set>
 
+#include "calib/kinematic_error.hpp"
 #include "calib/solve_detail.hpp"
 
 namespace handeye {
@@ -53,6 +54,7 @@ std::optional<E> value_of(const NameTable<E>& table, std::string_view text) {
 // The captures in input order, which of them the solve uses, and how many targets there are.
 struct Prepared {
   std::vector<Capture> all;
+  std::vector<std::optional<Joints>> joints;  // as the observations give them
   std::vector<bool> used;
   int targets = 0;
 
@@ -96,6 +98,7 @@ Result<Prepared> prepare(const std::vector<Observation>& observations, const Sol
     Capture c{o.pose.to_isometry(), o.p_sensor, o.target};
     if (options.method == SolveMethod::paper) c.p_sensor.y() = kPaperY;
     prep.all.push_back(c);
+    prep.joints.push_back(o.joints);
     prep.used.push_back(!excluded.contains(o.id));
     if (prep.used.back()) ++used_per_target[o.target];
   }
@@ -203,21 +206,40 @@ double loss_weight(LossKind loss, double scale, double norm) {
 }
 
 // Covariance of (phi, t) from the weighted Gauss-Newton normal matrix, scaled by the residual variance of
-// the inliers; the fixed points are marginalised out by taking the block of the full inverse.
+// the inliers; the fixed points are marginalised out by taking the block of the full inverse. With the
+// robot's model and every used capture's joints, the robot's kinematic error is in it too
+// (report.kinematic).
 Eigen::Matrix<double, 6, 6> covariance(const Prepared& prep, const std::vector<Eigen::Vector3d>& r,
-                                       const SolveReport& report, const SolveOptions& options) {
+                                       SolveReport& report, const SolveOptions& options) {
   const std::vector<Capture> used = prep.used_captures();
   Eigen::MatrixXd J = detail::jacobian(used, prep.targets, report.T_flange_sensor_rigid, 1.0);
+  Eigen::VectorXd weights(used.size()), r_weighted(3 * used.size());
+  std::vector<Joints> joints;
   double sum_sq = 0.0;
   int inliers = 0, row = 0;
   for (size_t i = 0; i < prep.all.size(); ++i) {
     if (!prep.used[i]) continue;
-    J.middleRows<3>(3 * row) *= std::sqrt(loss_weight(options.loss, report.loss_scale_mm, r[i].norm()));
+    weights(row) = loss_weight(options.loss, report.loss_scale_mm, r[i].norm());
+    J.middleRows<3>(3 * row) *= std::sqrt(weights(row));
+    r_weighted.segment<3>(3 * row) = std::sqrt(weights(row)) * r[i];
+    if (prep.joints[i]) joints.push_back(*prep.joints[i]);
     if (!report.captures[i].outlier) {
       sum_sq += r[i].squaredNorm();
       ++inliers;
     }
     ++row;
+  }
+  if (options.robot && joints.size() == used.size()) {
+    const detail::KinematicUncertainty k =
+        detail::kinematic_uncertainty(used, joints, report.T_flange_sensor_rigid, J, r_weighted, weights,
+                                      *options.robot, options.kinematic_prior);
+    const auto translation_std = [](const Eigen::MatrixXd& C) {
+      return std::sqrt(C.block<3, 3>(3, 3).trace());
+    };
+    report.kinematic = SolveReport::KinematicError{k.scale, k.kinematic_rms_mm, k.noise_rms_mm,
+                                                   translation_std(k.kinematic_covariance),
+                                                   translation_std(k.noise_covariance)};
+    return (k.noise_covariance + k.kinematic_covariance).topLeftCorner<6, 6>();
   }
   const double dof = 3.0 * inliers - static_cast<double>(J.cols());
   const double variance = dof > 0 ? sum_sq / dof : std::numeric_limits<double>::quiet_NaN();
@@ -252,6 +274,25 @@ void add_observability_warnings(const SolveOptions& options, const Conditioning&
         fmt::format("the flange rotations are mostly about one axis (second principal "
                     "spread {:.2f} deg, below {:.1f}): add tilts about another axis",
                     o.rotation_spread_deg(1), options.warn_rotation_spread_deg));
+}
+
+// The residuals larger than the repeatability and the image explain: X is as good as the robot's
+// geometry, not its repeatability (DESIGN.md 13). Without a model, the warning cannot be given.
+void add_kinematic_warning(const SolveOptions& options, SolveReport& report) {
+  if (!options.robot) return;
+  if (!report.kinematic) {
+    report.warnings.push_back(
+        "captures without joints: the robot's kinematic error is not in X's uncertainty (record the joints "
+        "with every pose, DESIGN.md 13)");
+    return;
+  }
+  const SolveReport::KinematicError& k = *report.kinematic;
+  if (k.kinematic_std_mm > k.noise_std_mm)
+    report.warnings.push_back(fmt::format(
+        "the robot's kinematic error dominates X's uncertainty: {:.3f} mm of it (the repeatability and the "
+        "image {:.3f} mm), though it explains only {:.3f} mm of the residuals (they {:.3f} mm): most of "
+        "it X absorbs unseen; a robot calibration (ROBOT START, handeye robot-calib) would remove it",
+        k.kinematic_std_mm, k.noise_std_mm, k.kinematic_rms_mm, k.noise_rms_mm));
 }
 
 void add_std_warnings(const SolveOptions& options, SolveReport& report) {
@@ -409,6 +450,7 @@ Result<SolveReport> solve(const std::vector<Observation>& observations, const So
     report.std_rotation_deg = report.covariance.diagonal().head<3>().cwiseSqrt() * kDegPerRad;
     report.std_translation_mm = report.covariance.diagonal().tail<3>().cwiseSqrt();
     add_std_warnings(options, report);
+    add_kinematic_warning(options, report);
   }
   if (report.orthonormality_error > 1e-6)
     report.warnings.push_back(

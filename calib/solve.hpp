@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "calib/observation.hpp"
+#include "calib/robot_model.hpp"
 #include "core/epson_pose.hpp"
 #include "core/error.hpp"
 
@@ -57,6 +58,13 @@ struct SolveOptions {
 
   // Iteration limit of the nonlinear solve (ml).
   int max_iterations = 100;
+
+  // The controller's nominal kinematic model (DESIGN.md 13). With it, and every used capture's joints,
+  // X's uncertainty (ml) includes the robot's kinematic error: the DH parameters err as `kinematic_prior`
+  // in shape, by a scale the residuals show (see calib/kinematic_error.hpp). Without it the uncertainty
+  // is the residuals' alone, which an arm's kinematic error makes some three times too small.
+  std::optional<RobotModel> robot;
+  DhJoint kinematic_prior{0.12, 0.02, 0.12, 0.02};  // a and d 0.12 mm, alpha and theta offset 0.02 deg
 
   // The data do not determine X when the column-scaled Jacobian (see Observability) has a singular value
   // ratio min/max below this: solve() then fails instead of returning a number.
@@ -116,6 +124,16 @@ struct SolveReport {
   Eigen::Vector3d std_translation_mm = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
   Eigen::Matrix<double, 6, 6> covariance =
       Eigen::Matrix<double, 6, 6>::Constant(std::numeric_limits<double>::quiet_NaN());  // (rad, mm)
+
+  // With a robot model (SolveOptions::robot): what the residuals show of the robot's kinematic error.
+  struct KinematicError {
+    double scale = 0.0;             // the DH errors in units of SolveOptions::kinematic_prior
+    double kinematic_rms_mm = 0.0;  // per capture, the residual RMS the robot's kinematic error explains
+    double noise_rms_mm = 0.0;      // and that the repeatability and the image explain
+    double kinematic_std_mm = 0.0;  // the norm of X's translation std from the kinematic error alone
+    double noise_std_mm = 0.0;      // and from the repeatability and the image alone
+  };
+  std::optional<KinematicError> kinematic;
 
   std::vector<CaptureResidual> captures;  // in input order
   Observability observability;

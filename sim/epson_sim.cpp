@@ -147,7 +147,8 @@ struct EpsonSim::Impl {
 
   mutable std::mutex mutex;                 // guards what the public members touch
   mutable std::condition_variable changed;  // server_clients or listening changed
-  EpsonPose pose;
+  SimArm arm;
+  ArmPose arm_pose;  // where the arm stands
   int moves = 0;
   bool estop = false, safeguard = false, teach = false, motors = false, running = false, paused = false;
   int controller_error = 0;
@@ -164,14 +165,13 @@ struct EpsonSim::Impl {
   std::vector<bool> io_bits = std::vector<bool>(kIoBits), mem_bits = std::vector<bool>(kIoBits);
   milliseconds delay{0};
   std::string fail_move;
-  std::mt19937_64 rng;
 
   explicit Impl(EpsonSimOptions o)
       : options(std::move(o)),
-        pose(options.start),
+        arm(options.nominal, options.truth, options.pose_noise_mm, options.pose_noise_deg, options.seed),
+        arm_pose(power_on(arm, options.start)),
         teach(options.teach_mode),
-        delay(options.reply_delay),
-        rng(options.seed) {
+        delay(options.reply_delay) {
     const auto loopback = asio::ip::make_address("127.0.0.1");
     remote_acceptor = tcp::acceptor(io, {loopback, options.remote_port});
     server_acceptor = tcp::acceptor(io, {loopback, options.server_port});
@@ -244,12 +244,23 @@ struct EpsonSim::Impl {
     });
   }
 
+  static ArmPose power_on(const SimArm& arm, const EpsonPose& start) {
+    auto q = arm.home_joints(start);
+    if (!q) throw std::runtime_error("the simulated robot's start pose: " + q.error().message);
+    ArmPose p = arm.at(*q);
+    p.reported = start;
+    return p;
+  }
+
+  // The arm moved to `target` (found reachable before it set off: move_refusal).
   void arrived(const EpsonPose& target) {
+    Eigen::Isometry3d flange;
     {
       std::lock_guard lock(mutex);
-      pose = target;
+      if (auto p = arm.reach(target, arm_pose.joints)) arm_pose = *p;
+      flange = arm_pose.flange;
     }
-    if (options.on_arrival) options.on_arrival(target);
+    if (options.on_arrival) options.on_arrival(flange);
   }
 
   milliseconds move_time(const EpsonPose& from, const EpsonPose& to) const {
@@ -460,7 +471,7 @@ struct EpsonSim::Impl {
   Reply home(const RemoteRequest& req) {
     if (!robot_number(req.args[0])) return refuse(req, 15);
     if (!motors) return refuse(req, 20);
-    return {done(req).text, move_time(pose, options.start), options.start};
+    return {done(req).text, move_time(arm_pose.reported, options.start), options.start};
   }
 
   // GetIO / GetIOByte / GetIOWord and their MemIO twins: the name says the space and the width.
@@ -600,8 +611,7 @@ struct EpsonSim::Impl {
 
   std::string report_pose() {
     std::lock_guard lock(mutex);
-    const EpsonPose reported = EpsonPose::from_isometry(
-        reported_pose(pose.to_isometry(), options.pose_noise_mm, options.pose_noise_deg, rng));
+    const EpsonPose& reported = arm_pose.reported;
     return fmt::format("POSE {:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f}", reported.x_mm, reported.y_mm,
                        reported.z_mm, reported.u_deg, reported.v_deg, reported.w_deg);
   }
@@ -609,17 +619,21 @@ struct EpsonSim::Impl {
   // Exactly one reply: ERR with the reason, or OK on arrival.
   template <typename Next>
   void go(std::shared_ptr<tcp::socket> s, const EpsonPose& target, Next next) {
-    const std::string refusal = move_refusal();
+    const std::string refusal = move_refusal(target);
     if (!refusal.empty()) return reply(s, {refusal}, "\r\n", next);
     move(s, target, next);
   }
 
-  std::string move_refusal() {
+  std::string move_refusal(const EpsonPose& target) {
     std::lock_guard lock(mutex);
     if (estop) return "ERR 4001 emergency stop";
     if (safeguard) return "ERR 4004 safeguard open";
     if (!motors) return "ERR 4002 motors are off";
     if (!fail_move.empty()) return "ERR 4003 " + std::exchange(fail_move, {});
+    // The controller refuses a point its model cannot reach before the arm moves (a motion error, its
+    // code made up here as the others are; the text says why).
+    if (auto q = inverse_kinematics(arm.nominal(), target.to_isometry(), arm_pose.joints); !q)
+      return "ERR 4005 " + q.error().message;
     return {};
   }
 
@@ -631,7 +645,7 @@ struct EpsonSim::Impl {
     std::optional<milliseconds> open_for;
     {
       std::lock_guard lock(mutex);
-      duration = move_time(pose, target);
+      duration = move_time(arm_pose.reported, target);
       run = program_run;
       moving = true;
       open_for = std::exchange(safeguard_next_move, std::nullopt);
@@ -681,7 +695,17 @@ std::uint16_t EpsonSim::server_port() const {
 
 EpsonPose EpsonSim::pose() const {
   std::lock_guard lock(impl_->mutex);
-  return impl_->pose;
+  return impl_->arm_pose.reported;
+}
+
+Eigen::Isometry3d EpsonSim::flange() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->arm_pose.flange;
+}
+
+Joints EpsonSim::joints() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->arm_pose.joints;
 }
 
 void EpsonSim::set_pose(const EpsonPose& pose) {

@@ -25,6 +25,7 @@
 #include <string>
 
 #include "core/epson_pose.hpp"
+#include "sim/sim_arm.hpp"
 
 namespace handeye {
 
@@ -36,7 +37,11 @@ struct EpsonSimOptions {
   int program = 0;                  // the function number $Start starts the pose server with
   double speed_mm_s = 500.0;        // moves take distance / speed (the slower of translation and rotation)
   double speed_deg_s = 180.0;
-  double pose_noise_mm = 0.0;  // noise of reported poses (repeatability), per axis
+  // The arm (DESIGN.md 13): the controller's nominal model, and the true one that puts the flange where
+  // it is (the nominal one: an arm without kinematic error).
+  RobotModel nominal = default_arm_model();
+  RobotModel truth = nominal;
+  double pose_noise_mm = 0.0;  // repeatability: where the flange settles about the true pose, per axis
   double pose_noise_deg = 0.0;
   std::uint64_t seed = 1;
   EpsonPose start{0.0, 400.0, 500.0, 0.0, 0.0, 180.0};  // also the Home position
@@ -57,9 +62,10 @@ struct EpsonSimOptions {
   std::chrono::milliseconds session_hold{50};
   // Global variables of the project that $GetVariable / $SetVariable reach (name -> value).
   std::map<std::string, std::string> variables;
-  // Called with the exact pose each time the robot arrives (a GO or set_pose()), before GO is answered:
-  // what depends on the pose (the camera's view) is in place when the client learns the move is done.
-  std::function<void(const EpsonPose&)> on_arrival;
+  // Called with where the flange stands each time the robot arrives (a GO or set_pose()), before GO is
+  // answered: what depends on the pose (the camera's view) is in place when the client learns the move
+  // is done.
+  std::function<void(const Eigen::Isometry3d& T_base_flange)> on_arrival;
 };
 
 class EpsonSim {
@@ -72,7 +78,9 @@ class EpsonSim {
   std::uint16_t remote_port() const;
   std::uint16_t server_port() const;
 
-  EpsonPose pose() const;  // where the flange is (exact; what it reports carries the noise)
+  EpsonPose pose() const;            // the pose it reports (the last one commanded)
+  Eigen::Isometry3d flange() const;  // where the flange stands (the truth: kinematic error, repeatability)
+  Joints joints() const;             // the arm's joints, as it reports them
   void set_pose(const EpsonPose& pose);
   int moves() const;            // GO commands completed
   int remote_timeouts() const;  // Remote Ethernet clients closed for silence

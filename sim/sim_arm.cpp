@@ -42,6 +42,7 @@ Result<ArmPose> SimArm::reach(const EpsonPose& commanded, const Joints& from) {
   if (!q) return std::unexpected(q.error());
   ArmPose p = at(*q);
   p.flange = reported_pose(p.flange, noise_mm_, noise_deg_, rng_);  // repeatability: where it settles
+  p.reported = commanded;  // the servo holds the joints whose nominal pose it is (to 1e-9 mm)
   return p;
 }
 

@@ -38,6 +38,26 @@ void read_truth(ConfigFile& file, SimWorld& world) {
   world.light.noise = file.number("noise.image", world.light.noise, 0.0, 100.0);
 }
 
+// The arm: its nominal model (robot.kinematics, relative to the world file; the built-in arm without it)
+// and the size of its kinematic errors (DESIGN.md 13).
+Result<void> read_arm(ConfigFile& file, const std::filesystem::path& world_file, SimWorld& world) {
+  if (file.has("robot.kinematics")) {
+    const std::filesystem::path path = world_file.parent_path() / file.string("robot.kinematics", "");
+    auto text = read_text_file(path);
+    auto model = text ? parse_robot_model(*text, path.string()) : std::unexpected(text.error());
+    if (!model) return std::unexpected(model.error());
+    world.robot = *model;
+  }
+  ArmErrors errors;
+  errors.theta_deg = file.number("robot_errors.theta_deg", errors.theta_deg, 0.0, 1.0);
+  errors.length_mm = file.number("robot_errors.length_mm", errors.length_mm, 0.0, 10.0);
+  errors.alpha_deg = file.number("robot_errors.alpha_deg", errors.alpha_deg, 0.0, 1.0);
+  errors.seed = static_cast<std::uint64_t>(file.integer("robot_errors.seed", 1, 0, 1 << 30));
+  errors.ideal = file.boolean("robot_errors.ideal", false);
+  world.robot_true = erring_model(world.robot, errors);
+  return {};
+}
+
 }  // namespace
 
 SimDevicesOptions default_sim_options() {
@@ -55,6 +75,7 @@ Result<SimDevicesOptions> load_sim_options(const std::filesystem::path& world_fi
   if (!file) return std::unexpected(file.error());
   if (auto ok = read_sensor(*file, world_file, o.world); !ok) return std::unexpected(ok.error());
   read_truth(*file, o.world);
+  if (auto ok = read_arm(*file, world_file, o.world); !ok) return std::unexpected(ok.error());
   o.seed = static_cast<std::uint64_t>(file->integer("noise.seed", 1, 0, 1 << 30));
   o.true_sensor_given = file->choice("sensor.given", "nominal", {"nominal", "true"}) == "true";
   o.robot.remote_port = port(*file, "robot.remote_port", o.robot.remote_port);

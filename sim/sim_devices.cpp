@@ -28,25 +28,26 @@ Result<std::unique_ptr<SimDevices>> SimDevices::start(SimDevicesOptions options)
     sim->laser_->set_unit_id(o.laser_unit_id);
     sim->laser_->set_idle_close(o.laser_idle_close);
     EpsonSimOptions robot = o.robot;
+    robot.nominal = o.world.robot;
+    robot.truth = o.world.robot_true;
     robot.pose_noise_mm = o.world.robot_noise_mm;
     robot.pose_noise_deg = o.world.robot_noise_deg;
     robot.seed = o.seed;
     robot.start = o.start.value_or(start_pose(o.world));
-    robot.on_arrival = [s = sim.get()](const EpsonPose& pose) { s->render_view(pose); };
+    robot.on_arrival = [s = sim.get()](const Eigen::Isometry3d& T) { s->render_view(T); };
     sim->robot_ = std::make_unique<EpsonSim>(std::move(robot));
-  } catch (const std::exception& e) {  // a port in use
+  } catch (const std::exception& e) {  // a port in use, a start pose out of reach
     return fail(ErrorKind::unavailable, fmt::format("simulated devices: {}", e.what()));
   }
   sim->camera_->set_laser([laser = sim->laser_.get()] { return laser->is_on(); });
-  sim->render_view(sim->robot_->pose());
+  sim->render_view(sim->robot_->flange());
   return sim;
 }
 
 // Runs on the controller's thread, before the move is acknowledged.
-void SimDevices::render_view(const EpsonPose& pose) {
+void SimDevices::render_view(const Eigen::Isometry3d& T) {
   const int n = renders_++;
   const std::uint64_t seed = options_.seed * 100003 + n;
-  const Eigen::Isometry3d T = pose.to_isometry();
   camera_->set_frames(handeye::render_view(options_.world, renderer_, T, true, seed),
                       handeye::render_view(options_.world, renderer_, T, false, seed + 1));
 }

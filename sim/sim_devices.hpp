@@ -62,7 +62,7 @@ class SimDevices {
 
  private:
   explicit SimDevices(SimDevicesOptions options);
-  void render_view(const EpsonPose& pose);
+  void render_view(const Eigen::Isometry3d& T_base_flange);
 
   SimDevicesOptions options_;
   SceneRenderer renderer_;

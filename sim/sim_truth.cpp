@@ -39,6 +39,8 @@ nlohmann::json truth_json(const SimWorld& world) {
           {"T_base_board", matrix_json<4>(world.T_base_board.matrix())},
           {"T_base_sphere", matrix_json<4>(world.T_base_sphere.matrix())},
           {"T_base_gauge", matrix_json<4>(world.T_base_gauge.matrix())},
+          {"robot", robot_model_json(world.robot_true)},
+          {"robot_nominal", robot_model_json(world.robot)},
           {"robot_noise_mm", world.robot_noise_mm},
           {"robot_noise_deg", world.robot_noise_deg}};
 }

@@ -8,9 +8,11 @@
 #include <random>
 
 #include "calib/chessboard.hpp"
+#include "calib/robot_model.hpp"
 #include "calib/sensor_model.hpp"
 #include "calib/target.hpp"
 #include "sim/scene_render.hpp"
+#include "sim/sim_arm.hpp"
 
 namespace handeye {
 
@@ -31,7 +33,10 @@ struct SimWorld {
   Eigen::Isometry3d T_base_sphere;
   SawtoothSpec gauge;
   Eigen::Isometry3d T_base_gauge;
-  double robot_noise_mm = 0.02;  // repeatability of the reported flange pose, per axis
+  // The arm (DESIGN.md 13): the controller's nominal model, and the true one its joints follow.
+  RobotModel robot = default_arm_model();
+  RobotModel robot_true = erring_model(robot, {});
+  double robot_noise_mm = 0.02;  // repeatability: where the flange settles about its true pose, per axis
   double robot_noise_deg = 0.005;
 };
 

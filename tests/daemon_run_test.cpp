@@ -22,7 +22,7 @@ namespace fs = std::filesystem;
 TEST_F(Daemon, CalibratesTheSimulatedCellOfHandeyeSim) {
   const fs::path world = dir_ / "world.toml";
   std::ofstream(world) << "[robot]\nremote_port = 0\nserver_port = 0\nspeed_mm_s = 2000\n[laser]\nport = 0\n"
-                       << kCalibratedSensor;
+                       << kCalibratedSensorIdealArm;
   ChildProcess sim({kBin + "/handeye", "sim", "--world", world.string(), "--truth",
                     (dir_ / "truth.json").string(), "--write-config", (dir_ / "etc").string(), "--plc-port",
                     std::to_string(port_), "--data-dir", (dir_ / "data").string()});
@@ -95,7 +95,7 @@ TEST_F(Daemon, CalibratesTheSimulatedCellOfHandeyeSim) {
 // X checked on new sphere poses (Table 3) and used to measure the sawtooth gauge (Table 4), whose
 // nominal spacings are the truth.
 TEST_F(Daemon, TheSphereBaselineVerifiedOnTheSphereAndTheSawtoothGauge) {
-  auto daemon = start_sim_daemon_in(kCalibratedSensor);
+  auto daemon = start_sim_daemon_in(kCalibratedSensorIdealArm);
   Plc plc(port_);
   ASSERT_TRUE(plc.connect());
   const fs::path truth = dir_ / "data" / "sim-truth.json";
@@ -149,7 +149,7 @@ TEST_F(Daemon, TheSphereBaselineVerifiedOnTheSphereAndTheSawtoothGauge) {
 }
 
 TEST_F(Daemon, SurvivesSigkillMidRunAndResumesWithEveryAcknowledgedCapture) {
-  auto daemon = start_sim_daemon_in(kCalibratedSensor);
+  auto daemon = start_sim_daemon_in(kCalibratedSensorIdealArm);
   std::string run;
   int acknowledged = 0;
   {
@@ -178,7 +178,7 @@ TEST_F(Daemon, SurvivesSigkillMidRunAndResumesWithEveryAcknowledgedCapture) {
   for (const auto& c : before["captures"])
     images_before[c["id"]] = bytes(c, "laser_on") + bytes(c, "laser_off");
 
-  daemon = start_sim_daemon_in(kCalibratedSensor);
+  daemon = start_sim_daemon_in(kCalibratedSensorIdealArm);
   Plc plc(port_);
   ASSERT_TRUE(plc.connect());
   EXPECT_NE(plc.get("RUNS", "runs").find(run + ":interrupted"), std::string::npos);
@@ -262,7 +262,8 @@ TEST_F(Daemon, ARunCompletesAfterIdlingPastTheControllersRemoteTimeout) {
 TEST_F(Daemon, MbpollCalibratesThroughTheRegisterMap) {
   namespace mb = proto::modbus;
   const auto modbus_port = static_cast<std::uint16_t>(free_tcp_port());
-  auto daemon = start_sim_daemon_in(kCalibratedSensor, {"--modbus-port", std::to_string(modbus_port)});
+  auto daemon =
+      start_sim_daemon_in(kCalibratedSensorIdealArm, {"--modbus-port", std::to_string(modbus_port)});
   Plc plc(port_);
   ASSERT_TRUE(plc.connect());
   ModbusPlc registers(modbus_port);
@@ -306,7 +307,7 @@ TEST_F(Daemon, MbpollCalibratesThroughTheRegisterMap) {
 // A new sensor (handeyed --sim's nominal sensor.yaml): a sensor run, then a hand-eye run with its model,
 // each checked against the simulator's truth; after a restart the calibrated model is still the one in use.
 TEST_F(Daemon, CalibratesTheSensorThenTheHandEyeFromANominalSensor) {
-  auto daemon = start_sim_daemon();
+  auto daemon = start_sim_daemon_in(kIdealArm);
   Plc plc(port_);
   ASSERT_TRUE(plc.connect());
   const proto::Reply none = plc.ask("SENSOR RESULT");
@@ -374,7 +375,7 @@ TEST_F(Daemon, CalibratesTheSensorThenTheHandEyeFromANominalSensor) {
   // A restart keeps the calibrated model: a manual capture's run is made with it.
   daemon->signal(SIGTERM);
   ASSERT_TRUE(daemon->wait(30s));
-  daemon = start_sim_daemon();
+  daemon = start_sim_daemon_in(kIdealArm);
   Plc again(port_);
   ASSERT_TRUE(again.connect());
   EXPECT_EQ(again.get("SENSOR RESULT", "run"), sensor_run);

@@ -49,7 +49,8 @@ TEST(RobotModel, InverseKinematicsFindsTheJointsNearestTheSeed) {
     ASSERT_TRUE(found) << found.error().message;
     for (int j = 0; j < 6; ++j) EXPECT_NEAR((*found)[j], q[j], 1e-6) << "joint " << j + 1 << ", case " << i;
   }
-  const auto far = inverse_kinematics(m, Eigen::Isometry3d(Eigen::Translation3d(0.0, 900.0, 300.0)), Joints{});
+  const auto far =
+      inverse_kinematics(m, Eigen::Isometry3d(Eigen::Translation3d(0.0, 900.0, 300.0)), Joints{});
   ASSERT_FALSE(far);
   EXPECT_EQ(far.error().kind, ErrorKind::unavailable);
   EXPECT_NE(far.error().message.find("out of reach"), std::string::npos) << far.error().message;
@@ -60,7 +61,8 @@ TEST(RobotModel, DocumentRoundTripAndLocatedErrors) {
   m.T_link6_flange.translation() = Eigen::Vector3d(0.0, 0.0, 1.5);
   const auto back = robot_model_of(robot_model_json(m), "m.json");
   ASSERT_TRUE(back) << back.error().message;
-  for (int i = 0; i < kRobotParameters; ++i) EXPECT_EQ(parameter(*back, i), parameter(m, i)) << parameter_name(i);
+  for (int i = 0; i < kRobotParameters; ++i)
+    EXPECT_EQ(parameter(*back, i), parameter(m, i)) << parameter_name(i);
   EXPECT_LT((back->T_link6_flange.matrix() - m.T_link6_flange.matrix()).norm(), 1e-15);
   EXPECT_EQ(parameter_name(0), "j1.a_mm");
   EXPECT_EQ(parameter_name(23), "j6.theta_offset_deg");
@@ -103,7 +105,8 @@ TEST(SimArm, EveryPlanOfTheCellIsReachedWithoutAFlip) {
       // The elbow stays up and the wrist unflipped (J3, J5 keep their sides); J4 and J6 turn freely.
       EXPECT_LT(p->joints[2], 90.0) << name << " pose " << i;
       EXPECT_GT(p->joints[4], 0.0) << name << " pose " << i;
-      EXPECT_LT(pose_difference(p->reported.to_isometry(), plan[i].flange.to_isometry()).translation_mm, 1e-6);
+      EXPECT_LT(pose_difference(p->reported.to_isometry(), plan[i].flange.to_isometry()).translation_mm,
+                1e-6);
       q = p->joints;
     }
   }
@@ -122,7 +125,9 @@ double true_x_scatter(const SimWorld& w, const ArmErrors& errors, double* absolu
   for (const PlannedPose& p : plan_poses(w.T_base_target, w.T_flange_sensor, w.target, fresh, &w.sensor)) {
     const ArmPose a = *arm.reach(p.flange, q);
     q = a.joints;
-    if (absolute_mm) *absolute_mm = std::max(*absolute_mm, pose_difference(a.flange, a.reported.to_isometry()).translation_mm);
+    if (absolute_mm)
+      *absolute_mm =
+          std::max(*absolute_mm, pose_difference(a.flange, a.reported.to_isometry()).translation_mm);
     const Eigen::Vector3d centre = (a.flange * w.T_flange_sensor).inverse() * w.T_base_target.translation();
     obs.push_back({std::to_string(obs.size()), a.reported, centre, 0});
   }
@@ -133,7 +138,8 @@ TEST(SimArm, NewCirclePosesScatterAsThePapersRobotDoes) {
   const SimWorld w = default_sim_world();
   std::vector<double> K;
   double absolute_mm = 0.0;  // the largest flange error of any pose, any arm
-  for (std::uint64_t seed = 1; seed <= 20; ++seed) K.push_back(true_x_scatter(w, {.seed = seed}, &absolute_mm));
+  for (std::uint64_t seed = 1; seed <= 20; ++seed)
+    K.push_back(true_x_scatter(w, {.seed = seed}, &absolute_mm));
   std::sort(K.begin(), K.end());
   const double median = (K[9] + K[10]) / 2;
   EXPECT_GE(median, 0.15);
@@ -143,8 +149,9 @@ TEST(SimArm, NewCirclePosesScatterAsThePapersRobotDoes) {
   // ISO 9283 accuracy of arms this size: 0.2 to 2 mm (DESIGN.md 13).
   EXPECT_GT(absolute_mm, 0.2);
   EXPECT_LT(absolute_mm, 2.0);
-  std::printf("K with the true X over 20 arms: min %.3f, median %.3f, max %.3f mm; flange error up to %.2f mm\n",
-              K.front(), median, K.back(), absolute_mm);
+  std::printf(
+      "K with the true X over 20 arms: min %.3f, median %.3f, max %.3f mm; flange error up to %.2f mm\n",
+      K.front(), median, K.back(), absolute_mm);
 }
 
 }  // namespace

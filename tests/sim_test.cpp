@@ -28,8 +28,8 @@ namespace fs = std::filesystem;
 
 // The circle centre in the sensor frame with the flange exactly at T_base_flange: from the world's truth
 // alone, not from the renderer.
-Eigen::Vector3d true_centre(const SimWorld& w, const EpsonPose& flange) {
-  return (flange.to_isometry() * w.T_flange_sensor).inverse() * w.T_base_target.translation();
+Eigen::Vector3d true_centre(const SimWorld& w, const Eigen::Isometry3d& T_base_flange) {
+  return (T_base_flange * w.T_flange_sensor).inverse() * w.T_base_target.translation();
 }
 
 TEST(SimDevices, TheCameraSeesWhatThePoseAndTheLaserMake) {
@@ -75,7 +75,10 @@ TEST(SimDevices, TheCameraSeesWhatThePoseAndTheLaserMake) {
     const cv::Mat on = grab(true), off = grab(false);
     const CaptureMeasurement m = pipeline.measure(on, off);
     ASSERT_TRUE(m.accepted()) << "pose " << k << ": " << m.reason;
-    EXPECT_LT((m.p_sensor - true_centre(world, (*sim)->robot().pose())).norm(), 0.03) << "pose " << k;
+    // Where the flange stands, not where the controller says it does: the arm errs (DESIGN.md 13).
+    EXPECT_LT((m.p_sensor - true_centre(world, (*sim)->robot().flange())).norm(), 0.03) << "pose " << k;
+    EXPECT_GT((m.p_sensor - true_centre(world, (*sim)->robot().pose().to_isometry())).norm(), 0.03)
+        << "pose " << k << ": the reported pose is the truth, as if the arm had no kinematic error";
     // The laser-off frame really has no stripe: with both frames off, the pipeline finds no line.
     EXPECT_FALSE(pipeline.measure(off, off).accepted());
   }

@@ -162,6 +162,12 @@ class Daemon : public ::testing::Test {
   // The world of a cell whose sensor was calibrated before: the daemon gets the true sensor.yaml, not
   // the nominal one handeyed --sim starts from.
   static constexpr const char* kCalibratedSensor = "[sensor]\ngiven = \"true\"\n";
+  // The arm that errs by its repeatability only (DESIGN.md 13), for the tests that check the daemon's
+  // pipeline against the truth to what the sensor and the repeatability allow (0.2 mm): on the erring
+  // arm X is some 0.45 mm off whatever the pipeline does, and that error is the subject of the tests that
+  // use the erring arm (the uncertainty's, the robot calibration's).
+  static constexpr const char* kIdealArm = "[robot_errors]\nideal = true\n";
+  static inline const std::string kCalibratedSensorIdealArm = std::string(kCalibratedSensor) + kIdealArm;
 
   // The tool of a CALIB RESULT against the truth file: (translation mm, rotation deg).
   std::pair<double, double> error_against_truth(const proto::Reply& result, const fs::path& truth_file) {
