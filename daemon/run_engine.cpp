@@ -34,10 +34,10 @@ Result<void> RunEngine::connect() {
 
 Result<EpsonPose> RunEngine::pose() {
   if (auto ok = connect(); !ok) return std::unexpected(ok.error());
-  auto p = devices_.robot->flange_pose();
-  if (!p) return lost(p.error(), "robot: ");
-  hooks_.pose(*p);
-  return p;
+  auto reading = devices_.robot->flange_pose();
+  if (!reading) return lost(reading.error(), "robot: ");
+  hooks_.pose(reading->pose);
+  return reading->pose;
 }
 
 Result<void> RunEngine::keep_alive() {
@@ -68,11 +68,11 @@ Result<RunEngine::Take> RunEngine::take(const std::string& id, const RunTarget& 
   auto frames = grab_pair();
   (void)devices_.laser->set(false);  // whatever happened, the laser is not left on
   if (!frames) return lost(frames.error());
-  auto pose = devices_.robot->flange_pose();
-  if (!pose) return lost(pose.error(), "robot: ");
-  hooks_.pose(*pose);
+  auto reading = devices_.robot->flange_pose();
+  if (!reading) return lost(reading.error(), "robot: ");
+  hooks_.pose(reading->pose);
   hooks_.phase(RunPhase::processing);
-  return Take{{id, *pose, target.measure(frames->first.image, frames->second.image)},
+  return Take{{id, reading->pose, target.measure(frames->first.image, frames->second.image)},
               std::move(frames->first),
               std::move(frames->second)};
 }

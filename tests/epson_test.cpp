@@ -9,6 +9,7 @@
 
 #include "drivers/epson/epson_robot.hpp"
 #include "sim/epson_sim.hpp"
+#include "tests/support/scripted_peer.hpp"
 
 namespace handeye {
 namespace {
@@ -340,6 +341,71 @@ TEST(EpsonStatus, ParsesTenAndElevenFlags) {
   EXPECT_FALSE(parse_epson_status("001,0000"));
 }
 
+// The pose server's POSE reply (drivers/epson/handeye_server.prg): the pose, then the six joint angles
+// of the same instant; the six numbers of a program older than the joints are a pose without joints.
+// Every other count, and a number that is not finite, is no reply.
+TEST(EpsonPoseReply, TwelveNumbersCarryTheJointsAndSixNone) {
+  auto r = parse_pose_reply(
+      "POSE 12.5000 380.2500 470.0000 10.0000 -5.0000 175.0000 95.1200 -12.3400 30.0000 0.5000 -72.0001 "
+      "180.0000");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->pose.y_mm, 380.25);
+  EXPECT_EQ(r->pose.w_deg, 175.0);
+  ASSERT_TRUE(r->joints);
+  EXPECT_EQ(*r->joints, (Joints{95.12, -12.34, 30.0, 0.5, -72.0001, 180.0}));
+  r = parse_pose_reply("POSE -32.2530 367.4530 506.0160 89.6210 2.3820 171.8040");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->pose.x_mm, -32.253);
+  EXPECT_FALSE(r->joints);
+  for (const char* bad :
+       {"POSE 1 2 3 4 5 6 7", "POSE 1 2 3 4 5 6 7 8 9 10 11 12 13", "POSE 1 2 3 4 5", "POSE",
+        "POSE 1 2 3 4 5 6 7 8 9 10 11 nan", "POSE 1 2 3 4 5 6 7 8 9 10 11 -inf", "POSE nan 2 3 4 5 6",
+        "POSE 1 2 3 4 5 6 7 8 9 10 11 1x", "POSE 1 2 3 4 5 6 7 8 9 10 11 +1", "pose 1 2 3 4 5 6",
+        "OK 1 2 3 4 5 6", "ERR 12 unknown request"})
+    EXPECT_FALSE(parse_pose_reply(bad)) << bad;
+}
+
+// The driver against a pose server that answers POSE as scripted (the simulator answers Remote Ethernet):
+// twelve numbers give the joints, six a pose without them, and a reply of seven or thirteen numbers or
+// with a NaN is an error that names the reply.
+TEST(Epson, ReadsTheJointsOfThePoseAndRefusesABadReply) {
+  using Step = testing::ScriptedPeer::Step;
+  const std::vector<std::string> replies = {
+      "POSE 1.0000 400.0000 500.0000 0.0000 0.0000 180.0000 90.0000 -10.0000 20.0000 0.0000 -80.0000 90.0000",
+      "POSE 1.0000 400.0000 500.0000 0.0000 0.0000 180.0000",
+      "POSE 1.0000 400.0000 500.0000 0.0000 0.0000 180.0000 90.0000",
+      "POSE 1.0000 400.0000 500.0000 0.0000 0.0000 180.0000 90.0000 -10.0000 20.0000 0.0000 -80.0000 90.0000 "
+      "1",
+      "POSE 1.0000 400.0000 500.0000 0.0000 0.0000 180.0000 90.0000 -10.0000 nan 0.0000 -80.0000 90.0000"};
+  std::vector<Step> script = {{Step::accept, {}}};
+  for (const std::string& reply : replies) {
+    script.push_back({Step::expect, "POSE\r\n"});
+    script.push_back({Step::send, reply + "\r\n"});
+  }
+  testing::ScriptedPeer pose_server(script);
+  EpsonSim sim(sim_options());
+  EpsonConfig c = config_for(sim);
+  c.server_port = pose_server.port();
+  EpsonRobot robot(c);
+  ASSERT_TRUE(robot.connect());
+  auto reading = robot.flange_pose();
+  ASSERT_TRUE(reading) << reading.error().message;
+  EXPECT_EQ(reading->pose.y_mm, 400.0);
+  ASSERT_TRUE(reading->joints);
+  EXPECT_EQ(*reading->joints, (Joints{90.0, -10.0, 20.0, 0.0, -80.0, 90.0}));
+  reading = robot.flange_pose();
+  ASSERT_TRUE(reading) << reading.error().message;
+  EXPECT_EQ(reading->pose.w_deg, 180.0);
+  EXPECT_FALSE(reading->joints);
+  for (size_t i = 2; i < replies.size(); ++i) {
+    reading = robot.flange_pose();
+    ASSERT_FALSE(reading) << replies[i];
+    EXPECT_EQ(reading.error().kind, ErrorKind::device);
+    EXPECT_NE(reading.error().message.find("bad POSE reply '" + replies[i] + "'"), std::string::npos)
+        << reading.error().message;
+  }
+}
+
 // A controller whose Remote Ethernet timeout is 600 ms, and a run that talks only to the pose server for
 // 2 s: without keep-alive the controller closes Remote Ethernet and stops the program (the pose server
 // goes); with it every pose is read.
@@ -389,7 +455,7 @@ TEST(Epson, ConnectsReadsThePoseAndMoves) {
   EXPECT_TRUE(st->motors_on);
   auto pose = robot.flange_pose();
   ASSERT_TRUE(pose) << pose.error().message;
-  EXPECT_NEAR(pose->y_mm, 400.0, 1e-3);
+  EXPECT_NEAR(pose->pose.y_mm, 400.0, 1e-3);
   const EpsonPose target{12.5, 380.25, 470.0, 10.0, -5.0, 175.0};
   auto moved = robot.move_to(target, 5s);
   ASSERT_TRUE(moved) << moved.error().message;
@@ -397,8 +463,8 @@ TEST(Epson, ConnectsReadsThePoseAndMoves) {
   EXPECT_NEAR(sim.pose().x_mm, 12.5, 1e-9);
   pose = robot.flange_pose();
   ASSERT_TRUE(pose);
-  EXPECT_NEAR(pose->z_mm, 470.0, 1e-3);
-  EXPECT_NEAR(pose->w_deg, 175.0, 1e-3);
+  EXPECT_NEAR(pose->pose.z_mm, 470.0, 1e-3);
+  EXPECT_NEAR(pose->pose.w_deg, 175.0, 1e-3);
   ASSERT_TRUE(robot.stop());
   st = robot.status();
   ASSERT_TRUE(st);
@@ -458,7 +524,7 @@ TEST(Epson, SlowReplyTimesOutThenRecovers) {
   ASSERT_TRUE(sim.wait_server_listening(2s));
   pose = robot.flange_pose();
   ASSERT_TRUE(pose) << pose.error().message;
-  EXPECT_NEAR(pose->z_mm, 500.0, 1e-3);
+  EXPECT_NEAR(pose->pose.z_mm, 500.0, 1e-3);
 }
 
 TEST(Epson, DroppedConnectionsAreReopened) {

@@ -45,9 +45,9 @@ class FakeRobot final : public Robot {
     return RobotStatus{.ready = true, .running = true, .motors_on = true};
   }
   // As a real controller reports it: within its repeatability of where it stands.
-  Result<EpsonPose> flange_pose() override {
-    return EpsonPose::from_isometry(reported_pose(cell_.pose.to_isometry(), cell_.world.robot_noise_mm,
-                                                  cell_.world.robot_noise_deg, cell_.rng));
+  Result<FlangeReading> flange_pose() override {
+    return FlangeReading{EpsonPose::from_isometry(reported_pose(
+        cell_.pose.to_isometry(), cell_.world.robot_noise_mm, cell_.world.robot_noise_deg, cell_.rng))};
   }
   Result<void> move_to(const EpsonPose& target, std::chrono::milliseconds) override {
     if (cell_.moves++ == cell_.fail_move) return fail(ErrorKind::device, "emergency stop");

@@ -141,8 +141,8 @@ robot_deg = 0.0
   ASSERT_TRUE(robot.connect());
   auto pose = robot.flange_pose();
   ASSERT_TRUE(pose) << pose.error().message;
-  EXPECT_NEAR(pose->x_mm, 10.0, 1e-3);
-  EXPECT_NEAR(pose->u_deg, 5.0, 1e-3);
+  EXPECT_NEAR(pose->pose.x_mm, 10.0, 1e-3);
+  EXPECT_NEAR(pose->pose.u_deg, 5.0, 1e-3);
   ModbusLaserConfig lc;
   lc.port = port_of(endpoints.at("laser.modbus"));
   ModbusLaser laser(lc);

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <functional>
 #include <limits>
 #include <thread>
@@ -159,6 +160,26 @@ std::optional<EpsonStatus> parse_epson_status(std::string_view fields) {
   return s;
 }
 
+std::optional<FlangeReading> parse_pose_reply(std::string_view reply) {
+  if (!reply.starts_with("POSE ")) return std::nullopt;
+  const auto t = tokens(reply);  // "POSE" and the numbers
+  if (t.size() != 7 && t.size() != 13) return std::nullopt;
+  // The pose's six fields as the controller wrote them, from the first to the sixth.
+  const std::string_view pose_text(t[1].data(), static_cast<size_t>(t[6].data() + t[6].size() - t[1].data()));
+  const std::optional<EpsonPose> pose = parse_epson_pose(pose_text);
+  if (!pose) return std::nullopt;
+  FlangeReading reading{*pose};
+  if (t.size() == 7) return reading;  // a program older than the joints
+  Joints q{};
+  for (size_t i = 0; i < q.size(); ++i) {
+    const std::optional<double> angle = parse_number<double>(t[7 + i]);
+    if (!angle || !std::isfinite(*angle)) return std::nullopt;
+    q[i] = *angle;
+  }
+  reading.joints = q;
+  return reading;
+}
+
 EpsonRobot::EpsonRobot(EpsonConfig config)
     : config_(std::move(config)),
       remote_(config_.host, config_.remote_port, config_.terminator),
@@ -303,19 +324,18 @@ Result<std::string> EpsonRobot::server(std::string_view line, std::chrono::milli
   return reply;
 }
 
-Result<EpsonPose> EpsonRobot::flange_pose() {
+Result<FlangeReading> EpsonRobot::flange_pose() {
   auto reply = server("POSE", config_.timeout);
   if (!reply) return std::unexpected(reply.error());
-  constexpr std::string_view kPose = "POSE ";
-  // Six finite numbers: a NaN pose would reach the solver as a capture's flange pose.
-  const std::optional<EpsonPose> pose = reply->starts_with(kPose)
-                                            ? parse_epson_pose(std::string_view(*reply).substr(kPose.size()))
-                                            : std::nullopt;
-  if (!pose)
-    return fail(
-        ErrorKind::device,
-        fmt::format("Epson pose server: bad POSE reply '{}': expected POSE and six finite numbers", *reply));
-  return *pose;
+  // Finite numbers only: a NaN pose would reach the solver as a capture's flange pose, a NaN joint a robot
+  // calibration.
+  std::optional<FlangeReading> reading = parse_pose_reply(*reply);
+  if (!reading)
+    return fail(ErrorKind::device,
+                fmt::format("Epson pose server: bad POSE reply '{}': expected POSE and six finite numbers "
+                            "(x y z u v w) or twelve (x .. w, j1 .. j6)",
+                            *reply));
+  return *reading;
 }
 
 Result<void> EpsonRobot::move_to(const EpsonPose& T_base_flange, std::chrono::milliseconds timeout) {

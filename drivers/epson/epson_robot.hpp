@@ -6,7 +6,8 @@
 //    close: the login is tried again shortly); $Start and motor power need Auto mode and Ready, which a
 //    paused program (the safeguard opened during a move) is not: connect() stops it and starts it again.
 //  - the pose server, drivers/epson/handeye_server.prg, a SPEL+ program started with $Start that serves
-//    POSE (Tool 0 RealPos) and GO (joint move) over its own port (OpenNet #201 As Server).
+//    POSE (Tool 0 RealPos and the joint angles of that point) and GO (joint move) over its own port
+//    (OpenNet #201 As Server).
 // See drivers/epson/INSTALL.md for the controller set-up.
 
 #include <chrono>
@@ -54,7 +55,7 @@ class EpsonRobot : public Robot {
 
   Result<void> connect() override;
   Result<RobotStatus> status() override;
-  Result<EpsonPose> flange_pose() override;
+  Result<FlangeReading> flange_pose() override;
   Result<void> move_to(const EpsonPose& T_base_flange, std::chrono::milliseconds timeout) override;
   Result<void> stop() override;
   Result<void> keep_alive() override;
@@ -83,5 +84,10 @@ class EpsonRobot : public Robot {
 // Parses "#GetStatus,aaaaaaaaaaa,bbbb" fields (10 or 11 flags: [Test,] Teach, Auto, Warning, SError,
 // Safeguard, EStop, Error, Paused, Running, Ready).
 std::optional<EpsonStatus> parse_epson_status(std::string_view fields);
+
+// Parses the pose server's reply to POSE: "POSE x y z u v w j1 j2 j3 j4 j5 j6" (mm, degrees; the joints
+// of the same instant), or "POSE x y z u v w" from a program older than the joints (no joints). Every
+// number finite; any other count is no reply.
+std::optional<FlangeReading> parse_pose_reply(std::string_view reply);
 
 }  // namespace handeye

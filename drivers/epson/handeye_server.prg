@@ -2,7 +2,9 @@
 '
 ' Serves the sensor PC (handeyed) over TCP/IP port #201, one request per line (the port's terminator:
 ' CRLF), exactly one reply per request:
-'   POSE               -> POSE x y z u v w      flange pose (Tool 0) in the base frame, mm and deg
+'   POSE               -> POSE x y z u v w j1 j2 j3 j4 j5 j6
+'                         flange pose (Tool 0) in the base frame, mm and deg, then the six joint angles
+'                         in deg, all of one instant, 4 decimals (the joints: for robot calibration)
 '   GO x y z u v w     -> OK                    after a joint move to that flange pose, posture kept
 '   GO not six numbers -> ERR 12 GO needs six numbers    (and no move)
 '   anything wrong     -> ERR <code> <message>
@@ -17,7 +19,7 @@
 #define HE_TARGET P991
 
 Function main
-  String req$, tok$(0)
+  String req$, tok$(0), reply$
   Integer n, code, i
   Boolean wellFormed
 
@@ -36,8 +38,14 @@ NextRequest:
   n = ParseStr(RTrim$(req$), tok$(), " ")
   Select UCase$(tok$(0))
     Case "POSE"
-      HE_POSE = RealPos   ' once: the six coordinates of one instant
-      Print #201, "POSE ", FmtStr$(CX(HE_POSE), "0.0000"), " ", FmtStr$(CY(HE_POSE), "0.0000"), " ", FmtStr$(CZ(HE_POSE), "0.0000"), " ", FmtStr$(CU(HE_POSE), "0.0000"), " ", FmtStr$(CV(HE_POSE), "0.0000"), " ", FmtStr$(CW(HE_POSE), "0.0000")
+      HE_POSE = RealPos   ' once: the six coordinates and the six joints of one instant
+      reply$ = "POSE " + FmtStr$(CX(HE_POSE), "0.0000") + " " + FmtStr$(CY(HE_POSE), "0.0000") + " " + FmtStr$(CZ(HE_POSE), "0.0000") + " " + FmtStr$(CU(HE_POSE), "0.0000") + " " + FmtStr$(CV(HE_POSE), "0.0000") + " " + FmtStr$(CW(HE_POSE), "0.0000")
+      ' The joints of that same point (its posture flags included): the angles the controller's model
+      ' maps to the pose above, not a second reading of the arm a moment later, as Agl(i) would be.
+      For i = 1 To 6
+        reply$ = reply$ + " " + FmtStr$(PAgl(HE_POSE, i), "0.0000")
+      Next i
+      Print #201, reply$   ' at most 12 fields of about 10 characters: within a string's 255
     Case "GO"
       ' Val() of a malformed number is 0 (or what it read before the bad character): a garbled field
       ' would send the arm towards coordinate 0. Every field is checked before anything moves.
