@@ -18,6 +18,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/joints.hpp"
 #include "core/parse_number.hpp"
 #include "sim/sim_world.hpp"
 
@@ -598,12 +599,21 @@ struct EpsonSim::Impl {
     go(s, *target, next);
   }
 
+  // The joint angles where the arm stands, degrees (the mutex held).
+  Joints joints_now() {
+    return Joints{};  // the arm model gives them (issue 21 item 1)
+  }
+
+  // As drivers/epson/handeye_server.prg answers POSE: the pose, then the joints of the same instant.
   std::string report_pose() {
     std::lock_guard lock(mutex);
     const EpsonPose reported = EpsonPose::from_isometry(
         reported_pose(pose.to_isometry(), options.pose_noise_mm, options.pose_noise_deg, rng));
-    return fmt::format("POSE {:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f}", reported.x_mm, reported.y_mm,
-                       reported.z_mm, reported.u_deg, reported.v_deg, reported.w_deg);
+    const Joints q = joints_now();
+    return fmt::format(
+        "POSE {:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f}",
+        reported.x_mm, reported.y_mm, reported.z_mm, reported.u_deg, reported.v_deg, reported.w_deg, q[0],
+        q[1], q[2], q[3], q[4], q[5]);
   }
 
   // Exactly one reply: ERR with the reason, or OK on arrival.

@@ -5,6 +5,7 @@
 
 #include <future>
 #include <memory>
+#include <regex>
 #include <thread>
 
 #include "drivers/epson/epson_robot.hpp"
@@ -178,6 +179,18 @@ TEST(EpsonSim, AGarbledGoGetsErrAndDoesNotMove) {
   EXPECT_EQ(c.ask("go -.5 400 450. 0 0 180"), "OK");  // what the program does take: names without case
   EXPECT_EQ(sim.moves(), 1);
   EXPECT_EQ(sim.pose().x_mm, -0.5);
+}
+
+// POSE as the program answers it: the six coordinates, then the six joint angles, 4 decimals each.
+TEST(EpsonSim, ThePoseServerAnswersPoseWithTheJoints) {
+  EpsonSim sim(sim_options());
+  PoseServerClient c(sim);
+  const std::string reply = c.ask("POSE");
+  EXPECT_TRUE(std::regex_match(reply, std::regex(R"(POSE( -?[0-9]+\.[0-9]{4}){12})"))) << reply;
+  const auto reading = parse_pose_reply(reply);
+  ASSERT_TRUE(reading) << reply;
+  EXPECT_NEAR(reading->pose.z_mm, sim.pose().z_mm, 1e-4);
+  EXPECT_TRUE(reading->joints);
 }
 
 // The terminator is a controller setting: the driver set to the same one works with each, and a driver
@@ -456,6 +469,7 @@ TEST(Epson, ConnectsReadsThePoseAndMoves) {
   auto pose = robot.flange_pose();
   ASSERT_TRUE(pose) << pose.error().message;
   EXPECT_NEAR(pose->pose.y_mm, 400.0, 1e-3);
+  EXPECT_TRUE(pose->joints);  // the simulated program reports them, as the real one does
   const EpsonPose target{12.5, 380.25, 470.0, 10.0, -5.0, 175.0};
   auto moved = robot.move_to(target, 5s);
   ASSERT_TRUE(moved) << moved.error().message;
