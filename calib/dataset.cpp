@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <limits>
 #include <set>
 #include <utility>
@@ -59,6 +60,22 @@ std::optional<int> int_value(const json& v) {
   return std::in_range<int>(i) ? std::optional(static_cast<int>(i)) : std::nullopt;
 }
 
+// A capture's "joints": six finite numbers, degrees.
+Result<Joints> parse_joints(const json& j, const std::string& where) {
+  if (!j.is_array() || j.size() != 6)
+    return fail(ErrorKind::invalid,
+                fmt::format("{}: field 'joints' must be [q1, q2, q3, q4, q5, q6] (degrees), got {}{}", where,
+                            describe(j), j.is_array() ? fmt::format(" of {} elements", j.size()) : ""));
+  Joints q{};
+  for (size_t i = 0; i < q.size(); ++i) {
+    if (!j[i].is_number() || !std::isfinite(j[i].get<double>()))
+      return fail(ErrorKind::invalid, fmt::format("{}: field 'joints' element {} is not a finite number: {}",
+                                                  where, i, describe(j[i])));
+    q[i] = j[i].get<double>();
+  }
+  return q;
+}
+
 Result<DatasetCapture> parse_capture(const json& c, const std::string& where) {
   DatasetCapture out;
   auto id = string_field(c, "id", where);
@@ -75,6 +92,11 @@ Result<DatasetCapture> parse_capture(const json& c, const std::string& where) {
     v[i] = (**pose)[i].get<double>();
   }
   out.pose = EpsonPose{v[0], v[1], v[2], v[3], v[4], v[5]};
+  if (c.contains("joints")) {
+    auto joints = parse_joints(c["joints"], fmt::format("{} (capture '{}')", where, out.id));
+    if (!joints) return std::unexpected(joints.error());
+    out.joints = *joints;
+  }
   auto on = string_field(c, "laser_on", where);
   if (!on) return std::unexpected(on.error());
   auto off = string_field(c, "laser_off", where);
@@ -265,10 +287,12 @@ std::string dataset_json(const Dataset& ds) {
   json captures = json::array();
   for (const DatasetCapture& c : ds.captures) {
     const EpsonPose& p = c.pose;
-    captures.push_back({{"id", c.id},
-                        {"pose", {p.x_mm, p.y_mm, p.z_mm, p.u_deg, p.v_deg, p.w_deg}},
-                        {"laser_on", c.laser_on},
-                        {"laser_off", c.laser_off}});
+    json capture = {{"id", c.id},
+                    {"pose", {p.x_mm, p.y_mm, p.z_mm, p.u_deg, p.v_deg, p.w_deg}},
+                    {"laser_on", c.laser_on},
+                    {"laser_off", c.laser_off}};
+    if (c.joints) capture["joints"] = *c.joints;
+    captures.push_back(std::move(capture));
   }
   json root = {{"format", kDatasetFormat}, {"robot", {{"convention", "epson-xyzuvw"}}}};
   if (!ds.sensor.empty()) root["sensor"] = ds.sensor;

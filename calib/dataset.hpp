@@ -11,6 +11,7 @@
 #include "calib/target.hpp"
 #include "core/epson_pose.hpp"
 #include "core/error.hpp"
+#include "core/joints.hpp"
 
 namespace handeye {
 
@@ -21,6 +22,9 @@ struct DatasetCapture {
   EpsonPose pose;  // T_base_flange as the controller reported it
   std::string laser_on;
   std::string laser_off;
+  // "joints": the joint angles the controller reported with `pose`, degrees J1..J6 (DESIGN.md 13); none
+  // in a dataset recorded without them.
+  std::optional<Joints> joints = std::nullopt;
 };
 
 struct Dataset {

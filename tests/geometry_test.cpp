@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
 #include <numbers>
 
 #include "calib/conic.hpp"
@@ -152,6 +153,44 @@ TEST(DatasetJson, RoundTripAndErrors) {
       err(head + R"("captures": [{"id": "1", "pose": [1, 2, 3, 4, 5, 6], "laser_on": "a", "laser_off": "b"},)"
                  R"({"id": "1", "pose": [1, 2, 3, 4, 5, 6], "laser_on": "a", "laser_off": "b"}]})"),
       "d.json: captures[1]: id '1' appears twice");
+}
+
+// A capture may carry the joints the controller reported with its pose (DESIGN.md 13); a dataset recorded
+// without them reads as before, and writes none.
+TEST(DatasetJson, JointsRoundTripAndAreOptional) {
+  Dataset ds;
+  ds.captures.push_back({"0001", EpsonPose{1, 2, 3, 4, 5, 6}, "images/0001-on.png", "images/0001-off.png",
+                         Joints{90.0, -12.5, 30.25, 0.0, -72.0001, 180.0}});
+  ds.captures.push_back({"0002", EpsonPose{1, 2, 3, 4, 5, 6}, "images/0002-on.png", "images/0002-off.png"});
+  const std::string written_text = dataset_json(ds);
+  const nlohmann::json written = nlohmann::json::parse(written_text);
+  EXPECT_EQ(written["captures"][0]["joints"], nlohmann::json({90.0, -12.5, 30.25, 0.0, -72.0001, 180.0}));
+  EXPECT_FALSE(written["captures"][1].contains("joints"));
+  auto back = parse_dataset_json(written_text, "dataset.json");
+  ASSERT_TRUE(back) << back.error().message;
+  ASSERT_EQ(back->captures.size(), 2u);
+  ASSERT_TRUE(back->captures[0].joints);
+  EXPECT_EQ(*back->captures[0].joints, (Joints{90.0, -12.5, 30.25, 0.0, -72.0001, 180.0}));
+  EXPECT_FALSE(back->captures[1].joints);
+
+  auto err = [](std::string_view joints) {
+    const std::string text = std::string(R"({"format": "handeye-dataset/1", "sensor": "sensor.yaml", )"
+                                         R"("target": {"kind": "circle", "diameter_mm": 35.0}, )"
+                                         R"("captures": [{"id": "0007", "pose": [1, 2, 3, 4, 5, 6], )"
+                                         R"("laser_on": "a", "laser_off": "b", "joints": )") +
+                             std::string(joints) + "}]}";
+    auto r = parse_dataset_json(text, "runs/x/dataset.json");
+    return r ? std::string() : r.error().message;
+  };
+  EXPECT_EQ(err("[1, 2, 3, 4, 5]"),
+            "runs/x/dataset.json: captures[0] (capture '0007'): field 'joints' must be [q1, q2, q3, q4, q5, "
+            "q6] (degrees), got array of 5 elements");
+  EXPECT_NE(err("[1, 2, 3, 4, 5, 6, 7]").find("got array of 7 elements"), std::string::npos);
+  EXPECT_NE(err("null").find("field 'joints' must be [q1"), std::string::npos);
+  EXPECT_EQ(err(R"([1, 2, 3, "4", 5, 6])"),
+            "runs/x/dataset.json: captures[0] (capture '0007'): field 'joints' element 3 is not a finite "
+            "number: \"4\"");
+  EXPECT_EQ(err("[1, 2, 3, 4, 5, 6]"), "");
 }
 
 }  // namespace

@@ -13,5 +13,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   check(again->captures.size() == ds->captures.size() && again->kind() == ds->kind() &&
             again->sensor == ds->sensor,
         "dataset_json() keeps the captures, the target kind and the sensor");
+  for (size_t i = 0; i < ds->captures.size(); ++i)
+    check(again->captures[i].joints == ds->captures[i].joints, "dataset_json() keeps every capture's joints");
   return 0;
 }
