@@ -72,13 +72,13 @@ Result<RunEngine::Take> RunEngine::take(const std::string& id, const RunTarget& 
   if (!reading) return lost(reading.error(), "robot: ");
   hooks_.pose(reading->pose);
   hooks_.phase(RunPhase::processing);
-  return Take{{id, reading->pose, target.measure(frames->first.image, frames->second.image)},
+  return Take{{id, *reading, target.measure(frames->first.image, frames->second.image)},
               std::move(frames->first),
               std::move(frames->second)};
 }
 
 Result<CaptureOutcome> RunEngine::record(RunDir& run, const Take& take) {
-  if (auto ok = run.add_capture(take.outcome.id, take.outcome.pose, take.laser_on, take.laser_off); !ok)
+  if (auto ok = run.add_capture(take.outcome.id, take.outcome.flange, take.laser_on, take.laser_off); !ok)
     return std::unexpected(ok.error());
   return take.outcome;
 }

@@ -1,9 +1,9 @@
 #pragma once
-// The steps of every run, in order: move, settle, laser on + grab, laser off + grab, read the pose,
-// measure, take again while the target asks, record. What a capture measures and where to go next are
-// the target's (calib/run_target); what is made of the captures is the evaluation's (daemon/evaluation);
-// the run's state and the acceptance are the calibrator's. The engine only drives the devices and writes
-// each take to the run before it says it is done.
+// The steps of every run, in order: move, settle, laser on + grab, laser off + grab, read the pose (and
+// the joints), measure, take again while the target asks, record. What a capture measures and where to go
+// next are the target's (calib/run_target); what is made of the captures is the evaluation's
+// (daemon/evaluation); the run's state and the acceptance are the calibrator's. The engine only drives the
+// devices and writes each take to the run before it says it is done.
 //
 // Threading: one thread (the daemon's device worker); every device call has its timeout.
 
@@ -16,6 +16,7 @@
 #include "calib/run_state.hpp"
 #include "calib/run_target.hpp"
 #include "core/epson_pose.hpp"
+#include "core/flange_reading.hpp"
 #include "daemon/run_store.hpp"
 #include "drivers/camera.hpp"
 #include "drivers/laser.hpp"
@@ -50,7 +51,7 @@ struct EngineHooks {
 
 struct CaptureOutcome {
   std::string id;
-  EpsonPose pose;
+  FlangeReading flange;  // the pose, and the joints where the robot reports them, read with the frames
   CaptureMeasurement measurement;
 };
 
@@ -82,7 +83,7 @@ class RunEngine {
   static std::string plan_capture_id(size_t i);
 
  private:
-  // One take where the robot stands, not yet recorded: both frames, the flange pose, the measurement.
+  // One take where the robot stands, not yet recorded: both frames, the flange reading, the measurement.
   struct Take {
     CaptureOutcome outcome;
     Frame laser_on, laser_off;

@@ -146,12 +146,12 @@ std::string RunDir::image_stem(const std::string& id) const {
   return stem;
 }
 
-Result<void> RunDir::add_capture(const std::string& id, const EpsonPose& pose, const Frame& laser_on,
+Result<void> RunDir::add_capture(const std::string& id, const FlangeReading& flange, const Frame& laser_on,
                                  const Frame& laser_off) {
   if (store_)
     if (auto room = store_->make_room(record_.id); !room) return room;
   const std::string stem = image_stem(id);
-  DatasetCapture c{id, pose, stem + "-on.png", stem + "-off.png"};
+  DatasetCapture c{id, flange.pose, stem + "-on.png", stem + "-off.png", flange.joints};
   std::error_code ec;
   const auto remove_pair = [&](const DatasetCapture& pair) {
     fs::remove(dir_ / pair.laser_on, ec);

@@ -30,6 +30,7 @@
 #include "calib/sensor_model.hpp"
 #include "core/epson_pose.hpp"
 #include "core/error.hpp"
+#include "core/flange_reading.hpp"
 #include "drivers/camera.hpp"
 
 namespace handeye {
@@ -55,7 +56,8 @@ class RunDir {
   // Writes both images, then the index that names them: on return the capture is on disk for good. An id
   // already in the run is replaced (its old images are removed once the new index names the new ones).
   // On failure (a full disk, the store's max_bytes reached) the run is as it was, in memory and on disk.
-  Result<void> add_capture(const std::string& id, const EpsonPose& pose, const Frame& laser_on,
+  // The index records the flange's pose, and its joints where the reading has them.
+  Result<void> add_capture(const std::string& id, const FlangeReading& flange, const Frame& laser_on,
                            const Frame& laser_off);
   // Applies the event to the run's state and writes it; an event the state does not allow is refused.
   Result<void> apply(RunEvent event);

@@ -19,6 +19,21 @@ namespace {
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
 
+// Every capture of the run recorded the joints the pose server reported with its pose (DESIGN.md 13): six
+// numbers beside the pose.
+void expect_joints_on_every_capture(const fs::path& run_dir) {
+  std::ifstream in(run_dir / "dataset.json");
+  const nlohmann::json dataset = nlohmann::json::parse(in, nullptr, false);
+  ASSERT_TRUE(dataset.is_object()) << run_dir;
+  ASSERT_FALSE(dataset["captures"].empty()) << run_dir;
+  for (const auto& c : dataset["captures"]) {
+    ASSERT_TRUE(c.contains("joints")) << run_dir << " capture " << c["id"];
+    ASSERT_TRUE(c["joints"].is_array()) << c["id"];
+    EXPECT_EQ(c["joints"].size(), 6u) << c["id"];
+    for (const auto& q : c["joints"]) EXPECT_TRUE(q.is_number()) << c["id"];
+  }
+}
+
 TEST_F(Daemon, CalibratesTheSimulatedCellOfHandeyeSim) {
   const fs::path world = dir_ / "world.toml";
   std::ofstream(world) << "[robot]\nremote_port = 0\nserver_port = 0\nspeed_mm_s = 2000\n[laser]\nport = 0\n"
@@ -49,6 +64,7 @@ TEST_F(Daemon, CalibratesTheSimulatedCellOfHandeyeSim) {
 
   // The run is a dataset that `handeye solve` reproduces exactly.
   const fs::path run_dir = dir_ / "data" / "runs" / run;
+  expect_joints_on_every_capture(run_dir);
   const nlohmann::json daemon_result = read_json(run_dir / "result.json");
   ASSERT_EQ(daemon_result.value("format", ""), "handeye-result/1");
   ASSERT_EQ(std::system((kBin + "/handeye solve " + run_dir.string() + " --quiet --json " +
@@ -81,6 +97,7 @@ TEST_F(Daemon, CalibratesTheSimulatedCellOfHandeyeSim) {
       0.15);
   // The verification run is a dataset that `handeye verify` reproduces, with the X it checked.
   const fs::path verify_dir = dir_ / "data" / "runs" / std::string(v.get("run").value_or(""));
+  expect_joints_on_every_capture(verify_dir);
   ASSERT_EQ(std::system((kBin + "/handeye verify " + verify_dir.string() + " --result " +
                          (verify_dir / "verified-result.json").string() + " -q --json " +
                          (dir_ / "verify.json").string())

@@ -33,6 +33,7 @@ struct FakeCell {
   int grabs = 0;
   int fail_move = -1;  // this move (0-based) fails, as an e-stop would
   bool camera_times_out = false;
+  bool reports_joints = true;  // false: a pose server older than the joints
   std::function<void()> on_grab = [] {};
   std::mt19937_64 rng{7};
 };
@@ -44,10 +45,13 @@ class FakeRobot final : public Robot {
   Result<RobotStatus> status() override {
     return RobotStatus{.ready = true, .running = true, .motors_on = true};
   }
-  // As a real controller reports it: within its repeatability of where it stands.
+  // As a real controller reports it: within its repeatability of where it stands, and the joints (J1 here
+  // the number of moves so far, to tell the readings apart).
   Result<FlangeReading> flange_pose() override {
-    return FlangeReading{EpsonPose::from_isometry(reported_pose(
+    FlangeReading reading{EpsonPose::from_isometry(reported_pose(
         cell_.pose.to_isometry(), cell_.world.robot_noise_mm, cell_.world.robot_noise_deg, cell_.rng))};
+    if (cell_.reports_joints) reading.joints = Joints{static_cast<double>(cell_.moves), -30, 60, 0, 45, 90};
+    return reading;
   }
   Result<void> move_to(const EpsonPose& target, std::chrono::milliseconds) override {
     if (cell_.moves++ == cell_.fail_move) return fail(ErrorKind::device, "emergency stop");
@@ -168,6 +172,29 @@ TEST_F(RunEngineTest, AnAutomaticRunFindsTheWorldsX) {
   EXPECT_EQ(cell_.moves, 10);  // planned with the true X: no re-centring
   EXPECT_FALSE(cell_.laser_on);
   EXPECT_TRUE(store_.active_result());
+}
+
+// Every capture records the joints read with its pose (DESIGN.md 13), in dataset.json; a robot that
+// reports none records none, and its run is done all the same.
+TEST_F(RunEngineTest, EveryCaptureRecordsTheJointsReadWithItsPose) {
+  {
+    Calibrator calibrator(config_, devices(), store_);
+    ASSERT_TRUE(run(calibrator));
+  }
+  const std::vector<DatasetCapture> captures = store_.load(started_)->index().captures;
+  ASSERT_EQ(captures.size(), 10u);
+  for (size_t i = 0; i < captures.size(); ++i) {
+    ASSERT_TRUE(captures[i].joints) << captures[i].id;
+    EXPECT_EQ((*captures[i].joints)[0], static_cast<double>(i + 1)) << captures[i].id;  // after its move
+  }
+  cell_.reports_joints = false;
+  cell_.pose = config_.run.taught_pose;
+  Calibrator calibrator(config_, devices(), store_);
+  ASSERT_TRUE(run(calibrator));
+  EXPECT_EQ(stored_state(started_), RunState::done);
+  const auto without = store_.load(started_);
+  ASSERT_TRUE(without) << without.error().message;
+  for (const DatasetCapture& c : without->index().captures) EXPECT_FALSE(c.joints) << c.id;
 }
 
 // A run whose image was cut short on disk (a crash, a full disk, a copy): CALIB SOLVE leaves that capture

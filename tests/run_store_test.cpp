@@ -208,7 +208,7 @@ TEST_F(RunStoreTest, CapturesAreOnDiskAndARunningRunIsInterruptedAfterARestart) 
   const std::vector<EpsonPose> plan{{1, 2, 3, 4, 5, 6}, {7, 8, 9, 10, 11, 12}};
   auto run = store.create({.kind = RunKind::automatic, .plan = plan, .sensor_run = "s1"}, {}, sensor_);
   ASSERT_TRUE(run) << run.error().message;
-  ASSERT_TRUE(run->add_capture("0001", plan[0], frame(200), frame(10)));
+  ASSERT_TRUE(run->add_capture("0001", {plan[0], Joints{10, -20, 30, 0, -45.5, 180}}, frame(200), frame(10)));
   // The daemon dies here. A new one finds the run, its capture and its plan.
   RunStore again(dir_);
   ASSERT_TRUE(again.open());
@@ -223,11 +223,12 @@ TEST_F(RunStoreTest, CapturesAreOnDiskAndARunningRunIsInterruptedAfterARestart) 
   ASSERT_EQ(loaded->index().captures.size(), 1u);
   EXPECT_TRUE(loaded->has_capture("0001"));
   EXPECT_DOUBLE_EQ(loaded->index().captures[0].pose.w_deg, 6.0);
+  EXPECT_EQ(loaded->index().captures[0].joints, (Joints{10, -20, 30, 0, -45.5, 180}));
   EXPECT_TRUE(fs::exists(loaded->path() / "images" / "0001-on.png"));
   EXPECT_TRUE(fs::exists(loaded->path() / "sensor.yaml"));
   // A capture taken again under the same id replaces the first, not doubles it; its images have names of
   // their own (the index is the commit point), and the superseded pair is gone.
-  ASSERT_TRUE(loaded->add_capture("0001", plan[1], frame(1), frame(2)));
+  ASSERT_TRUE(loaded->add_capture("0001", {plan[1]}, frame(1), frame(2)));
   ASSERT_EQ(loaded->index().captures.size(), 1u);
   const DatasetCapture& retaken = loaded->index().captures[0];
   EXPECT_NE(retaken.laser_on, "images/0001-on.png");
@@ -235,6 +236,7 @@ TEST_F(RunStoreTest, CapturesAreOnDiskAndARunningRunIsInterruptedAfterARestart) 
   EXPECT_TRUE(fs::exists(loaded->path() / retaken.laser_off));
   EXPECT_FALSE(fs::exists(loaded->path() / "images" / "0001-on.png"));
   EXPECT_DOUBLE_EQ(retaken.pose.z_mm, 9.0);
+  EXPECT_FALSE(retaken.joints);  // taken again from a robot that reported none
 }
 
 // Read once: the summary is what was accepted, and a file written behind the store's back is not read.
