@@ -13,6 +13,7 @@
 #include <random>
 
 #include "calib/pose_plan.hpp"
+#include "core/flange_reading.hpp"
 #include "io/dataset_io.hpp"
 #include "io/files.hpp"
 #include "sim/scene_render.hpp"
@@ -41,6 +42,14 @@ struct RenderedCapture {
   nlohmann::json truth;
 };
 
+// What the simulated controller reports with the flange at T_true: the pose, off by the robot's
+// repeatability, and the joints where the simulated robot has them to give. The dataset records both, as
+// the daemon's runs do.
+FlangeReading reported_flange(const SimWorld& world, const Eigen::Isometry3d& T_true, std::mt19937_64& rng) {
+  return {EpsonPose::from_isometry(reported_pose(T_true, world.robot_noise_mm, world.robot_noise_deg, rng)),
+          std::nullopt};  // the arm model gives them (issue 21 item 1)
+}
+
 // Renders every planned capture, writing its images as it goes; returns the truth document.
 template <typename Render>
 Result<nlohmann::json> render_all(const RenderArgs& args, const SimWorld& world,
@@ -54,9 +63,9 @@ Result<nlohmann::json> render_all(const RenderArgs& args, const SimWorld& world,
     const std::string id = fmt::format("{:04d}", i + 1);
     const Eigen::Isometry3d T_true = plan[i].flange.to_isometry();
     RenderedCapture c = render(T_true, args.seed * 1000 + 2 * i);
-    DatasetCapture dc{
-        id, EpsonPose::from_isometry(reported_pose(T_true, world.robot_noise_mm, world.robot_noise_deg, rng)),
-        "images/" + id + "-on.png", "images/" + id + "-off.png"};
+    const FlangeReading reported = reported_flange(world, T_true, rng);
+    DatasetCapture dc{id, reported.pose, "images/" + id + "-on.png", "images/" + id + "-off.png",
+                      reported.joints};
     if (auto ok = write_image(std::filesystem::path(args.out) / dc.laser_on, c.laser_on); !ok)
       return std::unexpected(ok.error());
     if (auto ok = write_image(std::filesystem::path(args.out) / dc.laser_off, c.laser_off); !ok)
