@@ -18,6 +18,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/joints.hpp"
 #include "core/parse_number.hpp"
 #include "sim/sim_world.hpp"
 
@@ -609,11 +610,15 @@ struct EpsonSim::Impl {
     go(s, *target, next);
   }
 
+  // As drivers/epson/handeye_server.prg answers POSE: the pose, then the joints of the same instant.
   std::string report_pose() {
     std::lock_guard lock(mutex);
     const EpsonPose& reported = arm_pose.reported;
-    return fmt::format("POSE {:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f}", reported.x_mm, reported.y_mm,
-                       reported.z_mm, reported.u_deg, reported.v_deg, reported.w_deg);
+    const Joints& q = arm_pose.joints;
+    return fmt::format(
+        "POSE {:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f} {:.4f}",
+        reported.x_mm, reported.y_mm, reported.z_mm, reported.u_deg, reported.v_deg, reported.w_deg, q[0],
+        q[1], q[2], q[3], q[4], q[5]);
   }
 
   // Exactly one reply: ERR with the reason, or OK on arrival.

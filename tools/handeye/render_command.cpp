@@ -13,6 +13,8 @@
 #include <random>
 
 #include "calib/pose_plan.hpp"
+#include "sim/sim_arm.hpp"
+#include "sim/sim_devices.hpp"
 #include "io/dataset_io.hpp"
 #include "io/files.hpp"
 #include "sim/scene_render.hpp"
@@ -46,22 +48,28 @@ template <typename Render>
 Result<nlohmann::json> render_all(const RenderArgs& args, const SimWorld& world,
                                   const std::vector<PlannedPose>& plan, Dataset& index,
                                   const Render& render) {
-  std::mt19937_64 rng(args.seed);
+  // The simulated arm (DESIGN.md 13), from where the simulated cell starts: each planned pose is commanded,
+  // the camera sees from where the flange stands, the dataset records what the controller reports.
+  SimArm arm(world.robot, world.robot_true, world.robot_noise_mm, world.robot_noise_deg, args.seed);
+  auto home = arm.home_joints(SimDevices::start_pose(world));
+  if (!home) return std::unexpected(home.error());
+  Joints q = *home;
   nlohmann::json truth_captures = nlohmann::json::array();
   std::filesystem::create_directories(std::filesystem::path(args.out) / "images");
   const bool show = ::isatty(::fileno(stderr));  // a progress line only where a person watches
   for (size_t i = 0; i < plan.size(); ++i) {
     const std::string id = fmt::format("{:04d}", i + 1);
-    const Eigen::Isometry3d T_true = plan[i].flange.to_isometry();
-    RenderedCapture c = render(T_true, args.seed * 1000 + 2 * i);
-    DatasetCapture dc{
-        id, EpsonPose::from_isometry(reported_pose(T_true, world.robot_noise_mm, world.robot_noise_deg, rng)),
-        "images/" + id + "-on.png", "images/" + id + "-off.png"};
+    auto reached = arm.reach(plan[i].flange, q);
+    if (!reached) return fail(reached.error(), fmt::format("capture {}: ", id));
+    q = reached->joints;
+    RenderedCapture c = render(reached->flange, args.seed * 1000 + 2 * i);
+    DatasetCapture dc{id, reached->reported, "images/" + id + "-on.png", "images/" + id + "-off.png",
+                      reached->joints};
     if (auto ok = write_image(std::filesystem::path(args.out) / dc.laser_on, c.laser_on); !ok)
       return std::unexpected(ok.error());
     if (auto ok = write_image(std::filesystem::path(args.out) / dc.laser_off, c.laser_off); !ok)
       return std::unexpected(ok.error());
-    const EpsonPose& p = plan[i].flange;
+    const EpsonPose p = EpsonPose::from_isometry(reached->flange);
     c.truth["id"] = id;
     c.truth["pose_true"] = {p.x_mm, p.y_mm, p.z_mm, p.u_deg, p.v_deg, p.w_deg};
     truth_captures.push_back(std::move(c.truth));
