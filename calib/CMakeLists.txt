@@ -12,6 +12,7 @@ add_library(handeye_calib
   pose_plan.cpp
   report_text.cpp
   result_format.cpp
+  robot_calib.cpp
   robot_model.cpp
   run_policy.cpp
   run_state.cpp

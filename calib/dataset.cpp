@@ -259,6 +259,11 @@ Result<Dataset> parse_dataset_json(std::string_view text, std::string_view sourc
                   fmt::format("{}: robot convention is '{}', expected 'epson-xyzuvw'", source, *convention));
   }
   Dataset ds;
+  if (root.contains("robot") && root["robot"].contains("model")) {
+    auto model = robot_model_of(root["robot"]["model"], fmt::format("{}: robot.model", source));
+    if (!model) return std::unexpected(model.error());
+    ds.robot_model = std::move(*model);
+  }
   if (auto target = parse_target(root, source, ds); !target) return std::unexpected(target.error());
   if (ds.chessboard && !root.contains("sensor")) {
     ds.sensor.clear();  // a sensor calibration's dataset makes the sensor
@@ -283,6 +288,27 @@ Result<Dataset> parse_dataset_json(std::string_view text, std::string_view sourc
   return ds;
 }
 
+Result<void> check_robot_model(const Dataset& ds, std::string_view source) {
+  if (!ds.robot_model) return {};
+  constexpr double kMaxMm = 0.01, kMaxDeg = 0.001;
+  const DatasetCapture* worst = nullptr;
+  PoseDifference worst_d;
+  double worst_share = 0.0;  // of the limits, the larger of the two
+  for (const DatasetCapture& c : ds.captures) {
+    if (!c.joints) continue;
+    const PoseDifference d = pose_difference(ds.robot_model->flange(*c.joints), c.pose.to_isometry());
+    if (const double share = std::max(d.translation_mm / kMaxMm, d.rotation_deg / kMaxDeg);
+        share > worst_share)
+      worst = &c, worst_d = d, worst_share = share;
+  }
+  if (worst_share <= 1.0) return {};
+  return fail(
+      ErrorKind::invalid,
+      fmt::format("{}: robot.model is not the controller's: from the joints of capture '{}' it gives a pose "
+                  "{:.4f} mm and {:.4f} deg from the reported one (at most {} mm and {} deg)",
+                  source, worst->id, worst_d.translation_mm, worst_d.rotation_deg, kMaxMm, kMaxDeg));
+}
+
 std::string dataset_json(const Dataset& ds) {
   json captures = json::array();
   for (const DatasetCapture& c : ds.captures) {
@@ -295,6 +321,7 @@ std::string dataset_json(const Dataset& ds) {
     captures.push_back(std::move(capture));
   }
   json root = {{"format", kDatasetFormat}, {"robot", {{"convention", "epson-xyzuvw"}}}};
+  if (ds.robot_model) root["robot"]["model"] = robot_model_json(*ds.robot_model);
   if (!ds.sensor.empty()) root["sensor"] = ds.sensor;
   root["target"] = target_json(ds);
   root["captures"] = captures;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "calib/chessboard.hpp"
+#include "calib/robot_model.hpp"
 #include "calib/target.hpp"
 #include "core/epson_pose.hpp"
 #include "core/error.hpp"
@@ -33,6 +34,9 @@ struct Dataset {
   std::optional<ChessboardSpec> chessboard;  // target kind "chessboard" (DESIGN.md 9): target unused
   std::optional<SphereSpec> sphere;          // target kind "sphere" (DESIGN.md 10): target unused
   std::optional<SawtoothSpec> sawtooth;      // target kind "sawtooth" (DESIGN.md 10): target unused
+  // "robot": {"model": ...}: the controller's nominal kinematic model (handeye-robot/1, DESIGN.md 13),
+  // the one its poses come from; with the joints, what X's uncertainty needs of the arm.
+  std::optional<RobotModel> robot_model;
   std::vector<DatasetCapture> captures;
 
   TargetKind kind() const {
@@ -47,6 +51,9 @@ std::string_view to_string(TargetKind kind);
 std::optional<TargetKind> parse_target_kind(std::string_view text);
 
 Result<Dataset> parse_dataset_json(std::string_view text, std::string_view source);
+// The robot model is the controller's (DESIGN.md 13): its forward kinematics of every capture's joints
+// is the reported pose within 0.01 mm and 0.001 deg; else invalid, naming the worst capture.
+Result<void> check_robot_model(const Dataset& dataset, std::string_view source);
 std::string dataset_json(const Dataset& dataset);
 
 }  // namespace handeye

@@ -4,6 +4,7 @@
 #include <Eigen/QR>
 
 #include <cmath>
+#include <limits>
 
 namespace handeye::detail {
 namespace {
@@ -35,32 +36,53 @@ Eigen::Matrix3d cross_matrix(const Eigen::Vector3d& v) {
   return m;
 }
 
-// The profile log-likelihood of rho = s^2 / sigma^2 for components z of variance sigma^2 (1 + rho l),
-// sigma^2 at its maximum for that rho; and that sigma^2.
-std::pair<double, double> profile(const Eigen::VectorXd& z2, const Eigen::VectorXd& l, double rho) {
-  const Eigen::ArrayXd v = 1.0 + rho * l.array();
-  const double sigma2 = (z2.array() / v).sum() / static_cast<double>(z2.size());
-  return {-0.5 * (static_cast<double>(z2.size()) * std::log(sigma2) + v.log().sum()), sigma2};
+// The log-likelihood of components z (squares z2) of variances sigma^2 + s^2 l.
+double log_likelihood(const Eigen::VectorXd& z2, const Eigen::VectorXd& l, double s2, double sigma2) {
+  const Eigen::ArrayXd v = sigma2 + s2 * l.array();
+  return -0.5 * (v.log() + z2.array() / v).sum();
 }
 
-// rho maximising the profile likelihood: a log grid over twelve decades around 1 / mean(l), then golden
-// section about the best point; rho = 0 when no positive rho does better.
-double best_rho(const Eigen::VectorXd& z2, const Eigen::VectorXd& l) {
-  const double mid = 1.0 / std::max(l.mean(), 1e-300);
-  double best = 0.0, best_ll = profile(z2, l, 0.0).first;
-  constexpr int kSteps = 240;
-  for (int i = 0; i <= kSteps; ++i) {
-    const double rho = mid * std::pow(10.0, -6.0 + 12.0 * i / kSteps);
-    if (const double ll = profile(z2, l, rho).first; ll > best_ll) best = rho, best_ll = ll;
-  }
-  if (best == 0.0) return 0.0;
-  double a = std::log(best) - std::log(10.0) / 20.0, b = std::log(best) + std::log(10.0) / 20.0;
+// sigma^2 maximising the likelihood for a given s^2: golden section on log sigma^2 (the likelihood is
+// unimodal in it).
+double best_sigma2(const Eigen::VectorXd& z2, const Eigen::VectorXd& l, double s2) {
+  double a = std::log(1e-10), b = std::log(std::max(z2.mean(), 1e-10)) + 1.0;
   const double g = (std::sqrt(5.0) - 1.0) / 2.0;
-  for (int it = 0; it < 60; ++it) {
+  for (int it = 0; it < 80; ++it) {
     const double c = b - g * (b - a), d = a + g * (b - a);
-    (profile(z2, l, std::exp(c)).first > profile(z2, l, std::exp(d)).first ? b : a) = (c + d) / 2.0;
+    if (log_likelihood(z2, l, s2, std::exp(c)) > log_likelihood(z2, l, s2, std::exp(d)))
+      b = d;
+    else
+      a = c;
   }
-  return std::exp((a + b) / 2.0);
+  return std::exp((a + b) / 2);
+}
+
+// s^2 and sigma^2 as their posterior means over s, the likelihood (sigma^2 profiled) times a log-normal
+// prior on s about 1 (an arm errs as the prior's shape says, within a factor e either way at one sigma).
+// The residuals alone cannot bound s from above: most of a kinematic error is absorbed by X and the fixed
+// points without a trace, so a maximum-likelihood s from noisy residuals falls short of the truth (0.29 of
+// it on a rendered run) and the uncertainty with it. The prior keeps what the residuals cannot see; strong
+// evidence (a large or a vanishing kinematic share) moves s away from it.
+std::pair<double, double> posterior_scale(const Eigen::VectorXd& z2, const Eigen::VectorXd& l) {
+  constexpr int kSteps = 300;
+  constexpr double kLogMin = -7.0, kLogMax = 5.0;  // s from 1e-3 to 150
+  std::vector<double> log_post(kSteps + 1), s2(kSteps + 1), sigma2(kSteps + 1);
+  double best = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i <= kSteps; ++i) {
+    const double log_s = kLogMin + (kLogMax - kLogMin) * i / kSteps;
+    s2[i] = std::exp(2 * log_s);
+    sigma2[i] = best_sigma2(z2, l, s2[i]);
+    log_post[i] = log_likelihood(z2, l, s2[i], sigma2[i]) - 0.5 * log_s * log_s;
+    best = std::max(best, log_post[i]);
+  }
+  double w_sum = 0.0, s2_mean = 0.0, sigma2_mean = 0.0;
+  for (int i = 0; i <= kSteps; ++i) {
+    const double w = std::exp(log_post[i] - best);
+    w_sum += w;
+    s2_mean += w * s2[i];
+    sigma2_mean += w * sigma2[i];
+  }
+  return {s2_mean / w_sum, sigma2_mean / w_sum};
 }
 
 }  // namespace
@@ -72,11 +94,12 @@ KinematicUncertainty kinematic_uncertainty(const std::vector<Capture>& used,
                                            const DhJoint& prior) {
   const int n = static_cast<int>(used.size()), rows = 3 * n, p = static_cast<int>(J.cols());
   Eigen::Matrix<double, kRobotParameters, 1> prior_sd;
-  for (int k = 0; k < kRobotParameters; ++k) {
-    RobotModel shape;
-    shape.joints.fill(prior);
-    prior_sd(k) = parameter(shape, k);
-  }
+  // The last joint's four are a fixed transform after J6: X absorbs them exactly, and a measurement with
+  // that X meets no error from them (DESIGN.md 13); they are not in the prior.
+  RobotModel shape;
+  shape.joints.fill(prior);
+  shape.joints[5] = DhJoint{0.0, 0.0, 0.0, 0.0};
+  for (int k = 0; k < kRobotParameters; ++k) prior_sd(k) = parameter(shape, k);
   // B: each residual's response to the DH errors, in units of the prior, weighted as J is.
   Eigen::MatrixXd B(rows, kRobotParameters);
   for (int i = 0; i < n; ++i) {
@@ -96,8 +119,7 @@ KinematicUncertainty kinematic_uncertainty(const std::vector<Capture>& used,
   const Eigen::VectorXd z2 = (eig.eigenvectors().transpose() * (U.transpose() * r)).array().square();
 
   KinematicUncertainty k;
-  const double rho = best_rho(z2, l);
-  const double sigma2 = profile(z2, l, rho).second, s2 = rho * sigma2;
+  const auto [s2, sigma2] = posterior_scale(z2, l);
   k.noise_sigma_mm = std::sqrt(sigma2);
   k.scale = std::sqrt(s2);
   k.kinematic_rms_mm = std::sqrt(s2 * l.sum() / n);

@@ -30,8 +30,9 @@ struct KinematicUncertainty {
   Eigen::MatrixXd noise_covariance, kinematic_covariance;  // of the solve's parameters (J's columns)
 };
 
-// J: the weighted Jacobian of the used captures' residuals (detail::jacobian, rows scaled by the square
-// root of each capture's loss weight, the same `weights` applied here); r: their residuals, stacked.
+// Needs more residual components than J has columns (the caller checks). J: the weighted Jacobian of the used
+// captures' residuals (detail::jacobian, rows scaled by the square root of each capture's loss weight, the
+// same `weights` applied here); r: their residuals, stacked.
 KinematicUncertainty kinematic_uncertainty(const std::vector<Capture>& used,
                                            const std::vector<Joints>& joints, const Eigen::Isometry3d& X,
                                            const Eigen::MatrixXd& J, const Eigen::VectorXd& r,

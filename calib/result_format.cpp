@@ -99,6 +99,12 @@ nlohmann::json result_json(const SolveReport& r) {
                              {"target", c.target},
                              {"outlier", c.outlier}});
   j["warnings"] = r.warnings;
+  if (r.kinematic)  // what the residuals show of the robot's kinematic error (DESIGN.md 13)
+    j["kinematic_error"] = {{"scale", r.kinematic->scale},
+                            {"residual_rms_mm", r.kinematic->kinematic_rms_mm},
+                            {"noise_residual_rms_mm", r.kinematic->noise_rms_mm},
+                            {"std_translation_norm_mm", r.kinematic->kinematic_std_mm},
+                            {"noise_std_translation_norm_mm", r.kinematic->noise_std_mm}};
   // Extras beyond the contract.
   j["orthonormality_error"] = r.orthonormality_error;
   j["termination"] = r.termination;

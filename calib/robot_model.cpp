@@ -11,11 +11,7 @@ namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
 
 Eigen::Isometry3d dh(const DhJoint& j, double q_deg) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.rotate(Eigen::AngleAxisd((q_deg + j.theta_offset_deg) * kDeg, Eigen::Vector3d::UnitZ()));
-  T.translate(Eigen::Vector3d(j.a_mm, 0.0, j.d_mm));  // Tz and Tx commute
-  T.rotate(Eigen::AngleAxisd(j.alpha_deg * kDeg, Eigen::Vector3d::UnitX()));
-  return T;
+  return Eigen::Isometry3d(dh_matrix(j.a_mm, j.alpha_deg, j.d_mm, q_deg + j.theta_offset_deg));
 }
 
 // The pose error as one vector: translation (mm) and rotation vector (rad) scaled by a length, so that a

@@ -9,6 +9,7 @@
 
 #include <Eigen/Geometry>
 #include <array>
+#include <cmath>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
@@ -36,6 +37,33 @@ struct RobotModel {
   // The frames T_base_link0 T_1 ... T_i for i = 0..6 (frame i is joint i+1's: its z is that joint's axis).
   std::array<Eigen::Isometry3d, 7> frames(const Joints& q) const;
 };
+
+// One joint's transform, Rz(theta) Tz(d) Tx(a) Rx(alpha), angles in degrees, for any scalar (Ceres' Jets
+// in the robot calibration).
+template <typename T>
+Eigen::Matrix<T, 4, 4> dh_matrix(const T& a_mm, const T& alpha_deg, const T& d_mm, const T& theta_deg) {
+  using std::cos, std::sin;
+  const T deg = T(3.14159265358979323846 / 180.0);
+  const T ct = cos(theta_deg * deg), st = sin(theta_deg * deg), ca = cos(alpha_deg * deg),
+          sa = sin(alpha_deg * deg);
+  Eigen::Matrix<T, 4, 4> M;
+  M << ct, -st * ca, st * sa, a_mm * ct, st, ct * ca, -ct * sa, a_mm * st, T(0), sa, ca, d_mm, T(0), T(0),
+      T(0), T(1);
+  return M;
+}
+
+// T_base_flange of the model with its 24 parameters moved by delta (parameter() order and units), for any
+// scalar.
+template <typename T>
+Eigen::Matrix<T, 4, 4> flange_matrix(const RobotModel& model, const T* delta, const Joints& q) {
+  Eigen::Matrix<T, 4, 4> F = model.T_base_link0.matrix().template cast<T>();
+  for (int i = 0; i < 6; ++i) {
+    const DhJoint& j = model.joints[i];
+    F = F * dh_matrix<T>(T(j.a_mm) + delta[4 * i], T(j.alpha_deg) + delta[4 * i + 1],
+                         T(j.d_mm) + delta[4 * i + 2], T(q[i] + j.theta_offset_deg) + delta[4 * i + 3]);
+  }
+  return F * model.T_link6_flange.matrix().template cast<T>();
+}
 
 // The 24 kinematic parameters in one order, named as DESIGN.md 13 names them: j<i>.a_mm, j<i>.alpha_deg,
 // j<i>.d_mm, j<i>.theta_offset_deg for i = 1..6.

@@ -238,15 +238,10 @@ class CornerCost {
     V q;
     ceres::AngleAxisRotatePoint(minus_phi, shifted.data(), q.data());
     const V p_cam = R_x0_.transpose().template cast<T>() * q;
-    const T x = p_cam[0] / p_cam[2], y = p_cam[1] / p_cam[2];
-    const auto& k = sensor_.distortion;
-    const T r2 = x * x + y * y;
-    const T radial = T(1) + r2 * (T(k[0]) + r2 * (T(k[1]) + r2 * T(k[4])));
-    const T xd = x * radial + T(2 * k[2]) * x * y + T(k[3]) * (r2 + T(2) * x * x);
-    const T yd = y * radial + T(k[2]) * (r2 + T(2) * y * y) + T(2 * k[3]) * x * y;
-    const Eigen::Matrix3d& K = sensor_.camera_matrix;
-    residual[0] = (T(K(0, 0)) * xd + T(K(0, 1)) * yd + T(K(0, 2)) - T(pixel_.x())) / T(sigma_px_);
-    residual[1] = (T(K(1, 1)) * yd + T(K(1, 2)) - T(pixel_.y())) / T(sigma_px_);
+    T pixel[2];
+    project_brown(sensor_, p_cam.data(), pixel);
+    residual[0] = (pixel[0] - T(pixel_.x())) / T(sigma_px_);
+    residual[1] = (pixel[1] - T(pixel_.y())) / T(sigma_px_);
     return true;
   }
 

@@ -56,4 +56,19 @@ struct SensorModel {
   std::optional<Eigen::Vector2d> pixel_of(const Eigen::Vector3d& p_laser) const;
 };
 
+// A camera-frame point to its distorted pixel (Brown, as OpenCV) for any scalar, Ceres' Jets included: the
+// reprojection residuals of the sensor calibration and of the robot calibration.
+template <typename T>
+void project_brown(const SensorModel& sensor, const T* p_camera, T* pixel) {
+  const T x = p_camera[0] / p_camera[2], y = p_camera[1] / p_camera[2];
+  const auto& k = sensor.distortion;
+  const T r2 = x * x + y * y;
+  const T radial = T(1) + r2 * (T(k[0]) + r2 * (T(k[1]) + r2 * T(k[4])));
+  const T xd = x * radial + T(2 * k[2]) * x * y + T(k[3]) * (r2 + T(2) * x * x);
+  const T yd = y * radial + T(k[2]) * (r2 + T(2) * y * y) + T(2 * k[3]) * x * y;
+  const Eigen::Matrix3d& K = sensor.camera_matrix;
+  pixel[0] = T(K(0, 0)) * xd + T(K(0, 1)) * yd + T(K(0, 2));
+  pixel[1] = T(K(1, 1)) * yd + T(K(1, 2));
+}
+
 }  // namespace handeye

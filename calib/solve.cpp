@@ -229,7 +229,7 @@ Eigen::Matrix<double, 6, 6> covariance(const Prepared& prep, const std::vector<E
     }
     ++row;
   }
-  if (options.robot && joints.size() == used.size()) {
+  if (options.robot && joints.size() == used.size() && J.rows() > J.cols()) {
     const detail::KinematicUncertainty k =
         detail::kinematic_uncertainty(used, joints, report.T_flange_sensor_rigid, J, r_weighted, weights,
                                       *options.robot, options.kinematic_prior);
@@ -289,10 +289,11 @@ void add_kinematic_warning(const SolveOptions& options, SolveReport& report) {
   const SolveReport::KinematicError& k = *report.kinematic;
   if (k.kinematic_std_mm > k.noise_std_mm)
     report.warnings.push_back(fmt::format(
-        "the robot's kinematic error dominates X's uncertainty: {:.3f} mm of it (the repeatability and the "
-        "image {:.3f} mm), though it explains only {:.3f} mm of the residuals (they {:.3f} mm): most of "
-        "it X absorbs unseen; a robot calibration (ROBOT START, handeye robot-calib) would remove it",
-        k.kinematic_std_mm, k.noise_std_mm, k.kinematic_rms_mm, k.noise_rms_mm));
+        "the robot's kinematic error dominates X's uncertainty: {:.3f} mm of it, the repeatability and the "
+        "image {:.3f} mm (an arm erring {:.1f} times the prior; the residuals show {:.3f} mm of it, X "
+        "absorbs "
+        "the rest unseen); a robot calibration (ROBOT START, handeye robot-calib) would remove it",
+        k.kinematic_std_mm, k.noise_std_mm, k.scale, k.kinematic_rms_mm));
 }
 
 void add_std_warnings(const SolveOptions& options, SolveReport& report) {

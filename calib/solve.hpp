@@ -64,7 +64,7 @@ struct SolveOptions {
   // in shape, by a scale the residuals show (see calib/kinematic_error.hpp). Without it the uncertainty
   // is the residuals' alone, which an arm's kinematic error makes some three times too small.
   std::optional<RobotModel> robot;
-  DhJoint kinematic_prior{0.12, 0.02, 0.12, 0.02};  // a and d 0.12 mm, alpha and theta offset 0.02 deg
+  DhJoint kinematic_prior{0.18, 0.03, 0.18, 0.03};  // a and d 0.18 mm, alpha and theta offset 0.03 deg
 
   // The data do not determine X when the column-scaled Jacobian (see Observability) has a singular value
   // ratio min/max below this: solve() then fails instead of returning a number.

@@ -283,6 +283,13 @@ Result<void> Calibrator::ready_to_run(RunKind kind, TargetKind target) {
   return {};
 }
 
+// The index a run on `target` starts with: its target, and the controller's model its poses come from.
+Dataset Calibrator::index_of(const RunTarget& target) const {
+  Dataset index = target.dataset();
+  index.robot_model = config_.robot_model;
+  return index;
+}
+
 // The new run a START makes: `target`'s plan, and for a verification the result it checks.
 Result<RunDir> Calibrator::open_run(RunKind kind, TargetKind target, int poses) {
   const RunTarget& planner = *target_of(kind, target);
@@ -296,7 +303,7 @@ Result<RunDir> Calibrator::open_run(RunKind kind, TargetKind target, int poses) 
                                                 plan.size(), need));
   auto run = store_.create(
       {.kind = kind, .plan = std::move(plan), .sensor_run = kind == RunKind::sensor ? "" : status().sensor},
-      planner.dataset(), config_.sensor, config_.camera.format);
+      index_of(planner), config_.sensor, config_.camera.format);
   if (run && kind == RunKind::verify)
     if (auto ok = keep_verified_result(*run); !ok) {
       (void)run->apply(RunEvent::fault);  // on disk, but it could never be evaluated: not resumable
@@ -352,7 +359,7 @@ Result<RunOutcome> Calibrator::run_auto(RunKind kind, std::optional<TargetKind> 
 Result<CaptureOutcome> Calibrator::capture(const std::optional<std::string>& id) {
   if (auto ok = engine_.connect(); !ok) return std::unexpected(ok.error());  // no empty run for a dead cell
   if (!current_ || current_->record().kind != RunKind::manual) {
-    auto run = store_.create({.kind = RunKind::manual, .sensor_run = status().sensor}, circle_->dataset(),
+    auto run = store_.create({.kind = RunKind::manual, .sensor_run = status().sensor}, index_of(*circle_),
                              config_.sensor, config_.camera.format);
     if (!run) return std::unexpected(run.error());
     accepted_.clear();

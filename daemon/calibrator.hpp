@@ -80,6 +80,7 @@ class Calibrator {
   std::optional<std::pair<EpsonPose, std::string_view>> taught_pose_of(TargetKind target) const;
   // The engine's check of every move of the current run: near the taught pose of its target.
   Result<void> check_run_move(const EpsonPose& move) const;
+  Dataset index_of(const RunTarget& target) const;
   Result<RunDir> open_run(RunKind kind, TargetKind target, int poses);
   // The target a run of `kind` plans and measures on; nullptr when it is not configured.
   struct Pipeline {

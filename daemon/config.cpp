@@ -122,6 +122,18 @@ void read_sensor(ConfigFile& f, DaemonConfig& c) {
   c.sensor = *sensor;
 }
 
+// robot.model: the controller's nominal kinematic model (DESIGN.md 13), optional. Every run records it;
+// with the joints it puts the robot's kinematic error into X's uncertainty.
+void read_robot_model(ConfigFile& f, DaemonConfig& c) {
+  if (!f.has("robot.model")) return;
+  const std::filesystem::path path =
+      std::filesystem::path(c.source).parent_path() / f.string("robot.model", "");
+  auto text = read_text_file(path);
+  auto model = text ? parse_robot_model(*text, path.string()) : std::unexpected(text.error());
+  if (!model) return f.reject("robot.model", model.error().message);
+  c.robot_model = *model;
+}
+
 void read_run(ConfigFile& f, DaemonConfig& c) {
   c.target.diameter_mm = f.number("target.diameter_mm", c.target.diameter_mm, 1.0, 1000.0);
   c.target.guide_lines = f.integer("target.guide_lines", c.target.guide_lines, 0, 90);
@@ -261,6 +273,7 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file) {
   c.source = file.string();
   read_daemon(*f, c);
   read_sensor(*f, c);
+  read_robot_model(*f, c);
   read_camera(*f, c);
   c.devices = read_devices(*f, c.camera);
   read_run(*f, c);

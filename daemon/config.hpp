@@ -12,6 +12,7 @@
 #include "calib/capture.hpp"
 #include "calib/chessboard.hpp"
 #include "calib/pose_plan.hpp"
+#include "calib/robot_model.hpp"
 #include "calib/run_policy.hpp"
 #include "calib/sensor_calib.hpp"
 #include "calib/sensor_model.hpp"
@@ -91,6 +92,7 @@ struct DaemonConfig {
   DeviceChoices devices;  // the drivers of robot, laser and camera, with their settings
   CameraSettings camera;  // for any camera driver; the size is the sensor model's
   SensorModel sensor;
+  std::optional<RobotModel> robot_model;  // robot.model: the controller's nominal model (DESIGN.md 13)
   TargetSpec target;
   RunConfig run;
   ChessboardConfig chessboard;

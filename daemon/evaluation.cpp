@@ -73,7 +73,9 @@ Result<RunOutcome> HandEyeEvaluation::evaluate(const std::filesystem::path& run_
   if (!dataset) return std::unexpected(dataset.error());
   auto measured = measure_dataset(*dataset, capture_);
   if (!measured) return std::unexpected(measured.error());
-  auto report = solve(measured->observations);
+  SolveOptions options;
+  options.robot = dataset->index.robot_model;  // X's uncertainty with the robot's kinematic error
+  auto report = solve(measured->observations, options);
   if (!report) return std::unexpected(report.error());
   RunOutcome o = outcome(run, *dataset, result_json(*report), validation_problems(*report, limits_));
   o.hand_eye = std::move(*report);

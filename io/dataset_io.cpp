@@ -46,6 +46,7 @@ Result<LoadedDataset> load_dataset(const std::filesystem::path& dir) {
   if (!text) return std::unexpected(text.error());
   auto index = parse_dataset_json(*text, index_path.string());
   if (!index) return std::unexpected(index.error());
+  if (auto ok = check_robot_model(*index, index_path.string()); !ok) return std::unexpected(ok.error());
   if (index->sensor.empty()) return LoadedDataset{dir, std::move(*index), SensorModel{}};  // a chessboard's
   const std::filesystem::path sensor_path = dir / index->sensor;
   auto sensor_text = read_text_file(sensor_path);
@@ -144,7 +145,7 @@ Result<DatasetMeasurement> measure_dataset(const LoadedDataset& ds, const Captur
       ds,
       [&](const DatasetCapture& c, cv::Mat on, cv::Mat off) {
         CaptureMeasurement m = (*pipeline)->measure(on, off);
-        if (m.accepted()) out.observations.push_back({c.id, c.pose, m.p_sensor, 0});
+        if (m.accepted()) out.observations.push_back({c.id, c.pose, m.p_sensor, 0, c.joints});
         out.captures.push_back(std::move(m));
       },
       [&](const DatasetCapture&, const Error& why) {

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <asio.hpp>
+#include <cassert>
 #include <cctype>
 #include <charconv>
 #include <cmath>
@@ -258,7 +259,9 @@ struct EpsonSim::Impl {
     Eigen::Isometry3d flange;
     {
       std::lock_guard lock(mutex);
-      if (auto p = arm.reach(target, arm_pose.joints)) arm_pose = *p;
+      auto p = arm.reach(target, arm_pose.joints);
+      assert(p && "move_refusal found the joints from where the arm stands");
+      if (p) arm_pose = *p;
       flange = arm_pose.flange;
     }
     if (options.on_arrival) options.on_arrival(flange);
@@ -711,10 +714,6 @@ Eigen::Isometry3d EpsonSim::flange() const {
 Joints EpsonSim::joints() const {
   std::lock_guard lock(impl_->mutex);
   return impl_->arm_pose.joints;
-}
-
-void EpsonSim::set_pose(const EpsonPose& pose) {
-  impl_->arrived(pose);
 }
 
 int EpsonSim::moves() const {

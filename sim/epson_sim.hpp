@@ -62,7 +62,7 @@ struct EpsonSimOptions {
   std::chrono::milliseconds session_hold{50};
   // Global variables of the project that $GetVariable / $SetVariable reach (name -> value).
   std::map<std::string, std::string> variables;
-  // Called with where the flange stands each time the robot arrives (a GO or set_pose()), before GO is
+  // Called with where the flange stands each time the robot arrives (a GO or Home), before GO is
   // answered: what depends on the pose (the camera's view) is in place when the client learns the move
   // is done.
   std::function<void(const Eigen::Isometry3d& T_base_flange)> on_arrival;
@@ -81,11 +81,10 @@ class EpsonSim {
   EpsonPose pose() const;            // the pose it reports (the last one commanded)
   Eigen::Isometry3d flange() const;  // where the flange stands (the truth: kinematic error, repeatability)
   Joints joints() const;             // the arm's joints, as it reports them
-  void set_pose(const EpsonPose& pose);
-  int moves() const;            // GO commands completed
-  int remote_timeouts() const;  // Remote Ethernet clients closed for silence
-  int server_clients() const;   // pose-server connections accepted so far
-  int remote_refusals() const;  // Remote Ethernet clients closed at once: a session was held
+  int moves() const;                 // GO commands completed
+  int remote_timeouts() const;       // Remote Ethernet clients closed for silence
+  int server_clients() const;        // pose-server connections accepted so far
+  int remote_refusals() const;       // Remote Ethernet clients closed at once: a session was held
   // For tests, without guessing how long the simulator's thread takes: true once the pose server has
   // accepted `count` connections in all / is listening for a client, false if `timeout` passes first.
   bool wait_server_clients(int count, std::chrono::milliseconds timeout) const;

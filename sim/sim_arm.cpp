@@ -17,7 +17,10 @@ RobotModel erring_model(const RobotModel& nominal, const ArmErrors& errors) {
   std::mt19937_64 rng(errors.seed);
   std::normal_distribution<double> unit(0.0, 1.0);
   RobotModel truth = nominal;
-  for (DhJoint& j : truth.joints) {
+  // J1..J5: the last joint's constant part is X's (a sensor mounted 0.1 mm elsewhere is another X, and
+  // the truth's X is where it is): no error is drawn for it.
+  for (int i = 0; i < 5; ++i) {
+    DhJoint& j = truth.joints[i];
     j.a_mm += errors.length_mm * unit(rng);
     j.alpha_deg += errors.alpha_deg * unit(rng);
     j.d_mm += errors.length_mm * unit(rng);

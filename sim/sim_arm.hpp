@@ -16,22 +16,25 @@
 
 namespace handeye {
 
-// A 600 mm-reach arm of the paper's class (the Epson C3-A601 of Wu et al. 2023: 320 mm shoulder height,
-// 100 mm shoulder offset, 250 mm upper arm and forearm, 65 mm wrist to flange), spherical wrist.
+// A 900 mm-reach arm with a spherical wrist: 320 mm shoulder height, 100 mm shoulder offset, 400 mm upper
+// arm and forearm, 65 mm wrist to flange. The paper's C3 (600 mm: 250 mm upper arm and forearm) does not
+// reach this cell's plans: with the 330 mm sensor, the sensor calibration's turns swing the flange up to
+// 460 mm from its taught pose, to 670 mm from the base's axis.
 RobotModel default_arm_model();
 
 // The standard deviation of each DH parameter's error ([robot_errors] of the world file). The defaults
 // put 16 new circle poses, measured with the true X and the reported poses, at K of about 0.2 mm, the
 // paper's 0.21 (tests/sim_arm_test.cpp measures it).
 struct ArmErrors {
-  double theta_deg = 0.02;  // joint zero offsets
-  double length_mm = 0.12;  // a and d
-  double alpha_deg = 0.02;  // twists
+  double theta_deg = 0.03;  // joint zero offsets
+  double length_mm = 0.18;  // a and d
+  double alpha_deg = 0.03;  // twists
   std::uint64_t seed = 1;
   bool ideal = false;  // the true model is the nominal one: the robot errs by its repeatability only
 };
 
-// The nominal model with each of its 24 DH parameters off by a Gaussian error of the given size.
+// The nominal model with the DH parameters of J1..J5 off by Gaussian errors of the given sizes (J6's are
+// X's).
 RobotModel erring_model(const RobotModel& nominal, const ArmErrors& errors);
 
 // Where a move left the arm.

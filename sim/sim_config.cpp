@@ -45,14 +45,15 @@ Result<void> read_arm(ConfigFile& file, const std::filesystem::path& world_file,
     const std::filesystem::path path = world_file.parent_path() / file.string("robot.kinematics", "");
     auto text = read_text_file(path);
     auto model = text ? parse_robot_model(*text, path.string()) : std::unexpected(text.error());
-    if (!model) return std::unexpected(model.error());
+    if (!model) return fail(model.error(), fmt::format("{}: robot.kinematics: ", world_file.string()));
     world.robot = *model;
   }
   ArmErrors errors;
   errors.theta_deg = file.number("robot_errors.theta_deg", errors.theta_deg, 0.0, 1.0);
   errors.length_mm = file.number("robot_errors.length_mm", errors.length_mm, 0.0, 10.0);
   errors.alpha_deg = file.number("robot_errors.alpha_deg", errors.alpha_deg, 0.0, 1.0);
-  errors.seed = static_cast<std::uint64_t>(file.integer("robot_errors.seed", 1, 0, 1 << 30));
+  errors.seed = static_cast<std::uint64_t>(
+      file.integer("robot_errors.seed", static_cast<int>(errors.seed), 0, 1 << 30));
   errors.ideal = file.boolean("robot_errors.ideal", false);
   world.robot_true = erring_model(world.robot, errors);
   return {};
@@ -118,6 +119,13 @@ double keepalive_for(std::chrono::milliseconds remote_timeout) {
   return timeout_s > 0 ? std::min(20.0, timeout_s / 3.0) : 20.0;
 }
 
+// The daemon names the controller's model, except for an arm without kinematic error (robot_errors.ideal,
+// the tests' device): configured as before the model existed, its figures stay the repeatability's alone.
+std::string model_key(const SimWorld& world) {
+  const bool ideal = robot_model_json(world.robot) == robot_model_json(world.robot_true);
+  return ideal ? "" : "\nmodel = \"robot.json\"";
+}
+
 }  // namespace
 
 Eigen::Isometry3d nominal_tool(const SimWorld& world) {
@@ -144,7 +152,7 @@ port = {}
 data_dir = "{}"
 
 [robot]
-host = "127.0.0.1"
+host = "127.0.0.1"{}
 remote_port = {}
 server_port = {}
 password = "{}"
@@ -196,8 +204,8 @@ settle_ms = 20
 # start where a run on another ended (a real cell keeps 250 mm, and its operator jogs between them).
 max_approach_mm = 800
 )",
-      plc_port, data_dir.string(), sim.robot().remote_port(), sim.robot().server_port(), o.robot.password,
-      terminator_name(o.robot.terminator), keepalive_for(o.robot.remote_timeout),
+      plc_port, data_dir.string(), model_key(o.world), sim.robot().remote_port(), sim.robot().server_port(),
+      o.robot.password, terminator_name(o.robot.terminator), keepalive_for(o.robot.remote_timeout),
       std::max(o.world.robot_noise_mm, 1e-4), std::max(o.world.robot_noise_deg, 1e-5), sim.laser().port(),
       o.laser_coil, o.laser_unit_id, o.camera_address, o.world.target.diameter_mm, o.world.target.guide_lines,
       pose(SimDevices::taught_pose(o.world)), o.world.chessboard.cols, o.world.chessboard.rows,
@@ -213,6 +221,10 @@ max_approach_mm = 800
   const SensorModel& sensor = o.true_sensor_given ? o.world.sensor : nominal_sensor(o.world);
   if (auto ok = write_file_atomic(dir / "sensor.yaml", sensor.to_yaml()); !ok)
     return std::unexpected(ok.error());
+  // The controller's nominal model, as an integrator copies it from the robot's documentation.
+  if (!model_key(o.world).empty())
+    if (auto ok = write_file_atomic(dir / "robot.json", robot_model_json(o.world.robot).dump(2) + "\n"); !ok)
+      return std::unexpected(ok.error());
   if (auto ok = write_file_atomic(dir / "handeyed.toml", toml); !ok) return std::unexpected(ok.error());
   return dir / "handeyed.toml";
 }

@@ -77,6 +77,7 @@ handeye_test(sphere_test COST 20)
 handeye_test(geometry_test)
 handeye_test(sim_arm_test LIBS handeye_sim)
 handeye_test(kinematic_error_test LIBS handeye_sim)
+handeye_test(robot_calib_test LIBS handeye_sim)
 # The sawtooth gauge: crests of traced profiles, the gauge measurement, PLY; handeye measure on a rendered
 # gauge (20 views: 15 s).
 handeye_test(sawtooth_test COST 15)

@@ -1,7 +1,9 @@
 // End to end on disk: `handeye render` writes a dataset of the simulated world with robot noise, and
 // `handeye solve DIR` recovers each capture's centre and X against the renderer's truth; a chessboard
 // dataset, and `handeye sensor-calib DIR` recovers the camera, the laser plane and X; `handeye verify`
-// checks X on new poses.
+// checks X on new poses. The accuracy checks render with --ideal-arm: they test the image pipeline and the
+// solve to what the sensor and the repeatability allow, which the erring arm's 0.4 mm would hide
+// (tests/kinematic_error_test.cpp and the daemon's erring-arm run test what that arm does).
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -51,7 +53,7 @@ class DatasetCli : public ::testing::Test {
 };
 
 TEST_F(DatasetCli, RenderThenSolveRecoversTheTruth) {
-  ASSERT_EQ(run("render --out " + dir_.string() + " --poses 18 --seed 5 > /dev/null"), 0);
+  ASSERT_EQ(run("render --ideal-arm --out " + dir_.string() + " --poses 18 --seed 5 > /dev/null"), 0);
   for (const char* f :
        {"dataset.json", "sensor.yaml", "truth.json", "images/0001-on.png", "images/0018-off.png"})
     EXPECT_TRUE(fs::exists(dir_ / f)) << f;
@@ -87,7 +89,8 @@ TEST_F(DatasetCli, RenderThenSolveRecoversTheTruth) {
 // into the base frame. With the true X the scatter is the noise's and the mean is the true centre; an X
 // 1 mm off spreads the points as the poses turn.
 TEST_F(DatasetCli, VerifyOnNewPosesGivesKAndTheTrueFixedPoint) {
-  ASSERT_EQ(run("render --out " + dir_.string() + " --poses 16 --first 100 --seed 7 > /dev/null"), 0);
+  ASSERT_EQ(run("render --ideal-arm --out " + dir_.string() + " --poses 16 --first 100 --seed 7 > /dev/null"),
+            0);
   const fs::path out = dir_ / "verify.json";
   ASSERT_EQ(run("verify " + dir_.string() + " --result " + (dir_ / "truth.json").string() + " -q --json " +
                 out.string()),
@@ -247,7 +250,9 @@ TEST_F(DatasetCli, BadFilesAreErrorsNotCrashes) {
 
 // Ten views of the chessboard: sensor.yaml's camera and the report's X against truth.json.
 TEST_F(DatasetCli, RenderChessboardThenSensorCalibRecoversTheSensor) {
-  ASSERT_EQ(run("render --target chessboard --out " + dir_.string() + " --poses 10 --seed 3 > /dev/null"), 0);
+  ASSERT_EQ(run("render --ideal-arm --target chessboard --out " + dir_.string() +
+                " --poses 10 --seed 3 > /dev/null"),
+            0);
   EXPECT_FALSE(fs::exists(dir_ / "sensor.yaml")) << "a sensor calibration's dataset has none";
   ASSERT_EQ(run("sensor-calib " + dir_.string() + " -q"), 0);
   ASSERT_TRUE(fs::exists(dir_ / "sensor.yaml"));

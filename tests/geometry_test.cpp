@@ -193,5 +193,37 @@ TEST(DatasetJson, JointsRoundTripAndAreOptional) {
   EXPECT_EQ(err("[1, 2, 3, 4, 5, 6]"), "");
 }
 
+// The dataset names the controller's nominal model (DESIGN.md 13), and a model that does not give the
+// reported poses from the joints is not the controller's.
+TEST(DatasetJson, TheRobotModelRoundTripsAndMustGiveTheReportedPoses) {
+  RobotModel model;
+  model.joints = {DhJoint{100, -90, 320, 0}, DhJoint{400, 0, 0, -90}, DhJoint{0, -90, 0, 0},
+                  DhJoint{0, 90, 400, 0},    DhJoint{0, -90, 0, 0},   DhJoint{0, 0, 65, 0}};
+  const Joints q{90.0, 10.0, -20.0, 5.0, 80.0, -30.0}, r{80.0, 0.0, 0.0, 0.0, 90.0, 0.0};
+  Dataset ds;
+  ds.robot_model = model;
+  ds.captures.push_back({"0001", EpsonPose::from_isometry(model.flange(q)), "a", "b", q});
+  ds.captures.push_back({"0002", EpsonPose::from_isometry(model.flange(r)), "c", "d", r});
+  auto back = parse_dataset_json(dataset_json(ds), "dataset.json");
+  ASSERT_TRUE(back) << back.error().message;
+  ASSERT_TRUE(back->robot_model);
+  for (int i = 0; i < kRobotParameters; ++i) EXPECT_EQ(parameter(*back->robot_model, i), parameter(model, i));
+  EXPECT_TRUE(check_robot_model(*back, "dataset.json"));
+
+  back->robot_model->joints[1].a_mm += 0.05;  // another arm's upper arm: 0.05 mm longer
+  const auto wrong = check_robot_model(*back, "dataset.json");
+  ASSERT_FALSE(wrong);
+  EXPECT_NE(wrong.error().message.find(
+                "dataset.json: robot.model is not the controller's: from the joints of capture"),
+            std::string::npos)
+      << wrong.error().message;
+
+  nlohmann::json doc = nlohmann::json::parse(dataset_json(ds));
+  doc["robot"]["model"]["joints"][5].erase("d_mm");
+  const auto bad = parse_dataset_json(doc.dump(), "dataset.json");
+  ASSERT_FALSE(bad);
+  EXPECT_EQ(bad.error().message, "dataset.json: robot.model: joints[5].d_mm: expected a finite number");
+}
+
 }  // namespace
 }  // namespace handeye

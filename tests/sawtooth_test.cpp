@@ -649,9 +649,11 @@ class SawtoothCli : public ::testing::Test {
     dir_ = new fs::path(fs::temp_directory_path() / ("handeye_sawtooth_" + std::to_string(::getpid())));
     fs::remove_all(*dir_);
     // Two rounds of one pose per crest. The robot's noise is a quarter of the renderer's default (0.005 mm,
-    // 0.001 deg): what is measured is X, and a round's crest then scatters 0.01 mm, not 0.04.
+    // 0.001 deg): what is measured is X, and a round's crest then scatters 0.01 mm, not 0.04. The arm is
+    // ideal: its kinematic error (DESIGN.md 13) would put the spacings 0.1 mm off, whatever X is.
     rendered_ = run_handeye(
-                    "render --target sawtooth --poses 20 --seed 3 --robot-noise-mm 0.005 --robot-noise-deg "
+                    "render --ideal-arm --target sawtooth --poses 20 --seed 3 --robot-noise-mm 0.005 "
+                    "--robot-noise-deg "
                     "0.001 --out " +
                     dir_->string() + " > /dev/null") == 0;
   }

@@ -18,8 +18,8 @@ namespace handeye {
 namespace {
 
 // At zero joints the default arm stands upright with the forearm along the base's x: the flange is the
-// shoulder offset (100) plus forearm (250) plus wrist (65) along x, and shoulder height (320) plus upper arm
-// (250) up; its z (the tool's axis) along the base's x.
+// shoulder offset (100) plus forearm (400) plus wrist (65) along x, and shoulder height (320) plus upper arm
+// (400) up; its z (the tool's axis) along the base's x.
 TEST(RobotModel, ForwardKinematicsAsComputedByHand) {
   const RobotModel m = default_arm_model();
   const Eigen::Isometry3d T = m.flange(Joints{});
@@ -50,7 +50,7 @@ TEST(RobotModel, InverseKinematicsFindsTheJointsNearestTheSeed) {
     for (int j = 0; j < 6; ++j) EXPECT_NEAR((*found)[j], q[j], 1e-6) << "joint " << j + 1 << ", case " << i;
   }
   const auto far =
-      inverse_kinematics(m, Eigen::Isometry3d(Eigen::Translation3d(0.0, 900.0, 300.0)), Joints{});
+      inverse_kinematics(m, Eigen::Isometry3d(Eigen::Translation3d(0.0, 1200.0, 300.0)), Joints{});
   ASSERT_FALSE(far);
   EXPECT_EQ(far.error().kind, ErrorKind::unavailable);
   EXPECT_NE(far.error().message.find("out of reach"), std::string::npos) << far.error().message;

@@ -13,6 +13,7 @@ rm -rf "$dir"
 mkdir -p "$dir"
 cp "$config" "$dir/handeyed.toml"
 cp "$sensor" "$dir/sensor.yaml"
+cp "$(dirname "$0")/robot.json" "$dir/robot.json"  # the controller's model robot.model names, when set
 
 case $mode in
   default)

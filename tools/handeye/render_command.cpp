@@ -10,14 +10,13 @@
 
 #include <cstdio>
 #include <filesystem>
-#include <random>
 
 #include "calib/pose_plan.hpp"
-#include "sim/sim_arm.hpp"
-#include "sim/sim_devices.hpp"
 #include "io/dataset_io.hpp"
 #include "io/files.hpp"
 #include "sim/scene_render.hpp"
+#include "sim/sim_arm.hpp"
+#include "sim/sim_devices.hpp"
 #include "sim/sim_truth.hpp"
 #include "sim/sim_world.hpp"
 #include "tools/handeye/commands.hpp"
@@ -35,6 +34,8 @@ struct RenderArgs {
   double image_noise = -1.0;
   int depth = 8;
   double laser_miss_mm = 0.0;
+  bool ideal_arm = false;
+  std::uint64_t arm_seed = 1;
 };
 
 // The laser-on and laser-off images of one planned pose, and what the truth file says of it.
@@ -51,8 +52,9 @@ Result<nlohmann::json> render_all(const RenderArgs& args, const SimWorld& world,
   // The simulated arm (DESIGN.md 13), from where the simulated cell starts: each planned pose is commanded,
   // the camera sees from where the flange stands, the dataset records what the controller reports.
   SimArm arm(world.robot, world.robot_true, world.robot_noise_mm, world.robot_noise_deg, args.seed);
+  index.robot_model = world.robot;  // the controller's, as a daemon's run records it
   auto home = arm.home_joints(SimDevices::start_pose(world));
-  if (!home) return std::unexpected(home.error());
+  if (!home) return fail(home.error(), "the simulated cell's start pose: ");
   Joints q = *home;
   nlohmann::json truth_captures = nlohmann::json::array();
   std::filesystem::create_directories(std::filesystem::path(args.out) / "images");
@@ -170,6 +172,7 @@ int run(const RenderArgs& args) {
   if (args.robot_noise_mm >= 0) world.robot_noise_mm = args.robot_noise_mm;
   if (args.robot_noise_deg >= 0) world.robot_noise_deg = args.robot_noise_deg;
   if (args.image_noise >= 0) world.light.noise = args.image_noise;
+  world.robot_true = erring_model(world.robot, {.seed = args.arm_seed, .ideal = args.ideal_arm});
   Dataset index;
   auto truth = render_target(args, world, index);
   Result<void> ok =
@@ -209,9 +212,13 @@ void add_render_command(CLI::App& app, int* exit_code) {
                   "Laser line this far from a guide line, deg (0: along it)");
   cmd->add_option("--seed", args->seed, "Seed of the image and robot noise");
   cmd->add_option("--robot-noise-mm", args->robot_noise_mm,
-                  "Reported pose noise per axis, mm (default 0.02)");
+                  "The robot's repeatability per axis, mm (default 0.02)");
   cmd->add_option("--robot-noise-deg", args->robot_noise_deg,
-                  "Reported pose noise per axis, deg (default 0.005)");
+                  "The robot's repeatability per axis, deg (default 0.005)");
+  cmd->add_option("--arm-seed", args->arm_seed,
+                  "Seed of the simulated arm's kinematic errors (DESIGN.md 13)");
+  cmd->add_flag("--ideal-arm", args->ideal_arm,
+                "An arm without kinematic error: the robot errs by its repeatability only");
   cmd->add_option("--image-noise", args->image_noise, "Image noise, 8-bit levels (default 1.5)");
   cmd->add_option("--depth", args->depth, "Image depth, 8 or 16 bits")->check(CLI::IsMember({8, 16}));
   cmd->add_option("--laser-miss", args->laser_miss_mm,

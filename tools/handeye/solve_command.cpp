@@ -40,6 +40,7 @@ struct Input {
   std::vector<Observation> observations;
   std::vector<DatasetCapture> captures;
   std::vector<CaptureMeasurement> measurements;
+  std::optional<RobotModel> robot;  // the controller's model the dataset names
 };
 
 std::string measurement_table(const Input& in) {
@@ -105,6 +106,7 @@ Result<Input> load(const std::string& input, const CaptureOptions& capture, bool
   in.observations = std::move(measured->observations);
   in.captures = ds->index.captures;
   in.measurements = std::move(measured->captures);
+  in.robot = ds->index.robot_model;
   return in;
 }
 
@@ -141,6 +143,7 @@ int run(const SolveArgs& args) {
   options.loss_scale_mm = args.loss_scale_mm;
   options.outlier_threshold_mm = args.outlier_threshold_mm;
   options.exclude = args.exclude;
+  options.robot = in->robot;
   auto report = solve(in->observations, options);
   if (!report) {
     fmt::print(stderr, "handeye solve: error: {}: {}\n", args.input, report.error().message);

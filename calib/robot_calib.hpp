@@ -1,0 +1,67 @@
+#pragma once
+// Robot calibration (DESIGN.md 13): the arm's geometric errors identified jointly with X and each
+// chessboard's pose, from views of boards at fixed places and the joints of every view, by the corners'
+// reprojection (Ceres). Pure.
+//
+// What the data cannot tell apart is held at nominal, and named:
+//   - j1.theta_offset_deg and j1.d_mm turn and lift everything about J1 before it moves: the boards'
+//     unknown poses absorb them (a board at a known place, or a touched point, would make the base's
+//     absolute position observable; boards at unknown places leave it free);
+//   - j6's four parameters are a fixed transform after J6: X absorbs them;
+//   - j3.d_mm: where J2 and J3 are parallel (the default arm, most 6-axis arms) only d2 + d3 shows.
+// The corrected model is written in the same standard-DH form; X is relative to ITS flange.
+
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "calib/chessboard.hpp"
+#include "calib/robot_model.hpp"
+#include "calib/sensor_model.hpp"
+#include "core/error.hpp"
+#include "core/joints.hpp"
+
+namespace handeye {
+
+struct RobotCalibView {
+  std::string id;
+  int board = 0;  // which board (0..m-1): each at a fixed place of its own
+  Joints joints{};
+  std::vector<Eigen::Vector2d> corners;  // detected (distorted px), in ChessboardSpec::corners() order
+};
+
+struct RobotCalibStart {
+  Eigen::Isometry3d T_flange_sensor = Eigen::Isometry3d::Identity();  // X under the nominal model
+  std::vector<Eigen::Isometry3d> T_base_board;                        // each board's pose
+};
+
+struct RobotCalibOptions {
+  double sigma_px = 0.1;  // the corners' noise: scales the residuals (and nothing else)
+  int max_iterations = 200;
+};
+
+struct RobotCalibResult {
+  RobotModel robot;                                                   // corrected
+  Eigen::Isometry3d T_flange_sensor = Eigen::Isometry3d::Identity();  // relative to the corrected flange
+  std::vector<Eigen::Isometry3d> T_base_board;
+  std::vector<std::string> identified, fixed;  // parameter names (DESIGN.md 13)
+  // Of the identified parameters' Jacobian with X and the boards projected out, each column in units of
+  // a typical error (0.1 mm, 0.02 deg): descending. Their ratio is the identification's condition.
+  Eigen::VectorXd singular_values;
+  double rms_nominal_px = 0.0;      // X and the boards fitted with the nominal model
+  double rms_corrected_px = 0.0;    // and with the corrected one
+  std::vector<double> view_rms_px;  // per view, corrected
+  std::string termination;
+};
+
+// Errors (invalid): a view of a board with no start pose, fewer than 10 views, a view whose corners are not
+// the board's.
+Result<RobotCalibResult> calibrate_robot(const std::vector<RobotCalibView>& views,
+                                         const ChessboardSpec& board, const SensorModel& sensor,
+                                         const RobotModel& nominal, const RobotCalibStart& start,
+                                         const RobotCalibOptions& options = {});
+
+// Which parameters robot calibration holds at nominal (DESIGN.md 13), in parameter() order.
+std::vector<int> robot_calib_fixed_parameters();
+
+}  // namespace handeye
