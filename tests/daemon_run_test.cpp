@@ -167,30 +167,33 @@ TEST_F(Daemon, TheSphereBaselineVerifiedOnTheSphereAndTheSawtoothGauge) {
 
 // The default cell's arm errs as real arms do (DESIGN.md 13): X is some 0.4 mm off, and the result says
 // so: the robot's kinematic error is in its uncertainty (the run records the controller's model and the
-// joints), and the true error lies within the stated std's reach.
+// joints), the true error lies within the stated std's reach, and a std over validate.max_std_mm (0.2 mm)
+// is not accepted, with the warning naming the cause. Before, the daemon accepted it as good to 0.08 mm.
 TEST_F(Daemon, OnAnErringArmTheResultsUncertaintyCoversItsError) {
   auto daemon = start_sim_daemon_in(kCalibratedSensor);
   Plc plc(port_);
   ASSERT_TRUE(plc.connect());
-  ASSERT_TRUE(plc.ask("CALIB START").ok);
+  const proto::Reply started = plc.ask("CALIB START");
+  ASSERT_TRUE(started.ok) << started.message;
   const proto::Reply end = plc.wait_run();
   ASSERT_EQ(end.get("state").value_or(""), "done") << end.get("error").value_or("");
-  const proto::Reply result = plc.ask("CALIB RESULT");
-  ASSERT_TRUE(result.ok) << result.message;
-  const auto [mm, deg] = error_against_truth(result, dir_ / "data" / "sim-truth.json");
-  double s[3] = {};
-  ASSERT_EQ(
-      std::sscanf(std::string(result.get("std_t").value_or("")).c_str(), "%lf,%lf,%lf", &s[0], &s[1], &s[2]),
-      3);
-  const double std_norm = std::hypot(s[0], s[1], s[2]);
-  std::printf("erring arm: X %.3f mm, %.4f deg off; std_t norm %.3f mm\n", mm, deg, std_norm);
-  // One arm: the claim, 90 % of arms within 2 |std|, is tested over 20 arms in kinematic_error_test; this
-  // arm is one of the hard ones (its error 2.0 |std| here). From the residuals alone it was 3.3 |std|.
-  EXPECT_LT(mm, 2.5 * std_norm);
-  const nlohmann::json document =
-      read_json(dir_ / "data" / "runs" / std::string(result.get("run").value_or("")) / "result.json");
+  const fs::path result_file =
+      dir_ / "data" / "runs" / std::string(started.get("run").value_or("")) / "result.json";
+  const nlohmann::json document = read_json(result_file);
   ASSERT_TRUE(document.contains("kinematic_error")) << "the run did not record the model and the joints";
-  EXPECT_GT(document["kinematic_error"]["std_translation_norm_mm"].get<double>(), 0.0);
+  const auto X = read_truth(result_file), X_true = read_truth(dir_ / "data" / "sim-truth.json");
+  ASSERT_TRUE(X && X_true);
+  const double mm = (X->translation() - X_true->translation()).norm();
+  const auto& s = document["std"]["translation_mm"];
+  const double std_norm = std::hypot(s[0].get<double>(), s[1].get<double>(), s[2].get<double>());
+  std::printf("erring arm: X %.3f mm off; std norm %.3f mm\n", mm, std_norm);
+  // One arm: the claim, 90 % of arms within 2 |std|, is tested over 20 arms in kinematic_error_test.
+  EXPECT_LT(mm, 2 * std_norm);
+  EXPECT_NE(document["validation"].dump().find("translation std"), std::string::npos)
+      << document["validation"];
+  EXPECT_NE(document["warnings"].dump().find("kinematic error dominates"), std::string::npos);
+  EXPECT_NE(end.get("error").value_or("").find("not accepted"), std::string::npos)
+      << end.get("error").value_or("");
 }
 
 TEST_F(Daemon, SurvivesSigkillMidRunAndResumesWithEveryAcknowledgedCapture) {

@@ -31,7 +31,11 @@ echo "== 1. Sensor calibration (chessboard): camera, laser plane, and X by AX = 
 sensor_run=$(current_run)
 echo
 echo "== 2. Hand-eye calibration (circle target) with the calibrated sensor"
-"$bin/handeyectl" --port "$port" calib start --wait --truth "$data/sim-truth.json"
+# The simulated arm errs as real arms do (DESIGN.md 13): X's honest uncertainty may exceed what the
+# default limits accept (exit 3: the run's result is shown, with why it was not accepted).
+rc=0
+"$bin/handeyectl" --port "$port" calib start --wait --truth "$data/sim-truth.json" || rc=$?
+[[ $rc == 0 || $rc == 3 ]] || exit $rc
 run=$(current_run)
 echo
 echo "Recorded datasets: $data/runs/$sensor_run (the sensor run; again with: $bin/handeye sensor-calib $data/runs/$sensor_run)"

@@ -1,5 +1,6 @@
 // handeyectl: the PLC protocol from a shell. One subcommand per protocol command; human output (one
-// "key: value" per line) or --json; exit status 0 for OK, 1 for ERR, 2 when the daemon cannot be reached.
+// "key: value" per line) or --json; exit status 0 for OK, 1 for ERR, 2 when the daemon cannot be reached, 3 when a waited-for
+// hand-eye run ended with a result not accepted (the run's result is printed, from CALIB SOLVE).
 // `calib start --wait` and `sensor start --wait` follow the run with a progress bar and end with the
 // result (and, given the simulator's truth, the error of its tool).
 
@@ -201,11 +202,21 @@ int run_start(const Options& o, const std::string& family, int poses, const std:
     fmt::print(
         "run ended: state {}{}\n", end->get("state").value_or("?"),
         end->get("error").value_or("-") == "-" ? "" : fmt::format(" ({})", end->get("error").value_or("")));
+  const bool done = end->get("state").value_or("") == "done";
   auto result = client.request(family + " RESULT");
   if (!result) return 2;
+  if (!result->ok && done && family == "CALIB") {
+    // A run that ended with a result not accepted (its reason is in `run ended` above): the run's own
+    // result, from CALIB SOLVE, and its error; exit 3 says "done, not accepted".
+    result = client.request("CALIB SOLVE");
+    if (!result) return 2;
+    print(o, *result);
+    if (result->ok && !truth.empty() && !o.json) compare_with_truth(*result, truth);
+    return 3;
+  }
   const int code = print(o, *result);
   if (result->ok && !truth.empty() && !o.json) compare_with_truth(*result, truth);
-  return end->get("state").value_or("") == "done" ? code : 1;
+  return done ? code : 1;
 }
 
 }  // namespace
