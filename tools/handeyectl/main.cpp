@@ -1,6 +1,7 @@
 // handeyectl: the PLC protocol from a shell. One subcommand per protocol command; human output (one
-// "key: value" per line) or --json; exit status 0 for OK, 1 for ERR, 2 when the daemon cannot be reached, 3 when a waited-for
-// hand-eye run ended with a result not accepted (the run's result is printed, from CALIB SOLVE).
+// "key: value" per line) or --json; exit status 0 for OK, 1 for ERR, 2 when the daemon cannot be reached,
+// 3 when a waited-for hand-eye run ended with a result not accepted (its result is printed, from CALIB
+// SOLVE).
 // `calib start --wait` and `sensor start --wait` follow the run with a progress bar and end with the
 // result (and, given the simulator's truth, the error of its tool).
 
