@@ -1,5 +1,7 @@
 #include "calib/robot_calib.hpp"
 
+#include "core/epson_pose.hpp"
+
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 #include <fmt/format.h>
@@ -109,6 +111,28 @@ Eigen::VectorXd identification_singular_values(ceres::Problem& problem, double* 
 }
 
 }  // namespace
+
+nlohmann::json robot_calib_json(const RobotCalibResult& r, const std::vector<RobotCalibView>& views) {
+  nlohmann::json X = nlohmann::json::array();
+  for (int row = 0; row < 4; ++row)
+    X.push_back({r.T_flange_sensor(row, 0), r.T_flange_sensor(row, 1), r.T_flange_sensor(row, 2),
+                 r.T_flange_sensor(row, 3)});
+  const EpsonPose tool = EpsonPose::from_isometry(r.T_flange_sensor);
+  nlohmann::json per_view = nlohmann::json::array();
+  for (size_t i = 0; i < views.size() && i < r.view_rms_px.size(); ++i)
+    per_view.push_back({{"id", views[i].id}, {"board", views[i].board}, {"rms_px", r.view_rms_px[i]}});
+  return {{"format", "handeye-robot-calib/1"},
+          {"robot", robot_model_json(r.robot)},
+          {"T_flange_sensor", X},
+          {"tool_xyzuvw", {tool.x_mm, tool.y_mm, tool.z_mm, tool.u_deg, tool.v_deg, tool.w_deg}},
+          {"identified", r.identified},
+          {"fixed", r.fixed},
+          {"singular_values", std::vector<double>(r.singular_values.data(),
+                                                  r.singular_values.data() + r.singular_values.size())},
+          {"reprojection_rms_px", {{"nominal", r.rms_nominal_px}, {"corrected", r.rms_corrected_px}}},
+          {"views", per_view},
+          {"termination", r.termination}};
+}
 
 std::vector<int> robot_calib_fixed_parameters() {
   // parameter() order: joint i's a, alpha, d, theta at 4i .. 4i + 3.

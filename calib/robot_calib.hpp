@@ -12,6 +12,7 @@
 // The corrected model is written in the same standard-DH form; X is relative to ITS flange.
 
 #include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -60,6 +61,11 @@ Result<RobotCalibResult> calibrate_robot(const std::vector<RobotCalibView>& view
                                          const ChessboardSpec& board, const SensorModel& sensor,
                                          const RobotModel& nominal, const RobotCalibStart& start,
                                          const RobotCalibOptions& options = {});
+
+// The report (DESIGN.md 13): {"format": "handeye-robot-calib/1", "robot", "T_flange_sensor",
+// "tool_xyzuvw", "identified", "fixed", "singular_values", "reprojection_rms_px": {"nominal",
+// "corrected"}, "views": [{"id", "board", "rms_px"}], "termination"}.
+nlohmann::json robot_calib_json(const RobotCalibResult& result, const std::vector<RobotCalibView>& views);
 
 // Which parameters robot calibration holds at nominal (DESIGN.md 13), in parameter() order.
 std::vector<int> robot_calib_fixed_parameters();

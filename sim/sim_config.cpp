@@ -31,6 +31,7 @@ void read_truth(ConfigFile& file, SimWorld& world) {
   if (auto p = file.pose("truth.tool")) world.T_flange_sensor = p->to_isometry();
   if (auto p = file.pose("truth.target")) world.T_base_target = p->to_isometry();
   if (auto p = file.pose("truth.board")) world.T_base_board = p->to_isometry();
+  if (auto p = file.pose("truth.board_2")) world.T_base_board_2 = p->to_isometry();
   if (auto p = file.pose("truth.sphere")) world.T_base_sphere = p->to_isometry();
   if (auto p = file.pose("truth.gauge")) world.T_base_gauge = p->to_isometry();
   world.robot_noise_mm = file.number("noise.robot_mm", world.robot_noise_mm, 0.0, 10.0);

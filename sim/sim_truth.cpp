@@ -37,6 +37,7 @@ nlohmann::json truth_json(const SimWorld& world) {
           {"fixed_points_base", {{q.x(), q.y(), q.z()}}},
           {"T_base_target", matrix_json<4>(world.T_base_target.matrix())},
           {"T_base_board", matrix_json<4>(world.T_base_board.matrix())},
+          {"T_base_board_2", matrix_json<4>(world.T_base_board_2.matrix())},
           {"T_base_sphere", matrix_json<4>(world.T_base_sphere.matrix())},
           {"T_base_gauge", matrix_json<4>(world.T_base_gauge.matrix())},
           {"robot", robot_model_json(world.robot_true)},

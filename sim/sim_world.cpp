@@ -36,6 +36,9 @@ SimWorld default_sim_world() {
   w.T_base_board.linear() = Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   w.T_base_board.translation() = Eigen::Vector3d(190.0, 330.0, 89.5);
 
+  w.T_base_board_2 = Eigen::Isometry3d::Identity();
+  w.T_base_board_2.linear() = Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  w.T_base_board_2.translation() = Eigen::Vector3d(-180.0, 510.0, 89.5);
   w.T_base_sphere = Eigen::Isometry3d(Eigen::Translation3d(-210.0, 350.0, 105.0));
   w.T_base_gauge = Eigen::Isometry3d::Identity();
   w.T_base_gauge.linear() = Eigen::AngleAxisd(-0.05, Eigen::Vector3d::UnitZ()).toRotationMatrix();
@@ -72,13 +75,15 @@ cv::Mat render_view(const SimWorld& w, const SceneRenderer& renderer, const Eige
                              ((T_base_flange * w.T_flange_sensor).inverse() * T_base_x));
   };
   const Eigen::Isometry3d targets[] = {in_camera(w.T_base_target), in_camera(w.T_base_board),
-                                       in_camera(w.T_base_sphere), in_camera(w.T_base_gauge)};
+                                       in_camera(w.T_base_sphere), in_camera(w.T_base_gauge),
+                                       in_camera(w.T_base_board_2)};
   int nearest = 0;
-  for (int k = 1; k < 4; ++k)
+  for (int k = 1; k < 5; ++k)
     if (off_axis(targets[k].translation()) < off_axis(targets[nearest].translation())) nearest = k;
   switch (nearest) {
     case 1:
-      return renderer.render(targets[1], w.chessboard, w.light, laser_on, noise_seed);
+    case 4:
+      return renderer.render(targets[nearest], w.chessboard, w.light, laser_on, noise_seed);
     case 2:
       return renderer.render(targets[2], w.sphere, w.light, laser_on, noise_seed);
     case 3:

@@ -27,6 +27,8 @@ struct SimWorld {
   Eigen::Isometry3d T_base_target;    // the target on the table, plate normal up
   // The chessboard on the table beside it, squares up, 200 mm away: no view of one holds the other.
   Eigen::Isometry3d T_base_board;
+  // A second chessboard at another place (DESIGN.md 13): a robot calibration sees the arm from two.
+  Eigen::Isometry3d T_base_board_2;
   // The paper's other two targets (DESIGN.md 10), each some 200 mm from the others: the standard sphere
   // (on a post, above the plate's height) and the sawtooth gauge, its crests along the base's y.
   SphereSpec sphere;

@@ -19,6 +19,7 @@
 #include <string_view>
 #include <tuple>
 
+#include "calib/robot_model.hpp"
 #include "tests/support/test_paths.hpp"
 
 namespace {
@@ -33,6 +34,11 @@ int run(const std::string& args) {
 nlohmann::json read_json(const fs::path& p) {
   std::ifstream in(p);
   return nlohmann::json::parse(in);
+}
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p);
+  return {std::istreambuf_iterator<char>(in), {}};
 }
 
 Eigen::Matrix4d matrix(const nlohmann::json& j) {
@@ -246,6 +252,43 @@ TEST_F(DatasetCli, BadFilesAreErrorsNotCrashes) {
   std::tie(code, message) = table();
   EXPECT_EQ(code, 1);
   EXPECT_NE(message.find("0002-on.png: not a PNG image"), std::string::npos) << message;
+}
+
+// The erring arm seen from the cell's two chessboards (DESIGN.md 13): `handeye robot-calib` identifies its
+// errors, and the X it finds (relative to the corrected flange) is nearer the truth than the AX = XB
+// estimate under the nominal model; the report names what it held and how well it saw.
+TEST_F(DatasetCli, RobotCalibFromTwoBoardsCorrectsTheArm) {
+  const fs::path one = dir_ / "board1", two = dir_ / "board2";
+  ASSERT_EQ(
+      run("render --target chessboard --board 1 --out " + one.string() + " --poses 25 --seed 3 > /dev/null"),
+      0);
+  ASSERT_EQ(
+      run("render --target chessboard --board 2 --out " + two.string() + " --poses 25 --seed 4 > /dev/null"),
+      0);
+  const nlohmann::json truth = read_json(one / "truth.json");
+  std::ofstream(dir_ / "nominal.json") << truth["robot_nominal"].dump();
+  ASSERT_EQ(run("robot-calib " + one.string() + " " + two.string() + " --robot " +
+                (dir_ / "nominal.json").string() + " --out " + (dir_ / "corrected.json").string() +
+                " --json " + (dir_ / "report.json").string() + " > " + (dir_ / "out.txt").string()),
+            0);
+  const nlohmann::json report = read_json(dir_ / "report.json");
+  EXPECT_EQ(report["format"], "handeye-robot-calib/1");
+  EXPECT_EQ(report["identified"].size(), 17u);
+  EXPECT_EQ(report["fixed"][0], "j1.d_mm");
+  const double nominal_px = report["reprojection_rms_px"]["nominal"],
+               corrected_px = report["reprojection_rms_px"]["corrected"];
+  EXPECT_LT(corrected_px, nominal_px / 3);
+  const Eigen::Matrix4d X = matrix(report["T_flange_sensor"]), X_true = matrix(truth["T_flange_sensor"]);
+  const double robot_calib_mm = (X.block<3, 1>(0, 3) - X_true.block<3, 1>(0, 3)).norm();
+  ASSERT_EQ(run("sensor-calib " + one.string() + " -q"), 0);
+  const Eigen::Matrix4d X_ax_xb =
+      matrix(read_json(one / "sensor-report.json")["hand_eye"]["T_flange_sensor"]);
+  const double ax_xb_mm = (X_ax_xb.block<3, 1>(0, 3) - X_true.block<3, 1>(0, 3)).norm();
+  std::printf("robot-calib: rms %.3f -> %.3f px; X %.3f mm off (AX = XB under the nominal model: %.3f mm)\n",
+              nominal_px, corrected_px, robot_calib_mm, ax_xb_mm);
+  EXPECT_LT(robot_calib_mm, ax_xb_mm);
+  EXPECT_TRUE(handeye::parse_robot_model(read_text(dir_ / "corrected.json"), "corrected.json"));
+  EXPECT_NE(read_text(dir_ / "out.txt").find("not observable"), std::string::npos);
 }
 
 // Ten views of the chessboard: sensor.yaml's camera and the report's X against truth.json.

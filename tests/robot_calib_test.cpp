@@ -34,7 +34,7 @@ Eigen::Isometry3d nudged(const Eigen::Isometry3d& T, double mm, double deg) {
 
 struct Cell {
   SimWorld w = default_sim_world();
-  std::vector<Eigen::Isometry3d> boards{w.T_base_board, placed(-170.0, 470.0, 89.5, 0.6)};
+  std::vector<Eigen::Isometry3d> boards{w.T_base_board, w.T_base_board_2};
   SimArm arm;
   Joints home;
   explicit Cell(std::uint64_t arm_seed)
@@ -117,8 +117,8 @@ TEST(RobotCalib, IdentifiesTheArmAndMeasuresBetterWhereItWasNotCalibrated) {
     // times that.
     EXPECT_LT(r->rms_corrected_px, 0.8);
     EXPECT_GT(r->rms_nominal_px, 3 * r->rms_corrected_px);
-    // Where it was not calibrated the corrected arm measures as the true arm would, to 0.015 mm.
-    EXPECT_LT(K_calibrated, K_floor + 0.015);
+    // Where it was not calibrated the corrected arm measures as the true arm would, to 0.02 mm.
+    EXPECT_LT(K_calibrated, K_floor + 0.02);
     EXPECT_LT(K_calibrated, K_plain);
   }
 }

@@ -1,7 +1,7 @@
 # The command-line programs. Their libraries: core/, calib/, io/, drivers/, sim/, proto/, report/.
 
 # handeye: the offline tool (solve, sensor-calib, verify, render, sim).
-add_executable(handeye handeye/main.cpp handeye/solve_command.cpp handeye/render_command.cpp handeye/sensor_calib_command.cpp
+add_executable(handeye handeye/main.cpp handeye/solve_command.cpp handeye/render_command.cpp handeye/sensor_calib_command.cpp handeye/robot_calib_command.cpp
                        handeye/verify_command.cpp handeye/sim_command.cpp)
 # handeye measure: the sawtooth gauge (DESIGN.md 10).
 target_sources(handeye PRIVATE handeye/measure_command.cpp)

@@ -31,6 +31,9 @@ void add_measure_command(CLI::App& app, int* exit_code);
 // Adds `handeye sim`.
 void add_sim_command(CLI::App& app, int* exit_code);
 
+// Adds `handeye robot-calib`.
+void add_robot_calib_command(CLI::App& app, int* exit_code);
+
 // Adds `handeye report`.
 void add_report_command(CLI::App& app, int* exit_code);
 

@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   handeye::cli::add_solve_command(app, &exit_code);
   handeye::cli::add_render_command(app, &exit_code);
   handeye::cli::add_sensor_calib_command(app, &exit_code);
+  handeye::cli::add_robot_calib_command(app, &exit_code);
   handeye::cli::add_verify_command(app, &exit_code);
   handeye::cli::add_measure_command(app, &exit_code);
   handeye::cli::add_sim_command(app, &exit_code);

@@ -35,6 +35,7 @@ struct RenderArgs {
   int depth = 8;
   double laser_miss_mm = 0.0;
   bool ideal_arm = false;
+  int board = 1;  // which of the cell's chessboards (DESIGN.md 13)
   std::uint64_t arm_seed = 1;
 };
 
@@ -105,14 +106,14 @@ Result<nlohmann::json> render_chessboard(const RenderArgs& args, const SimWorld&
   const ChessboardSpec& board = world.chessboard;
   BoardPlanOptions plan_options;
   plan_options.poses = args.plan.poses;
-  const auto plan =
-      plan_board_poses(world.T_base_board, world.T_flange_sensor, board, plan_options, world.sensor);
+  const Eigen::Isometry3d& T_base_board = args.board == 2 ? world.T_base_board_2 : world.T_base_board;
+  const auto plan = plan_board_poses(T_base_board, world.T_flange_sensor, board, plan_options, world.sensor);
   const SceneRenderer renderer(world.sensor);
   index.chessboard = board;
   index.sensor.clear();
   return render_all(args, world, plan, index, [&](const Eigen::Isometry3d& T, std::uint64_t seed) {
     const Eigen::Isometry3d T_camera_board =
-        world.sensor.T_camera_laser * (T * world.T_flange_sensor).inverse() * world.T_base_board;
+        world.sensor.T_camera_laser * (T * world.T_flange_sensor).inverse() * T_base_board;
     return RenderedCapture{renderer.render(T_camera_board, board, world.light, true, seed, args.depth),
                            renderer.render(T_camera_board, board, world.light, false, seed + 1, args.depth),
                            nlohmann::json::object()};
@@ -217,6 +218,8 @@ void add_render_command(CLI::App& app, int* exit_code) {
                   "The robot's repeatability per axis, deg (default 0.005)");
   cmd->add_option("--arm-seed", args->arm_seed,
                   "Seed of the simulated arm's kinematic errors (DESIGN.md 13)");
+  cmd->add_option("--board", args->board, "Which chessboard of the cell, 1 or 2 (target chessboard)")
+      ->check(CLI::IsMember({1, 2}));
   cmd->add_flag("--ideal-arm", args->ideal_arm,
                 "An arm without kinematic error: the robot errs by its repeatability only");
   cmd->add_option("--image-noise", args->image_noise, "Image noise, 8-bit levels (default 1.5)");
