@@ -10,6 +10,7 @@
 #include <cmath>
 
 #include "io/config_file.hpp"
+#include "io/dataset_io.hpp"
 #include "io/files.hpp"
 
 namespace handeye {
@@ -124,12 +125,9 @@ void read_sensor(ConfigFile& f, DaemonConfig& c) {
 
 // robot.model: the controller's nominal kinematic model (DESIGN.md 13), optional. Every run records it;
 // with the joints it puts the robot's kinematic error into X's uncertainty.
-void read_robot_model(ConfigFile& f, DaemonConfig& c) {
+void read_robot_section_model(ConfigFile& f, DaemonConfig& c) {
   if (!f.has("robot.model")) return;
-  const std::filesystem::path path =
-      std::filesystem::path(c.source).parent_path() / f.string("robot.model", "");
-  auto text = read_text_file(path);
-  auto model = text ? parse_robot_model(*text, path.string()) : std::unexpected(text.error());
+  auto model = read_robot_model(std::filesystem::path(c.source).parent_path() / f.string("robot.model", ""));
   if (!model) return f.reject("robot.model", model.error().message);
   c.robot_model = *model;
 }
@@ -273,7 +271,7 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file) {
   c.source = file.string();
   read_daemon(*f, c);
   read_sensor(*f, c);
-  read_robot_model(*f, c);
+  read_robot_section_model(*f, c);
   read_camera(*f, c);
   c.devices = read_devices(*f, c.camera);
   read_run(*f, c);

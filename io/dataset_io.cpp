@@ -183,6 +183,35 @@ Result<GaugeDatasetMeasurement> measure_gauge_dataset(const LoadedDataset& ds, c
   return out;
 }
 
+Result<RobotModel> read_robot_model(const std::filesystem::path& path) {
+  auto text = read_text_file(path);
+  if (!text) return std::unexpected(text.error());
+  return parse_robot_model(*text, path.string());
+}
+
+Result<void> use_robot_model(LoadedDataset& ds, const RobotModel& model, std::string_view model_source) {
+  for (DatasetCapture& c : ds.index.captures) {
+    if (!c.joints)
+      return fail(ErrorKind::invalid,
+                  fmt::format("{}: capture '{}' has no joints: its pose cannot come from {}",
+                              (ds.dir / "dataset.json").string(), c.id, model_source));
+    c.pose = EpsonPose::from_isometry(model.flange(*c.joints));
+  }
+  ds.index.robot_model.reset();
+  return {};
+}
+
+Result<LoadedDataset> load_dataset(const std::filesystem::path& dir,
+                                   const std::filesystem::path& robot_model) {
+  auto dataset = load_dataset(dir);
+  if (!dataset || robot_model.empty()) return dataset;
+  auto model = read_robot_model(robot_model);
+  if (!model) return std::unexpected(model.error());
+  if (auto ok = use_robot_model(*dataset, *model, robot_model.string()); !ok)
+    return std::unexpected(ok.error());
+  return dataset;
+}
+
 Result<Eigen::Isometry3d> read_truth(const std::filesystem::path& path) {
   auto text = read_text_file(path);
   if (!text) return std::unexpected(text.error());

@@ -27,6 +27,17 @@ Result<LoadedDataset> load_dataset(const std::filesystem::path& dir);
 // The X (T_flange_sensor) of a result or truth file (handeye-result/1, handeye-truth/1).
 Result<Eigen::Isometry3d> read_truth(const std::filesystem::path& path);
 
+// A robot model document (handeye-robot/1, DESIGN.md 13) from its file.
+Result<RobotModel> read_robot_model(const std::filesystem::path& path);
+// The dataset's flange poses from `model` and each capture's joints, in place of the reported ones (a robot
+// calibration's corrected model, `--robot`): a capture without joints is an error naming it. X's
+// uncertainty is then the residuals' (the corrected arm errs by about its repeatability: the model no
+// longer stands for an uncorrected one).
+Result<void> use_robot_model(LoadedDataset& dataset, const RobotModel& model, std::string_view model_source);
+// load_dataset, then use_robot_model of the model file at `robot_model` unless it is empty (`--robot`).
+Result<LoadedDataset> load_dataset(const std::filesystem::path& dir,
+                                   const std::filesystem::path& robot_model);
+
 // An 8- or 16-bit single-channel image; anything else is an error naming the file.
 Result<cv::Mat> load_image(const std::filesystem::path& path);
 Result<void> write_image(const std::filesystem::path& path, const cv::Mat& image);

@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "io/config_file.hpp"
+#include "io/dataset_io.hpp"
 #include "io/files.hpp"
 
 namespace handeye {
@@ -43,9 +44,7 @@ void read_truth(ConfigFile& file, SimWorld& world) {
 // and the size of its kinematic errors (DESIGN.md 13).
 Result<void> read_arm(ConfigFile& file, const std::filesystem::path& world_file, SimWorld& world) {
   if (file.has("robot.kinematics")) {
-    const std::filesystem::path path = world_file.parent_path() / file.string("robot.kinematics", "");
-    auto text = read_text_file(path);
-    auto model = text ? parse_robot_model(*text, path.string()) : std::unexpected(text.error());
+    auto model = read_robot_model(world_file.parent_path() / file.string("robot.kinematics", ""));
     if (!model) return fail(model.error(), fmt::format("{}: robot.kinematics: ", world_file.string()));
     world.robot = *model;
   }

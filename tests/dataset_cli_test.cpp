@@ -289,6 +289,28 @@ TEST_F(DatasetCli, RobotCalibFromTwoBoardsCorrectsTheArm) {
   EXPECT_LT(robot_calib_mm, ax_xb_mm);
   EXPECT_TRUE(handeye::parse_robot_model(read_text(dir_ / "corrected.json"), "corrected.json"));
   EXPECT_NE(read_text(dir_ / "out.txt").find("not observable"), std::string::npos);
+
+  // The circle target's hand-eye run on the same arm (captures the robot calibration did not use), solved
+  // with the reported poses and with the corrected model's poses of the joints (--robot): the fixed point
+  // scatters less. (X against the truth is no judge here: X is relative to the corrected flange, which
+  // may trade a wrist error for X and still put the sensor where it is.)
+  const fs::path circle = dir_ / "circle";
+  ASSERT_EQ(run("render --out " + circle.string() + " --poses 18 --seed 6 > /dev/null"), 0);
+  ASSERT_EQ(run("solve " + circle.string() + " --quiet --json " + (dir_ / "plain.json").string()), 0);
+  ASSERT_EQ(run("solve " + circle.string() + " --quiet --robot " + (dir_ / "corrected.json").string() +
+                " --json " + (dir_ / "corrected-result.json").string()),
+            0);
+  const nlohmann::json plain = read_json(dir_ / "plain.json"),
+                       corrected = read_json(dir_ / "corrected-result.json");
+  const auto off = [&](const nlohmann::json& result) {
+    return (matrix(result["T_flange_sensor"]).block<3, 1>(0, 3) - X_true.block<3, 1>(0, 3)).norm();
+  };
+  std::printf(
+      "circle run: K %.4f mm with the reported poses, %.4f with the corrected model (X %.3f, %.3f mm "
+      "off)\n",
+      plain["K_mm"].get<double>(), corrected["K_mm"].get<double>(), off(plain), off(corrected));
+  EXPECT_LT(corrected["K_mm"].get<double>(), plain["K_mm"].get<double>());
+  EXPECT_FALSE(corrected.contains("kinematic_error")) << "the corrected model is no nominal one";
 }
 
 // Ten views of the chessboard: sensor.yaml's camera and the report's X against truth.json.

@@ -25,6 +25,7 @@ struct MeasureArgs {
   std::string dir;
   std::string result;
   std::string json;
+  std::string robot;  // --robot: flange poses from this model and the joints (DESIGN.md 13)
   std::string ply;
   bool ascii = false;
   bool quiet = false;
@@ -116,7 +117,7 @@ int run_measure(const MeasureArgs& args) {
   auto X =
       result_text ? parse_T_flange_sensor(*result_text, args.result) : std::unexpected(result_text.error());
   if (!X) return fail_with(X.error());
-  auto dataset = load_dataset(args.dir);
+  auto dataset = load_dataset(args.dir, args.robot);
   if (!dataset) return fail_with(dataset.error());
   if (dataset->index.kind() != TargetKind::sawtooth)
     return fail_with(
@@ -155,6 +156,8 @@ void add_measure_command(CLI::App& app, int* exit_code) {
   cmd->add_option("DIR", args->dir, "Dataset directory of poses on the sawtooth gauge")->required();
   cmd->add_option("--result", args->result, "The result to measure with (result JSON with T_flange_sensor)")
       ->required();
+  cmd->add_option("--robot", args->robot,
+                  "Flange poses from this robot model (handeye robot-calib's) and each capture's joints");
   cmd->add_option("--json", args->json, "Write the measurement (handeye-measure/1) to this file");
   cmd->add_option("--ply", args->ply, "Write every profile point in the base frame to this PLY file");
   cmd->add_flag("--ascii", args->ascii, "Write the PLY file as text (default binary little-endian)");

@@ -104,8 +104,7 @@ int run(const RobotCalibArgs& args) {
     fmt::print(stderr, "handeye robot-calib: error: {}\n", e.message);
     return 1;
   };
-  auto text = read_text_file(args.robot);
-  auto nominal = text ? parse_robot_model(*text, args.robot) : std::unexpected(text.error());
+  auto nominal = read_robot_model(args.robot);
   if (!nominal) return fail_with(nominal.error());
   Gathered g;
   for (size_t b = 0; b < args.dirs.size(); ++b) {

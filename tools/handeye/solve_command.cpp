@@ -28,6 +28,7 @@ struct SolveArgs {
   double outlier_threshold_mm = 0.0;
   std::vector<std::string> exclude;
   std::string json_path;
+  std::string robot;  // --robot: flange poses from this model and the joints (DESIGN.md 13)
   std::string yaml_path;
   int tlset_tool = 0;
   bool quiet = false;
@@ -85,9 +86,14 @@ nlohmann::json measurements_json(const Input& in) {
   return out;
 }
 
-Result<Input> load(const std::string& input, const CaptureOptions& capture, bool quiet) {
+Result<Input> load(const std::string& input, const std::string& robot, const CaptureOptions& capture,
+                   bool quiet) {
   Input in;
   if (!std::filesystem::is_directory(input)) {
+    if (!robot.empty())
+      return fail(ErrorKind::invalid, fmt::format("{}: a points CSV has no joints: --robot needs a dataset "
+                                                  "directory",
+                                                  input));
     auto text = read_text_file(input);
     if (!text) return std::unexpected(text.error());
     auto obs = parse_points_csv(*text, input);
@@ -95,7 +101,7 @@ Result<Input> load(const std::string& input, const CaptureOptions& capture, bool
     in.observations = std::move(*obs);
     return in;
   }
-  auto ds = load_dataset(input);
+  auto ds = load_dataset(input, robot);
   if (!ds) return std::unexpected(ds.error());
   const bool show = !quiet && ::isatty(::fileno(stderr));  // a progress line only where a person watches
   auto measured = measure_dataset(*ds, capture, [show](int i, int n) {
@@ -131,7 +137,7 @@ std::string compare_with_truth(const std::string& input, const SolveReport& repo
 }
 
 int run(const SolveArgs& args) {
-  auto in = load(args.input, args.capture, args.quiet);
+  auto in = load(args.input, args.robot, args.capture, args.quiet);
   if (!in) {
     fmt::print(stderr, "handeye solve: error: {}\n", in.error().message);
     return 1;
@@ -176,6 +182,8 @@ void add_solve_command(CLI::App& app, int* exit_code) {
                   "Residual norm in mm above which a capture is flagged (0: from the data)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--exclude", args->exclude, "Capture ids to leave out, comma-separated")->delimiter(',');
+  cmd->add_option("--robot", args->robot,
+                  "Flange poses from this robot model (handeye robot-calib's) and each capture's joints");
   cmd->add_option("--json", args->json_path, "Write the result JSON (handeye-result/1) to this file");
   cmd->add_option("--yaml", args->yaml_path,
                   "Write X as ROS-style YAML (translation + quaternion) to this file");

@@ -22,6 +22,7 @@ struct VerifyArgs {
   std::string dir;
   std::string result;
   std::string json;
+  std::string robot;  // --robot: flange poses from this model and the joints (DESIGN.md 13)
   std::string truth;  // default DIR/truth.json when it exists
   bool quiet = false;
 };
@@ -56,7 +57,7 @@ int run(const VerifyArgs& args) {
   auto X =
       result_text ? parse_T_flange_sensor(*result_text, args.result) : std::unexpected(result_text.error());
   if (!X) return fail_with(X.error());
-  auto dataset = load_dataset(args.dir);
+  auto dataset = load_dataset(args.dir, args.robot);
   if (!dataset) return fail_with(dataset.error());
   const bool show = !args.quiet && ::isatty(::fileno(stderr));
   auto measured = measure_dataset(*dataset, {}, [show](int i, int n) {
@@ -92,6 +93,8 @@ void add_verify_command(CLI::App& app, int* exit_code) {
   cmd->add_option("DIR", args->dir, "Dataset directory of new poses on the circle target")->required();
   cmd->add_option("--result", args->result, "The result to check (result JSON with T_flange_sensor)")
       ->required();
+  cmd->add_option("--robot", args->robot,
+                  "Flange poses from this robot model (handeye robot-calib's) and each capture's joints");
   cmd->add_option("--json", args->json, "Write the verification (handeye-verify/1) to this file");
   cmd->add_option("--truth", args->truth, "Compare the mean with this truth file (default DIR/truth.json)");
   cmd->add_flag("-q,--quiet", args->quiet, "Print nothing but errors");
