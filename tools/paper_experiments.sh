@@ -9,6 +9,8 @@
 # ROBOT_MM: the robot's repeatability (the paper's robot: 0.02 mm), per axis; its angular part stays the
 # cell's 0.005 deg. The daemon is given the true sensor model, so that the two hand-eye methods are
 # compared alone. Output in $PAPER_OUT (default /tmp/handeye-paper): report.html, report.txt, the runs.
+# HANDEYE_ARM=erring: the simulated arm errs as real arms do (DESIGN.md 13); the default, ideal, is the arm
+# the tables in docs/EXPERIMENTS.md were made with (its repeatability only).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seeds=${1:-5} rounds=${2:-4} robot_mm=${3:-0.02}
@@ -32,7 +34,8 @@ start=$(date +%s)
 for seed in $(seq "$seeds"); do
   data=$out/seed$seed
   mkdir -p "$data"
-  printf '[noise]\nseed = %d\nrobot_mm = %s\n[sensor]\ngiven = "true"\n' "$seed" "$robot_mm" >"$data/world.toml"
+  printf '[noise]\nseed = %d\nrobot_mm = %s\n[sensor]\ngiven = "true"\n[robot_errors]\nideal = %s\n' "$seed" \
+    "$robot_mm" "$([[ ${HANDEYE_ARM:-ideal} == erring ]] && echo false || echo true)" >"$data/world.toml"
   "$bin/handeyed" --sim --world "$data/world.toml" --data-dir "$data" --port "$port" 2>"$data/handeyed.log" &
   daemon=$!
   until "$bin/handeyectl" --port "$port" ping >/dev/null 2>&1; do

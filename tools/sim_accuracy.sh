@@ -5,7 +5,8 @@
 #   tools/sim_accuracy.sh [N] [POSES] [SENSOR]      (defaults 5, 18, true; needs a build: tools/setup.sh)
 # SENSOR: true (the daemon is given the true sensor.yaml) or calibrated (it starts from the nominal one, a
 # sensor run calibrates it, and the hand-eye run uses that: the table then also shows the sensor run's
-# AX = XB estimate against the truth).
+# AX = XB estimate against the truth). HANDEYE_ARM=erring: the simulated arm errs as real arms do
+# (DESIGN.md 13); the default, ideal, is the arm of docs/EXPERIMENTS.md's tables.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 n=${1:-5} poses=${2:-18} sensor=${3:-true}
@@ -17,7 +18,9 @@ trap 'rm -rf "$work"' EXIT
 error_of() { sed -n 's/.*error: translation \([0-9.]*\) mm.*rotation \([0-9.]*\) deg.*/\1 \2/p' <<<"$1"; }
 printf '%4s %9s %10s %10s %9s %6s %12s\n' seed K_mm err_mm err_deg seconds used axxb_mm,deg
 for seed in $(seq "$n"); do
-  printf '[noise]\nseed = %d\n[sensor]\ngiven = "%s"\n' "$seed" "$([[ $sensor == true ]] && echo true || echo nominal)" >"$work/world.toml"
+  printf '[noise]\nseed = %d\n[sensor]\ngiven = "%s"\n[robot_errors]\nideal = %s\n' "$seed" \
+    "$([[ $sensor == true ]] && echo true || echo nominal)" \
+    "$([[ ${HANDEYE_ARM:-ideal} == erring ]] && echo false || echo true)" >"$work/world.toml"
   "$bin/handeyed" --sim --world "$work/world.toml" --data-dir "$work/$seed" --port "$port" 2>"$work/$seed.log" &
   daemon=$!
   until "$bin/handeyectl" --port "$port" ping >/dev/null 2>&1; do sleep 0.2; done
