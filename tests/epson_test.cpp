@@ -5,7 +5,8 @@
 
 #include <future>
 #include <memory>
-#include <regex>
+#include <sstream>
+#include <string>
 #include <thread>
 
 #include "drivers/epson/epson_robot.hpp"
@@ -186,11 +187,21 @@ TEST(EpsonSim, ThePoseServerAnswersPoseWithTheJoints) {
   EpsonSim sim(sim_options());
   PoseServerClient c(sim);
   const std::string reply = c.ask("POSE");
-  EXPECT_TRUE(std::regex_match(reply, std::regex(R"(POSE( -?[0-9]+\.[0-9]{4}){12})"))) << reply;
+  std::istringstream words(reply);
+  std::string word;
+  words >> word;
+  EXPECT_EQ(word, "POSE");
+  int numbers = 0;
+  for (; words >> word; ++numbers) {
+    const auto dot = word.find('.');
+    EXPECT_TRUE(dot != std::string::npos && word.size() - dot - 1 == 4) << word << " in " << reply;
+  }
+  EXPECT_EQ(numbers, 12) << reply;
   const auto reading = parse_pose_reply(reply);
   ASSERT_TRUE(reading) << reply;
   EXPECT_NEAR(reading->pose.z_mm, sim.pose().z_mm, 1e-4);
-  EXPECT_TRUE(reading->joints);
+  ASSERT_TRUE(reading->joints);
+  for (int j = 0; j < 6; ++j) EXPECT_NEAR((*reading->joints)[j], sim.joints()[j], 1e-4) << "joint " << j + 1;
 }
 
 // The terminator is a controller setting: the driver set to the same one works with each, and a driver
