@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 #include <sched.h>
 #include <sys/mount.h>
-#include <sys/resource.h>
 
 #include <fmt/format.h>
 
@@ -360,20 +359,19 @@ TEST_F(RunStoreTest, TheListingComesFromTheIndexAndShowsEachWriteAtOnce) {
 
 // A run that fails for want of file handles (issue 20: 1,100 sockets, "laser: Too many open files") cannot
 // write its run.json either: the listing says what the daemon knows (error), not what the disk still says;
-// a restart finds it running and marks it interrupted, as after a crash.
+// a restart finds it running and marks it interrupted, as after a crash. The write is made to fail by a
+// directory where its temporary file goes (an exhausted RLIMIT_NOFILE fails it too, but also the
+// sanitizers' own checks, which need file handles).
 TEST_F(RunStoreTest, TheListingShowsAFailedRunThatCouldNotBeWrittenAsFailed) {
   RunStore store(dir_);
   ASSERT_TRUE(store.open());
   auto run = store.create({.kind = RunKind::automatic, .plan = {{1, 2, 3, 4, 5, 6}}}, {}, sensor_);
   ASSERT_TRUE(run);
-  rlimit was{};
-  ASSERT_EQ(::getrlimit(RLIMIT_NOFILE, &was), 0);
-  rlimit none = was;
-  none.rlim_cur = 3;  // every handle taken: the next open fails with EMFILE
-  ASSERT_EQ(::setrlimit(RLIMIT_NOFILE, &none), 0);
+  const fs::path blocker = run->path() / fmt::format(".run.json.tmp-{}", ::getpid());
+  fs::create_directory(blocker);
   const auto failed = run->apply(RunEvent::fault);
-  ::setrlimit(RLIMIT_NOFILE, &was);
-  ASSERT_FALSE(failed) << "run.json was written with no handle free";
+  fs::remove(blocker);
+  ASSERT_FALSE(failed) << "run.json was written through a directory";
   EXPECT_EQ(store.list().at(0).state, RunState::error);
   RunStore again(dir_);
   ASSERT_TRUE(again.open());
