@@ -15,7 +15,7 @@ find_package(tomlplusplus REQUIRED)
 # libraries, whose solver, vision, drivers and simulators no fuzzer calls and which would triple the build.
 set(src ${PROJECT_SOURCE_DIR})
 add_library(handeye_fuzz_parsers STATIC
-  ${src}/calib/chessboard.cpp ${src}/calib/dataset.cpp ${src}/core/epson_pose.cpp ${src}/calib/points_csv.cpp
+  ${src}/calib/chessboard.cpp ${src}/calib/dataset.cpp ${src}/calib/robot_model.cpp ${src}/core/epson_pose.cpp ${src}/calib/points_csv.cpp
   ${src}/calib/sensor_model.cpp ${src}/io/config_file.cpp ${src}/io/files.cpp
   ${src}/drivers/epson/epson_robot.cpp ${src}/drivers/net/line_client.cpp)
 target_include_directories(handeye_fuzz_parsers PUBLIC ${PROJECT_SOURCE_DIR})
