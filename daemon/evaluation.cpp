@@ -1,5 +1,7 @@
 #include "daemon/evaluation.hpp"
 
+#include "calib/robot_model.hpp"
+
 #include <fmt/format.h>
 
 #include <numbers>
@@ -61,10 +63,8 @@ std::string RunOutcome::brief() const {
 
 nlohmann::json hand_eye_check(const Eigen::Isometry3d& X, const Eigen::Isometry3d& X_ax_xb,
                               const std::string& sensor_run) {
-  const double rotation = Eigen::AngleAxisd(X.linear() * X_ax_xb.linear().transpose()).angle();
-  return {{"run", sensor_run},
-          {"translation_mm", (X.translation() - X_ax_xb.translation()).norm()},
-          {"rotation_deg", rotation * 180.0 / std::numbers::pi}};
+  const PoseDifference d = pose_difference(X, X_ax_xb);
+  return {{"run", sensor_run}, {"translation_mm", d.translation_mm}, {"rotation_deg", d.rotation_deg}};
 }
 
 Result<RunOutcome> HandEyeEvaluation::evaluate(const std::filesystem::path& run_dir,

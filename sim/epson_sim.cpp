@@ -268,12 +268,9 @@ struct EpsonSim::Impl {
   }
 
   milliseconds move_time(const EpsonPose& from, const EpsonPose& to) const {
-    const Eigen::Isometry3d a = from.to_isometry(), b = to.to_isometry();
-    const double mm = (b.translation() - a.translation()).norm();
-    const double deg =
-        Eigen::AngleAxisd(b.linear() * a.linear().transpose()).angle() * 180.0 / std::numbers::pi;
-    return milliseconds(
-        static_cast<int>(1000.0 * std::max(mm / options.speed_mm_s, deg / options.speed_deg_s)));
+    const PoseDifference d = pose_difference(to.to_isometry(), from.to_isometry());
+    return milliseconds(static_cast<int>(
+        1000.0 * std::max(d.translation_mm / options.speed_mm_s, d.rotation_deg / options.speed_deg_s)));
   }
 
   // --- Remote Ethernet ---------------------------------------------------------------------------------

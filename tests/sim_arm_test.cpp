@@ -105,7 +105,8 @@ TEST(SimArm, EveryPlanOfTheCellIsReachedWithoutAFlip) {
       // The elbow stays up and the wrist unflipped (J3, J5 keep their sides); J4 and J6 turn freely.
       EXPECT_LT(p->joints[2], 90.0) << name << " pose " << i;
       EXPECT_GT(p->joints[4], 0.0) << name << " pose " << i;
-      EXPECT_LT(pose_difference(p->reported.to_isometry(), plan[i].flange.to_isometry()).translation_mm,
+      // The joints found put the nominal model's flange where the move was commanded.
+      EXPECT_LT(pose_difference(arm.nominal().flange(p->joints), plan[i].flange.to_isometry()).translation_mm,
                 1e-6);
       q = p->joints;
     }
