@@ -97,6 +97,13 @@ Result<DatasetCapture> parse_capture(const json& c, const std::string& where) {
     if (!joints) return std::unexpected(joints.error());
     out.joints = *joints;
   }
+  if (c.contains("board")) {
+    const json& b = c["board"];
+    if (!b.is_number_integer() || b.get<int>() < 1 || b.get<int>() > 2)
+      return fail(ErrorKind::invalid, fmt::format("{} (capture '{}'): field 'board' must be 1 or 2, got {}",
+                                                  where, out.id, b.dump()));
+    out.board = b.get<int>();
+  }
   auto on = string_field(c, "laser_on", where);
   if (!on) return std::unexpected(on.error());
   auto off = string_field(c, "laser_off", where);
@@ -318,6 +325,7 @@ std::string dataset_json(const Dataset& ds) {
                     {"laser_on", c.laser_on},
                     {"laser_off", c.laser_off}};
     if (c.joints) capture["joints"] = *c.joints;
+    if (c.board) capture["board"] = *c.board;
     captures.push_back(std::move(capture));
   }
   json root = {{"format", kDatasetFormat}, {"robot", {{"convention", "epson-xyzuvw"}}}};

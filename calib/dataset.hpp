@@ -26,6 +26,9 @@ struct DatasetCapture {
   // "joints": the joint angles the controller reported with `pose`, degrees J1..J6 (DESIGN.md 13); none
   // in a dataset recorded without them.
   std::optional<Joints> joints = std::nullopt;
+  // "board": which of a robot run's two chessboards the view shows (1 or 2, DESIGN.md 13); none: the
+  // dataset's only board.
+  std::optional<int> board = std::nullopt;
 };
 
 struct Dataset {

@@ -90,18 +90,32 @@ std::string_view to_string(RunKind kind) {
       return "sensor";
     case RunKind::verify:
       return "verify";
+    case RunKind::robot:
+      return "robot";
   }
   return "auto";
 }
 
 std::optional<RunKind> parse_run_kind(std::string_view text) {
-  for (const RunKind k : {RunKind::automatic, RunKind::manual, RunKind::sensor, RunKind::verify})
+  for (const RunKind k :
+       {RunKind::automatic, RunKind::manual, RunKind::sensor, RunKind::verify, RunKind::robot})
     if (to_string(k) == text) return k;
   return std::nullopt;
 }
 
 std::string_view resume_command(RunKind kind) {
-  return kind == RunKind::sensor ? "SENSOR START" : kind == RunKind::verify ? "VERIFY START" : "CALIB START";
+  switch (kind) {
+    case RunKind::sensor:
+      return "SENSOR START";
+    case RunKind::verify:
+      return "VERIFY START";
+    case RunKind::robot:
+      return "ROBOT START";
+    case RunKind::automatic:
+    case RunKind::manual:
+      break;
+  }
+  return "CALIB START";
 }
 
 bool is_hand_eye(RunKind kind) {

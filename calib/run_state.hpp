@@ -21,11 +21,14 @@
 namespace handeye {
 
 // What a run does (run.json "kind"): an automatic or a manual hand-eye run, an automatic sensor run
-// (chessboard), a verification run (new poses measured with the active result's X).
-enum class RunKind { automatic, manual, sensor, verify };
-std::string_view to_string(RunKind kind);  // "auto", "manual", "sensor", "verify": as run.json has it
+// (chessboard), a verification run (new poses measured with the active result's X), a robot run (chessboard
+// views at one or two boards for the robot calibration, DESIGN.md 13).
+enum class RunKind { automatic, manual, sensor, verify, robot };
+// "auto", "manual", "sensor", "verify", "robot": as run.json has it
+std::string_view to_string(RunKind kind);
 std::optional<RunKind> parse_run_kind(std::string_view text);
-// The command that starts and resumes runs of this kind: CALIB START, SENSOR START, VERIFY START.
+// The command that starts and resumes runs of this kind: CALIB START, SENSOR START, VERIFY START, ROBOT
+// START.
 std::string_view resume_command(RunKind kind);
 // Whether a run of this kind solves X from its captures (CALIB SOLVE may solve it).
 bool is_hand_eye(RunKind kind);

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cassert>
 
 namespace handeye {
 namespace {
@@ -137,6 +138,40 @@ Dataset ChessboardTarget::dataset() const {
   d.sensor.clear();
   d.chessboard = setup_.board;
   return d;
+}
+
+RobotTarget::RobotTarget(std::vector<ChessboardTargetSetup> boards) : setups_(std::move(boards)) {
+  assert(!setups_.empty() && setups_.size() <= 2);
+  for (const ChessboardTargetSetup& s : setups_) boards_.emplace_back(s);
+}
+
+std::vector<EpsonPose> RobotTarget::plan(int poses) const {
+  std::vector<EpsonPose> plan;
+  const int n = static_cast<int>(boards_.size());
+  for (int b = 0; b < n; ++b) {
+    const int share = poses > 0 ? std::max(1, poses / n + (b < poses % n ? 1 : 0)) : 0;
+    std::vector<EpsonPose> of_board = boards_[b].plan(share);
+    plan.insert(plan.end(), of_board.begin(), of_board.end());
+  }
+  return plan;
+}
+
+CaptureMeasurement RobotTarget::measure(const cv::Mat& laser_on, const cv::Mat& laser_off) const {
+  return boards_.front().measure(laser_on, laser_off);
+}
+
+Dataset RobotTarget::dataset() const {
+  Dataset d = boards_.front().dataset();
+  d.sensor = Dataset{}.sensor;  // the run's model: the calibration's camera and laser plane
+  return d;
+}
+
+std::optional<int> RobotTarget::board_of(const EpsonPose& planned) const {
+  if (boards_.size() == 1) return std::nullopt;
+  const auto distance = [&](const ChessboardTargetSetup& s) {
+    return ((planned.to_isometry() * s.nominal_X).translation() - s.T_base_board.translation()).norm();
+  };
+  return distance(setups_[0]) <= distance(setups_[1]) ? 1 : 2;
 }
 
 }  // namespace handeye

@@ -43,6 +43,9 @@ class RunTarget {
                                           int attempt) const = 0;
   // The index a run of this target starts with (its target, no captures).
   virtual Dataset dataset() const = 0;
+  // Which board a capture made at `planned` shows, for a target of two boards (the capture's "board",
+  // DESIGN.md 13); nothing: the target is one.
+  virtual std::optional<int> board_of(const EpsonPose& /*planned*/) const { return std::nullopt; }
 };
 
 // A target whose captures are never taken again: a capture it cannot use is left out with the reason.
@@ -148,6 +151,25 @@ class ChessboardTarget final : public TargetWithoutRetakes {
 
  private:
   ChessboardTargetSetup setup_;
+};
+
+// The chessboards of a robot run (DESIGN.md 13): the sensor calibration's plan at each board's place, the
+// poses shared between them, so that the joints spread over distances, tilts and turns of J4 and J6 at one
+// or two places of the workspace. The index names the sensor model (the run's, which the robot calibration
+// uses) and the views are the chessboard's; a view's board is the one nearest where its pose puts the
+// sensor (under the nominal X: the plan keeps the sensor within 105 mm of its board).
+class RobotTarget final : public TargetWithoutRetakes {
+ public:
+  explicit RobotTarget(std::vector<ChessboardTargetSetup> boards);  // one or two
+  // poses > 0: that many in all (the first board gets the odd one); else each board's configured number.
+  std::vector<EpsonPose> plan(int poses) const override;
+  CaptureMeasurement measure(const cv::Mat& laser_on, const cv::Mat& laser_off) const override;
+  Dataset dataset() const override;
+  std::optional<int> board_of(const EpsonPose& planned) const override;
+
+ private:
+  std::vector<ChessboardTargetSetup> setups_;
+  std::vector<ChessboardTarget> boards_;
 };
 
 }  // namespace handeye

@@ -65,6 +65,19 @@ ChessboardTargetSetup board_setup(const DaemonConfig& c) {
   return {c.sensor, c.chessboard.board, c.chessboard.plan, board_pose(c.chessboard, c.run), c.run.nominal_X};
 }
 
+// The robot run's boards: the chessboard at its taught pose, and at taught_pose_2 where set, each with its
+// share of robot.poses.
+std::vector<ChessboardTargetSetup> robot_setups(const DaemonConfig& c) {
+  std::vector<ChessboardTargetSetup> boards{board_setup(c)};
+  if (c.chessboard.taught_pose_2) {
+    boards.push_back(board_setup(c));
+    boards.back().T_base_board = board_2_pose(c.chessboard, c.run);
+  }
+  const int n = static_cast<int>(boards.size());
+  for (int b = 0; b < n; ++b) boards[b].plan.poses = c.robot_calib.poses / n + (b < c.robot_calib.poses % n);
+  return boards;
+}
+
 std::string run_of(const std::optional<nlohmann::json>& result) {
   return result && result->contains("run") && (*result)["run"].is_string()
              ? (*result)["run"].get<std::string>()
@@ -80,11 +93,13 @@ Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& st
       hand_eye_(config.run.capture, config.run.limits),
       sensor_(config.chessboard.calib, config.chessboard.limits),
       verify_(config.run.capture, config.run.limits),
-      gauge_measurement_({config.run.capture.stripe, {}}, config.sawtooth.max_spacing_error_mm) {
+      gauge_measurement_({config.run.capture.stripe, {}}, config.sawtooth.max_spacing_error_mm),
+      robot_calib_(config.robot_calib.max_rms_px) {
   use_sensor(config_.sensor);
   if (const auto active = store_.active_result()) status_.result = active->run;
   if (auto problem = store_.active_result_problem()) status_.error = std::move(*problem);  // STATUS says it
   if (auto active = store_.active_sensor(); active && *active) status_.sensor = (*active)->run;
+  if (auto active = store_.active_robot(); active && *active) status_.robot = (*active)->run;
   engine_.set_hooks({.phase = [this](RunPhase p) { update([&](CalibStatus& s) { s.phase = p; }); },
                      .pose = [this](const EpsonPose& p) { update([&](CalibStatus& s) { s.pose = p; }); },
                      .stop = [this] { return stop_ != Stop::none; },
@@ -113,7 +128,10 @@ void Calibrator::use_sensor(const SensorModel& sensor) {
   config_.sensor = sensor;
   circle_ = std::make_unique<CircleTarget>(circle_setup(config_));
   verify_circle_ = std::make_unique<CircleTarget>(verify_setup(config_));
-  if (config_.chessboard.taught_pose) board_ = std::make_unique<ChessboardTarget>(board_setup(config_));
+  if (config_.chessboard.taught_pose) {
+    board_ = std::make_unique<ChessboardTarget>(board_setup(config_));
+    robot_ = std::make_unique<RobotTarget>(robot_setups(config_));
+  }
   if (config_.sphere.taught_pose) {
     sphere_ = std::make_unique<SphereTarget>(sphere_setup(config_));
     verify_sphere_ =
@@ -135,6 +153,7 @@ std::vector<Calibrator::Pipeline> Calibrator::pipelines() const {
       {RunKind::verify, TargetKind::circle, verify_circle_.get(), &verify_},
       {RunKind::verify, TargetKind::sphere, verify_sphere_.get(), &verify_},
       {RunKind::verify, TargetKind::sawtooth, gauge_.get(), &gauge_measurement_},
+      {RunKind::robot, TargetKind::chessboard, robot_.get(), &robot_calib_},
   };
 }
 
@@ -174,8 +193,8 @@ void Calibrator::begin(RunDir run, int total) {
   current_ = std::move(run);
   const RunRecord& r = current_->record();
   update([&](CalibStatus& s) {
-    s = {r.state,  RunPhase::idle, 0,        total,        r.id,  static_cast<int>(accepted_.size()),
-         s.result, s.results,      s.sensor, std::nullopt, s.pose};
+    s = {r.state,  RunPhase::idle, 0,        total,   r.id,         static_cast<int>(accepted_.size()),
+         s.result, s.results,      s.sensor, s.robot, std::nullopt, s.pose};
   });
 }
 
@@ -248,14 +267,20 @@ std::optional<std::pair<EpsonPose, std::string_view>> Calibrator::taught_pose_of
   return std::pair{config_.run.taught_pose, std::string_view("target.taught_pose")};
 }
 
-Result<void> Calibrator::check_run_move(const EpsonPose& move) const {
+std::pair<EpsonPose, std::string_view> Calibrator::taught_pose_for(const EpsonPose& move) const {
+  if (current_->record().kind == RunKind::robot && robot_->board_of(move) == 2)
+    return {*config_.chessboard.taught_pose_2, "chessboard.taught_pose_2"};
   const auto taught = taught_pose_of(current_->index().kind());
   assert(taught);  // ready_to_run refused a run on a target without one
+  return *taught;
+}
+
+Result<void> Calibrator::check_run_move(const EpsonPose& move) const {
+  const auto [taught, key] = taught_pose_for(move);
   const RunConfig& r = config_.run;
   return check_move(
-      move, taught->first, r.nominal_X,
-      {.sensor_mm = r.max_approach_mm, .flange_mm = r.max_flange_mm, .tilt_deg = r.max_tilt_change_deg},
-      taught->second);
+      move, taught, r.nominal_X,
+      {.sensor_mm = r.max_approach_mm, .flange_mm = r.max_flange_mm, .tilt_deg = r.max_tilt_change_deg}, key);
 }
 
 Result<void> Calibrator::ready_to_run(RunKind kind, TargetKind target) {
@@ -264,15 +289,19 @@ Result<void> Calibrator::ready_to_run(RunKind kind, TargetKind target) {
     return refuse_start(
         {ErrorKind::not_found,
          target == TargetKind::chessboard
-             ? std::string(
-                   "no chessboard in the configuration: SENSOR START needs chessboard.taught_pose (and "
-                   "the board's inner_corners and square_mm)")
+             ? fmt::format("no chessboard in the configuration: {} needs chessboard.taught_pose (and "
+                           "the board's inner_corners and square_mm)",
+                           resume_command(kind))
          : taught ? fmt::format("a {} run has no {} target", to_string(kind), to_string(target))
                   : fmt::format("no {0} in the configuration: a run on it needs {0}.taught_pose",
                                 to_string(target))});
   if (kind == RunKind::verify && !store_.active_result())
     return refuse_start({ErrorKind::not_found,
                          "no accepted result to verify: run CALIB START (or CAPTURE + CALIB SOLVE) first"});
+  if (kind == RunKind::robot && !config_.robot_model)
+    return refuse_start({ErrorKind::not_found,
+                         "no robot.model in the configuration: ROBOT START identifies the arm's errors from "
+                         "the controller's nominal model (DESIGN.md 13)"});
   update([](CalibStatus& s) { s.pose.reset(); });  // POSE waits for this run's first reading
   auto here = pose();                              // connects
   if (!here) return refuse_start(here.error());
@@ -301,21 +330,27 @@ Result<RunDir> Calibrator::open_run(RunKind kind, TargetKind target, int poses) 
     return fail(ErrorKind::invalid, fmt::format("the plan has {} views that show the whole board, fewer than "
                                                 "validate.sensor_min_views = {}: ask for more poses",
                                                 plan.size(), need));
-  auto run = store_.create(
-      {.kind = kind, .plan = std::move(plan), .sensor_run = kind == RunKind::sensor ? "" : status().sensor},
-      index_of(planner), config_.sensor, config_.camera.format);
-  if (run && kind == RunKind::verify)
-    if (auto ok = keep_verified_result(*run); !ok) {
-      (void)run->apply(RunEvent::fault);  // on disk, but it could never be evaluated: not resumable
-      return std::unexpected(ok.error());
-    }
+  const CalibStatus now = status();
+  auto run = store_.create({.kind = kind,
+                            .plan = std::move(plan),
+                            .sensor_run = kind == RunKind::sensor ? "" : now.sensor,
+                            .robot_run = kind == RunKind::robot ? "" : now.robot},
+                           index_of(planner), config_.sensor, config_.camera.format);
+  if (!run) return run;
+  auto kept = kind == RunKind::verify ? keep_verified_result(*run) : Result<void>{};
+  if (kept) kept = keep_robot_model(*run);
+  if (!kept) {
+    (void)run->apply(RunEvent::fault);  // on disk, but it could never be evaluated: not resumable
+    return std::unexpected(kept.error());
+  }
   return run;
 }
 
 Result<RunOutcome> Calibrator::run_auto(RunKind kind, std::optional<TargetKind> asked, int poses,
                                         const std::optional<std::string>& resume,
                                         const std::function<void(const std::string&, int)>& started) {
-  TargetKind target = asked.value_or(kind == RunKind::sensor ? TargetKind::chessboard : TargetKind::circle);
+  TargetKind target = asked.value_or(
+      kind == RunKind::sensor || kind == RunKind::robot ? TargetKind::chessboard : TargetKind::circle);
   std::optional<RunDir> resumed;
   if (resume) {
     auto run = store_.load_resumable(*resume, kind);
@@ -340,6 +375,11 @@ Result<RunOutcome> Calibrator::run_auto(RunKind kind, std::optional<TargetKind> 
                          fmt::format("run {} was made with another sensor model than the active one: start a "
                                      "new run ({})",
                                      *resume, resume_command(kind))});
+  if (resume && kind != RunKind::robot && loaded->record().robot_run != status().robot)
+    return refuse_start({ErrorKind::refused,
+                         fmt::format("run {} was made with another robot model than the active one: start a "
+                                     "new run ({})",
+                                     *resume, resume_command(kind))});
   if (resume)
     if (auto ok = loaded->apply(RunEvent::resume); !ok) return refuse_start(ok.error());
   accepted_ = resume ? accepted_in(*loaded) : std::set<std::string>{};
@@ -359,9 +399,11 @@ Result<RunOutcome> Calibrator::run_auto(RunKind kind, std::optional<TargetKind> 
 Result<CaptureOutcome> Calibrator::capture(const std::optional<std::string>& id) {
   if (auto ok = engine_.connect(); !ok) return std::unexpected(ok.error());  // no empty run for a dead cell
   if (!current_ || current_->record().kind != RunKind::manual) {
-    auto run = store_.create({.kind = RunKind::manual, .sensor_run = status().sensor}, index_of(*circle_),
-                             config_.sensor, config_.camera.format);
+    const CalibStatus now = status();
+    auto run = store_.create({.kind = RunKind::manual, .sensor_run = now.sensor, .robot_run = now.robot},
+                             index_of(*circle_), config_.sensor, config_.camera.format);
     if (!run) return std::unexpected(run.error());
+    if (auto ok = keep_robot_model(*run); !ok) return std::unexpected(ok.error());
     accepted_.clear();
     begin(std::move(*run), 0);
   } else if (auto ok = apply(RunEvent::capture); !ok) {
@@ -392,6 +434,18 @@ Result<void> Calibrator::keep_verified_result(const RunDir& run) const {
   return write_file_atomic(run.path() / VerifyEvaluation::kVerifiedResult, result->document.dump(2) + "\n");
 }
 
+// The robot model a run (other than a robot run) maps its flange poses through: the active one when the
+// run starts, in the run, so that the offline tool reproduces it; none: the controller's poses.
+Result<void> Calibrator::keep_robot_model(const RunDir& run) const {
+  if (run.record().robot_run.empty()) return {};
+  const auto active = store_.active_robot();
+  if (!active) return std::unexpected(active.error());
+  if (!*active) return fail(ErrorKind::not_found, "active-robot.json is gone");
+  nlohmann::json doc = robot_model_json((*active)->model);
+  doc["run"] = (*active)->run;
+  return write_file_atomic(run.path() / Evaluation::kRobotModel, doc.dump(2) + "\n");
+}
+
 // A hand-eye run made with a sensor run's model: its X against that run's AX = XB estimate.
 void Calibrator::check_against_sensor_run(RunOutcome& o) const {
   const std::string& sensor_run = current_->record().sensor_run;
@@ -407,15 +461,22 @@ void Calibrator::check_against_sensor_run(RunOutcome& o) const {
   o.document["hand_eye_check"] = hand_eye_check(o.hand_eye->T_flange_sensor_rigid, *X_ax_xb, sensor_run);
 }
 
-// The outcome on disk: the run's result (and a sensor run's model, as `handeye sensor-calib` writes it),
-// then, when accepted, the active result or sensor model.
+// The outcome on disk: the run's result (and a sensor run's model, as `handeye sensor-calib` writes it, or
+// a robot run's, as `handeye robot-calib` does), then, when accepted, the active result, sensor model or
+// robot model.
 Result<void> Calibrator::keep(const RunOutcome& o) {
   if (o.sensor)
     if (auto ok = write_file_atomic(current_->path() / "sensor.yaml", o.sensor->sensor.to_yaml()); !ok)
       return ok;
+  if (o.robot)
+    if (auto ok = write_file_atomic(current_->path() / "robot.json",
+                                    robot_model_json(o.robot->robot).dump(2) + "\n");
+        !ok)
+      return ok;
   if (auto ok = current_->write_result(o.document); !ok) return ok;
   if (!o.accepted || current_->record().kind == RunKind::verify)
     return {};  // a verification replaces nothing
+  if (o.robot) return store_.accept_robot(o.robot->robot, current_->record().id);
   if (!o.sensor) return store_.accept(o.document);
   if (auto ok = store_.accept_sensor(o.sensor->sensor, current_->record().id); !ok) return ok;
   use_sensor(o.sensor->sensor);
@@ -426,7 +487,7 @@ Result<void> Calibrator::keep(const RunOutcome& o) {
 Result<RunOutcome> Calibrator::solve_run() {
   update([](CalibStatus& s) { s.phase = RunPhase::solving; });
   const std::string& id = current_->record().id;
-  const bool sensor_run = current_->record().kind == RunKind::sensor;
+  const RunKind kind = current_->record().kind;
   const auto evaluation = evaluation_of(current_->record().kind, current_->index().kind());
   auto outcome = evaluation ? (*evaluation)->evaluate(current_->path(), id)
                             : Result<RunOutcome>(std::unexpected(evaluation.error()));
@@ -440,9 +501,11 @@ Result<RunOutcome> Calibrator::solve_run() {
     written = ok;
   update([&](CalibStatus& s) {
     s.phase = RunPhase::idle;
-    if (accepted && sensor_run) {
+    if (accepted && kind == RunKind::sensor) {
       s.sensor = id;
-    } else if (accepted && is_hand_eye(current_->record().kind)) {
+    } else if (accepted && kind == RunKind::robot) {
+      s.robot = id;
+    } else if (accepted && is_hand_eye(kind)) {
       s.result = id;
       ++s.results;
     }

@@ -5,7 +5,9 @@
 // disk and in memory alike. A run's kind (run_store.hpp) and target choose its plan and evaluation: a
 // hand-eye run the circle target (or the sphere) and the solve, a sensor run the chessboard and the sensor
 // calibration, whose accepted model the later runs use, a verification run new poses of the circle or
-// the sphere measured with the active result's X, or the sawtooth gauge measured with it.
+// the sphere measured with the active result's X, or the sawtooth gauge measured with it, a robot run
+// chessboard views at one or two boards and the robot calibration, whose accepted model maps the flange
+// poses of the later runs (DESIGN.md 13).
 //
 // Threading: every member except status(), request_abort(), request_stop() and resumable() is called on
 // one thread (the daemon's device worker); they block on the devices, each call with its timeout. Those
@@ -36,6 +38,7 @@ struct CalibStatus {
   std::string result;             // run id of the accepted result, empty when none
   int results = 0;                // results accepted since the daemon started
   std::string sensor;             // run id of the accepted sensor model, empty: the configured one
+  std::string robot;              // run id of the accepted robot model, empty: the controller's poses
   std::optional<Error> error;     // the last error
   std::optional<EpsonPose> pose;  // the last flange pose read
   bool busy() const { return state == RunState::running || state == RunState::solving; }
@@ -78,6 +81,9 @@ class Calibrator {
   // is also STATUS's error.
   Result<void> ready_to_run(RunKind kind, TargetKind target);
   std::optional<std::pair<EpsonPose, std::string_view>> taught_pose_of(TargetKind target) const;
+  // The taught pose a move of the current run is checked against: its target's, or for a robot run the
+  // pose of the board the move views.
+  std::pair<EpsonPose, std::string_view> taught_pose_for(const EpsonPose& move) const;
   // The engine's check of every move of the current run: near the taught pose of its target.
   Result<void> check_run_move(const EpsonPose& move) const;
   Dataset index_of(const RunTarget& target) const;
@@ -97,6 +103,7 @@ class Calibrator {
   std::set<std::string> accepted_in(const RunDir& run) const;
   void check_against_sensor_run(RunOutcome& outcome) const;
   Result<void> keep_verified_result(const RunDir& run) const;
+  Result<void> keep_robot_model(const RunDir& run) const;
   void count(const CaptureOutcome& c);
   void begin(RunDir run, int total);
   Result<void> apply(RunEvent event);
@@ -117,10 +124,12 @@ class Calibrator {
   std::unique_ptr<SphereTarget> sphere_;         // when the sphere has a taught pose
   std::unique_ptr<SphereTarget> verify_sphere_;  // new poses, as verify_circle_
   std::unique_ptr<GaugeTarget> gauge_;           // when the gauge has a taught pose
+  std::unique_ptr<RobotTarget> robot_;           // when the chessboard has a taught pose
   HandEyeEvaluation hand_eye_;
   SensorEvaluation sensor_;
   VerifyEvaluation verify_;
   GaugeEvaluation gauge_measurement_;
+  RobotEvaluation robot_calib_;
   std::optional<RunDir> current_;   // the run captures go to
   std::set<std::string> accepted_;  // ids of its captures that the target accepted
   std::atomic<Stop> stop_{Stop::none};

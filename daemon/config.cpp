@@ -176,14 +176,15 @@ void read_run(ConfigFile& f, DaemonConfig& c) {
   v.max_std_deg = f.number("validate.max_std_deg", v.max_std_deg, 0.0, 180.0);
 }
 
-// A target's taught pose and pose; a pose without the taught pose is refused (a run starts from it).
+// A target's taught pose and pose (keys suffixed `suffix`: a second board's "_2"); a pose without the
+// taught pose is refused (a run starts from it).
 void read_placement(ConfigFile& f, std::string_view section, std::optional<EpsonPose>& taught,
-                    std::optional<EpsonPose>& pose) {
-  taught = f.pose(fmt::format("{}.taught_pose", section));
-  pose = f.pose(fmt::format("{}.pose", section));
+                    std::optional<EpsonPose>& pose, std::string_view suffix = "") {
+  taught = f.pose(fmt::format("{}.taught_pose{}", section, suffix));
+  pose = f.pose(fmt::format("{}.pose{}", section, suffix));
   if (pose && !taught)
-    f.reject(fmt::format("{}.pose", section),
-             fmt::format("needs {}.taught_pose too (where its runs start from)", section));
+    f.reject(fmt::format("{}.pose{}", section, suffix),
+             fmt::format("needs {}.taught_pose{} too (where its runs start from)", section, suffix));
 }
 
 void read_chessboard(ConfigFile& f, DaemonConfig& c) {
@@ -203,6 +204,9 @@ void read_chessboard(ConfigFile& f, DaemonConfig& c) {
     f.reject(f.has("chessboard.inner_corners") ? "chessboard.inner_corners" : "chessboard",
              ok.error().message);
   read_placement(f, "chessboard", b.taught_pose, b.pose);
+  read_placement(f, "chessboard", b.taught_pose_2, b.pose_2, "_2");
+  if (b.taught_pose_2 && !b.taught_pose)
+    f.reject("chessboard.taught_pose_2", "needs chessboard.taught_pose too (the first board)");
   BoardPlanOptions& p = b.plan;
   p.poses = f.integer("chessboard.poses", p.poses, 6, 500);
   p.x_half_range_mm = f.number("chessboard.x_half_range_mm", p.x_half_range_mm, 0.0, kBig);
@@ -222,6 +226,13 @@ void read_chessboard(ConfigFile& f, DaemonConfig& c) {
   b.calib.robot_noise_mm = f.number("robot.repeatability_mm", b.calib.robot_noise_mm, 1e-4, 10.0);
   b.calib.robot_noise_deg = f.number("robot.repeatability_deg", b.calib.robot_noise_deg, 1e-5, 10.0);
   b.calib.min_views = std::min(b.calib.min_views, v.min_used);
+}
+
+// The robot run (ROBOT START, DESIGN.md 13): its views, and the corrected model's limit.
+void read_robot_calib(ConfigFile& f, DaemonConfig& c) {
+  RobotCalibConfig& r = c.robot_calib;
+  r.poses = f.integer("robot.poses", r.poses, 10, 1000);
+  r.max_rms_px = f.number("validate.robot_max_rms_px", r.max_rms_px, 0.0, 100.0);
 }
 
 void read_sphere(ConfigFile& f, DaemonConfig& c) {
@@ -276,6 +287,7 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file) {
   c.devices = read_devices(*f, c.camera);
   read_run(*f, c);
   read_chessboard(*f, c);
+  read_robot_calib(*f, c);
   read_sphere(*f, c);
   read_sawtooth(*f, c);
   if (auto ok = f->finish(); !ok) return std::unexpected(ok.error());
@@ -298,6 +310,10 @@ Eigen::Isometry3d target_pose(const RunConfig& run) {
 
 Eigen::Isometry3d board_pose(const ChessboardConfig& chessboard, const RunConfig& run) {
   return placement(chessboard.pose, *chessboard.taught_pose, run);
+}
+
+Eigen::Isometry3d board_2_pose(const ChessboardConfig& chessboard, const RunConfig& run) {
+  return placement(chessboard.pose_2, *chessboard.taught_pose_2, run);
 }
 
 Eigen::Isometry3d sphere_pose(const SphereConfig& sphere, const RunConfig& run) {

@@ -51,9 +51,20 @@ struct ChessboardConfig {
   ChessboardSpec board;
   std::optional<EpsonPose> taught_pose;  // the sensor over the board's centre; none: SENSOR START refused
   std::optional<EpsonPose> pose;         // T_base_board when known; else from the taught pose
-  BoardPlanOptions plan;                 // its depth range is the circle plan's (the sensor's range)
+  // A second board at another place of the workspace, for the robot run (DESIGN.md 13); none: the robot
+  // run views the first board only.
+  std::optional<EpsonPose> taught_pose_2;
+  std::optional<EpsonPose> pose_2;
+  BoardPlanOptions plan;  // its depth range is the circle plan's (the sensor's range)
   SensorLimits limits;
   SensorCalibOptions calib;
+};
+
+// The robot run (ROBOT START, DESIGN.md 13): chessboard views at chessboard.taught_pose(_2), the robot
+// calibration from them, accepted when its corrected reprojection RMS is within the limit.
+struct RobotCalibConfig {
+  int poses = 30;           // robot.poses: views in all, shared between the boards
+  double max_rms_px = 1.0;  // validate.robot_max_rms_px
 };
 
 // The paper's other targets (DESIGN.md 10): the standard sphere of its baseline calibration (CALIB START
@@ -96,6 +107,7 @@ struct DaemonConfig {
   TargetSpec target;
   RunConfig run;
   ChessboardConfig chessboard;
+  RobotCalibConfig robot_calib;
   SphereConfig sphere;
   GaugeConfig sawtooth;
 };
@@ -114,6 +126,7 @@ Eigen::Isometry3d target_pose(const RunConfig& run);
 // The chessboard's, the sphere's and the gauge's, the same way from their own taught poses (which must be
 // set).
 Eigen::Isometry3d board_pose(const ChessboardConfig& chessboard, const RunConfig& run);
+Eigen::Isometry3d board_2_pose(const ChessboardConfig& chessboard, const RunConfig& run);
 Eigen::Isometry3d sphere_pose(const SphereConfig& sphere, const RunConfig& run);
 Eigen::Isometry3d gauge_pose(const GaugeConfig& gauge, const RunConfig& run);
 

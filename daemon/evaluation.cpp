@@ -10,6 +10,7 @@
 #include "calib/verify.hpp"
 #include "io/dataset_io.hpp"
 #include "io/files.hpp"
+#include "io/robot_views.hpp"
 
 namespace handeye {
 
@@ -54,10 +55,25 @@ Result<VerifiedResult> verified_result(const std::filesystem::path& run_dir) {
   return v;
 }
 
+std::string robot_brief(const RobotCalibResult& r) {
+  return fmt::format(
+      "robot: reprojection RMS {:.3f} px corrected, {:.3f} px nominal, {} parameters identified",
+      r.rms_corrected_px, r.rms_nominal_px, r.identified.size());
+}
+
+// The run's dataset, its flange poses from the robot model that was active when it was made, if any.
+Result<LoadedDataset> load_run_dataset(const std::filesystem::path& run_dir) {
+  const std::filesystem::path model = run_dir / Evaluation::kRobotModel;
+  return load_dataset(run_dir, std::filesystem::exists(model) ? model : std::filesystem::path());
+}
+
 }  // namespace
 
 std::string RunOutcome::brief() const {
-  std::string text = hand_eye ? hand_eye->brief() : sensor ? sensor_brief(*sensor) : std::string("evaluated");
+  std::string text = hand_eye ? hand_eye->brief()
+                     : sensor ? sensor_brief(*sensor)
+                     : robot  ? robot_brief(*robot)
+                              : std::string("evaluated");
   return accepted ? text : fmt::format("{} (not accepted: {})", text, fmt::join(problems, "; "));
 }
 
@@ -69,7 +85,7 @@ nlohmann::json hand_eye_check(const Eigen::Isometry3d& X, const Eigen::Isometry3
 
 Result<RunOutcome> HandEyeEvaluation::evaluate(const std::filesystem::path& run_dir,
                                                const std::string& run) const {
-  auto dataset = load_dataset(run_dir);
+  auto dataset = load_run_dataset(run_dir);
   if (!dataset) return std::unexpected(dataset.error());
   auto measured = measure_dataset(*dataset, capture_);
   if (!measured) return std::unexpected(measured.error());
@@ -86,7 +102,7 @@ Result<RunOutcome> VerifyEvaluation::evaluate(const std::filesystem::path& run_d
                                               const std::string& run) const {
   auto checked = verified_result(run_dir);
   if (!checked) return std::unexpected(checked.error());
-  auto dataset = load_dataset(run_dir);
+  auto dataset = load_run_dataset(run_dir);
   if (!dataset) return std::unexpected(dataset.error());
   auto measured = measure_dataset(*dataset, capture_);
   if (!measured) return std::unexpected(measured.error());
@@ -102,7 +118,7 @@ Result<RunOutcome> GaugeEvaluation::evaluate(const std::filesystem::path& run_di
                                              const std::string& run) const {
   auto checked = verified_result(run_dir);
   if (!checked) return std::unexpected(checked.error());
-  auto dataset = load_dataset(run_dir);
+  auto dataset = load_run_dataset(run_dir);
   if (!dataset) return std::unexpected(dataset.error());
   auto measured = measure_gauge_dataset(*dataset, options_, checked->X);
   if (!measured) return std::unexpected(measured.error());
@@ -116,7 +132,7 @@ Result<RunOutcome> GaugeEvaluation::evaluate(const std::filesystem::path& run_di
 
 Result<RunOutcome> SensorEvaluation::evaluate(const std::filesystem::path& run_dir,
                                               const std::string& run) const {
-  auto dataset = load_dataset(run_dir);
+  auto dataset = load_run_dataset(run_dir);
   if (!dataset) return std::unexpected(dataset.error());
   auto views = load_sensor_views(*dataset);
   if (!views) return std::unexpected(views.error());
@@ -125,6 +141,31 @@ Result<RunOutcome> SensorEvaluation::evaluate(const std::filesystem::path& run_d
   RunOutcome o =
       outcome(run, *dataset, sensor_report_json(*calibration), sensor_problems(*calibration, limits_));
   o.sensor = std::move(*calibration);
+  return o;
+}
+
+Result<RunOutcome> RobotEvaluation::evaluate(const std::filesystem::path& run_dir,
+                                             const std::string& run) const {
+  auto dataset = load_dataset(run_dir);  // the controller's poses: the nominal model's
+  if (!dataset) return std::unexpected(dataset.error());
+  if (!dataset->index.robot_model)
+    return fail(ErrorKind::invalid, fmt::format("{}: no robot.model: a robot calibration starts from the "
+                                                "controller's nominal model (DESIGN.md 13)",
+                                                (run_dir / "dataset.json").string()));
+  auto input = robot_calib_input({*dataset});
+  if (!input) return std::unexpected(input.error());
+  auto r =
+      calibrate_robot(input->views, input->board, input->sensor, *dataset->index.robot_model, input->start);
+  if (!r) return std::unexpected(r.error());
+  std::vector<std::string> problems;
+  if (!(r->rms_corrected_px <= max_rms_px_))
+    problems.push_back(
+        fmt::format("reprojection RMS {:.3f} px with the corrected model, over "
+                    "validate.robot_max_rms_px = {:.3f}",
+                    r->rms_corrected_px, max_rms_px_));
+  RunOutcome o = outcome(run, *dataset, robot_calib_json(*r, input->views), std::move(problems));
+  o.document["views_without_board"] = input->without_board;
+  o.robot = std::move(*r);
   return o;
 }
 

@@ -1,8 +1,9 @@
 #pragma once
 // A run's evaluation: what is made of its recorded captures once they are all taken. The seam between
-// the run engine and the method's result: a hand-eye solve, a sensor calibration; a verification is a
-// further implementation. It reads the run's files, as the offline tool does, so a recorded run
-// reproduces the daemon's result exactly.
+// the run engine and the method's result: a hand-eye solve, a sensor calibration, a verification, a robot
+// calibration. It reads the run's files, as the offline tool does, so a recorded run reproduces the
+// daemon's result exactly. A run made while a robot model was active has it as kRobotModel: its flange
+// poses come from that model and the joints (`--robot DIR/active-robot.json` offline).
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -11,6 +12,7 @@
 #include <vector>
 
 #include "calib/capture.hpp"
+#include "calib/robot_calib.hpp"
 #include "calib/run_policy.hpp"
 #include "calib/sawtooth.hpp"
 #include "calib/sensor_calib.hpp"
@@ -27,6 +29,7 @@ struct RunOutcome {
   nlohmann::json document;                  // result.json
   std::optional<SolveReport> hand_eye;      // a hand-eye run's solve
   std::optional<SensorCalibration> sensor;  // a sensor run's calibration
+  std::optional<RobotCalibResult> robot;    // a robot run's calibration
   std::string brief() const;                // one line for the log
 };
 
@@ -38,6 +41,7 @@ nlohmann::json hand_eye_check(const Eigen::Isometry3d& X, const Eigen::Isometry3
 
 class Evaluation {
  public:
+  static constexpr std::string_view kRobotModel = "active-robot.json";
   virtual ~Evaluation() = default;
   virtual Result<RunOutcome> evaluate(const std::filesystem::path& run_dir, const std::string& run) const = 0;
 };
@@ -89,6 +93,19 @@ class SensorEvaluation final : public Evaluation {
  private:
   SensorCalibOptions options_;
   SensorLimits limits_;
+};
+
+// `handeye robot-calib DIR --robot <the dataset's robot.model>`: the arm's geometric errors, X and the
+// boards from the run's chessboard views (DESIGN.md 13); it passes when the corrected reprojection RMS is
+// within max_rms_px. The result is the robot-calib report with the run's fields; the model is in
+// outcome.robot.
+class RobotEvaluation final : public Evaluation {
+ public:
+  explicit RobotEvaluation(double max_rms_px) : max_rms_px_(max_rms_px) {}
+  Result<RunOutcome> evaluate(const std::filesystem::path& run_dir, const std::string& run) const override;
+
+ private:
+  double max_rms_px_;
 };
 
 }  // namespace handeye

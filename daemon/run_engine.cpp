@@ -78,7 +78,9 @@ Result<RunEngine::Take> RunEngine::take(const std::string& id, const RunTarget& 
 }
 
 Result<CaptureOutcome> RunEngine::record(RunDir& run, const Take& take) {
-  if (auto ok = run.add_capture(take.outcome.id, take.outcome.flange, take.laser_on, take.laser_off); !ok)
+  if (auto ok = run.add_capture(take.outcome.id, take.outcome.flange, take.laser_on, take.laser_off,
+                                take.outcome.board);
+      !ok)
     return std::unexpected(ok.error());
   return take.outcome;
 }
@@ -104,6 +106,7 @@ Result<CaptureOutcome> RunEngine::capture_at(RunDir& run, const std::string& id,
     auto here = take(id, target);
     if (!here) return std::unexpected(here.error());
     auto again = target.retake(planned, here->outcome.measurement, attempt);
+    here->outcome.board = target.board_of(planned);
     if (!again) return record(run, *here);
     planned = *again;
   }

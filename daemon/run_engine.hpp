@@ -53,6 +53,7 @@ struct CaptureOutcome {
   std::string id;
   FlangeReading flange;  // the pose, and the joints where the robot reports them, read with the frames
   CaptureMeasurement measurement;
+  std::optional<int> board = std::nullopt;  // which board it shows, when the target has two
 };
 
 class RunEngine {

@@ -30,6 +30,7 @@ nlohmann::json record_json(const RunRecord& r) {
                       {"state", to_string(r.state)},
                       {"plan", plan}};
   if (!r.sensor_run.empty()) j["sensor_run"] = r.sensor_run;
+  if (!r.robot_run.empty()) j["robot_run"] = r.robot_run;
   return j;
 }
 
@@ -71,6 +72,7 @@ Result<RunRecord> parse_record(const fs::path& file) {
       r.plan.push_back(*pose);
     }
     r.sensor_run = j.value("sensor_run", "");
+    r.robot_run = j.value("robot_run", "");
   } catch (const nlohmann::json::exception& e) {
     return fail(ErrorKind::invalid, fmt::format("{}: {}", file.string(), e.what()));
   }
@@ -147,11 +149,11 @@ std::string RunDir::image_stem(const std::string& id) const {
 }
 
 Result<void> RunDir::add_capture(const std::string& id, const FlangeReading& flange, const Frame& laser_on,
-                                 const Frame& laser_off) {
+                                 const Frame& laser_off, std::optional<int> board) {
   if (store_)
     if (auto room = store_->make_room(record_.id); !room) return room;
   const std::string stem = image_stem(id);
-  DatasetCapture c{id, flange.pose, stem + "-on.png", stem + "-off.png", flange.joints};
+  DatasetCapture c{id, flange.pose, stem + "-on.png", stem + "-off.png", flange.joints, board};
   std::error_code ec;
   const auto remove_pair = [&](const DatasetCapture& pair) {
     fs::remove(dir_ / pair.laser_on, ec);
@@ -429,11 +431,12 @@ Result<void> RunStore::make_room(const std::string& current) const {
   }
 }
 
-// The runs retention must not delete: `current`, and those of the active result and sensor model.
+// The runs retention must not delete: `current`, and those of the active result, sensor and robot model.
 std::set<std::string> RunStore::runs_in_use(const std::string& current) const {
   std::set<std::string> in_use{current};
   if (const auto result = active_result()) in_use.insert(result->run);
   if (const auto sensor = active_sensor(); sensor && *sensor) in_use.insert((*sensor)->run);
+  if (const auto robot = active_robot(); robot && *robot) in_use.insert((*robot)->run);
   return in_use;
 }
 
@@ -543,6 +546,34 @@ std::optional<nlohmann::json> RunStore::active_sensor_result() const {
 Result<void> RunStore::accept_sensor(const SensorModel& sensor, const std::string& run) {
   return write_file_atomic(data_dir_ / "active-sensor.yaml",
                            fmt::format("{}{}{}\n", sensor.to_yaml(), kSensorRunComment, run));
+}
+
+Result<std::optional<RunStore::ActiveRobot>> RunStore::active_robot() const {
+  const fs::path file = data_dir_ / "active-robot.json";
+  std::error_code ec;
+  if (!fs::exists(file, ec)) {
+    if (ec) return fail(ErrorKind::io, fmt::format("{}: {}", file.string(), ec.message()));
+    return std::nullopt;
+  }
+  auto text = read_text_file(file);
+  if (!text) return std::unexpected(text.error());
+  auto model = parse_robot_model(*text, file.string());
+  if (!model) return std::unexpected(model.error());
+  const nlohmann::json doc = nlohmann::json::parse(*text);  // parse_robot_model read it
+  const auto run = doc.find("run");
+  return ActiveRobot{*model, run != doc.end() && run->is_string() ? run->get<std::string>() : ""};
+}
+
+std::optional<nlohmann::json> RunStore::active_robot_result() const {
+  auto active = active_robot();
+  if (!active || !*active || (*active)->run.empty()) return std::nullopt;
+  return read_json(runs_dir() / (*active)->run / "result.json");
+}
+
+Result<void> RunStore::accept_robot(const RobotModel& robot, const std::string& run) {
+  nlohmann::json doc = robot_model_json(robot);
+  doc["run"] = run;
+  return write_file_atomic(data_dir_ / "active-robot.json", doc.dump(2) + "\n");
 }
 
 }  // namespace handeye

@@ -6,6 +6,7 @@
 // interrupted, and can be resumed. The accepted result is <data_dir>/active-result.json; a new result
 // replaces it only once it is accepted. A sensor run's accepted model is <data_dir>/active-sensor.yaml,
 // one file (one commit point) that also names its run in a comment; the run's result.json is its report.
+// A robot run's accepted model is <data_dir>/active-robot.json, naming its run likewise (DESIGN.md 13).
 // The store opens whatever it finds: a run it cannot read is broken, listed with the reason. A run is a
 // directory under runs/ whose name is a run id the store makes (YYYYMMDD-HHMMSS[-N]); anything else there
 // (an operator's backup, notes) is not listed, and retention never touches it.
@@ -26,6 +27,7 @@
 
 #include "calib/dataset.hpp"
 #include "calib/result_format.hpp"
+#include "calib/robot_model.hpp"
 #include "calib/run_state.hpp"
 #include "calib/sensor_model.hpp"
 #include "core/epson_pose.hpp"
@@ -41,7 +43,8 @@ struct RunRecord {
   RunState state = RunState::running;
   std::vector<EpsonPose> plan{};  // automatic runs: the poses to visit, in order
   std::string sensor_run{};       // the sensor run whose model the run used; empty: the configured one
-  std::string problem{};          // state broken: why (the file, and what is wrong with it)
+  std::string robot_run{};  // the robot run whose model mapped its flange poses; empty: the controller's
+  std::string problem{};    // state broken: why (the file, and what is wrong with it)
 };
 
 class RunStore;
@@ -56,9 +59,10 @@ class RunDir {
   // Writes both images, then the index that names them: on return the capture is on disk for good. An id
   // already in the run is replaced (its old images are removed once the new index names the new ones).
   // On failure (a full disk, the store's max_bytes reached) the run is as it was, in memory and on disk.
-  // The index records the flange's pose, and its joints where the reading has them.
+  // The index records the flange's pose, its joints where the reading has them, and the board it shows
+  // where the run has two.
   Result<void> add_capture(const std::string& id, const FlangeReading& flange, const Frame& laser_on,
-                           const Frame& laser_off);
+                           const Frame& laser_off, std::optional<int> board = std::nullopt);
   // Applies the event to the run's state and writes it; an event the state does not allow is refused.
   Result<void> apply(RunEvent event);
   Result<void> write_result(const nlohmann::json& result);
@@ -135,6 +139,16 @@ class RunStore {
   // The result.json of the run that made the active sensor model, if any.
   std::optional<nlohmann::json> active_sensor_result() const;
   Result<void> accept_sensor(const SensorModel& sensor, const std::string& run);
+  // The accepted robot model (active-robot.json: a handeye-robot/1 document with "run", the robot run
+  // that made it), if any; as active_sensor(), a file that cannot be read is an error.
+  struct ActiveRobot {
+    RobotModel model;
+    std::string run;
+  };
+  Result<std::optional<ActiveRobot>> active_robot() const;
+  // The result.json of the run that made the active robot model, if any.
+  std::optional<nlohmann::json> active_robot_result() const;
+  Result<void> accept_robot(const RobotModel& robot, const std::string& run);
 
   // Room for run `current` (one to come, when the store has none of that id) and its next capture: while
   // there are more than keep_runs runs, or they hold more than max_bytes, deletes the oldest finished run

@@ -292,6 +292,14 @@ void Service::on(const proto::VerifyResult&, Reply reply) {
   reply(verify_result());
 }
 
+void Service::on(const proto::RobotStart& r, Reply reply) {
+  start({RunKind::robot, r.poses, r.resume, std::nullopt}, reply);
+}
+
+void Service::on(const proto::RobotResult&, Reply reply) {
+  reply(robot_result());
+}
+
 void Service::on(const proto::CalibSolve&, const Caller& caller, Reply reply) {
   if (calibrator_.status().run.empty())
     return reply(proto::err_reply(Code::not_found, "no run to solve: CAPTURE at some poses, or CALIB START"));
@@ -437,6 +445,33 @@ proto::Reply Service::sensor_result() const {
                  proto::format_number(r->at("laser_plane_rms_mm").get<double>(), proto::kFitDecimals))
             .add("tool", tool)
             .add("views", fmt::format("{}/{}", used, r->value("captures_recorded", used))));
+  } catch (const nlohmann::json::exception& e) {
+    return proto::err_reply(
+        Code::internal,
+        fmt::format("{}: {}", (store_.data_dir() / "runs" / r->value("run", "?") / "result.json").string(),
+                    e.what()));
+  }
+}
+
+// The active robot model's run (DESIGN.md 13): the corrected and nominal reprojection RMS, the kinematic
+// parameters identified, X relative to the corrected flange, the views used.
+proto::Reply Service::robot_result() const {
+  const auto r = store_.active_robot_result();
+  if (!r)
+    return proto::err_reply(Code::not_found,
+                            "no accepted robot calibration yet: run ROBOT START (the controller's poses are "
+                            "in use)");
+  try {
+    const auto& rms = r->at("reprojection_rms_px");
+    const int views = static_cast<int>(r->at("views").size());
+    return proto::ok_reply(
+        Fields()
+            .add("run", r->value("run", "-"))
+            .add("rms_px", proto::format_number(rms.at("corrected").get<double>(), proto::kFitDecimals))
+            .add("rms_px_nominal", proto::format_number(rms.at("nominal").get<double>(), proto::kFitDecimals))
+            .add("identified", static_cast<int>(r->at("identified").size()))
+            .add("tool", json_numbers(r->at("tool_xyzuvw"), proto::kPoseDecimals))
+            .add("views", fmt::format("{}/{}", views, r->value("captures_recorded", views))));
   } catch (const nlohmann::json::exception& e) {
     return proto::err_reply(
         Code::internal,

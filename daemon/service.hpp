@@ -86,6 +86,8 @@ class Service {
   void on(const proto::SensorResult&, Reply reply);
   void on(const proto::VerifyStart& r, Reply reply);
   void on(const proto::VerifyResult&, Reply reply);
+  void on(const proto::RobotStart& r, Reply reply);
+  void on(const proto::RobotResult&, Reply reply);
   void on(const proto::Runs&, Reply reply);
   void on(const proto::Auth& r, Caller& caller, Reply reply);
   void on(const proto::Help&, Reply reply);
@@ -96,6 +98,7 @@ class Service {
   proto::Reply result() const;
   proto::Reply sensor_result() const;
   proto::Reply verify_result() const;
+  proto::Reply robot_result() const;
   proto::Reply runs(int from) const;
   void start(const Start& start, Reply reply);
   void abort(Reply reply);

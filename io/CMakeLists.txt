@@ -2,6 +2,6 @@
 # over their captures, and TOML configuration read key by key with located errors.
 find_package(tomlplusplus REQUIRED)
 
-add_library(handeye_io files.cpp dataset_io.cpp config_file.cpp)
+add_library(handeye_io files.cpp dataset_io.cpp robot_views.cpp config_file.cpp)
 target_include_directories(handeye_io PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(handeye_io PUBLIC handeye_calib fmt::fmt ${OpenCV_LIBS} PRIVATE tomlplusplus::tomlplusplus handeye_warnings)

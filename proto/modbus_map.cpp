@@ -59,6 +59,8 @@ std::expected<std::optional<Request>, ProtoError> command_request(std::uint16_t 
       return Request{SensorStart{}};
     case Command::verify_start:
       return Request{VerifyStart{}};
+    case Command::robot_start:
+      return Request{RobotStart{}};
   }
   return std::unexpected(
       ProtoError{Code::bad_request, fmt::format("command {}: not in the register map", command)});

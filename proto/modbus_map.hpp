@@ -3,7 +3,8 @@
 // parse text. Holding registers from address 0 (PDU addressing; "40001" in the 1-based convention):
 //
 //   0      command, written by the PLC: 1 CALIB START, 2 CALIB ABORT, 3 VERIFY START, 4 SENSOR START,
-//          5 LASER ON, 6 LASER OFF; the daemon sets it back to 0 once it has answered the command
+//          5 LASER ON, 6 LASER OFF, 7 ROBOT START; the daemon sets it back to 0 once it has answered the
+//          command
 //   1      state: 0 idle, 1 running, 2 solving, 3 done, 4 error, 5 aborted (STATUS state=)
 //   2, 3   progress: poses done, poses planned
 //   4      last error code: 0 none, else the line protocol's code (409, 503, ...)
@@ -35,6 +36,7 @@ enum class Command : std::uint16_t {
   sensor_start = 4,
   laser_on = 5,
   laser_off = 6,
+  robot_start = 7,
 };
 
 // Register 1: STATUS's state, as a number.

@@ -22,7 +22,7 @@ namespace handeye::proto {
 inline constexpr std::uint16_t kDefaultPort = 5020;
 inline constexpr std::size_t kMaxLineBytes = 1024;            // of a request line, without its LF or CRLF
 inline constexpr std::string_view kReplyTerminator = "\r\n";  // formatters return lines without it
-inline constexpr int kMinPoses = 6;                           // CALIB START, SENSOR START poses=N
+inline constexpr int kMinPoses = 6;                           // CALIB START, SENSOR START, ... poses=N
 inline constexpr int kMaxPoses = 500;
 
 // The number in `ERR <code> <message>`. parse_reply keeps any three-digit code, so a value may be unnamed.
@@ -89,6 +89,18 @@ struct SensorResult {
   static constexpr std::string_view kName = "SENSOR RESULT";
   bool operator==(const SensorResult&) const = default;
 };
+// A robot run (DESIGN.md 13): chessboard views at one or two boards, the robot's geometric errors
+// identified from them; the same parameters.
+struct RobotStart {
+  static constexpr std::string_view kName = "ROBOT START";
+  std::optional<int> poses;
+  std::optional<std::string> resume;
+  bool operator==(const RobotStart&) const = default;
+};
+struct RobotResult {
+  static constexpr std::string_view kName = "ROBOT RESULT";
+  bool operator==(const RobotResult&) const = default;
+};
 // A verification run (DESIGN.md 10): new poses of a target, measured with the active result's X.
 struct VerifyStart {
   static constexpr std::string_view kName = "VERIFY START";
@@ -133,14 +145,14 @@ struct Quit {
   bool operator==(const Quit&) const = default;
 };
 
-using Request =
-    std::variant<Ping, Status, Laser, Pose, Capture, CalibStart, CalibSolve, CalibResult, CalibAbort,
-                 SensorStart, SensorResult, VerifyStart, VerifyResult, Runs, Auth, Help, Quit>;
+using Request = std::variant<Ping, Status, Laser, Pose, Capture, CalibStart, CalibSolve, CalibResult,
+                             CalibAbort, SensorStart, SensorResult, VerifyStart, VerifyResult, RobotStart,
+                             RobotResult, Runs, Auth, Help, Quit>;
 
 // The first words of the commands, in the order HELP lists them (`commands=PING,STATUS,...`).
-inline constexpr std::array<std::string_view, 12> kCommandNames = {"PING",    "STATUS", "LASER",  "POSE",
-                                                                   "CAPTURE", "CALIB",  "SENSOR", "VERIFY",
-                                                                   "RUNS",    "AUTH",   "HELP",   "QUIT"};
+inline constexpr std::array<std::string_view, 13> kCommandNames = {
+    "PING",   "STATUS", "LASER", "POSE", "CAPTURE", "CALIB", "SENSOR",
+    "VERIFY", "ROBOT",  "RUNS",  "AUTH", "HELP",    "QUIT"};
 
 // One request line without its LF (a trailing CR is stripped here too). Checks everything that does not
 // depend on the daemon's state: syntax, arity, keywords, parameter names, duplicates, ranges, ids.
@@ -149,7 +161,8 @@ inline constexpr std::array<std::string_view, 12> kCommandNames = {"PING",    "S
 std::expected<Request, ProtoError> parse_request(std::string_view line);
 
 std::string_view name(const Request& request);  // Request::kName: "CALIB START"
-// The control commands (LASER, CAPTURE, CALIB START, CALIB SOLVE, SENSOR START, VERIFY START), which get ERR
+// The control commands (LASER, CAPTURE, CALIB START, CALIB SOLVE, SENSOR START, VERIFY START, ROBOT START),
+// which get ERR
 // 409 while a run is running or solving; all others are answered in every state.
 bool refused_while_busy(const Request& request);
 // The commands that move the robot, switch the laser, start, abort or write: the control commands above and

@@ -117,7 +117,7 @@ std::expected<StartValues, ProtoError> start_values(const Values& values) {
   return StartValues{*poses, std::move(*resume)};
 }
 
-// SENSOR START.
+// SENSOR START and ROBOT START.
 template <typename Start>
 Parsed run_start(Args args) {
   const auto values = parameters(Start::kName, args, {"poses", "resume"});
@@ -185,6 +185,8 @@ constexpr Command kCommands[] = {
     {SensorResult::kName, no_parameters<SensorResult>},
     {VerifyStart::kName, verify_start},
     {VerifyResult::kName, no_parameters<VerifyResult>},
+    {RobotStart::kName, run_start<RobotStart>},
+    {RobotResult::kName, no_parameters<RobotResult>},
     {Runs::kName, runs},
     {Auth::kName, auth},
     {Help::kName, no_parameters<Help>},
@@ -196,8 +198,10 @@ struct Family {
   std::string_view name;
   std::string_view subcommands;  // for the error message
 };
-constexpr Family kFamilies[] = {
-    {"CALIB", "START, SOLVE, RESULT or ABORT"}, {"SENSOR", "START or RESULT"}, {"VERIFY", "START or RESULT"}};
+constexpr Family kFamilies[] = {{"CALIB", "START, SOLVE, RESULT or ABORT"},
+                                {"SENSOR", "START or RESULT"},
+                                {"VERIFY", "START or RESULT"},
+                                {"ROBOT", "START or RESULT"}};
 
 Parsed dispatch(Args tokens) {
   const Token& first = tokens[0];
@@ -243,7 +247,8 @@ std::string_view name(const Request& request) {
 bool refused_while_busy(const Request& request) {
   return std::holds_alternative<Laser>(request) || std::holds_alternative<Capture>(request) ||
          std::holds_alternative<CalibStart>(request) || std::holds_alternative<CalibSolve>(request) ||
-         std::holds_alternative<SensorStart>(request) || std::holds_alternative<VerifyStart>(request);
+         std::holds_alternative<SensorStart>(request) || std::holds_alternative<VerifyStart>(request) ||
+         std::holds_alternative<RobotStart>(request);
 }
 
 bool is_control(const Request& request) {

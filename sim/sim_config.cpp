@@ -185,6 +185,7 @@ inner_corners = [{}, {}]
 square_mm = {}
 margin_mm = {}
 taught_pose = {}
+taught_pose_2 = {}
 
 [sphere]
 diameter_mm = {}
@@ -210,7 +211,8 @@ max_approach_mm = 800
       o.laser_coil, o.laser_unit_id, o.camera_address, o.world.target.diameter_mm, o.world.target.guide_lines,
       pose(SimDevices::taught_pose(o.world)), o.world.chessboard.cols, o.world.chessboard.rows,
       o.world.chessboard.square_mm, o.world.chessboard.margin_mm,
-      pose(SimDevices::taught_pose(o.world, TargetKind::chessboard)), o.world.sphere.diameter_mm,
+      pose(SimDevices::taught_pose(o.world, TargetKind::chessboard)),
+      pose(SimDevices::board_2_taught_pose(o.world)), o.world.sphere.diameter_mm,
       pose(SimDevices::taught_pose(o.world, TargetKind::sphere)), o.world.gauge.pitch_mm,
       o.world.gauge.crests, o.world.gauge.height_mm, o.world.gauge.width_mm,
       pose(SimDevices::taught_pose(o.world, TargetKind::sawtooth)),

@@ -52,13 +52,22 @@ void SimDevices::render_view(const Eigen::Isometry3d& T) {
                       handeye::render_view(options_.world, renderer_, T, false, seed + 1));
 }
 
-EpsonPose SimDevices::taught_pose(const SimWorld& world, TargetKind target) {
-  const Eigen::Isometry3d& T_base_target = target == TargetKind::chessboard ? world.T_base_board
-                                           : target == TargetKind::sphere   ? world.T_base_sphere
-                                           : target == TargetKind::sawtooth ? world.T_base_gauge
-                                                                            : world.T_base_target;
+namespace {
+EpsonPose taught_over(const SimWorld& world, const Eigen::Isometry3d& T_base_target) {
   return EpsonPose::from_isometry(
       pose_for(T_base_target, world.T_flange_sensor, {0.0, 0.0, 80.0}, 0.0, 0.0, 0.0));
+}
+}  // namespace
+
+EpsonPose SimDevices::taught_pose(const SimWorld& world, TargetKind target) {
+  return taught_over(world, target == TargetKind::chessboard ? world.T_base_board
+                            : target == TargetKind::sphere   ? world.T_base_sphere
+                            : target == TargetKind::sawtooth ? world.T_base_gauge
+                                                             : world.T_base_target);
+}
+
+EpsonPose SimDevices::board_2_taught_pose(const SimWorld& world) {
+  return taught_over(world, world.T_base_board_2);
 }
 
 EpsonPose SimDevices::start_pose(const SimWorld& world) {

@@ -56,6 +56,8 @@ class SimDevices {
   // circle's centre; chessboard.taught_pose: along the board's columns; sphere.taught_pose: through the
   // sphere's centre; sawtooth.taught_pose: across the crests over the gauge's middle).
   static EpsonPose taught_pose(const SimWorld& world, TargetKind target = TargetKind::circle);
+  // chessboard.taught_pose_2: the same over the cell's second chessboard (the robot run's).
+  static EpsonPose board_2_taught_pose(const SimWorld& world);
   // Where the simulated robot starts: the same, with the line between guide lines 0 and 20 deg, so that a
   // capture there works (a line along a guide line lies on black ink).
   static EpsonPose start_pose(const SimWorld& world);

@@ -8,7 +8,9 @@
 
 #include <csignal>
 #include <map>
+#include <set>
 
+#include "calib/robot_model.hpp"
 #include "calib/sensor_model.hpp"
 #include "tests/support/daemon_fixture.hpp"
 #include "tests/support/modbus_plc.hpp"
@@ -194,6 +196,83 @@ TEST_F(Daemon, OnAnErringArmTheResultsUncertaintyCoversItsError) {
   EXPECT_NE(document["warnings"].dump().find("kinematic error dominates"), std::string::npos);
   EXPECT_NE(end.get("error").value_or("").find("not accepted"), std::string::npos)
       << end.get("error").value_or("");
+}
+
+// Where a hand-eye run's sensor stood at each capture, by `robot` from the joints and X: the RMS error of
+// the distances between every two of them against the true arm's and X's. Distances do not see the base
+// frame, which boards at unknown places leave free (DESIGN.md 13).
+double sensor_distance_rms(const nlohmann::json& dataset, const RobotModel& robot, const Eigen::Isometry3d& X,
+                           const RobotModel& true_robot, const Eigen::Isometry3d& X_true) {
+  std::vector<Eigen::Vector3d> at, truly;
+  for (const auto& c : dataset["captures"]) {
+    const Joints q = c["joints"].get<Joints>();
+    at.push_back((robot.flange(q) * X).translation());
+    truly.push_back((true_robot.flange(q) * X_true).translation());
+  }
+  double sum = 0.0;
+  int n = 0;
+  for (size_t i = 0; i < at.size(); ++i)
+    for (size_t j = i + 1; j < at.size(); ++j, ++n)
+      sum += std::pow((at[i] - at[j]).norm() - (truly[i] - truly[j]).norm(), 2);
+  return std::sqrt(sum / std::max(n, 1));
+}
+
+// ROBOT START on the erring arm (DESIGN.md 13): views of the cell's two chessboards, the arm's geometric
+// errors identified, the corrected model accepted and used by the hand-eye run after it, which records it.
+// Against the truth: the sensor's places at that run's captures, by the corrected model and its X, keep
+// their distances better than by the controller's model and the X of a run before the robot run.
+TEST_F(Daemon, ARobotRunCorrectsTheArmForTheRunsAfterIt) {
+  auto daemon = start_sim_daemon_in(kCalibratedSensor);
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  EXPECT_EQ(plc.ask("ROBOT RESULT").code, proto::Code::not_found);
+  const auto hand_eye_run = [&] {
+    const proto::Reply started = plc.ask("CALIB START");
+    EXPECT_TRUE(started.ok) << started.message;
+    EXPECT_EQ(plc.wait_run().get("state").value_or(""), "done");
+    return dir_ / "data" / "runs" / std::string(started.get("run").value_or(""));
+  };
+  const fs::path before = hand_eye_run();
+
+  const proto::Reply started = plc.ask("ROBOT START");
+  ASSERT_TRUE(started.ok) << started.message;
+  const std::string robot_run(started.get("run").value_or(""));
+  const proto::Reply end = plc.wait_run();
+  ASSERT_EQ(end.get("state").value_or(""), "done") << end.get("error").value_or("");
+  const proto::Reply r = plc.ask("ROBOT RESULT");
+  ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(r.get("run").value_or(""), robot_run);
+  const double rms = std::stod(std::string(r.get("rms_px").value_or("9")));
+  const double rms_nominal = std::stod(std::string(r.get("rms_px_nominal").value_or("0")));
+  std::printf("robot run: reprojection RMS %.3f px corrected, %.3f px nominal\n", rms, rms_nominal);
+  EXPECT_LT(rms, 1.0);
+  EXPECT_GT(rms_nominal, 2 * rms);
+  EXPECT_EQ(r.get("identified").value_or(""), "17");
+  const nlohmann::json robot_dataset = read_json(dir_ / "data" / "runs" / robot_run / "dataset.json");
+  std::set<int> boards;
+  for (const auto& c : robot_dataset["captures"]) boards.insert(c.value("board", 0));
+  EXPECT_EQ(boards, (std::set<int>{1, 2})) << "the views of both boards, each named";
+
+  const fs::path after = hand_eye_run();
+  EXPECT_EQ(read_json(after / "run.json").value("robot_run", ""), robot_run);
+  const nlohmann::json active = read_json(after / "active-robot.json");
+  EXPECT_EQ(active.value("run", ""), robot_run);
+  const nlohmann::json truth = read_json(dir_ / "data" / "sim-truth.json");
+  const auto true_robot = robot_model_of(truth["robot"], "sim-truth.json");
+  const auto nominal = robot_model_of(truth["robot_nominal"], "sim-truth.json");
+  const auto corrected = robot_model_of(active, "active-robot.json");
+  const auto X_true = read_truth(dir_ / "data" / "sim-truth.json");
+  const auto X_before = read_truth(before / "result.json"), X_after = read_truth(after / "result.json");
+  ASSERT_TRUE(true_robot && nominal && corrected && X_true && X_before && X_after);
+  const nlohmann::json dataset = read_json(after / "dataset.json");
+  const double plain = sensor_distance_rms(dataset, *nominal, *X_before, *true_robot, *X_true);
+  const double calibrated = sensor_distance_rms(dataset, *corrected, *X_after, *true_robot, *X_true);
+  const double K_before = read_json(before / "result.json")["K_mm"].get<double>();
+  const double K_after = read_json(after / "result.json")["K_mm"].get<double>();
+  std::printf("sensor distances' RMS error: %.4f mm plain, %.4f mm after the robot run; K %.4f -> %.4f mm\n",
+              plain, calibrated, K_before, K_after);
+  EXPECT_LT(calibrated, 0.5 * plain);
+  EXPECT_LT(K_after, K_before);
 }
 
 TEST_F(Daemon, SurvivesSigkillMidRunAndResumesWithEveryAcknowledgedCapture) {

@@ -193,6 +193,31 @@ TEST(DatasetJson, JointsRoundTripAndAreOptional) {
   EXPECT_EQ(err("[1, 2, 3, 4, 5, 6]"), "");
 }
 
+// A robot run's capture says which of its two boards it shows (DESIGN.md 13): 1 or 2, and nothing else.
+TEST(DatasetJson, TheBoardOfACaptureRoundTripsAndIsOneOrTwo) {
+  Dataset ds;
+  ds.chessboard = ChessboardSpec{};
+  ds.captures.push_back({"0001", EpsonPose{}, "a", "b", Joints{}, 2});
+  ds.captures.push_back({"0002", EpsonPose{}, "c", "d"});
+  const std::string text = dataset_json(ds);
+  EXPECT_EQ(nlohmann::json::parse(text)["captures"][0]["board"], 2);
+  EXPECT_FALSE(nlohmann::json::parse(text)["captures"][1].contains("board"));
+  auto back = parse_dataset_json(text, "dataset.json");
+  ASSERT_TRUE(back) << back.error().message;
+  EXPECT_EQ(back->captures[0].board, 2);
+  EXPECT_EQ(back->captures[1].board, std::nullopt);
+  for (const char* bad : {"0", "3", "1.5", "\"2\""}) {
+    nlohmann::json doc = nlohmann::json::parse(text);
+    doc["captures"][0]["board"] = nlohmann::json::parse(bad);
+    auto r = parse_dataset_json(doc.dump(), "runs/r/dataset.json");
+    ASSERT_FALSE(r) << bad;
+    EXPECT_EQ(
+        r.error().message,
+        std::string("runs/r/dataset.json: captures[0] (capture '0001'): field 'board' must be 1 or 2, got ") +
+            bad);
+  }
+}
+
 // The dataset names the controller's nominal model (DESIGN.md 13), and a model that does not give the
 // reported poses from the joints is not the controller's.
 TEST(DatasetJson, TheRobotModelRoundTripsAndMustGiveTheReportedPoses) {

@@ -79,6 +79,9 @@ TEST(ParseRequest, EveryCommandInAnyCase) {
       {"VERIFY START target=sphere resume=v1",
        VerifyStart{.poses = std::nullopt, .resume = "v1", .target = "sphere"}},
       {"VERIFY RESULT", VerifyResult{}},
+      {"ROBOT START", RobotStart{.poses = std::nullopt, .resume = std::nullopt}},
+      {"robot start poses=40", RobotStart{.poses = 40, .resume = std::nullopt}},
+      {"ROBOT RESULT", RobotResult{}},
       {"RUNS", Runs{}},
       {"runs", Runs{}},
       {"HELP", Help{}},
@@ -92,10 +95,11 @@ TEST(ParseRequest, EveryCommandInAnyCase) {
 TEST(ParseRequest, NamesAndTheCommandsRefusedWhileBusy) {
   EXPECT_EQ(name(parsed("calib start")), "CALIB START");
   EXPECT_EQ(name(parsed("laser off")), "LASER");
-  for (const std::string_view line : {"LASER ON", "CAPTURE", "CALIB START", "CALIB SOLVE", "SENSOR START"})
-    EXPECT_TRUE(refused_while_busy(parsed(line))) << line;
   for (const std::string_view line :
-       {"PING", "STATUS", "POSE", "CALIB RESULT", "CALIB ABORT", "SENSOR RESULT", "RUNS", "HELP", "QUIT"})
+       {"LASER ON", "CAPTURE", "CALIB START", "CALIB SOLVE", "SENSOR START", "ROBOT START"})
+    EXPECT_TRUE(refused_while_busy(parsed(line))) << line;
+  for (const std::string_view line : {"PING", "STATUS", "POSE", "CALIB RESULT", "CALIB ABORT",
+                                      "SENSOR RESULT", "ROBOT RESULT", "RUNS", "HELP", "QUIT"})
     EXPECT_FALSE(refused_while_busy(parsed(line))) << line;
 }
 
@@ -614,7 +618,8 @@ TEST(ModbusMap, CommandsAreTheLineProtocolsRequests) {
   EXPECT_EQ(mb::command_request(6).value(), Request{Laser{false}});
   EXPECT_EQ(mb::command_request(3).value(), Request{VerifyStart{}});
   EXPECT_EQ(mb::command_request(4).value(), Request{SensorStart{}});
-  EXPECT_EQ(mb::command_request(7).error().code, Code::bad_request);
+  EXPECT_EQ(mb::command_request(7).value(), Request{RobotStart{}});
+  EXPECT_EQ(mb::command_request(8).error().code, Code::bad_request);
   EXPECT_EQ(mb::command_request(0xFFFF).error().code, Code::bad_request);
 }
 

@@ -1,5 +1,6 @@
 // handeye robot-calib DIR... --robot NOMINAL.json: the arm's geometric errors with X and each board's pose
-// from chessboard runs with joints (DESIGN.md 13), one DIR per board at a fixed place of its own. Writes
+// from chessboard runs with joints (DESIGN.md 13), one DIR per board at a fixed place of its own (or a
+// "board" per capture: a daemon's robot run). Writes
 // the corrected model and the report.
 
 #include <fmt/format.h>
@@ -8,13 +9,12 @@
 
 #include <cstdio>
 #include <filesystem>
-#include <map>
 #include <nlohmann/json.hpp>
 
 #include "calib/robot_calib.hpp"
-#include "calib/sensor_calib.hpp"
 #include "io/dataset_io.hpp"
 #include "io/files.hpp"
+#include "io/robot_views.hpp"
 #include "tools/handeye/commands.hpp"
 
 namespace handeye::cli {
@@ -28,63 +28,7 @@ struct RobotCalibArgs {
   bool quiet = false;
 };
 
-// What the views of all boards give the robot calibration: the corners with their joints, the sensor
-// (the first dataset's sensor.yaml where it names one, else calibrated from its views), and a start for X
-// and each board from the sensor calibration's AX = XB under the nominal model.
-struct Gathered {
-  std::vector<RobotCalibView> views;
-  ChessboardSpec board;
-  SensorModel sensor;
-  RobotCalibStart start;
-  int without_board = 0;  // views whose board was not found whole
-};
-
-Result<void> gather_board(const std::string& dir, int board, Gathered& g) {
-  auto dataset = load_dataset(dir);
-  if (!dataset) return std::unexpected(dataset.error());
-  if (!dataset->index.chessboard)
-    return fail(ErrorKind::invalid, fmt::format("{}: not a chessboard dataset: robot-calib needs chessboard "
-                                                "runs with joints (DESIGN.md 13)",
-                                                dir));
-  const ChessboardSpec& spec = *dataset->index.chessboard;
-  if (board > 0 &&
-      (spec.cols != g.board.cols || spec.rows != g.board.rows || spec.square_mm != g.board.square_mm))
-    return fail(ErrorKind::invalid, fmt::format("{}: another board than the first dataset's", dir));
-  std::map<std::string, Joints> joints;
-  for (const DatasetCapture& c : dataset->index.captures) {
-    if (!c.joints)
-      return fail(ErrorKind::invalid,
-                  fmt::format("{}: capture '{}' has no joints: robot-calib needs them with "
-                              "every pose (DESIGN.md 13)",
-                              dir, c.id));
-    joints[c.id] = *c.joints;
-  }
-  auto views = load_sensor_views(*dataset);
-  if (!views) return std::unexpected(views.error());
-  auto calibration = calibrate_sensor(*views, spec, {});
-  if (!calibration) return std::unexpected(calibration.error());
-  if (!calibration->hand_eye)
-    return fail(ErrorKind::invalid,
-                fmt::format("{}: too few posed views for a start of X and the board", dir));
-  if (board == 0) {
-    g.board = spec;
-    g.sensor = dataset->index.sensor.empty() ? calibration->sensor : dataset->sensor;
-    g.start.T_flange_sensor = calibration->hand_eye->T_flange_sensor;
-  }
-  g.start.T_base_board.push_back(calibration->hand_eye->T_base_board);
-  for (const SensorView& v : *views) {
-    ChessboardDetection found = detect_chessboard(v.laser_off, spec);
-    if (!found.found()) {
-      ++g.without_board;
-      continue;
-    }
-    g.views.push_back(
-        {fmt::format("{}:{}", board + 1, v.id), board, joints.at(v.id), std::move(found.corners)});
-  }
-  return {};
-}
-
-std::string summary(const RobotCalibResult& r, const Gathered& g) {
+std::string summary(const RobotCalibResult& r, const RobotCalibInput& g) {
   const EpsonPose tool = EpsonPose::from_isometry(r.T_flange_sensor);
   const Eigen::VectorXd& sv = r.singular_values;
   return fmt::format(
@@ -106,12 +50,17 @@ int run(const RobotCalibArgs& args) {
   };
   auto nominal = read_robot_model(args.robot);
   if (!nominal) return fail_with(nominal.error());
-  Gathered g;
-  for (size_t b = 0; b < args.dirs.size(); ++b) {
-    if (!args.quiet && ::isatty(::fileno(stderr)))
-      fmt::print(stderr, "handeye robot-calib: board {} of {}: {}\n", b + 1, args.dirs.size(), args.dirs[b]);
-    if (auto ok = gather_board(args.dirs[b], static_cast<int>(b), g); !ok) return fail_with(ok.error());
+  std::vector<LoadedDataset> datasets;
+  for (const std::string& dir : args.dirs) {
+    auto dataset = load_dataset(dir);
+    if (!dataset) return fail_with(dataset.error());
+    datasets.push_back(std::move(*dataset));
   }
+  if (!args.quiet && ::isatty(::fileno(stderr)))
+    fmt::print(stderr, "handeye robot-calib: finding the boards in {} datasets\n", datasets.size());
+  auto input = robot_calib_input(datasets);
+  if (!input) return fail_with(input.error());
+  const RobotCalibInput& g = *input;
   auto r = calibrate_robot(g.views, g.board, g.sensor, *nominal, g.start);
   if (!r) return fail_with(r.error());
   const std::filesystem::path dir(args.dirs.front());

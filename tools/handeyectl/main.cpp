@@ -2,7 +2,7 @@
 // "key: value" per line) or --json; exit status 0 for OK, 1 for ERR, 2 when the daemon cannot be reached,
 // 3 when a waited-for hand-eye run ended with a result not accepted (its result is printed, from CALIB
 // SOLVE).
-// `calib start --wait` and `sensor start --wait` follow the run with a progress bar and end with the
+// `calib start --wait` (and sensor, verify, robot) follow the run with a progress bar and end with the
 // result (and, given the simulator's truth, the error of its tool).
 
 #include <fmt/format.h>
@@ -182,7 +182,7 @@ void compare_with_truth(const proto::Reply& result, const std::string& truth_fil
              truth_comparison(*X_true, X.to_isometry()));
 }
 
-// CALIB START, SENSOR START or VERIFY START (family "CALIB", "SENSOR", "VERIFY"); with `wait`, then its
+// CALIB START, SENSOR START, VERIFY START or ROBOT START (family "CALIB", ...); with `wait`, then its
 // RESULT.
 int run_start(const Options& o, const std::string& family, int poses, const std::string& resume,
               const std::string& target, bool wait, const std::string& truth) {
@@ -259,7 +259,8 @@ int main(int argc, char** argv) {
   int poses = 0;
   std::string resume, truth, target;
   bool wait = false;
-  // `calib start`, `sensor start` and `verify start`: the same options, and the targets a run may be on.
+  // `calib start`, `sensor start`, `verify start` and `robot start`: the same options, and the targets a run
+  // may be on.
   auto add_start = [&](CLI::App* family, const std::string& name, std::vector<std::string> targets) {
     auto* start = family->add_subcommand("start", "Start an automatic run (or resume one)");
     if (!targets.empty())
@@ -298,6 +299,13 @@ int main(int argc, char** argv) {
   });
   sensor->add_subcommand("result", "The accepted sensor calibration")->callback([&] {
     code = one(o, "SENSOR RESULT");
+  });
+  auto* robot =
+      app.add_subcommand("robot", "Robot calibration runs (the arm's geometric errors, chessboards)")
+          ->require_subcommand(1);
+  add_start(robot, "ROBOT", {});
+  robot->add_subcommand("result", "The accepted robot calibration")->callback([&] {
+    code = one(o, "ROBOT RESULT");
   });
   CLI11_PARSE(app, argc, argv);
   return code;
