@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <numbers>
 
 namespace handeye {
 namespace {
@@ -35,8 +36,9 @@ Eigen::Matrix<T, 4, 4> rigid_inverse(const Eigen::Matrix<T, 4, 4>& M) {
   return I;
 }
 
-// One view's corners through the camera where the arm (nominal + delta) puts it at the view's joints:
-// p_C = (F X T_laser_camera)^-1 B p_G, projected with the sensor's camera, in units of the corners' noise.
+// One view's corners through the camera where the arm (nominal + delta) puts it at the view's joints, the
+// flange off that by the view's own repeatability error E: p_C = (F E X T_laser_camera)^-1 B p_G, projected
+// with the sensor's camera, in units of the corners' noise.
 class ViewCost {
  public:
   ViewCost(const RobotModel& nominal, const RobotCalibView& view, const std::vector<Eigen::Vector3d>& object,
@@ -52,9 +54,10 @@ class ViewCost {
         sigma_px_(sigma_px) {}
 
   template <typename T>
-  bool operator()(const T* delta, const T* x, const T* b, T* residual) const {
-    const Eigen::Matrix<T, 4, 4> camera =
-        flange_matrix(nominal_, delta, view_.joints) * pose_matrix(x, R_x0_) * T_laser_camera_.cast<T>();
+  bool operator()(const T* delta, const T* x, const T* b, const T* e, T* residual) const {
+    const Eigen::Matrix<T, 4, 4> camera = flange_matrix(nominal_, delta, view_.joints) *
+                                          pose_matrix(e, Eigen::Matrix3d::Identity()) *
+                                          pose_matrix(x, R_x0_) * T_laser_camera_.cast<T>();
     const Eigen::Matrix<T, 4, 4> camera_board = rigid_inverse(camera) * pose_matrix(b, R_b0_);
     for (size_t c = 0; c < object_.size(); ++c) {
       const Eigen::Matrix<T, 3, 1> p = camera_board.template topLeftCorner<3, 3>() * object_[c].cast<T>() +
@@ -77,6 +80,21 @@ class ViewCost {
   double sigma_px_;
 };
 
+// A view's repeatability error E (rotation vector, rad; translation, mm) in units of the robot's
+// repeatability: each view's flange stands off the model by its own small error, so the views' corners
+// err together, view by view, and are weighed so.
+struct FlangeNoisePrior {
+  double sigma_rad, sigma_mm;
+  template <typename T>
+  bool operator()(const T* e, T* residual) const {
+    for (int i = 0; i < 3; ++i) {
+      residual[i] = e[i] / T(sigma_rad);
+      residual[3 + i] = e[3 + i] / T(sigma_mm);
+    }
+    return true;
+  }
+};
+
 std::array<double, kPoseSize> start_of(const Eigen::Isometry3d& T) {
   return {0.0, 0.0, 0.0, T.translation().x(), T.translation().y(), T.translation().z()};
 }
@@ -87,9 +105,12 @@ Eigen::Isometry3d isometry_of(const std::array<double, kPoseSize>& v, const Eige
 
 // The identified parameters' Jacobian with X and the boards projected out, columns in units of a typical
 // error: its singular values.
-Eigen::VectorXd identification_singular_values(ceres::Problem& problem, double* delta,
-                                               const std::vector<double*>& others, int identified) {
+Eigen::VectorXd identification_singular_values(ceres::Problem& problem,
+                                               const std::vector<ceres::ResidualBlockId>& corners,
+                                               double* delta, const std::vector<double*>& others,
+                                               int identified) {
   ceres::Problem::EvaluateOptions eval;
+  eval.residual_blocks = corners;
   eval.parameter_blocks = {delta};
   eval.parameter_blocks.insert(eval.parameter_blocks.end(), others.begin(), others.end());
   ceres::CRSMatrix crs;
@@ -162,14 +183,22 @@ Result<RobotCalibResult> calibrate_robot(const std::vector<RobotCalibView>& view
   for (const Eigen::Isometry3d& B : start.T_base_board) boards.push_back(start_of(B));
   const Eigen::Matrix3d R_x0 = start.T_flange_sensor.linear();
 
+  std::vector<std::array<double, kPoseSize>> flange_errors(views.size(), std::array<double, kPoseSize>{});
+  const FlangeNoisePrior prior{options.flange_noise_deg * std::numbers::pi / 180.0, options.flange_noise_mm};
   ceres::Problem problem;
-  for (const RobotCalibView& v : views) {
-    auto* cost =
-        new ceres::AutoDiffCostFunction<ViewCost, ceres::DYNAMIC, kRobotParameters, kPoseSize, kPoseSize>(
-            new ViewCost(nominal, v, object, R_x0, start.T_base_board[v.board].linear(), sensor,
-                         options.sigma_px),
-            static_cast<int>(2 * object.size()));
-    problem.AddResidualBlock(cost, nullptr, delta.data(), x.data(), boards[v.board].data());
+  std::vector<ceres::ResidualBlockId> corner_blocks;
+  for (size_t i = 0; i < views.size(); ++i) {
+    const RobotCalibView& v = views[i];
+    auto* cost = new ceres::AutoDiffCostFunction<ViewCost, ceres::DYNAMIC, kRobotParameters, kPoseSize,
+                                                 kPoseSize, kPoseSize>(
+        new ViewCost(nominal, v, object, R_x0, start.T_base_board[v.board].linear(), sensor,
+                     options.sigma_px),
+        static_cast<int>(2 * object.size()));
+    corner_blocks.push_back(problem.AddResidualBlock(cost, nullptr, delta.data(), x.data(),
+                                                     boards[v.board].data(), flange_errors[i].data()));
+    problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<FlangeNoisePrior, kPoseSize, kPoseSize>(new FlangeNoisePrior(prior)),
+        nullptr, flange_errors[i].data());
   }
   const std::vector<int> fixed = robot_calib_fixed_parameters();
   problem.SetManifold(delta.data(), new ceres::SubsetManifold(kRobotParameters, fixed));
@@ -177,18 +206,33 @@ Result<RobotCalibResult> calibrate_robot(const std::vector<RobotCalibView>& view
   ceres::Solver::Options solver;
   solver.linear_solver_type = ceres::DENSE_QR;
   solver.max_num_iterations = options.max_iterations;
-  const auto rms_px = [&](const ceres::Solver::Summary& s) {
-    return options.sigma_px *
-           std::sqrt(2.0 * s.final_cost / static_cast<double>(views.size() * object.size()));
+  // The model's own reprojection: every view where the arm puts it, without its repeatability error.
+  const std::array<double, kPoseSize> no_error{};
+  const auto view_rms = [&](size_t i) {
+    std::vector<double> residual(2 * object.size());
+    ViewCost(nominal, views[i], object, R_x0, start.T_base_board[views[i].board].linear(), sensor,
+             options.sigma_px)(delta.data(), x.data(), boards[views[i].board].data(), no_error.data(),
+                               residual.data());
+    double sum = 0.0;
+    for (double e : residual) sum += e * e;
+    return options.sigma_px * std::sqrt(sum / static_cast<double>(object.size()));
+  };
+  const auto rms_px = [&] {
+    double sum = 0.0;
+    for (size_t i = 0; i < views.size(); ++i) sum += std::pow(view_rms(i), 2);
+    return std::sqrt(sum / static_cast<double>(views.size()));
   };
   RobotCalibResult r;
   ceres::Solver::Summary summary;
-  problem.SetParameterBlockConstant(delta.data());  // first X and the boards under the nominal model
+  // First X and the boards under the nominal model, the views as the controller reports them.
+  problem.SetParameterBlockConstant(delta.data());
+  for (auto& e : flange_errors) problem.SetParameterBlockConstant(e.data());
   ceres::Solve(solver, &problem, &summary);
-  r.rms_nominal_px = rms_px(summary);
+  r.rms_nominal_px = rms_px();
   problem.SetParameterBlockVariable(delta.data());
+  for (auto& e : flange_errors) problem.SetParameterBlockVariable(e.data());
   ceres::Solve(solver, &problem, &summary);
-  r.rms_corrected_px = rms_px(summary);
+  r.rms_corrected_px = rms_px();
   r.termination = fmt::format("{}, {} iterations", ceres::TerminationTypeToString(summary.termination_type),
                               summary.iterations.size());
 
@@ -203,16 +247,9 @@ Result<RobotCalibResult> calibrate_robot(const std::vector<RobotCalibView>& view
     r.T_base_board.push_back(isometry_of(boards[b], start.T_base_board[b].linear()));
   std::vector<double*> others{x.data()};
   for (auto& b : boards) others.push_back(b.data());
-  r.singular_values = identification_singular_values(problem, delta.data(), others,
+  r.singular_values = identification_singular_values(problem, corner_blocks, delta.data(), others,
                                                      kRobotParameters - static_cast<int>(fixed.size()));
-  for (const RobotCalibView& v : views) {
-    std::vector<double> residual(2 * object.size());
-    ViewCost(nominal, v, object, R_x0, start.T_base_board[v.board].linear(), sensor, options.sigma_px)(
-        delta.data(), x.data(), boards[v.board].data(), residual.data());
-    double sum = 0.0;
-    for (double e : residual) sum += e * e;
-    r.view_rms_px.push_back(options.sigma_px * std::sqrt(sum / static_cast<double>(object.size())));
-  }
+  for (size_t i = 0; i < views.size(); ++i) r.view_rms_px.push_back(view_rms(i));
   return r;
 }
 

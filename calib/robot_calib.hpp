@@ -37,7 +37,10 @@ struct RobotCalibStart {
 };
 
 struct RobotCalibOptions {
-  double sigma_px = 0.1;  // the corners' noise: scales the residuals (and nothing else)
+  double sigma_px = 0.1;  // the corners' noise, against which each view's repeatability error is weighed
+  // The robot's repeatability per axis: each view's flange error has this prior (the simulated robot's).
+  double flange_noise_mm = 0.02;
+  double flange_noise_deg = 0.005;
   int max_iterations = 200;
 };
 

@@ -94,7 +94,9 @@ Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& st
       sensor_(config.chessboard.calib, config.chessboard.limits),
       verify_(config.run.capture, config.run.limits),
       gauge_measurement_({config.run.capture.stripe, {}}, config.sawtooth.max_spacing_error_mm),
-      robot_calib_(config.robot_calib.max_rms_px) {
+      robot_calib_({.flange_noise_mm = config.chessboard.calib.robot_noise_mm,
+                    .flange_noise_deg = config.chessboard.calib.robot_noise_deg},
+                   config.robot_calib.max_rms_px) {
   use_sensor(config_.sensor);
   if (const auto active = store_.active_result()) status_.result = active->run;
   if (auto problem = store_.active_result_problem()) status_.error = std::move(*problem);  // STATUS says it
@@ -446,10 +448,15 @@ Result<void> Calibrator::keep_robot_model(const RunDir& run) const {
   return write_file_atomic(run.path() / Evaluation::kRobotModel, doc.dump(2) + "\n");
 }
 
-// A hand-eye run made with a sensor run's model: its X against that run's AX = XB estimate.
+// A hand-eye run made with a sensor run's model: its X against that run's AX = XB estimate, when both map
+// the flange poses alike (an X relative to a corrected model's flange is not one relative to the
+// controller's).
 void Calibrator::check_against_sensor_run(RunOutcome& o) const {
   const std::string& sensor_run = current_->record().sensor_run;
   if (!o.hand_eye || sensor_run.empty()) return;
+  if (const auto sensor = store_.load(sensor_run);
+      !sensor || sensor->record().robot_run != current_->record().robot_run)
+    return;
   const auto result = store_.active_sensor_result();
   if (!result || run_of(result) != sensor_run || !result->contains("hand_eye")) return;  // none made
   const auto X_ax_xb = T_flange_sensor_of(result->at("hand_eye"),

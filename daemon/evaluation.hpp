@@ -101,10 +101,12 @@ class SensorEvaluation final : public Evaluation {
 // outcome.robot.
 class RobotEvaluation final : public Evaluation {
  public:
-  explicit RobotEvaluation(double max_rms_px) : max_rms_px_(max_rms_px) {}
+  RobotEvaluation(RobotCalibOptions options, double max_rms_px)
+      : options_(options), max_rms_px_(max_rms_px) {}
   Result<RunOutcome> evaluate(const std::filesystem::path& run_dir, const std::string& run) const override;
 
  private:
+  RobotCalibOptions options_;
   double max_rms_px_;
 };
 

@@ -271,7 +271,7 @@ TEST_F(Daemon, ARobotRunCorrectsTheArmForTheRunsAfterIt) {
   const double K_after = read_json(after / "result.json")["K_mm"].get<double>();
   std::printf("sensor distances' RMS error: %.4f mm plain, %.4f mm after the robot run; K %.4f -> %.4f mm\n",
               plain, calibrated, K_before, K_after);
-  EXPECT_LT(calibrated, 0.5 * plain);
+  EXPECT_LT(calibrated, 0.3 * plain);
   EXPECT_LT(K_after, K_before);
 }
 

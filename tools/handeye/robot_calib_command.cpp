@@ -25,6 +25,7 @@ struct RobotCalibArgs {
   std::string robot;  // the controller's nominal model
   std::string out;    // default DIR/robot.json (the first DIR)
   std::string json;   // default DIR/robot-calib.json
+  RobotCalibOptions options;
   bool quiet = false;
 };
 
@@ -61,7 +62,7 @@ int run(const RobotCalibArgs& args) {
   auto input = robot_calib_input(datasets);
   if (!input) return fail_with(input.error());
   const RobotCalibInput& g = *input;
-  auto r = calibrate_robot(g.views, g.board, g.sensor, *nominal, g.start);
+  auto r = calibrate_robot(g.views, g.board, g.sensor, *nominal, g.start, args.options);
   if (!r) return fail_with(r.error());
   const std::filesystem::path dir(args.dirs.front());
   const std::filesystem::path out = args.out.empty() ? dir / "robot.json" : std::filesystem::path(args.out);
@@ -87,6 +88,12 @@ void add_robot_calib_command(CLI::App& app, int* exit_code) {
   cmd->add_option("--robot", args->robot, "The controller's nominal model (handeye-robot/1)")->required();
   cmd->add_option("--out", args->out, "Corrected model to write (default DIR/robot.json, the first DIR)");
   cmd->add_option("--json", args->json, "Report to write (default DIR/robot-calib.json)");
+  cmd->add_option("--robot-noise-mm", args->options.flange_noise_mm,
+                  "The robot's repeatability per axis, mm: each view's flange error is weighed with it")
+      ->capture_default_str();
+  cmd->add_option("--robot-noise-deg", args->options.flange_noise_deg,
+                  "The robot's repeatability per axis, deg")
+      ->capture_default_str();
   cmd->add_flag("-q,--quiet", args->quiet, "Print nothing but errors");
   cmd->callback([args, exit_code] { *exit_code = run_guarded("robot-calib", [&] { return run(*args); }); });
 }
