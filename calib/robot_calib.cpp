@@ -1,5 +1,6 @@
 #include "calib/robot_calib.hpp"
 
+#include "calib/pose_prior.hpp"
 #include "core/epson_pose.hpp"
 
 #include <ceres/ceres.h>
@@ -80,21 +81,6 @@ class ViewCost {
   double sigma_px_;
 };
 
-// A view's repeatability error E (rotation vector, rad; translation, mm) in units of the robot's
-// repeatability: each view's flange stands off the model by its own small error, so the views' corners
-// err together, view by view, and are weighed so.
-struct FlangeNoisePrior {
-  double sigma_rad, sigma_mm;
-  template <typename T>
-  bool operator()(const T* e, T* residual) const {
-    for (int i = 0; i < 3; ++i) {
-      residual[i] = e[i] / T(sigma_rad);
-      residual[3 + i] = e[3 + i] / T(sigma_mm);
-    }
-    return true;
-  }
-};
-
 std::array<double, kPoseSize> start_of(const Eigen::Isometry3d& T) {
   return {0.0, 0.0, 0.0, T.translation().x(), T.translation().y(), T.translation().z()};
 }
@@ -164,6 +150,12 @@ Result<RobotCalibResult> calibrate_robot(const std::vector<RobotCalibView>& view
                                          const ChessboardSpec& board, const SensorModel& sensor,
                                          const RobotModel& nominal, const RobotCalibStart& start,
                                          const RobotCalibOptions& options) {
+  if (!(options.flange_noise_mm > 0.0 && options.flange_noise_deg > 0.0 && options.sigma_px > 0.0))
+    return fail(
+        ErrorKind::invalid,
+        fmt::format("the robot's repeatability ({} mm, {} deg) and the corners' noise ({} px) must be "
+                    "above 0",
+                    options.flange_noise_mm, options.flange_noise_deg, options.sigma_px));
   constexpr size_t kMinViews = 10;
   if (views.size() < kMinViews)
     return fail(ErrorKind::invalid,
@@ -184,7 +176,7 @@ Result<RobotCalibResult> calibrate_robot(const std::vector<RobotCalibView>& view
   const Eigen::Matrix3d R_x0 = start.T_flange_sensor.linear();
 
   std::vector<std::array<double, kPoseSize>> flange_errors(views.size(), std::array<double, kPoseSize>{});
-  const FlangeNoisePrior prior{options.flange_noise_deg * std::numbers::pi / 180.0, options.flange_noise_mm};
+  const PosePrior prior{options.flange_noise_deg * std::numbers::pi / 180.0, options.flange_noise_mm};
   ceres::Problem problem;
   std::vector<ceres::ResidualBlockId> corner_blocks;
   for (size_t i = 0; i < views.size(); ++i) {
@@ -197,8 +189,8 @@ Result<RobotCalibResult> calibrate_robot(const std::vector<RobotCalibView>& view
     corner_blocks.push_back(problem.AddResidualBlock(cost, nullptr, delta.data(), x.data(),
                                                      boards[v.board].data(), flange_errors[i].data()));
     problem.AddResidualBlock(
-        new ceres::AutoDiffCostFunction<FlangeNoisePrior, kPoseSize, kPoseSize>(new FlangeNoisePrior(prior)),
-        nullptr, flange_errors[i].data());
+        new ceres::AutoDiffCostFunction<PosePrior, kPoseSize, kPoseSize>(new PosePrior(prior)), nullptr,
+        flange_errors[i].data());
   }
   const std::vector<int> fixed = robot_calib_fixed_parameters();
   problem.SetManifold(delta.data(), new ceres::SubsetManifold(kRobotParameters, fixed));

@@ -1,5 +1,7 @@
 #include "calib/sensor_calib.hpp"
 
+#include "calib/pose_prior.hpp"
+
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 #include <fmt/format.h>
@@ -252,19 +254,6 @@ class CornerCost {
   Eigen::Matrix3d R_x0_, R_b0_;
   const SensorModel& sensor_;
   double sigma_px_;
-};
-
-// The robot's repeatability as a prior on each view's pose correction d = (d_r, d_t).
-struct PosePrior {
-  double sigma_rad, sigma_mm;
-  template <typename T>
-  bool operator()(const T* d, T* residual) const {
-    for (int i = 0; i < 3; ++i) {
-      residual[i] = d[i] / T(sigma_rad);
-      residual[3 + i] = d[3 + i] / T(sigma_mm);
-    }
-    return true;
-  }
 };
 
 struct Refined {

@@ -519,20 +519,32 @@ Result<void> RunStore::accept(const nlohmann::json& result) {
   return {};
 }
 
-Result<std::optional<RunStore::ActiveSensor>> RunStore::active_sensor() const {
-  const fs::path file = data_dir_ / "active-sensor.yaml";
+namespace {
+// The text of an active-* file, nothing when there is none; a file that cannot be read is an error.
+Result<std::optional<std::string>> read_active_file(const fs::path& file) {
   std::error_code ec;
   if (!fs::exists(file, ec)) {
     if (ec) return fail(ErrorKind::io, fmt::format("{}: {}", file.string(), ec.message()));
     return std::nullopt;
   }
   auto text = read_text_file(file);
-  auto sensor = text ? SensorModel::parse_yaml(*text, file.string()) : std::unexpected(text.error());
+  if (!text) return std::unexpected(text.error());
+  return *text;
+}
+}  // namespace
+
+Result<std::optional<RunStore::ActiveSensor>> RunStore::active_sensor() const {
+  const fs::path file = data_dir_ / "active-sensor.yaml";
+  auto read = read_active_file(file);
+  if (!read) return std::unexpected(read.error());
+  if (!*read) return std::nullopt;
+  const std::string& text = **read;
+  auto sensor = SensorModel::parse_yaml(text, file.string());
   if (!sensor) return std::unexpected(sensor.error());
   ActiveSensor active{*sensor, {}};
-  if (const size_t at = text->find(kSensorRunComment); at != std::string::npos) {
+  if (const size_t at = text.find(kSensorRunComment); at != std::string::npos) {
     const size_t from = at + kSensorRunComment.size();
-    active.run = text->substr(from, text->find('\n', from) - from);
+    active.run = text.substr(from, text.find('\n', from) - from);
   }
   return active;
 }
@@ -550,16 +562,12 @@ Result<void> RunStore::accept_sensor(const SensorModel& sensor, const std::strin
 
 Result<std::optional<RunStore::ActiveRobot>> RunStore::active_robot() const {
   const fs::path file = data_dir_ / "active-robot.json";
-  std::error_code ec;
-  if (!fs::exists(file, ec)) {
-    if (ec) return fail(ErrorKind::io, fmt::format("{}: {}", file.string(), ec.message()));
-    return std::nullopt;
-  }
-  auto text = read_text_file(file);
-  if (!text) return std::unexpected(text.error());
-  auto model = parse_robot_model(*text, file.string());
+  auto read = read_active_file(file);
+  if (!read) return std::unexpected(read.error());
+  if (!*read) return std::nullopt;
+  auto model = parse_robot_model(**read, file.string());
   if (!model) return std::unexpected(model.error());
-  const nlohmann::json doc = nlohmann::json::parse(*text);  // parse_robot_model read it
+  const nlohmann::json doc = nlohmann::json::parse(**read);  // parse_robot_model read it
   const auto run = doc.find("run");
   return ActiveRobot{*model, run != doc.end() && run->is_string() ? run->get<std::string>() : ""};
 }

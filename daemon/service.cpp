@@ -407,21 +407,16 @@ proto::Reply Service::verify_result() const {
         fmt::format(
             "verification {} is {} and has no result{}", run.id, status_word(run.state),
             run.state == RunState::running || run.state == RunState::solving ? " yet" : " (STATUS: why)"));
-  const auto& r = latest->result;
-  try {
+  return result_reply(*latest->result, [](const nlohmann::json& r) {
     Fields fields;
-    fields.add("run", r->value("run", "-")).add("target", r->value("target", "circle"));
-    if (r->value("format", "") == kMeasureFormat)
-      gauge_fields(*r, fields);
+    fields.add("run", r.value("run", "-")).add("target", r.value("target", "circle"));
+    if (r.value("format", "") == kMeasureFormat)
+      gauge_fields(r, fields);
     else
-      scatter_fields(*r, fields);
-    return proto::ok_reply(fields.add("result", r->value("result_run", "-"))
-                               .add("passed", r->value("accepted", false) ? "yes" : "no"));
-  } catch (const nlohmann::json::exception& e) {
-    return proto::err_reply(
-        Code::internal,
-        fmt::format("{}: {}", (store_.data_dir() / "runs" / r->value("run", "?")).string(), e.what()));
-  }
+      scatter_fields(r, fields);
+    return fields.add("result", r.value("result_run", "-"))
+        .add("passed", r.value("accepted", false) ? "yes" : "no");
+  });
 }
 
 proto::Reply Service::sensor_result() const {
@@ -430,27 +425,20 @@ proto::Reply Service::sensor_result() const {
     return proto::err_reply(Code::not_found,
                             "no accepted sensor calibration yet: run SENSOR START (the configured "
                             "sensor.yaml is in use)");
-  try {
+  return result_reply(*r, [](const nlohmann::json& doc) {
     int used = 0;
-    for (const auto& v : r->at("views")) used += v.value("used", false) ? 1 : 0;
-    const auto tool = r->contains("hand_eye")
-                          ? json_numbers(r->at("hand_eye").at("tool_xyzuvw"), proto::kPoseDecimals)
+    for (const auto& v : doc.at("views")) used += v.value("used", false) ? 1 : 0;
+    const auto tool = doc.contains("hand_eye")
+                          ? json_numbers(doc.at("hand_eye").at("tool_xyzuvw"), proto::kPoseDecimals)
                           : std::string("-");
-    return proto::ok_reply(
-        Fields()
-            .add("run", r->value("run", "-"))
-            .add("rms_px",
-                 proto::format_number(r->at("reprojection_rms_px").get<double>(), proto::kFitDecimals))
-            .add("plane_rms_mm",
-                 proto::format_number(r->at("laser_plane_rms_mm").get<double>(), proto::kFitDecimals))
-            .add("tool", tool)
-            .add("views", fmt::format("{}/{}", used, r->value("captures_recorded", used))));
-  } catch (const nlohmann::json::exception& e) {
-    return proto::err_reply(
-        Code::internal,
-        fmt::format("{}: {}", (store_.data_dir() / "runs" / r->value("run", "?") / "result.json").string(),
-                    e.what()));
-  }
+    return Fields()
+        .add("run", doc.value("run", "-"))
+        .add("rms_px", proto::format_number(doc.at("reprojection_rms_px").get<double>(), proto::kFitDecimals))
+        .add("plane_rms_mm",
+             proto::format_number(doc.at("laser_plane_rms_mm").get<double>(), proto::kFitDecimals))
+        .add("tool", tool)
+        .add("views", fmt::format("{}/{}", used, doc.value("captures_recorded", used)));
+  });
 }
 
 // The active robot model's run (DESIGN.md 13): the corrected and nominal reprojection RMS, the kinematic
@@ -461,21 +449,29 @@ proto::Reply Service::robot_result() const {
     return proto::err_reply(Code::not_found,
                             "no accepted robot calibration yet: run ROBOT START (the controller's poses are "
                             "in use)");
+  return result_reply(*r, [](const nlohmann::json& doc) {
+    const auto& rms = doc.at("reprojection_rms_px");
+    const int views = static_cast<int>(doc.at("views").size());
+    return Fields()
+        .add("run", doc.value("run", "-"))
+        .add("rms_px", proto::format_number(rms.at("corrected").get<double>(), proto::kFitDecimals))
+        .add("rms_px_nominal", proto::format_number(rms.at("nominal").get<double>(), proto::kFitDecimals))
+        .add("identified", static_cast<int>(doc.at("identified").size()))
+        .add("tool", json_numbers(doc.at("tool_xyzuvw"), proto::kPoseDecimals))
+        .add("views", fmt::format("{}/{}", views, doc.value("captures_recorded", views)));
+  });
+}
+
+// A RESULT reply of a run's result.json; a file without the fields it needs is an internal error naming it.
+proto::Reply Service::result_reply(const nlohmann::json& result,
+                                   const std::function<Fields(const nlohmann::json&)>& fields) const {
   try {
-    const auto& rms = r->at("reprojection_rms_px");
-    const int views = static_cast<int>(r->at("views").size());
-    return proto::ok_reply(
-        Fields()
-            .add("run", r->value("run", "-"))
-            .add("rms_px", proto::format_number(rms.at("corrected").get<double>(), proto::kFitDecimals))
-            .add("rms_px_nominal", proto::format_number(rms.at("nominal").get<double>(), proto::kFitDecimals))
-            .add("identified", static_cast<int>(r->at("identified").size()))
-            .add("tool", json_numbers(r->at("tool_xyzuvw"), proto::kPoseDecimals))
-            .add("views", fmt::format("{}/{}", views, r->value("captures_recorded", views))));
+    return proto::ok_reply(fields(result));
   } catch (const nlohmann::json::exception& e) {
     return proto::err_reply(
         Code::internal,
-        fmt::format("{}: {}", (store_.data_dir() / "runs" / r->value("run", "?") / "result.json").string(),
+        fmt::format("{}: {}",
+                    (store_.data_dir() / "runs" / result.value("run", "?") / "result.json").string(),
                     e.what()));
   }
 }

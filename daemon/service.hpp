@@ -99,6 +99,8 @@ class Service {
   proto::Reply sensor_result() const;
   proto::Reply verify_result() const;
   proto::Reply robot_result() const;
+  proto::Reply result_reply(const nlohmann::json& result,
+                            const std::function<proto::Fields(const nlohmann::json&)>& fields) const;
   proto::Reply runs(int from) const;
   void start(const Start& start, Reply reply);
   void abort(Reply reply);
