@@ -535,6 +535,43 @@ TEST_F(RunEngineTest, ASensorRunsMovesAreCheckedAgainstTheBoardsTaughtPose) {
   EXPECT_EQ(cell_.moves, 0);
 }
 
+// A robot run identifies the arm's errors against the controller's nominal model (DESIGN.md 13): without
+// robot.model it is refused before anything moves.
+TEST_F(RunEngineTest, ARobotRunWithoutTheControllersModelMovesNothing) {
+  configure_sensor_run(6);
+  Calibrator calibrator(config_, devices(), store_);
+  auto refused = run(calibrator, {}, RunKind::robot);
+  ASSERT_FALSE(refused);
+  EXPECT_EQ(refused.error().kind, ErrorKind::not_found);
+  EXPECT_NE(refused.error().message.find("no robot.model"), std::string::npos) << refused.error().message;
+  EXPECT_EQ(cell_.moves, 0);
+  EXPECT_TRUE(store_.list().empty());
+}
+
+// A robot run views both boards, each move checked against the taught pose of the board it views: with
+// the second board's pose configured 600 mm off, the first board's views are taken, each naming its
+// board, and the first move to the second board is refused, naming chessboard.taught_pose_2.
+TEST_F(RunEngineTest, ARobotRunsMovesAreCheckedAgainstTheTaughtPoseOfTheBoardTheyView) {
+  configure_sensor_run(6);
+  config_.robot_model = cell_.world.robot;
+  config_.robot_calib.poses = 4;
+  config_.chessboard.taught_pose_2 = SimDevices::board_2_taught_pose(cell_.world);
+  EpsonPose far = EpsonPose::from_isometry(cell_.world.T_base_board_2);
+  far.y_mm -= 600.0;
+  config_.chessboard.pose_2 = far;
+  Calibrator calibrator(config_, devices(), store_);
+  auto refused = run(calibrator, {}, RunKind::robot);
+  ASSERT_FALSE(refused);
+  EXPECT_NE(refused.error().message.find("mm from where chessboard.taught_pose_2 puts it"), std::string::npos)
+      << refused.error().message;
+  EXPECT_EQ(cell_.moves, 2);
+  auto run_dir = store_.load(started_);
+  ASSERT_TRUE(run_dir);
+  EXPECT_EQ(run_dir->record().kind, RunKind::robot);
+  ASSERT_EQ(run_dir->index().captures.size(), 2u);
+  for (const DatasetCapture& c : run_dir->index().captures) EXPECT_EQ(c.board, 1) << c.id;
+}
+
 // The check measures at the sensor: a turn about it that swings the flange 283 mm passes; a shift of
 // 300 mm, or a NaN or an infinity, does not.
 TEST(CheckMove, RefusesWhatIsNotFiniteOrTooFarFromTheTaughtSensorPose) {
