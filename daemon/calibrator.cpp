@@ -300,10 +300,8 @@ Result<void> Calibrator::ready_to_run(RunKind kind, TargetKind target) {
   if (kind == RunKind::verify && !store_.active_result())
     return refuse_start({ErrorKind::not_found,
                          "no accepted result to verify: run CALIB START (or CAPTURE + CALIB SOLVE) first"});
-  if (kind == RunKind::robot && !config_.robot_model)
-    return refuse_start({ErrorKind::not_found,
-                         "no robot.model in the configuration: ROBOT START identifies the arm's errors from "
-                         "the controller's nominal model (DESIGN.md 13)"});
+  if (kind == RunKind::robot)
+    if (auto ok = have_robot_model(); !ok) return ok;
   update([](CalibStatus& s) { s.pose.reset(); });  // POSE waits for this run's first reading
   auto here = pose();                              // connects
   if (!here) return refuse_start(here.error());
@@ -312,6 +310,14 @@ Result<void> Calibrator::ready_to_run(RunKind kind, TargetKind target) {
       !ok)
     return refuse_start(ok.error());
   return {};
+}
+
+Result<void> Calibrator::have_robot_model() {
+  if (config_.robot_model) return {};
+  return refuse_start(
+      {ErrorKind::not_found,
+       "no robot.model in the configuration: ROBOT START identifies the arm's errors from the "
+       "controller's nominal model (DESIGN.md 13)"});
 }
 
 // The index a run on `target` starts with: its target, and the controller's model its poses come from.
@@ -394,6 +400,54 @@ Result<RunOutcome> Calibrator::run_auto(RunKind kind, std::optional<TargetKind> 
   });
   if (!captured || stop_ != Stop::none) return stop_run(captured ? Error{} : captured.error());
   (void)engine_.set_laser(false);
+  if (auto ok = apply(RunEvent::poses_done); !ok) return stop_run(ok.error());
+  return solve_run();
+}
+
+// Its plan is the sensor run's, every pose of it already captured: a run interrupted while the views are
+// copied resumes as any robot run, moving to the rest.
+Result<RunOutcome> Calibrator::robot_from(const std::string& sensor_run,
+                                          const std::function<void(const std::string&, int)>& started) {
+  if (auto ok = have_robot_model(); !ok) return std::unexpected(ok.error());
+  auto source = store_.load(sensor_run);
+  if (!source) return refuse_start(source.error());
+  if (source->record().kind != RunKind::sensor)
+    return refuse_start(
+        {ErrorKind::refused, fmt::format("run {} is a {} run: ROBOT START from= takes a sensor "
+                                         "run's views",
+                                         sensor_run, to_string(source->record().kind))});
+  auto views = load_dataset(source->path());
+  if (!views) return refuse_start(views.error());
+  Dataset index = views->index;
+  index.captures.clear();
+  index.sensor = Dataset{}.sensor;  // the active model, as a robot run's
+  index.robot_model = config_.robot_model;
+  auto run =
+      store_.create({.kind = RunKind::robot, .plan = source->record().plan, .sensor_run = status().sensor},
+                    std::move(index), config_.sensor, config_.camera.format);
+  if (!run) return refuse_start(run.error());
+  std::optional<Error> copy_failed;
+  each_capture(
+      *views,
+      [&](const DatasetCapture& c, cv::Mat on, cv::Mat off) {
+        const auto frame = [](cv::Mat image) {
+          Frame f;
+          f.image = std::move(image);
+          return f;
+        };
+        if (auto ok = run->add_capture(c.id, {c.pose, c.joints}, frame(on), frame(off), c.board);
+            !ok && !copy_failed)
+          copy_failed = ok.error();
+      },
+      [&](const DatasetCapture&, const Error& why) {
+        if (!copy_failed) copy_failed = why;
+      });
+  accepted_.clear();
+  const int total = static_cast<int>(run->record().plan.size());
+  begin(std::move(*run), total);
+  started(current_->record().id, total);
+  if (copy_failed) return stop_run(*copy_failed);
+  update([&](CalibStatus& s) { s.progress = total; });
   if (auto ok = apply(RunEvent::poses_done); !ok) return stop_run(ok.error());
   return solve_run();
 }

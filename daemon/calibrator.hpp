@@ -64,6 +64,10 @@ class Calibrator {
   Result<RunOutcome> run_auto(RunKind kind, std::optional<TargetKind> target, int poses,
                               const std::optional<std::string>& resume,
                               const std::function<void(const std::string&, int)>& started);
+  // ROBOT START from=<id>: a robot run of sensor run `sensor_run`'s views, taken from its files, not the
+  // robot (nothing moves); then evaluated as any robot run. started(id, total) as run_auto's.
+  Result<RunOutcome> robot_from(const std::string& sensor_run,
+                                const std::function<void(const std::string&, int)>& started);
   // One capture at the current pose into the current manual run (created on first use).
   Result<CaptureOutcome> capture(const std::optional<std::string>& id);
   // Solves the current run (manual, or the last automatic one), validates and, if it passes, accepts.
@@ -80,6 +84,7 @@ class Calibrator {
   // the flange is near its taught pose. A refusal (ErrorKind::refused or not_found, or the device's error)
   // is also STATUS's error.
   Result<void> ready_to_run(RunKind kind, TargetKind target);
+  Result<void> have_robot_model();  // robot runs need the controller's nominal model
   std::optional<std::pair<EpsonPose, std::string_view>> taught_pose_of(TargetKind target) const;
   // The taught pose a move of the current run is checked against: its target's, or for a robot run the
   // pose of the board the move views.

@@ -293,7 +293,7 @@ void Service::on(const proto::VerifyResult&, Reply reply) {
 }
 
 void Service::on(const proto::RobotStart& r, Reply reply) {
-  start({RunKind::robot, r.poses, r.resume, std::nullopt}, reply);
+  start({RunKind::robot, r.poses, r.resume, std::nullopt, r.from}, reply);
 }
 
 void Service::on(const proto::RobotResult&, Reply reply) {
@@ -527,8 +527,9 @@ std::optional<proto::Reply> Service::run_automatic(const Start& start,
     spdlog::info("{} run {}: started, {} poses", to_string(start.kind), id, total);
     post(proto::ok_reply(Fields().add("run", id).add("poses", total)));
   };
-  auto outcome =
-      calibrator_.run_auto(start.kind, start.target, start.poses.value_or(0), start.resume, started);
+  auto outcome = start.from ? calibrator_.robot_from(*start.from, started)
+                            : calibrator_.run_auto(start.kind, start.target, start.poses.value_or(0),
+                                                   start.resume, started);
   if (!outcome) {
     spdlog::error("run: {}", outcome.error().message);
     return error_reply(outcome.error());

@@ -63,6 +63,8 @@ class Service {
     std::optional<int> poses;
     std::optional<std::string> resume;
     std::optional<TargetKind> target;  // none: the kind's usual one (or the resumed run's)
+    std::optional<std::string> from =
+        std::nullopt;  // ROBOT START from=: the sensor run whose views it reuses
   };
   std::optional<proto::Reply> run_automatic(const Start& start,
                                             const std::function<void(proto::Reply)>& post);

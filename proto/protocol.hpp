@@ -95,6 +95,7 @@ struct RobotStart {
   static constexpr std::string_view kName = "ROBOT START";
   std::optional<int> poses;
   std::optional<std::string> resume;
+  std::optional<std::string> from;  // valid_id(): a sensor run whose views it reuses; alone
   bool operator==(const RobotStart&) const = default;
 };
 struct RobotResult {

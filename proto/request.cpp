@@ -117,7 +117,7 @@ std::expected<StartValues, ProtoError> start_values(const Values& values) {
   return StartValues{*poses, std::move(*resume)};
 }
 
-// SENSOR START and ROBOT START.
+// SENSOR START.
 template <typename Start>
 Parsed run_start(Args args) {
   const auto values = parameters(Start::kName, args, {"poses", "resume"});
@@ -140,6 +140,19 @@ Parsed targeted_start(Args args, std::initializer_list<std::string_view> targets
     return bad_request(
         fmt::format("target: expected {}, got \"{}\"", fmt::join(targets, ", "), *(*values)[2]));
   return Start{.poses = start->poses, .resume = std::move(start->resume), .target = std::move(target)};
+}
+
+// ROBOT START: a run start, or from=<id>, a sensor run's views calibrated again (nothing moves).
+Parsed robot_start(Args args) {
+  const auto values = parameters(RobotStart::kName, args, {"poses", "resume", "from"});
+  if (!values) return std::unexpected(values.error());
+  auto start = start_values(*values);
+  if (!start) return std::unexpected(start.error());
+  auto from = id_value("from", (*values)[2]);
+  if (!from) return std::unexpected(from.error());
+  if (*from && (start->poses || start->resume))
+    return bad_request("from: cannot be combined with poses or resume (the run is the sensor run's views)");
+  return RobotStart{.poses = start->poses, .resume = std::move(start->resume), .from = std::move(*from)};
 }
 
 Parsed calib_start(Args args) {
@@ -185,7 +198,7 @@ constexpr Command kCommands[] = {
     {SensorResult::kName, no_parameters<SensorResult>},
     {VerifyStart::kName, verify_start},
     {VerifyResult::kName, no_parameters<VerifyResult>},
-    {RobotStart::kName, run_start<RobotStart>},
+    {RobotStart::kName, robot_start},
     {RobotResult::kName, no_parameters<RobotResult>},
     {Runs::kName, runs},
     {Auth::kName, auth},

@@ -275,6 +275,43 @@ TEST_F(Daemon, ARobotRunCorrectsTheArmForTheRunsAfterIt) {
   EXPECT_LT(K_after, K_before);
 }
 
+// ROBOT START from=<sensor run> (DESIGN.md 13): that run's views calibrate the robot again without a move:
+// the robot stands where it stood, the robot run holds the sensor run's captures with their joints, and
+// its model is accepted. A run that is not a sensor run, or none, is refused.
+TEST_F(Daemon, ARobotRunFromASensorRunsViewsMovesNothing) {
+  auto daemon = start_sim_daemon_in(kCalibratedSensor);
+  Plc plc(port_);
+  ASSERT_TRUE(plc.connect());
+  const proto::Reply sensor = plc.ask("SENSOR START");
+  ASSERT_TRUE(sensor.ok) << sensor.message;
+  ASSERT_EQ(plc.wait_run().get("state").value_or(""), "done");
+  const std::string sensor_run(sensor.get("run").value_or(""));
+  EXPECT_EQ(plc.ask("ROBOT START from=nothing-here").code, proto::Code::not_found);
+  const std::string pose(plc.get("POSE", "pose"));
+
+  const proto::Reply started = plc.ask("ROBOT START from=" + sensor_run);
+  ASSERT_TRUE(started.ok) << started.message;
+  const proto::Reply end = plc.wait_run();
+  ASSERT_EQ(end.get("state").value_or(""), "done") << end.get("error").value_or("");
+  EXPECT_EQ(plc.get("POSE", "pose"), pose);
+  const proto::Reply r = plc.ask("ROBOT RESULT");
+  ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(r.get("views").value_or(""), "20/20");
+  EXPECT_LT(std::stod(std::string(r.get("rms_px").value_or("9"))),
+            std::stod(std::string(r.get("rms_px_nominal").value_or("0"))));
+  const fs::path runs = dir_ / "data" / "runs";
+  const nlohmann::json from = read_json(runs / sensor_run / "dataset.json");
+  const nlohmann::json copy = read_json(runs / std::string(started.get("run").value_or("")) / "dataset.json");
+  ASSERT_EQ(copy["captures"].size(), from["captures"].size());
+  for (size_t i = 0; i < copy["captures"].size(); ++i) {
+    EXPECT_EQ(copy["captures"][i]["id"], from["captures"][i]["id"]);
+    EXPECT_EQ(copy["captures"][i]["joints"], from["captures"][i]["joints"]);
+  }
+  const proto::Reply not_sensor = plc.ask("ROBOT START from=" + std::string(started.get("run").value_or("")));
+  EXPECT_EQ(not_sensor.code, proto::Code::busy) << not_sensor.message;
+  EXPECT_NE(not_sensor.message.find("is a robot run"), std::string::npos) << not_sensor.message;
+}
+
 TEST_F(Daemon, SurvivesSigkillMidRunAndResumesWithEveryAcknowledgedCapture) {
   auto daemon = start_sim_daemon_in(kCalibratedSensorIdealArm);
   std::string run;

@@ -79,8 +79,10 @@ TEST(ParseRequest, EveryCommandInAnyCase) {
       {"VERIFY START target=sphere resume=v1",
        VerifyStart{.poses = std::nullopt, .resume = "v1", .target = "sphere"}},
       {"VERIFY RESULT", VerifyResult{}},
-      {"ROBOT START", RobotStart{.poses = std::nullopt, .resume = std::nullopt}},
-      {"robot start poses=40", RobotStart{.poses = 40, .resume = std::nullopt}},
+      {"ROBOT START", RobotStart{.poses = std::nullopt, .resume = std::nullopt, .from = std::nullopt}},
+      {"robot start poses=40", RobotStart{.poses = 40, .resume = std::nullopt, .from = std::nullopt}},
+      {"ROBOT START from=20261220-021626",
+       RobotStart{.poses = std::nullopt, .resume = std::nullopt, .from = "20261220-021626"}},
       {"ROBOT RESULT", RobotResult{}},
       {"RUNS", Runs{}},
       {"runs", Runs{}},
@@ -138,6 +140,10 @@ TEST(ParseRequest, ArityAndKeywords) {
   expect_bad("CALIB START target=sawtooth", "target: expected circle, sphere, got \"sawtooth\"");
   expect_bad("VERIFY START poses=16 resume=v1", "resume: cannot be combined with poses");
   expect_bad("VERIFY START foo=1", "VERIFY START: unknown parameter \"foo\" (known: poses, resume, target)");
+  expect_bad("ROBOT", "ROBOT: expected START or RESULT");
+  expect_bad("ROBOT START from=s1 poses=20", "from: cannot be combined with poses or resume");
+  expect_bad("ROBOT START from=../etc", "from: ");
+  expect_bad("ROBOT START target=circle", "ROBOT START: unknown parameter \"target\" (known: poses, resume, from)");
   expect_bad("LASER", "LASER: expected ON or OFF");
   expect_bad("LASER BLINK", "LASER: expected ON or OFF, got \"BLINK\"");
   expect_bad("LASER on=1", "got \"on=1\"");

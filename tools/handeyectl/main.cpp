@@ -184,13 +184,19 @@ void compare_with_truth(const proto::Reply& result, const std::string& truth_fil
 
 // CALIB START, SENSOR START, VERIFY START or ROBOT START (family "CALIB", ...); with `wait`, then its
 // RESULT.
-int run_start(const Options& o, const std::string& family, int poses, const std::string& resume,
-              const std::string& target, bool wait, const std::string& truth) {
+struct StartArgs {
+  int poses = 0;
+  std::string resume, target, from;  // from: ROBOT START's sensor run
+};
+
+int run_start(const Options& o, const std::string& family, const StartArgs& a, bool wait,
+              const std::string& truth) {
   Client client(o);
   std::string line = family + " START";
-  if (poses > 0) line += fmt::format(" poses={}", poses);
-  if (!resume.empty()) line += " resume=" + resume;
-  if (!target.empty()) line += " target=" + target;
+  if (a.poses > 0) line += fmt::format(" poses={}", a.poses);
+  if (!a.resume.empty()) line += " resume=" + a.resume;
+  if (!a.target.empty()) line += " target=" + a.target;
+  if (!a.from.empty()) line += " from=" + a.from;
   auto started = client.request(line);
   if (!started) return 2;
   if (!wait || !started->ok) return print(o, *started);
@@ -256,23 +262,25 @@ int main(int argc, char** argv) {
   send->add_option("line", raw)->required();
   send->callback([&] { code = one(o, raw); });
 
-  int poses = 0;
-  std::string resume, truth, target;
+  StartArgs start_args;
+  std::string truth;
   bool wait = false;
   // `calib start`, `sensor start`, `verify start` and `robot start`: the same options, and the targets a run
   // may be on.
   auto add_start = [&](CLI::App* family, const std::string& name, std::vector<std::string> targets) {
     auto* start = family->add_subcommand("start", "Start an automatic run (or resume one)");
     if (!targets.empty())
-      start->add_option("--target", target, "The target to run on (default: the circle)")
+      start->add_option("--target", start_args.target, "The target to run on (default: the circle)")
           ->check(CLI::IsMember(targets));
-    start->add_option("--poses", poses, "Number of poses (default: the configured plan)")
+    start->add_option("--poses", start_args.poses, "Number of poses (default: the configured plan)")
         ->check(CLI::Range(6, 500));
-    start->add_option("--resume", resume, "Continue this interrupted run");
+    start->add_option("--resume", start_args.resume, "Continue this interrupted run");
+    if (name == "ROBOT")
+      start->add_option("--from", start_args.from, "Calibrate from this sensor run's views (nothing moves)");
     start->add_flag("--wait", wait, "Follow the run to its end and print the result");
     start->add_option("--truth", truth,
                       "With --wait: compare the result's tool with this truth file (handeyed --sim)");
-    start->callback([&, name] { code = run_start(o, name, poses, resume, target, wait, truth); });
+    start->callback([&, name] { code = run_start(o, name, start_args, wait, truth); });
   };
   auto* calib = app.add_subcommand("calib", "Hand-eye calibration runs")->require_subcommand(1);
   add_start(calib, "CALIB", {"circle", "sphere"});
