@@ -115,7 +115,8 @@ add_test(NAME systemd_install
 # files and modes, the conffile, the maintainer scripts (postinst run on the scratch root), the installed
 # unit through systemd-analyze verify, and the installed handeyed --check-config on the installed
 # configuration. cpack, like cmake --install, writes the build tree's install_manifest.txt and
-# systemd/installed/: the two tests take turns.
+# systemd/installed/: the two tests take turns (here, and by flock on BUILD/install_tree.lock with another
+# ctest of the same build tree).
 add_test(NAME systemd_deb
          COMMAND bash ${tests}/deb.sh ${CMAKE_CPACK_COMMAND} ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/deb-test
                  "${SYSTEMD_ANALYZE}" ${tests}/sensor.yaml)

@@ -7,10 +7,12 @@
 #                                           every key the sources read (daemon/config.cpp, the
 #                                           driver registry daemon/devices.cpp) is in the file, and with
 #                                           every commented default uncommented the file still passes
+# Each run works in a new directory DIR.XXXXXX (mktemp -d), removed when it passes: two copies of the
+# suite in one build tree at once do not share it.
 set -euo pipefail
 mode=$1 handeyed=$2 config=$3 dir=$4 sensor=$5 source=${6:-}
-rm -rf "$dir"
-mkdir -p "$dir"
+dir=$(mktemp -d "$dir.XXXXXX")
+trap '[ $? -ne 0 ] || rm -rf "$dir"' EXIT
 cp "$config" "$dir/handeyed.toml"
 cp "$sensor" "$dir/sensor.yaml"
 cp "$(dirname "$0")/robot.json" "$dir/robot.json"  # the controller's model robot.model names, when set

@@ -6,6 +6,10 @@
 # systemd-analyze verify, and the installed handeyed --check-config on the installed configuration:
 # refused as shipped (no sensor model), passed with SENSOR beside it.
 #   deb.sh CPACK BUILD_DIR WORK_DIR SYSTEMD_ANALYZE SENSOR
+# Each run works in a new directory WORK_DIR.XXXXXX (mktemp -d), removed when it passes; cpack installs the
+# build tree (its install_manifest.txt, systemd/installed/) holding BUILD_DIR/install_tree.lock, as
+# install.sh does: two copies of the suite in one build tree at once take turns there, not only the tests
+# of one ctest (RESOURCE_LOCK).
 set -uo pipefail
 cpack=$1 build=$2 work=$3 analyze=$4 sensor=$5
 if ! command -v dpkg-shlibdeps >/dev/null; then
@@ -17,9 +21,9 @@ if [ -z "$analyze" ] || [ ! -x "$analyze" ]; then
   exit 77
 fi
 
-rm -rf "$work"
-mkdir -p "$work"
-if ! "$cpack" --config "$build/CPackConfig.cmake" -B "$work/package" >"$work/cpack.log" 2>&1; then
+work=$(mktemp -d "$work.XXXXXX") || exit 1
+if ! flock "$build/install_tree.lock" "$cpack" --config "$build/CPackConfig.cmake" -B "$work/package" \
+  >"$work/cpack.log" 2>&1; then
   cat "$work/cpack.log"
   echo "FAIL: cpack"
   exit 1
@@ -106,4 +110,5 @@ rc=$?
 echo "$out"
 check "with sensor.yaml, --check-config passes the installed configuration" test $rc -eq 0
 
+((fail)) || rm -rf "$work"
 exit $fail

@@ -2,13 +2,18 @@
 # cmake --install into a DESTDIR: every file where systemd and the unit expect it, the unit naming the
 # installed binary and configuration, and a second install keeping an edited configuration.
 #   install.sh CMAKE BUILD_DIR DESTDIR UNITDIR SYSUSERSDIR CONFIG_DIR BINDIR DOC_DIR PREFIX
-# Directories may be relative to PREFIX, as in the install rules.
+# Directories may be relative to PREFIX, as in the install rules. Each run installs into a new directory
+# DESTDIR.XXXXXX (mktemp -d), removed when it passes, holding BUILD_DIR/install_tree.lock throughout: an
+# install writes the build tree's install_manifest.txt and systemd/installed/ (so does deb.sh's cpack),
+# and two copies of the suite in one build tree at once must take turns there too.
 set -euo pipefail
 cmake=$1 build=$2 dest=$3 unitdir=$4 sysusersdir=$5 configdir=$6 bindir=$7 docdir=$8 prefix=$9
 full() { case $1 in /*) echo "$1" ;; *) echo "$prefix/$1" ;; esac; }
 unitdir=$(full "$unitdir") sysusersdir=$(full "$sysusersdir")
 
-rm -rf "$dest"
+dest=$(mktemp -d "$dest.XXXXXX")
+exec 9>"$build/install_tree.lock"
+flock 9
 DESTDIR=$dest "$cmake" --install "$build" >"$dest.log" 2>&1 || { cat "$dest.log"; exit 1; }
 
 fail=0
@@ -49,4 +54,5 @@ else
 fi
 expect -f "$configdir/handeyed.toml.default"
 
+((fail)) || rm -rf "$dest" "$dest.log"
 exit $fail

@@ -8,6 +8,9 @@
 #
 #   isolation_test.sh NETNS_SH HANDEYED TEST_PROGRAM GTEST_FILTER WORK_DIR
 #
+# Each run works in a new directory WORK_DIR.XXXXXX (mktemp -d), kept when it fails: two copies of the
+# suite in one build tree at once do not remove each other's cell log.
+#
 # Exits 77 (skipped) where network namespaces cannot be made.
 set -u
 
@@ -19,7 +22,7 @@ shift
 netns=$1 handeyed=$2 program=$3 filter=$4 work=$5
 
 ip link set lo up || exit 1
-rm -rf "$work" && mkdir -p "$work" || exit 1
+work=$(mktemp -d "$work.XXXXXX") || exit 1
 "$handeyed" --sim --data-dir "$work/data" >"$work/handeyed.log" 2>&1 &
 cell=$!
 trap 'kill $cell 2>/dev/null; wait $cell 2>/dev/null' EXIT
