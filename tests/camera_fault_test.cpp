@@ -126,6 +126,10 @@ TEST(AravisCameraFaults, FrameNotThereInTimeIsLostNotIncomplete) {
   EXPECT_EQ(r.error().kind, ErrorKind::timeout);
   EXPECT_EQ(rig.camera.stats().timeouts, 1);
   EXPECT_EQ(rig.camera.stats().incomplete, 0);
+  // The fake camera ticks at 25 Hz, later under load: a tick that had not come within the 40 ms leaves the
+  // fault to the next stream's first frame, which is not what this test is about. Cancelled: whether or not
+  // the broken frame was sent, the acquisition has stopped (the grab closed the camera).
+  rig.sim->fail_next_frames(0);
   // The late, incomplete frame does not come back as the next grab's: that one is on a new stream.
   std::this_thread::sleep_for(300ms);
   const cv::Mat next = noise(2);
