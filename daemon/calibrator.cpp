@@ -4,7 +4,6 @@
 #include <spdlog/spdlog.h>
 
 #include <cassert>
-#include <future>
 #include <nlohmann/json.hpp>
 
 #include "calib/verify.hpp"
@@ -429,16 +428,10 @@ Result<RunOutcome> Calibrator::solve_run() {
   const std::string& id = current_->record().id;
   const bool sensor_run = current_->record().kind == RunKind::sensor;
   const auto evaluation = evaluation_of(current_->record().kind, current_->index().kind());
-  // The solve takes seconds, minutes on a loaded machine, and the worker's idle keep-alive waits for this
-  // job: Remote Ethernet is kept alive meanwhile, or a controller whose timeout passes closes it and stops
-  // the program, and the next run finds its pose server gone.
-  const auto evaluate = [&](const Evaluation& e) {
-    auto solving = std::async(std::launch::async, [&] { return e.evaluate(current_->path(), id); });
-    while (solving.wait_for(std::chrono::seconds(1)) != std::future_status::ready) keep_alive();
-    return solving.get();
-  };
-  auto outcome =
-      evaluation ? evaluate(**evaluation) : Result<RunOutcome>(std::unexpected(evaluation.error()));
+  // The worker's idle keep-alive waits for this job: the robot is kept alive while the run solves.
+  auto outcome = evaluation
+                     ? engine_.keeping_alive([&] { return (*evaluation)->evaluate(current_->path(), id); })
+                     : Result<RunOutcome>(std::unexpected(evaluation.error()));
   if (outcome) check_against_sensor_run(*outcome);
   Result<void> written = outcome ? keep(*outcome) : std::unexpected(outcome.error());
   const bool accepted = written && outcome->accepted;

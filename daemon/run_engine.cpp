@@ -72,14 +72,14 @@ Result<RunEngine::Take> RunEngine::take(const std::string& id, const RunTarget& 
   if (!reading) return lost(reading.error(), "robot: ");
   hooks_.pose(reading->pose);
   hooks_.phase(RunPhase::processing);
-  return Take{{id, *reading, target.measure(frames->first.image, frames->second.image)},
-              std::move(frames->first),
-              std::move(frames->second)};
+  auto measurement = keeping_alive([&] { return target.measure(frames->first.image, frames->second.image); });
+  return Take{{id, *reading, std::move(measurement)}, std::move(frames->first), std::move(frames->second)};
 }
 
 Result<CaptureOutcome> RunEngine::record(RunDir& run, const Take& take) {
-  if (auto ok = run.add_capture(take.outcome.id, take.outcome.flange, take.laser_on, take.laser_off); !ok)
-    return std::unexpected(ok.error());
+  auto added = keeping_alive(
+      [&] { return run.add_capture(take.outcome.id, take.outcome.flange, take.laser_on, take.laser_off); });
+  if (!added) return std::unexpected(added.error());
   return take.outcome;
 }
 

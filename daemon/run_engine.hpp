@@ -9,6 +9,7 @@
 
 #include <chrono>
 #include <functional>
+#include <future>
 #include <memory>
 #include <string>
 
@@ -66,6 +67,16 @@ class RunEngine {
   Result<void> set_laser(bool on);
   // The robot's keep_alive() once connected (an unconnected robot has nothing to keep).
   Result<void> keep_alive();
+  // f() on a thread of its own while this one keeps the robot alive (keep_alive() every second): work that
+  // asks nothing of the robot (measuring and writing a capture, solving a run) takes seconds, minutes on a
+  // loaded machine, and a controller closes Remote Ethernet silent past its timeout and stops the program:
+  // its pose server is then gone for good.
+  template <typename F>
+  auto keeping_alive(F&& f) {
+    auto work = std::async(std::launch::async, std::forward<F>(f));
+    while (work.wait_for(std::chrono::seconds(1)) != std::future_status::ready) (void)keep_alive();
+    return work.get();
+  }
 
   // One capture where the robot stands, recorded in `run` under `id`.
   Result<CaptureOutcome> capture_here(RunDir& run, const std::string& id, const RunTarget& target);
