@@ -84,6 +84,27 @@ std::string run_of(const std::optional<nlohmann::json>& result) {
              : std::string();
 }
 
+// ROBOT START from=: a sensor run's captures into a robot run; the first failure, if any.
+std::optional<Error> copy_views(const LoadedDataset& views, RunDir& run) {
+  std::optional<Error> failed;
+  each_capture(
+      views,
+      [&](const DatasetCapture& c, cv::Mat on, cv::Mat off) {
+        const auto frame = [](cv::Mat image) {
+          Frame f;
+          f.image = std::move(image);
+          return f;
+        };
+        if (auto ok = run.add_capture(c.id, {c.pose, c.joints}, frame(on), frame(off), c.board);
+            !ok && !failed)
+          failed = ok.error();
+      },
+      [&](const DatasetCapture&, const Error& why) {
+        if (!failed) failed = why;
+      });
+  return failed;
+}
+
 }  // namespace
 
 Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& store)
@@ -426,22 +447,7 @@ Result<RunOutcome> Calibrator::robot_from(const std::string& sensor_run,
       store_.create({.kind = RunKind::robot, .plan = source->record().plan, .sensor_run = status().sensor},
                     std::move(index), config_.sensor, config_.camera.format);
   if (!run) return refuse_start(run.error());
-  std::optional<Error> copy_failed;
-  each_capture(
-      *views,
-      [&](const DatasetCapture& c, cv::Mat on, cv::Mat off) {
-        const auto frame = [](cv::Mat image) {
-          Frame f;
-          f.image = std::move(image);
-          return f;
-        };
-        if (auto ok = run->add_capture(c.id, {c.pose, c.joints}, frame(on), frame(off), c.board);
-            !ok && !copy_failed)
-          copy_failed = ok.error();
-      },
-      [&](const DatasetCapture&, const Error& why) {
-        if (!copy_failed) copy_failed = why;
-      });
+  const std::optional<Error> copy_failed = engine_.keeping_alive([&] { return copy_views(*views, *run); });
   accepted_.clear();
   const int total = static_cast<int>(run->record().plan.size());
   begin(std::move(*run), total);
@@ -550,8 +556,10 @@ Result<RunOutcome> Calibrator::solve_run() {
   const std::string& id = current_->record().id;
   const RunKind kind = current_->record().kind;
   const auto evaluation = evaluation_of(current_->record().kind, current_->index().kind());
-  auto outcome = evaluation ? (*evaluation)->evaluate(current_->path(), id)
-                            : Result<RunOutcome>(std::unexpected(evaluation.error()));
+  // The worker's idle keep-alive waits for this job: the robot is kept alive while the run solves.
+  auto outcome = evaluation
+                     ? engine_.keeping_alive([&] { return (*evaluation)->evaluate(current_->path(), id); })
+                     : Result<RunOutcome>(std::unexpected(evaluation.error()));
   if (outcome) check_against_sensor_run(*outcome);
   Result<void> written = outcome ? keep(*outcome) : std::unexpected(outcome.error());
   const bool accepted = written && outcome->accepted;
