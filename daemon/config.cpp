@@ -298,9 +298,28 @@ Result<void> apply_daemon_section(const std::filesystem::path& file, DaemonConfi
   auto f = ConfigFile::load(file);
   if (!f) return std::unexpected(f.error());
   read_daemon(*f, config);
+  // [validate] as read_run, read_chessboard, read_robot_calib and read_sawtooth read it (same bounds).
+  ValidationLimits& v = config.run.limits;
+  v.min_used = f->integer("validate.min_used", v.min_used, 3, 500);
+  v.max_K_mm = f->number("validate.max_K_mm", v.max_K_mm, 0.0, kBig);
+  v.max_std_mm = f->number("validate.max_std_mm", v.max_std_mm, 0.0, kBig);
+  v.max_std_deg = f->number("validate.max_std_deg", v.max_std_deg, 0.0, 180.0);
+  SensorLimits& s = config.chessboard.limits;
+  s.min_used = f->integer("validate.sensor_min_views", s.min_used, 6, 500);
+  s.max_rms_px = f->number("validate.sensor_max_rms_px", s.max_rms_px, 0.0, 100.0);
+  s.max_plane_rms_mm = f->number("validate.sensor_max_plane_rms_mm", s.max_plane_rms_mm, 0.0, 100.0);
+  if (config.chessboard.plan.poses < s.min_used)
+    f->reject("validate.sensor_min_views", fmt::format("{} views (chessboard.poses) can never make {}",
+                                                       config.chessboard.plan.poses, s.min_used));
+  config.chessboard.calib.min_views = std::min(config.chessboard.calib.min_views, s.min_used);
+  config.robot_calib.max_rms_px =
+      f->number("validate.robot_max_rms_px", config.robot_calib.max_rms_px, 0.0, 100.0);
+  config.sawtooth.max_spacing_error_mm =
+      f->number("validate.max_spacing_error_mm", config.sawtooth.max_spacing_error_mm, 0.0, kBig);
   if (auto ok = f->finish(); !ok)
-    return fail(ErrorKind::invalid,
-                fmt::format("{}\n(with --sim only [daemon] is read from it)", ok.error().message));
+    return fail(
+        ErrorKind::invalid,
+        fmt::format("{}\n(with --sim only [daemon] and [validate] are read from it)", ok.error().message));
   return {};
 }
 

@@ -115,8 +115,9 @@ struct DaemonConfig {
 Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file);
 // The file handles the configured clients of both interfaces and a run need at most.
 std::uintmax_t file_handles_needed(const DaemonConfig& config);
-// Only the [daemon] section of `file` over `config` (handeyed --sim --config FILE): any other section in
-// it is an error.
+// Only the [daemon] and [validate] sections of `file` over `config` (handeyed --sim --config FILE): where
+// the interfaces listen and who may use them, and what a run must meet to be accepted; any other section
+// in it is an error.
 Result<void> apply_daemon_section(const std::filesystem::path& file, DaemonConfig& config);
 
 // The target's pose in the base frame: configured, or where the taught pose puts it under the nominal X

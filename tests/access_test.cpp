@@ -149,7 +149,7 @@ TEST(Auth, TheTokenIsOneWordAsWritten) {
   EXPECT_FALSE(proto::parse_request("AUTH one two"));
 }
 
-// The [daemon] section alone, as handeyed --sim --config reads it.
+// The [daemon] and [validate] sections alone, as handeyed --sim --config reads them.
 class DaemonSection : public ::testing::Test {
  protected:
   Result<void> apply(const std::string& toml) {
@@ -188,6 +188,22 @@ TEST_F(DaemonSection, ReadsTheListsTheTokenAndTheLimits) {
   EXPECT_EQ(config_.access.token, "abcdefghijkl=+/");
   EXPECT_EQ(config_.limits.max_clients, 4);
   EXPECT_EQ(config_.limits.idle_timeout, std::chrono::seconds(30));
+}
+
+// [validate] over the generated configuration: the limits given change, the others keep their values.
+TEST_F(DaemonSection, ReadsTheValidationLimitsToo) {
+  config_.run.limits.max_std_deg = 0.3;
+  ASSERT_TRUE(apply("[validate]\nmax_std_mm = 2.5\nmax_K_mm = 1.0\nrobot_max_rms_px = 0.7\n"));
+  EXPECT_EQ(config_.run.limits.max_std_mm, 2.5);
+  EXPECT_EQ(config_.run.limits.max_K_mm, 1.0);
+  EXPECT_EQ(config_.robot_calib.max_rms_px, 0.7);
+  EXPECT_EQ(config_.run.limits.max_std_deg, 0.3);
+  const auto ok = apply("[validate]\nmax_std_mm = -1\n[sensor]\nfile = \"x.yaml\"\n");
+  ASSERT_FALSE(ok);
+  EXPECT_NE(ok.error().message.find("validate.max_std_mm"), std::string::npos) << ok.error().message;
+  EXPECT_NE(ok.error().message.find("only [daemon] and [validate]"), std::string::npos) << ok.error().message;
+  config_.chessboard.plan.poses = 8;
+  EXPECT_FALSE(apply("[validate]\nsensor_min_views = 10\n"));
 }
 
 TEST_F(DaemonSection, AnIPv6ListenAddressNeedsTheModbusInterfaceOff) {
