@@ -302,7 +302,7 @@ std::string html_spacing_plot(const Report& report) {
   return html_figure(plot.svg(), "The distance between two crest lines as measured, less its nominal value.");
 }
 
-// One figure of the summary: each calibration a dot in its method's column, the method's mean a line.
+// One figure of the summary: each calibration a dot in its group's column, the group's mean a line.
 std::string html_summary_plot(const Report& report, const Quantity& q, size_t k) {
   double top = 0.0;
   for (const auto& values : q.values)
@@ -311,21 +311,27 @@ std::string html_summary_plot(const Report& report, const Quantity& q, size_t k)
   layout.width = kSummaryPlotWidth;
   layout.panel_height = 200;
   layout.left = 64;
-  layout.bottom = 32;  // the methods' names, no axis label
+  const std::vector<int> groups = summary_groups(report);
+  std::vector<std::string> categories;
+  for (int g : groups) categories.push_back(group_name(g));
+  // The groups' names, no axis label: two fit flat; four may need turning (less the axis label's room).
+  layout.bottom = groups.size() > 2 ? SvgPlot::category_margin(categories, layout.panel_width()) - 24 : 32;
   const Range y = nice_range(0.0, top * 1.1);
-  SvgPlot plot(fmt::format("summary-{}", k), layout, {-0.5, 1.5}, y, q.name, "", q.unit);
-  plot.set_categories({std::string(method_name(Method::planar)), std::string(method_name(Method::sphere))});
+  SvgPlot plot(fmt::format("summary-{}", k), layout, {-0.5, static_cast<double>(groups.size()) - 0.5}, y,
+               q.name, "", q.unit);
+  plot.set_categories(categories);
   plot.legend(kMeanColour, Mark::box, "mean");
-  for (Method m : {Method::planar, Method::sphere}) {
-    const std::vector<Quantity::Value>& values = q.values[static_cast<size_t>(m)];
-    const double x = static_cast<double>(m), n = static_cast<double>(values.size());
+  for (size_t column = 0; column < groups.size(); ++column) {
+    const int g = groups[column];
+    const std::vector<Quantity::Value>& values = q.values[static_cast<size_t>(g)];
+    const double x = static_cast<double>(column), n = static_cast<double>(values.size());
     if (values.empty()) continue;
-    const double mean = q.stats(m).mean, px = y.span() / layout.panel_height;
+    const double mean = q.stats(g).mean, px = y.span() / layout.panel_height;
     plot.bar(x - 0.3, x + 0.3, mean - px, mean + px, kMeanColour,
-             fmt::format("{}: mean {} {}", method_name(m), format_mm(mean), q.unit));
+             fmt::format("{}: mean {} {}", group_name(g), format_mm(mean), q.unit));
     for (size_t i = 0; i < values.size(); ++i) {
       const double spread = n > 1 ? -0.2 + 0.4 * static_cast<double>(i) / (n - 1) : 0.0;
-      plot.marker(x + spread, values[i].value, method_colour(m), Mark::dot,
+      plot.marker(x + spread, values[i].value, group_colour(g), Mark::dot,
                   fmt::format("{}: {} {}", calibration_label(report, values[i].calibration),
                               format_mm(values[i].value), q.unit));
     }
@@ -344,7 +350,8 @@ std::string html_summary(const Report& report) {
   out +=
       "<p class=\"lead\">Verdict per figure (lower is better; a difference is clear when it exceeds the "
       "pooled sd of the two methods' calibrations):</p>\n<ul class=\"verdicts\">\n";
-  for (const Quantity& q : quantities) out += fmt::format("<li>{}</li>\n", html_escape(verdict(q)));
+  for (const Quantity& q : quantities)
+    for (const std::string& v : verdicts(q)) out += fmt::format("<li>{}</li>\n", html_escape(v));
   out += "</ul>\n<div class=\"plots summary\">\n";
   for (size_t k = 0; k < quantities.size(); ++k) out += html_summary_plot(report, quantities[k], k);
   return out + "</div>\n";
@@ -368,6 +375,7 @@ std::string html_page(const Report& report, bool each) {
       kStyle);
   out += html_header(report);
   if (wants_summary(report)) out += html_summary(report);
+  if (!report.robot_runs.empty()) out += html_table(robot_runs_table(report));
   if (!each)
     return out + fmt::format(
                      "<p class=\"none\">Per-calibration tables and plots left out for {} calibrations: "

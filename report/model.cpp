@@ -20,6 +20,8 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 constexpr std::string_view kVerifiedResultFile = "verified-result.json";  // as daemon/evaluation names it
+constexpr std::string_view kRobotModelFile = "active-robot.json";         // as daemon/evaluation names it
+constexpr std::string_view kRobotCalibFormat = "handeye-robot-calib/1";   // as calib/robot_calib writes it
 // Two documents name the same X when every element agrees this closely: a copy written with fewer digits
 // still matches, two calibrations never do.
 constexpr double kSameXTolerance = 1e-6;
@@ -110,6 +112,23 @@ std::vector<CaptureRow> report_captures(const json& doc) {
   return rows;
 }
 
+// Whether the calibration's flange poses came through a robot run's corrected model, and which: the
+// daemon's run.json names it (robot_run), and the run holds the model (active-robot.json, with its run).
+Result<void> report_robot_model_of(const fs::path& dir, Calibration& c) {
+  if (fs::exists(dir / "run.json")) {
+    auto record = report_read_json(dir / "run.json");
+    if (!record) return std::unexpected(record.error());
+    c.robot_run = report_string(*record, "robot_run");
+  }
+  if (c.robot_run.empty() && fs::exists(dir / kRobotModelFile)) {
+    auto model = report_read_json(dir / kRobotModelFile);
+    if (!model) return std::unexpected(model.error());
+    c.robot_run = report_string(*model, "run");
+  }
+  c.robot_corrected = !c.robot_run.empty() || fs::exists(dir / kRobotModelFile);
+  return {};
+}
+
 Result<Calibration> report_calibration(const fs::path& dir, const json& doc, const fs::path& file) {
   Calibration c;
   c.dir = dir;
@@ -129,6 +148,11 @@ Result<Calibration> report_calibration(const fs::path& dir, const json& doc, con
     c.captures_recorded = static_cast<int>(n);
   c.captures = report_captures(doc);
   c.warnings = report_strings(doc, "warnings");
+  if (const auto std_dev = doc.find("std"); std_dev != doc.end() && std_dev->is_object()) {
+    c.std_translation_mm = report_vec3_at(*std_dev, "translation_mm").value_or(c.std_translation_mm);
+    c.std_rotation_deg = report_vec3_at(*std_dev, "rotation_deg").value_or(c.std_rotation_deg);
+  }
+  if (auto ok = report_robot_model_of(dir, c); !ok) return std::unexpected(ok.error());
   return c;
 }
 
@@ -182,6 +206,22 @@ Result<Verification> report_verification(const fs::path& dir, const json& doc, c
   v.std_mm = per_axis_std(base);
   v.accepted = report_bool(doc, "accepted");
   return v;
+}
+
+RobotRun report_robot_run(const fs::path& dir, const json& doc) {
+  RobotRun r;
+  r.dir = dir;
+  r.run = report_string(doc, "run");
+  r.accepted = report_bool(doc, "accepted");
+  if (const auto rms = doc.find("reprojection_rms_px"); rms != doc.end() && rms->is_object()) {
+    r.rms_px = report_number(*rms, "corrected");
+    r.rms_px_nominal = report_number(*rms, "nominal");
+  }
+  if (const auto it = doc.find("identified"); it != doc.end() && it->is_array())
+    r.identified = static_cast<int>(it->size());
+  if (const auto it = doc.find("views"); it != doc.end() && it->is_array())
+    r.views = static_cast<int>(it->size());
+  return r;
 }
 
 // One of table4's entries; the mean and RMSE come from its rounds when the entry lacks them.
@@ -305,11 +345,14 @@ Result<void> report_read_dir(const fs::path& dir, Report& report, std::vector<Re
     report.calibrations.push_back(std::move(*c));
   } else if (format == kVerifyFormat || format == kMeasureFormat) {
     pending.push_back({dir, std::move(*doc), format == kVerifyFormat});
+  } else if (format == kRobotCalibFormat) {
+    report.robot_runs.push_back(report_robot_run(dir, *doc));
   } else {
-    return fail(ErrorKind::invalid,
-                fmt::format("{}: format '{}': expected {} (a calibration), {} (a repeatability verification) "
-                            "or {} (a sawtooth measurement)",
-                            file.string(), format, kResultFormat, kVerifyFormat, kMeasureFormat));
+    return fail(
+        ErrorKind::invalid,
+        fmt::format("{}: format '{}': expected {} (a calibration), {} (a repeatability verification), "
+                    "{} (a sawtooth measurement) or {} (a robot calibration)",
+                    file.string(), format, kResultFormat, kVerifyFormat, kMeasureFormat, kRobotCalibFormat));
   }
   return {};
 }
@@ -351,6 +394,11 @@ std::string_view method_name(Method m) {
 
 std::string_view target_name(Target t) {
   return t == Target::circle ? "circle" : "sphere";
+}
+
+std::string group_name(int group) {
+  return fmt::format("{}{}", method_name(group_method(group)),
+                     group_corrected(group) ? " + robot calib" : "");
 }
 
 int Calibration::used_count() const {
@@ -401,14 +449,24 @@ Result<Truth> load_truth(const fs::path& file) {
 }
 
 XError x_error(const Report& report, const Calibration& c) {
-  if (!report.truth) return {};
+  if (!report.truth || c.robot_corrected) return {};
   const Eigen::Isometry3d X(c.X), &X_true = report.truth->X;
   return {(X.translation() - X_true.translation()).norm(),
           Eigen::AngleAxisd(X.linear() * X_true.linear().transpose()).angle() * 180.0 / std::numbers::pi};
 }
 
+Coverage coverage(const Report& report, const Calibration& c) {
+  const XError e = x_error(report, c);
+  auto within = [](double error, const Eigen::Vector3d& std_dev) -> std::optional<bool> {
+    if (!std::isfinite(error) || !std_dev.allFinite()) return std::nullopt;
+    return error <= 2.0 * std_dev.norm();
+  };
+  return {within(e.translation_mm, c.std_translation_mm), within(e.rotation_deg, c.std_rotation_deg)};
+}
+
 double mean_error_mm(const Report& report, const Verification& v) {
   if (!report.truth || !v.target) return kNotGiven;
+  if (v.calibration >= 0 && report.calibrations[v.calibration].robot_corrected) return kNotGiven;
   const std::optional<Eigen::Vector3d>& centre =
       *v.target == Target::circle ? report.truth->circle : report.truth->sphere;
   return centre ? (v.mean_base - *centre).norm() : kNotGiven;

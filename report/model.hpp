@@ -1,7 +1,10 @@
 #pragma once
 // What `handeye report` reads from run directories (DESIGN.md 10): calibrations (handeye-result/1), the
 // repeatability verifications that checked them (handeye-verify/1, the paper's Table 3) and the sawtooth
-// measurements made with them (handeye-measure/1, Table 4), each tied to its calibration. Numbers are
+// measurements made with them (handeye-measure/1, Table 4), each tied to its calibration; robot runs
+// (handeye-robot-calib/1, DESIGN.md 13) are listed, and a calibration made through a robot run's corrected
+// model (run.json robot_run, or active-robot.json in its directory) is told from one made with the
+// controller's poses. Numbers are
 // taken from the documents as their commands wrote them (K is calib/verify's); only what no document
 // holds is derived here (the per-axis standard deviations, and the errors against the simulator's truth
 // when one is given). Not given is NaN, never 0.
@@ -29,6 +32,17 @@ std::string_view method_name(Method m);  // "planar target", "sphere"
 enum class Target { circle, sphere };
 std::string_view target_name(Target t);  // "circle", "sphere"
 
+// The columns of the summary: each method with the controller's flange poses, then each through a robot
+// run's corrected model ("+ robot calib"). Group of a calibration: its method, + 2 when corrected.
+inline constexpr int kGroups = 4;
+std::string group_name(int group);  // "planar target", "sphere", "planar target + robot calib", ...
+inline Method group_method(int group) {
+  return group % 2 == 0 ? Method::planar : Method::sphere;
+}
+inline bool group_corrected(int group) {
+  return group >= 2;
+}
+
 struct CaptureRow {
   std::string id;
   bool used = true;
@@ -49,8 +63,28 @@ struct Calibration {
   int captures_recorded = -1;           // daemon runs only
   std::vector<CaptureRow> captures;
   std::vector<std::string> warnings;
+  Eigen::Vector3d std_translation_mm = Eigen::Vector3d::Constant(kNotGiven);  // result.json std
+  Eigen::Vector3d std_rotation_deg = Eigen::Vector3d::Constant(kNotGiven);
+  // Its flange poses came through a robot run's corrected model (DESIGN.md 13): run.json names robot_run,
+  // or the directory holds active-robot.json (whose "run" names it). X is then relative to the corrected
+  // model's flange, and its base frame the corrected model's.
+  bool robot_corrected = false;
+  std::string robot_run;  // that robot run, when named
 
   int used_count() const;
+  int group() const { return static_cast<int>(method) + (robot_corrected ? 2 : 0); }
+};
+
+// A robot run (handeye-robot-calib/1): the arm's corrected model, and how much better it explains the
+// chessboard views than the nominal one.
+struct RobotRun {
+  std::filesystem::path dir;
+  std::string run;
+  std::optional<bool> accepted;
+  double rms_px = kNotGiven;          // reprojection RMS through the corrected model
+  double rms_px_nominal = kNotGiven;  // through the nominal one
+  int identified = -1;                // parameters identified
+  int views = -1;
 };
 
 struct Verification {
@@ -104,6 +138,7 @@ struct Truth {
 
 struct Report {
   std::vector<Calibration> calibrations;
+  std::vector<RobotRun> robot_runs;
   std::vector<Verification> verifications;
   std::vector<Measurement> measurements;
   std::optional<Truth> truth;
@@ -117,12 +152,22 @@ Result<Report> load_report(const std::vector<std::filesystem::path>& dirs);
 // Errors (invalid, io) name the file; a truth without the circle's or the sphere's centre leaves it unset.
 Result<Truth> load_truth(const std::filesystem::path& file);
 
-// A calibration's X against the truth: |t - t_true| and the angle of R R_true^T. NaN without a truth.
+// A calibration's X against the truth: |t - t_true| and the angle of R R_true^T. NaN without a truth, and
+// for a calibration through a corrected robot model: its X is relative to that model's flange, which
+// differs from the true flange by what a robot calibration cannot observe (the parameters it holds at
+// nominal; DESIGN.md 13), so the difference is not an error of X.
 struct XError {
   double translation_mm = kNotGiven, rotation_deg = kNotGiven;
 };
 XError x_error(const Report& report, const Calibration& c);
-// |mean - the true centre of the verification's target|; NaN without a truth, a target or its centre.
+// Whether a calibration's X error is within twice its stated uncertainty (|std| of the translation, of
+// the rotation), per part; nullopt where the error or the std is not given.
+struct Coverage {
+  std::optional<bool> translation, rotation;
+};
+Coverage coverage(const Report& report, const Calibration& c);
+// |mean - the true centre of the verification's target|; NaN without a truth, a target or its centre, and
+// for a calibration through a corrected robot model (its base frame is that model's: see x_error).
 double mean_error_mm(const Report& report, const Verification& v);
 
 // Per-axis sample standard deviation (n - 1) of points; NaN for fewer than two.

@@ -121,7 +121,7 @@ std::string_view series_colour(int calibration) {
 }
 
 std::string calibration_label(const Report& report, int calibration) {
-  return fmt::format("[{}] {}", calibration + 1, method_name(report.calibrations[calibration].method));
+  return fmt::format("[{}] {}", calibration + 1, group_name(report.calibrations[calibration].group()));
 }
 
 std::string format_mm(double v) {
@@ -143,14 +143,26 @@ Table calibrations_table(const Report& report) {
   Table t;
   t.title = "Calibrations (K: eq. 16 over the captures used; RMS of the residuals; mm)";
   const bool truth = report.truth.has_value();
+  const bool stated = std::any_of(report.calibrations.begin(), report.calibrations.end(), [](const auto& c) {
+    return c.std_translation_mm.allFinite() || c.std_rotation_deg.allFinite();
+  });
   t.header = {
       table_row("", {"target", "run", "method", "K", "RMS", "captures used", "accepted", "directory"})};
   t.left_aligned = {true, true, true, true, false, false, false, true, true};
+  // Optional columns, inserted after RMS: the stated uncertainty, then (with the truth) the X error.
+  if (stated) {
+    t.header[0].insert(t.header[0].begin() + 6, {{"|std| (mm)"}, {"|std| (deg)"}});
+    t.left_aligned.insert(t.left_aligned.begin() + 6, {false, false});
+    t.notes.push_back("|std|: the norm of result.json's std of the translation and of the rotation");
+  }
+  const size_t error_at = stated ? 8 : 6;
   if (truth) {
     t.title += "; X against the truth";
-    t.header[0].insert(t.header[0].begin() + 6, {{"X error (mm)"}, {"X error (deg)"}});
-    t.left_aligned.insert(t.left_aligned.begin() + 6, {false, false});
+    t.header[0].insert(t.header[0].begin() + static_cast<long>(error_at),
+                       {{"X error (mm)"}, {"X error (deg)"}});
+    t.left_aligned.insert(t.left_aligned.begin() + static_cast<long>(error_at), {false, false});
     t.notes.push_back("X error: |t - t_true| and the angle of R R_true^T, against the truth given (--truth)");
+    if (stated) t.notes.push_back("*: the X error exceeds twice the stated |std|");
   }
   for (size_t i = 0; i < report.calibrations.size(); ++i) {
     const Calibration& c = report.calibrations[i];
@@ -159,12 +171,19 @@ Table calibrations_table(const Report& report) {
     if (c.captures_recorded > static_cast<int>(c.captures.size()))
       used += fmt::format(" ({} recorded)", c.captures_recorded);
     std::vector<Cell> row = table_row(
-        fmt::format("[{}]", i + 1), {std::string(method_name(c.method)), c.run.empty() ? "offline" : c.run,
+        fmt::format("[{}]", i + 1), {group_name(c.group()), c.run.empty() ? "offline" : c.run,
                                      c.solve_method.empty() ? "-" : c.solve_method, format_mm(c.K_mm),
                                      format_mm(c.rms_mm), used, table_accepted(c.accepted), c.dir.string()});
+    if (stated)
+      row.insert(row.begin() + 6,
+                 {{format_mm(c.std_translation_mm.norm())}, {format_mm(c.std_rotation_deg.norm())}});
     if (truth) {
       const XError e = x_error(report, c);
-      row.insert(row.begin() + 6, {{format_mm(e.translation_mm)}, {format_mm(e.rotation_deg)}});
+      const Coverage cover = coverage(report, c);
+      auto mark = [](const std::optional<bool>& within) { return within == false ? "*" : ""; };
+      row.insert(row.begin() + static_cast<long>(error_at),
+                 {{format_mm(e.translation_mm) + mark(cover.translation)},
+                  {format_mm(e.rotation_deg) + mark(cover.rotation)}});
     }
     row[0].colour = series_colour(index);
     t.rows.push_back(std::move(row));
@@ -173,7 +192,31 @@ Table calibrations_table(const Report& report) {
           "[{}] not accepted: {}", i + 1,
           c.validation.empty() ? "no reason given" : fmt::format("{}", fmt::join(c.validation, "; "))));
     for (const std::string& w : c.warnings) t.notes.push_back(fmt::format("[{}] warning: {}", i + 1, w));
+    if (c.robot_corrected)
+      t.notes.push_back(fmt::format(
+          "[{}] through robot run {}'s corrected model: X relative to its flange, so no X error against the "
+          "true flange",
+          i + 1, c.robot_run.empty() ? "(unnamed)" : c.robot_run));
   }
+  return t;
+}
+
+Table robot_runs_table(const Report& report) {
+  Table t;
+  t.title =
+      "Robot calibrations (reprojection RMS of the chessboard views through the corrected and the "
+      "nominal model, px)";
+  t.header = {
+      table_row("", {"run", "RMS corrected", "RMS nominal", "identified", "views", "accepted", "directory"})};
+  t.left_aligned = {true, true, false, false, false, false, true, true};
+  for (size_t i = 0; i < report.robot_runs.size(); ++i) {
+    const RobotRun& r = report.robot_runs[i];
+    t.rows.push_back(table_row(
+        fmt::format("R{}", i + 1),
+        {r.run.empty() ? "offline" : r.run, format_mm(r.rms_px), format_mm(r.rms_px_nominal),
+         table_count(r.identified), table_count(r.views), table_accepted(r.accepted), r.dir.string()}));
+  }
+  if (t.rows.empty()) t.notes.push_back("no robot run (handeye-robot-calib/1) among the directories given");
   return t;
 }
 

@@ -39,7 +39,8 @@ struct Table {
 };
 
 Table calibrations_table(const Report& report);
-Table table3(const Report& report);  // one column pair (ours, paper) per verification
-Table table4(const Report& report);  // one column group per measurement
+Table robot_runs_table(const Report& report);  // one row per robot run
+Table table3(const Report& report);            // one column pair (ours, paper) per verification
+Table table4(const Report& report);            // one column group per measurement
 
 }  // namespace handeye::report

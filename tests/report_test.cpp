@@ -4,9 +4,10 @@
 // so that the expected tables are worked out by hand below, independent of the code under test; so are the
 // errors against a truth file (--truth). A second set, three planar and three sphere calibrations (as
 // over three noise seeds), each verified on the circle and on the sphere and measuring the sawtooth, checks
-// the summary: mean, sd and range per method, and the verdicts. The HTML pages are checked for being
-// self-contained, then rendered by headless Chromium and the screenshots checked for the plots: each
-// calibration's (or method's) colour in the panels that should show it, and only there.
+// the summary: mean, sd and range per method, and the verdicts; two more planar calibrations made through a
+// robot run's corrected model, and the robot run, check the groups "+ robot calib". The HTML pages are
+// checked for being self-contained, then rendered by headless Chromium and the screenshots checked for the
+// plots: each calibration's (or method's) colour in the panels that should show it, and only there.
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -309,6 +310,57 @@ class ReportCli : public ::testing::Test {
     return cal + rest;
   }
 
+  // After make_seeds(): a robot run (rob-1) and two planar calibrations through its corrected model, one
+  // named by run.json (as the daemon records it), one by the active-robot.json in its directory; each
+  // verified on the circle (K 0.05, 0.07: mean 0.06, sd 0.0141), its mean 0.2 mm off the true centre (not
+  // reported: the corrected model's base frame is not the true one). The seeds' calibrations state a std:
+  // translation |(0, 0.36, 0.48)| = 0.6 mm, rotation |(0, 0.075, 0.1)| = 0.125 deg; twice that covers the
+  // planar target's X errors 0.5, 0.7, 0.9 mm and 0.1, 0.2 deg (not 0.3), the sphere's 1.0 mm only.
+  std::string make_corrected() const {
+    const fs::path at = root_ / "seeds";
+    for (const char* name : {"p0", "p1", "p2", "s0", "s1", "s2"}) {
+      const fs::path file = at / (std::string("cal-") + name) / "result.json";
+      json result = json::parse(slurp(file));
+      result["std"] = {{"translation_mm", {0.0, 0.36, 0.48}}, {"rotation_deg", {0.0, 0.075, 0.1}}};
+      write_json(file, result);
+    }
+    write_json(at / "rob" / "result.json",
+               {{"format", "handeye-robot-calib/1"},
+                {"run", "rob-1"},
+                {"accepted", true},
+                {"reprojection_rms_px", {{"nominal", 2.5}, {"corrected", 0.6}}},
+                {"identified", {"j2.a_mm", "j2.alpha_deg", "j3.a_mm"}},
+                {"views", {{{"id", "0001"}, {"board", 1}}, {{"id", "0002"}, {"board", 2}}}}});
+    std::string dirs = " " + (at / "rob").string();
+    for (auto [name, K] : {std::pair{"rp0", 0.05}, {"rp1", 0.07}}) {
+      const std::string run = std::string("cal-") + name;
+      write_json(at / run / "dataset.json", dataset({{"kind", "circle"}, {"diameter_mm", 35.0}}, 2));
+      write_json(at / run / "result.json", {{"format", "handeye-result/1"},
+                                            {"method", "ml"},
+                                            {"T_flange_sensor", matrix(18.0, -30.0, 329.2)},
+                                            {"K_mm", 0.04},
+                                            {"rms_mm", 0.03},
+                                            {"captures", json::array()},
+                                            {"run", run},
+                                            {"accepted", true}});
+      if (std::string(name) == "rp0")
+        write_json(at / run / "run.json",
+                   {{"format", "handeyed-run/1"}, {"id", run}, {"robot_run", "rob-1"}});
+      else
+        write_json(at / run / "active-robot.json", {{"format", "handeye-robot/1"}, {"run", "rob-1"}});
+      const fs::path verification = at / (std::string("verc-") + name);
+      write_json(verification / "result.json",
+                 {{"format", "handeye-verify/1"},
+                  {"points_base", verify_points(10.2, 20.0, 30.0, K / 0.3, false)},
+                  {"mean_base", {10.2, 20.0, 30.0}},
+                  {"K_mm", K},
+                  {"target", "circle"},
+                  {"result_run", run}});
+      dirs += " " + (at / run).string() + " " + verification.string();
+    }
+    return dirs;
+  }
+
   // The line of out_ that starts (after spaces) with `start`.
   std::string line(const std::string& start) const {
     std::istringstream lines(out_);
@@ -501,6 +553,101 @@ TEST_F(ReportCli, SummaryOverSeeds) {
             "Table 3 K, on the circle (mm): only the planar target's calibrations have it");
   // Two calibrations: the tables follow the summary unasked.
   EXPECT_NE(out_.find("Table 3: repeatability"), std::string::npos) << out_;
+}
+
+void expect_self_contained(const std::string& page);
+
+// make_corrected() works the figures out.
+TEST_F(ReportCli, WithAndWithoutTheRobotCalibration) {
+  std::string dirs = make_seeds();
+  dirs += make_corrected();  // after make_seeds: it adds the std to the seeds' results
+  ASSERT_EQ(run("report" + dirs + " --truth " + (root_ / "seeds" / "truth.json").string()), 0) << err_;
+  for (const char* group :
+       {"planar target: 3 calibrations", "sphere: 3 calibrations",
+        "planar target + robot calib: 2 calibrations", "sphere + robot calib: 0 calibrations"})
+    EXPECT_NE(out_.find(group), std::string::npos) << group << " in\n" << out_;
+  // Per group: n, mean, sd, min..max, the paper's (its method's).
+  EXPECT_EQ(row("Table 3 K, on the circle (mm)"), (Words{"3",
+                                                         "0.2000",
+                                                         "0.1000",
+                                                         "0.1000..0.3000",
+                                                         "0.2145",
+                                                         "3",
+                                                         "0.6000",
+                                                         "0.2646",
+                                                         "0.4000..0.9000",
+                                                         "0.3893",
+                                                         "2",
+                                                         "0.0600",
+                                                         "0.0141",
+                                                         "0.0500..0.0700",
+                                                         "0.2145",
+                                                         "-",
+                                                         "-",
+                                                         "-",
+                                                         "-",
+                                                         "0.3893"}));
+  // No X error or mean's error through a corrected model (its flange and base are not the true ones).
+  EXPECT_EQ(row("X error, translation (mm)"), (Words{"3",
+                                                     "0.7000",
+                                                     "0.2000",
+                                                     "0.5000..0.9000",
+                                                     "-",
+                                                     "3",
+                                                     "1.5000",
+                                                     "0.5000",
+                                                     "1.0000..2.0000",
+                                                     "-",
+                                                     "-",
+                                                     "-",
+                                                     "-",
+                                                     "-",
+                                                     "-",
+                                                     "-",
+                                                     "-",
+                                                     "-",
+                                                     "-",
+                                                     "-"}));
+  EXPECT_EQ(row("mean's error, on the circle (mm)")[10], "-");
+  // pooled sd sqrt((2 * 0.01 + 0.0002) / 3) = 0.0821; 0.14 is 1.7 times it.
+  EXPECT_EQ(
+      line("Table 3 K, on the circle (mm), planar target + robot calib against planar target:"),
+      "Table 3 K, on the circle (mm), planar target + robot calib against planar target: planar target + "
+      "robot calib better on average, 0.0600 against 0.2000 mm; the difference, 0.1400 mm, exceeds the "
+      "spread (pooled sd 0.0821 mm, 1.7 times)");
+  EXPECT_EQ(
+      line("Table 3 K, on the circle (mm): ").rfind("Table 3 K, on the circle (mm): planar target better", 0),
+      0u)
+      << out_;
+  EXPECT_EQ(out_.find("sphere + robot calib against"), std::string::npos) << out_;
+  EXPECT_NE(out_.find("X error within twice the stated |std| (result.json std): planar target: translation 3 "
+                      "of 3, rotation 2 of 3; sphere: translation 1 of 3, rotation 0 of 3"),
+            std::string::npos)
+      << out_;
+  // The robot run, listed apart.
+  EXPECT_EQ(row("R1"),
+            (Words{"rob-1", "0.6000", "2.5000", "3", "2", "yes", (root_ / "seeds" / "rob").string()}));
+
+  ASSERT_EQ(run("report" + dirs + " --each --truth " + (root_ / "seeds" / "truth.json").string()), 0) << err_;
+  // target, run, method, K, RMS, |std| (mm, deg), X error (mm, deg; * beyond twice the std), captures, ...
+  const Words p2 = row("[3]"), corrected = row("[8]");
+  ASSERT_GE(p2.size(), 10u);
+  EXPECT_EQ((Words{p2.begin() + 6, p2.begin() + 11}), (Words{"0.6000", "0.1250", "0.9000", "0.3000*", "0"}));
+  ASSERT_GE(corrected.size(), 14u);
+  EXPECT_EQ((Words{corrected.begin(), corrected.begin() + 14}),
+            (Words{"planar", "target", "+", "robot", "calib", "cal-rp1", "ml", "0.0400", "0.0300", "-", "-",
+                   "-", "-", "0"}));
+  EXPECT_NE(out_.find("[7] through robot run rob-1's corrected model"), std::string::npos) << out_;
+  EXPECT_NE(out_.find("[8] planar target + robot calib: verc-rp1, on the circle"), std::string::npos) << out_;
+
+  // The HTML page: four columns per summary plot, the robot run's table.
+  const fs::path html = root_ / "corrected.html";
+  ASSERT_EQ(run("report" + dirs + " --html " + html.string()), 0) << err_;
+  const std::string page = slurp(html);
+  expect_self_contained(page);
+  for (const char* text : {"planar target + robot calib: 2 calibrations", "Robot calibrations", "rob-1",
+                           "planar target + robot calib against planar target"})
+    EXPECT_NE(page.find(text), std::string::npos) << text;
 }
 
 TEST_F(ReportCli, ErrorsNameTheDirectoryAndFile) {

@@ -1,5 +1,6 @@
 // handeye report DIR... [--truth FILE] [--each] [--html FILE]: the paper's comparison (DESIGN.md 10) for
-// one or more run directories: each calibration (planar target or sphere) with its K, RMS and acceptance;
+// one or more run directories: each calibration (planar target or sphere, with the controller's flange
+// poses or through a robot run's corrected model) with its K, RMS and acceptance, and the robot runs;
 // Tables 3 and 4 side by side per calibration with the paper's figures beside ours; with the simulator's
 // truth, each X's error and each verified mean's. Over several calibrations of a method (say one per noise
 // seed) a summary leads: per method, each figure's mean, sd and range, and a verdict per figure; the
@@ -36,9 +37,11 @@ std::string report_text(const report::Report& r, bool each) {
     out += report::summary_table(r, quantities).text() +
            "Verdict per figure (lower is better; a difference is clear when it exceeds the pooled sd of the "
            "two methods' calibrations):\n";
-    for (const report::Quantity& q : quantities) out += "  " + report::verdict(q) + "\n";
+    for (const report::Quantity& q : quantities)
+      for (const std::string& v : report::verdicts(q)) out += "  " + v + "\n";
     out += "\n";
   }
+  if (!r.robot_runs.empty()) out += report::robot_runs_table(r).text() + "\n";
   if (!each)
     return out + fmt::format("Per-calibration tables left out for {} calibrations: --each shows them.\n",
                              r.calibrations.size());
