@@ -26,6 +26,7 @@ h1 { font-size: 24px; margin: 8px 0 4px; }
 h2 { font-size: 18px; margin: 28px 0 8px; border-bottom: 1px solid #c9d0d8; padding-bottom: 4px; }
 p.lead { color: #4a5360; margin: 0 0 12px; }
 table { border-collapse: collapse; margin: 6px 0; }
+div.wide { overflow-x: auto; }
 th, td { padding: 3px 10px; border-bottom: 1px solid #e1e5ea; }
 th { background: #e4e9ef; text-align: center; font-weight: 600; }
 td { text-align: right; font-variant-numeric: tabular-nums; }
@@ -73,11 +74,11 @@ std::string html_row(const Table& t, const std::vector<Cell>& row, bool header) 
 std::string html_table(const Table& t) {
   std::string out = fmt::format("<h2>{}</h2>\n", html_escape(t.title));
   if (!t.rows.empty()) {
-    out += "<table>\n<thead>\n";
+    out += "<div class=\"wide\"><table>\n<thead>\n";  // a wide table scrolls, not cut at the page's edge
     for (const auto& row : t.header) out += html_row(t, row, true);
     out += "</thead>\n<tbody>\n";
     for (const auto& row : t.rows) out += html_row(t, row, false);
-    out += "</tbody>\n</table>\n";
+    out += "</tbody>\n</table></div>\n";
   }
   if (!t.notes.empty()) {
     out += "<ul class=\"notes\">\n";
