@@ -143,7 +143,8 @@ TEST(ParseRequest, ArityAndKeywords) {
   expect_bad("ROBOT", "ROBOT: expected START or RESULT");
   expect_bad("ROBOT START from=s1 poses=20", "from: cannot be combined with poses or resume");
   expect_bad("ROBOT START from=../etc", "from: ");
-  expect_bad("ROBOT START target=circle", "ROBOT START: unknown parameter \"target\" (known: poses, resume, from)");
+  expect_bad("ROBOT START target=circle",
+             "ROBOT START: unknown parameter \"target\" (known: poses, resume, from)");
   expect_bad("LASER", "LASER: expected ON or OFF");
   expect_bad("LASER BLINK", "LASER: expected ON or OFF, got \"BLINK\"");
   expect_bad("LASER on=1", "got \"on=1\"");
