@@ -140,6 +140,10 @@ Dataset ChessboardTarget::dataset() const {
   return d;
 }
 
+int board_share(int poses, int boards, int b) {
+  return poses / boards + (b < poses % boards ? 1 : 0);
+}
+
 RobotTarget::RobotTarget(std::vector<ChessboardTargetSetup> boards) : setups_(std::move(boards)) {
   assert(!setups_.empty() && setups_.size() <= 2);
   for (const ChessboardTargetSetup& s : setups_) boards_.emplace_back(s);
@@ -149,7 +153,7 @@ std::vector<EpsonPose> RobotTarget::plan(int poses) const {
   std::vector<EpsonPose> plan;
   const int n = static_cast<int>(boards_.size());
   for (int b = 0; b < n; ++b) {
-    const int share = poses > 0 ? std::max(1, poses / n + (b < poses % n ? 1 : 0)) : 0;
+    const int share = poses > 0 ? std::max(1, board_share(poses, n, b)) : 0;
     std::vector<EpsonPose> of_board = boards_[b].plan(share);
     plan.insert(plan.end(), of_board.begin(), of_board.end());
   }

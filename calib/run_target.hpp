@@ -158,6 +158,9 @@ class ChessboardTarget final : public TargetWithoutRetakes {
 // or two places of the workspace. The index names the sensor model (the run's, which the robot calibration
 // uses) and the views are the chessboard's; a view's board is the one nearest where its pose puts the
 // sensor (under the nominal X: the plan keeps the sensor within 105 mm of its board).
+// Board b's share of `poses` views over `boards` boards: the first boards get the odd ones.
+int board_share(int poses, int boards, int b);
+
 class RobotTarget final : public TargetWithoutRetakes {
  public:
   explicit RobotTarget(std::vector<ChessboardTargetSetup> boards);  // one or two

@@ -74,7 +74,7 @@ std::vector<ChessboardTargetSetup> robot_setups(const DaemonConfig& c) {
     boards.back().T_base_board = board_2_pose(c.chessboard, c.run);
   }
   const int n = static_cast<int>(boards.size());
-  for (int b = 0; b < n; ++b) boards[b].plan.poses = c.robot_calib.poses / n + (b < c.robot_calib.poses % n);
+  for (int b = 0; b < n; ++b) boards[b].plan.poses = board_share(c.robot_calib.poses, n, b);
   return boards;
 }
 
