@@ -240,7 +240,8 @@ TEST_F(Access, OutsideControlAllowAClientMayOnlyRead) {
   ASSERT_TRUE(plc.connect());
   EXPECT_TRUE(plc.ask("PING").ok);
   EXPECT_TRUE(plc.ask("STATUS").ok);
-  EXPECT_TRUE(plc.ask("POSE").ok);
+  const proto::Reply pose = plc.ask("POSE");
+  EXPECT_TRUE(pose.ok) << pose.message;  // it failed once under ASan, unexplained: say why next time
   for (const char* command :
        {"LASER ON", "CAPTURE", "CALIB START", "CALIB ABORT", "SENSOR START", "CALIB SOLVE"}) {
     const auto r = plc.ask(command);
