@@ -40,6 +40,7 @@ struct Dataset {
   // "robot": {"model": ...}: the controller's nominal kinematic model (handeye-robot/1, DESIGN.md 13),
   // the one its poses come from; with the joints, what X's uncertainty needs of the arm.
   std::optional<RobotModel> robot_model;
+  bool robot_model_corrected = false;  // in memory only: a robot calibration's model gave the poses
   std::vector<DatasetCapture> captures;
 
   TargetKind kind() const {

@@ -117,7 +117,47 @@ Eigen::VectorXd identification_singular_values(ceres::Problem& problem,
   return Eigen::JacobiSVD<Eigen::MatrixXd>(projected).singularValues();
 }
 
+// One joint configuration's flange under the truth against base F_model flange, at the flange and at
+// 300 mm along its axes.
+class GaugeCost {
+ public:
+  GaugeCost(const Eigen::Matrix4d& truth, const Eigen::Matrix4d& model) : truth_(truth), model_(model) {}
+  static constexpr double kReachMm = 300.0;
+
+  template <typename T>
+  bool operator()(const T* base, const T* flange, T* residual) const {
+    const Eigen::Matrix<T, 4, 4> M = pose_matrix(base, Eigen::Matrix3d::Identity()) * model_.cast<T>() *
+                                     pose_matrix(flange, Eigen::Matrix3d::Identity());
+    for (int k = 0; k < 4; ++k) {
+      Eigen::Vector4d p(0, 0, 0, 1);
+      if (k > 0) p(k - 1) = kReachMm;
+      const Eigen::Matrix<T, 4, 1> d = M * p.cast<T>() - (truth_ * p).cast<T>();
+      for (int i = 0; i < 3; ++i) residual[3 * k + i] = d(i);
+    }
+    return true;
+  }
+
+ private:
+  Eigen::Matrix4d truth_, model_;
+};
+
 }  // namespace
+
+RobotGauge robot_gauge(const RobotModel& truth, const RobotModel& model, const std::vector<Joints>& q) {
+  std::array<double, kPoseSize> base{}, flange{};
+  ceres::Problem problem;
+  for (const Joints& joints : q)
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<GaugeCost, 12, kPoseSize, kPoseSize>(
+                                 new GaugeCost(truth.flange(joints).matrix(), model.flange(joints).matrix())),
+                             nullptr, base.data(), flange.data());
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::DENSE_QR;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
+  const double points = 4.0 * static_cast<double>(std::max<size_t>(q.size(), 1));
+  return {isometry_of(base, I), isometry_of(flange, I), std::sqrt(2.0 * summary.final_cost / points)};
+}
 
 nlohmann::json robot_calib_json(const RobotCalibResult& r, const std::vector<RobotCalibView>& views) {
   nlohmann::json X = nlohmann::json::array();

@@ -70,6 +70,19 @@ Result<RobotCalibResult> calibrate_robot(const std::vector<RobotCalibView>& view
 // "corrected"}, "views": [{"id", "board", "rms_px"}], "termination"}.
 nlohmann::json robot_calib_json(const RobotCalibResult& result, const std::vector<RobotCalibView>& views);
 
+// What a robot calibration leaves free (above): where the base frame stands and what X absorbs after J6.
+// Over the joints `q` the true arm and a model of it relate as F_truth(q) = base F_model(q) flange, exactly
+// for a model identified without error: X relative to that model's flange is then flange X_truth, and the
+// points it measures are the true ones in a base frame moved by base^-1. For judging a corrected model,
+// and X under it, against a simulator's truth. rms_mm: what the two frames leave of F_truth's difference
+// (at the flange and 300 mm from it, where a sensor sees), the model's own error.
+struct RobotGauge {
+  Eigen::Isometry3d base = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d flange = Eigen::Isometry3d::Identity();
+  double rms_mm = 0.0;
+};
+RobotGauge robot_gauge(const RobotModel& truth, const RobotModel& model, const std::vector<Joints>& q);
+
 // Which parameters robot calibration holds at nominal (DESIGN.md 13), in parameter() order.
 std::vector<int> robot_calib_fixed_parameters();
 

@@ -291,9 +291,11 @@ void add_kinematic_warning(const SolveOptions& options, SolveReport& report) {
     report.warnings.push_back(fmt::format(
         "the robot's kinematic error dominates X's uncertainty: {:.3f} mm of it, the repeatability and the "
         "image {:.3f} mm (an arm erring {:.1f} times the prior; the residuals show {:.3f} mm of it, X "
-        "absorbs "
-        "the rest unseen); a robot calibration (ROBOT START, handeye robot-calib) would remove it",
-        k.kinematic_std_mm, k.noise_std_mm, k.scale, k.kinematic_rms_mm));
+        "absorbs the rest unseen); {}",
+        k.kinematic_std_mm, k.noise_std_mm, k.scale, k.kinematic_rms_mm,
+        options.robot_corrected ? "it is what the robot calibration left: a robot run with more views, or a "
+                                  "second board at another place, would reduce it"
+                                : "a robot calibration (ROBOT START, handeye robot-calib) would remove it"));
 }
 
 void add_std_warnings(const SolveOptions& options, SolveReport& report) {

@@ -64,6 +64,7 @@ struct SolveOptions {
   // in shape, by a scale the residuals show (see calib/kinematic_error.hpp). Without it the uncertainty
   // is the residuals' alone, which an arm's kinematic error makes some three times too small.
   std::optional<RobotModel> robot;
+  bool robot_corrected = false;  // `robot` is a robot calibration's model, the poses its (the warning's cure)
   DhJoint kinematic_prior{0.18, 0.03, 0.18, 0.03};  // a and d 0.18 mm, alpha and theta offset 0.03 deg
 
   // The data do not determine X when the column-scaled Jacobian (see Observability) has a singular value

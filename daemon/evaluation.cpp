@@ -91,6 +91,7 @@ Result<RunOutcome> HandEyeEvaluation::evaluate(const std::filesystem::path& run_
   if (!measured) return std::unexpected(measured.error());
   SolveOptions options;
   options.robot = dataset->index.robot_model;  // X's uncertainty with the robot's kinematic error
+  options.robot_corrected = dataset->index.robot_model_corrected;
   auto report = solve(measured->observations, options);
   if (!report) return std::unexpected(report.error());
   RunOutcome o = outcome(run, *dataset, result_json(*report), validation_problems(*report, limits_));

@@ -197,7 +197,8 @@ Result<void> use_robot_model(LoadedDataset& ds, const RobotModel& model, std::st
                               (ds.dir / "dataset.json").string(), c.id, model_source));
     c.pose = EpsonPose::from_isometry(model.flange(*c.joints));
   }
-  ds.index.robot_model.reset();
+  ds.index.robot_model = model;
+  ds.index.robot_model_corrected = true;
   return {};
 }
 

@@ -30,9 +30,10 @@ Result<Eigen::Isometry3d> read_truth(const std::filesystem::path& path);
 // A robot model document (handeye-robot/1, DESIGN.md 13) from its file.
 Result<RobotModel> read_robot_model(const std::filesystem::path& path);
 // The dataset's flange poses from `model` and each capture's joints, in place of the reported ones (a robot
-// calibration's corrected model, `--robot`): a capture without joints is an error naming it. X's
-// uncertainty is then the residuals' (the corrected arm errs by about its repeatability: the model no
-// longer stands for an uncorrected one).
+// calibration's corrected model, `--robot`): a capture without joints is an error naming it. The model
+// becomes the dataset's robot.model, so that what error it keeps goes into X's uncertainty as an arm's
+// would (calib/kinematic_error.hpp): a corrected arm still errs by some 0.01 to 0.07 mm over a workspace,
+// and the residuals' uncertainty alone covered X just barely (tests/robot_calib_test.cpp).
 Result<void> use_robot_model(LoadedDataset& dataset, const RobotModel& model, std::string_view model_source);
 // load_dataset, then use_robot_model of the model file at `robot_model` unless it is empty (`--robot`).
 Result<LoadedDataset> load_dataset(const std::filesystem::path& dir,

@@ -10,6 +10,7 @@
 #include <map>
 #include <set>
 
+#include "calib/robot_calib.hpp"
 #include "calib/robot_model.hpp"
 #include "calib/sensor_model.hpp"
 #include "tests/support/daemon_fixture.hpp"
@@ -273,6 +274,16 @@ TEST_F(Daemon, ARobotRunCorrectsTheArmForTheRunsAfterIt) {
               plain, calibrated, K_before, K_after);
   EXPECT_LT(calibrated, 0.3 * plain);
   EXPECT_LT(K_after, K_before);
+  // X after it against the X the corrected model implies (its flange differs from the true arm's by what
+  // the held j6 parameters put there): within twice the stated std's norm.
+  std::vector<Joints> joints;
+  for (const auto& c : dataset["captures"]) joints.push_back(c["joints"].get<Joints>());
+  const Eigen::Isometry3d X_equivalent = robot_gauge(*true_robot, *corrected, joints).flange * *X_true;
+  const nlohmann::json std_mm = read_json(after / "result.json")["std"]["translation_mm"];
+  const double std_norm = Eigen::Vector3d(std_mm[0], std_mm[1], std_mm[2]).norm();
+  const double error = (X_after->translation() - X_equivalent.translation()).norm();
+  std::printf("X after it: %.4f mm off its equivalent, std norm %.4f mm\n", error, std_norm);
+  EXPECT_LT(error, 2 * std_norm);
 }
 
 // ROBOT START from=<sensor run> (DESIGN.md 13): that run's views calibrate the robot again without a move:

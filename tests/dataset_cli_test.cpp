@@ -310,7 +310,12 @@ TEST_F(DatasetCli, RobotCalibFromTwoBoardsCorrectsTheArm) {
       "off)\n",
       plain["K_mm"].get<double>(), corrected["K_mm"].get<double>(), off(plain), off(corrected));
   EXPECT_LT(corrected["K_mm"].get<double>(), plain["K_mm"].get<double>());
-  EXPECT_FALSE(corrected.contains("kinematic_error")) << "the corrected model is no nominal one";
+  // What the corrected model still errs is in X's uncertainty as an arm's error (io/dataset_io.hpp), and
+  // it is far less than the nominal model's.
+  ASSERT_TRUE(corrected.contains("kinematic_error"));
+  ASSERT_TRUE(plain.contains("kinematic_error"));
+  EXPECT_LT(corrected["kinematic_error"]["scale"].get<double>(),
+            plain["kinematic_error"]["scale"].get<double>());
 }
 
 // Ten views of the chessboard: sensor.yaml's camera and the report's X against truth.json.

@@ -123,6 +123,46 @@ TEST(RobotCalib, IdentifiesTheArmAndMeasuresBetterWhereItWasNotCalibrated) {
   }
 }
 
+// X under the corrected model against the X that model implies (its gauge, calib/robot_calib.hpp): the
+// stated uncertainty of a solve after a robot calibration covers that error.
+TEST(RobotCalib, AfterItTheStatedUncertaintyCoversX) {
+  int covered = 0, runs = 0;
+  double worst = 0.0;
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    Cell cell(seed);
+    const auto views = cell.board_views(100 + seed);
+    const auto r = calibrate_robot(views, cell.w.chessboard, cell.w.sensor, cell.w.robot,
+                                   {cell.w.T_flange_sensor, cell.boards});
+    ASSERT_TRUE(r) << r.error().message;
+    SolveOptions options;
+    options.robot = r->robot;  // as use_robot_model makes it (io/dataset_io.hpp)
+    const auto captures = through(r->robot, cell.circle(cell.w.T_base_target, 0, 18));
+    const auto X = solve(captures, options);
+    ASSERT_TRUE(X);
+    std::vector<Joints> q;
+    for (const Observation& o : captures) q.push_back(*o.joints);
+    for (const RobotCalibView& v : views) q.push_back(v.joints);
+    const RobotGauge gauge = robot_gauge(cell.arm.truth(), r->robot, q);
+    const Eigen::Isometry3d X_equivalent = gauge.flange * cell.w.T_flange_sensor;
+    const double t = (X->T_flange_sensor_rigid.translation() - X_equivalent.translation()).norm();
+    const double t_naive =
+        (X->T_flange_sensor_rigid.translation() - cell.w.T_flange_sensor.translation()).norm();
+    const double deg = pose_difference(X->T_flange_sensor_rigid, X_equivalent).rotation_deg;
+    const double ratio =
+        std::max(t / (2 * X->std_translation_mm.norm()), deg / (2 * X->std_rotation_deg.norm()));
+    std::printf(
+        "arm %d: gauge rms %.4f mm; X %.3f mm %.4f deg off its equivalent (%.3f mm off the true X), std "
+        "%.3f mm %.4f deg: ratio %.2f\n",
+        static_cast<int>(seed), gauge.rms_mm, t, deg, t_naive, X->std_translation_mm.norm(),
+        X->std_rotation_deg.norm(), ratio);
+    covered += ratio <= 1.0;
+    worst = std::max(worst, ratio);
+    ++runs;
+  }
+  std::printf("after the robot calibration X within 2 |std|: %d of %d (worst %.2f)\n", covered, runs, worst);
+  EXPECT_GE(covered, 9) << "of " << runs;
+}
+
 TEST(RobotCalib, NamesWhatItHoldsAndRefusesViewsItCannotUse) {
   Cell cell(1);
   auto views = cell.board_views(5);

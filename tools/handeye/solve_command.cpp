@@ -41,7 +41,8 @@ struct Input {
   std::vector<Observation> observations;
   std::vector<DatasetCapture> captures;
   std::vector<CaptureMeasurement> measurements;
-  std::optional<RobotModel> robot;  // the controller's model the dataset names
+  std::optional<RobotModel> robot;  // the model the poses come from: the controller's, or --robot's
+  bool robot_corrected = false;     // --robot
 };
 
 std::string measurement_table(const Input& in) {
@@ -113,6 +114,7 @@ Result<Input> load(const std::string& input, const std::string& robot, const Cap
   in.captures = ds->index.captures;
   in.measurements = std::move(measured->captures);
   in.robot = ds->index.robot_model;
+  in.robot_corrected = ds->index.robot_model_corrected;
   return in;
 }
 
@@ -150,6 +152,7 @@ int run(const SolveArgs& args) {
   options.outlier_threshold_mm = args.outlier_threshold_mm;
   options.exclude = args.exclude;
   options.robot = in->robot;
+  options.robot_corrected = in->robot_corrected;
   auto report = solve(in->observations, options);
   if (!report) {
     fmt::print(stderr, "handeye solve: error: {}: {}\n", args.input, report.error().message);

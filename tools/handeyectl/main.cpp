@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "calib/robot_calib.hpp"
 #include "calib/verify.hpp"
 #include "core/epson_pose.hpp"
 #include "drivers/net/line_client.hpp"
@@ -147,6 +148,27 @@ std::optional<Eigen::Vector3d> true_fixed_point(const nlohmann::json& truth, std
   }
 }
 
+// A run that mapped its poses through a robot calibration's model (DATA_DIR/runs/RUN/active-robot.json,
+// DATA_DIR the truth file's: handeyed --sim writes it there) measures in that model's frames: the gauge
+// between the true arm and the model over the run's joints (calib/robot_calib.hpp). None otherwise.
+std::optional<RobotGauge> run_gauge(const std::string& truth_file, const proto::Reply& result) {
+  const auto run_dir =
+      std::filesystem::path(truth_file).parent_path() / "runs" / std::string(result.get("run").value_or("-"));
+  if (!std::filesystem::exists(run_dir / "active-robot.json")) return std::nullopt;
+  std::ifstream in(truth_file);
+  const nlohmann::json truth = nlohmann::json::parse(in, nullptr, false);
+  auto model = read_robot_model(run_dir / "active-robot.json");
+  auto dataset = load_dataset(run_dir);
+  auto true_arm = truth.is_object() && truth.contains("robot") ? robot_model_of(truth["robot"], truth_file)
+                                                               : fail(ErrorKind::invalid, "no robot");
+  if (!model || !dataset || !true_arm) return std::nullopt;
+  std::vector<Joints> joints;
+  for (const DatasetCapture& c : dataset->index.captures)
+    if (c.joints) joints.push_back(*c.joints);
+  if (joints.empty()) return std::nullopt;
+  return robot_gauge(*true_arm, *model, joints);
+}
+
 // The mean of a VERIFY RESULT reply against the simulator's true fixed point.
 void compare_mean_with_truth(const proto::Reply& result, const std::string& truth_file) {
   std::ifstream in(truth_file);
@@ -159,8 +181,15 @@ void compare_mean_with_truth(const proto::Reply& result, const std::string& trut
     fmt::print(stderr, "handeyectl: cannot compare with {}\n", truth_file);
     return;
   }
+  const Eigen::Vector3d measured(m[0], m[1], m[2]);
   fmt::print("Against the simulator's truth ({}): the mean is {:.4f} mm from the {}'s true centre\n",
-             truth_file, (Eigen::Vector3d(m[0], m[1], m[2]) - *q).norm(), target);
+             truth_file, (measured - *q).norm(), target);
+  if (const auto gauge = run_gauge(truth_file, result))
+    fmt::print(
+        "  in the corrected robot model's base frame (which stands {:.4f} mm off the true arm's there: "
+        "boards "
+        "at unknown places leave it free) {:.4f} mm\n",
+        (gauge->base.inverse() * *q - *q).norm(), (measured - gauge->base.inverse() * *q).norm());
 }
 
 // The tool of a CALIB RESULT reply against the simulator's truth (a gauge's spacings need none: their
@@ -180,6 +209,14 @@ void compare_with_truth(const proto::Reply& result, const std::string& truth_fil
   const EpsonPose X{t[0], t[1], t[2], t[3], t[4], t[5]};
   fmt::print("Against the simulator's truth ({}):\n{}", truth_file,
              truth_comparison(*X_true, X.to_isometry()));
+  if (const auto gauge = run_gauge(truth_file, result)) {
+    const PoseDifference shift = pose_difference(gauge->flange * *X_true, *X_true);
+    fmt::print(
+        "Against the X the run's corrected robot model implies (its flange is {:.4f} mm, {:.4f} deg off the "
+        "true arm's, which X absorbs; the model's own error over the run's joints {:.4f} mm RMS):\n{}",
+        shift.translation_mm, shift.rotation_deg, gauge->rms_mm,
+        truth_comparison(gauge->flange * *X_true, X.to_isometry()));
+  }
 }
 
 // CALIB START, SENSOR START, VERIFY START or ROBOT START (family "CALIB", ...); with `wait`, then its
