@@ -24,55 +24,45 @@ EngineSettings engine_settings(const DaemonConfig& c) {
   return {c.run.settle, c.run.move_timeout, c.run.grab_timeout, c.camera.exposure_us, c.camera.gain};
 }
 
-CircleTargetSetup circle_setup(const DaemonConfig& c) {
-  return {c.sensor, c.target, c.run.capture, c.run.plan, target_pose(c.run), {c.run.nudges, c.run.nominal_X}};
+// Each setup with the target's pose in the base frame (placement()).
+CircleTargetSetup circle_setup(const DaemonConfig& c, const Eigen::Isometry3d& T_base_target) {
+  return {c.sensor, c.target, c.run.capture, c.run.plan, T_base_target, {c.run.nudges, c.run.nominal_X}};
 }
 
 // A verification's poses start this far into the plan's sequence: none is a calibration's.
 constexpr int kVerifyFirst = 100;
 
-CircleTargetSetup verify_setup(const DaemonConfig& c) {
-  CircleTargetSetup s = circle_setup(c);
+CircleTargetSetup verify_setup(const DaemonConfig& c, const Eigen::Isometry3d& T_base_target) {
+  CircleTargetSetup s = circle_setup(c, T_base_target);
   s.plan.poses = c.run.verify_poses;
   s.plan.first = kVerifyFirst;
   return s;
 }
 
-SphereTargetSetup sphere_setup(const DaemonConfig& c, int first = 0, int poses = 0) {
-  SphereTargetSetup s{c.sensor,
-                      c.sphere.sphere,
-                      c.run.capture,
-                      c.run.plan,
-                      c.sphere.min_ratio,
-                      c.sphere.max_ratio,
-                      sphere_pose(c.sphere, c.run),
-                      c.run.nominal_X};
+SphereTargetSetup sphere_setup(const DaemonConfig& c, const Eigen::Isometry3d& T_base_sphere, int first = 0,
+                               int poses = 0) {
+  SphereTargetSetup s{c.sensor,           c.sphere.sphere,    c.run.capture, c.run.plan,
+                      c.sphere.min_ratio, c.sphere.max_ratio, T_base_sphere, c.run.nominal_X};
   s.plan.first = first;
   if (poses > 0) s.plan.poses = poses;
   return s;
 }
 
-GaugeTargetSetup gauge_setup(const DaemonConfig& c) {
-  return {c.sensor,
-          c.sawtooth.gauge,
-          {c.run.capture.stripe, {}},
-          c.sawtooth.plan,
-          gauge_pose(c.sawtooth, c.run),
-          c.run.nominal_X};
+GaugeTargetSetup gauge_setup(const DaemonConfig& c, const Eigen::Isometry3d& T_base_gauge) {
+  return {c.sensor,        c.sawtooth.gauge, {c.run.capture.stripe, {}},
+          c.sawtooth.plan, T_base_gauge,     c.run.nominal_X};
 }
 
-ChessboardTargetSetup board_setup(const DaemonConfig& c) {
-  return {c.sensor, c.chessboard.board, c.chessboard.plan, board_pose(c.chessboard, c.run), c.run.nominal_X};
+ChessboardTargetSetup board_setup(const DaemonConfig& c, const Eigen::Isometry3d& T_base_board) {
+  return {c.sensor, c.chessboard.board, c.chessboard.plan, T_base_board, c.run.nominal_X};
 }
 
-// The robot run's boards: the chessboard at its taught pose, and at taught_pose_2 where set, each with its
+// The robot run's boards: the chessboard, and the second board where it has a taught pose, each with its
 // share of robot.poses.
-std::vector<ChessboardTargetSetup> robot_setups(const DaemonConfig& c) {
-  std::vector<ChessboardTargetSetup> boards{board_setup(c)};
-  if (c.chessboard.taught_pose_2) {
-    boards.push_back(board_setup(c));
-    boards.back().T_base_board = board_2_pose(c.chessboard, c.run);
-  }
+std::vector<ChessboardTargetSetup> robot_setups(const DaemonConfig& c, const Eigen::Isometry3d& T_base_board,
+                                                const std::optional<Eigen::Isometry3d>& T_base_board_2) {
+  std::vector<ChessboardTargetSetup> boards{board_setup(c, T_base_board)};
+  if (T_base_board_2) boards.push_back(board_setup(c, *T_base_board_2));
   const int n = static_cast<int>(boards.size());
   for (int b = 0; b < n; ++b) boards[b].plan.poses = board_share(c.robot_calib.poses, n, b);
   return boards;
@@ -110,6 +100,7 @@ std::optional<Error> copy_views(const LoadedDataset& views, RunDir& run) {
 Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& store)
     : config_(config),
       store_(store),
+      taught_(config, store.data_dir()),
       engine_(std::move(devices), engine_settings(config)),
       hand_eye_(config.run.capture, config.run.limits),
       sensor_(config.chessboard.calib, config.chessboard.limits),
@@ -121,6 +112,7 @@ Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& st
   use_sensor(config_.sensor);
   if (const auto active = store_.active_result()) status_.result = active->run;
   if (auto problem = store_.active_result_problem()) status_.error = std::move(*problem);  // STATUS says it
+  if (auto problem = taught_.problem()) status_.error = std::move(*problem);
   if (auto active = store_.active_sensor(); active && *active) status_.sensor = (*active)->run;
   if (auto active = store_.active_robot(); active && *active) status_.robot = (*active)->run;
   engine_.set_hooks({.phase = [this](RunPhase p) { update([&](CalibStatus& s) { s.phase = p; }); },
@@ -149,18 +141,33 @@ void Calibrator::request_stop() {
 // The targets plan and measure with this model from now on (a sensor run was accepted).
 void Calibrator::use_sensor(const SensorModel& sensor) {
   config_.sensor = sensor;
-  circle_ = std::make_unique<CircleTarget>(circle_setup(config_));
-  verify_circle_ = std::make_unique<CircleTarget>(verify_setup(config_));
-  if (config_.chessboard.taught_pose) {
-    board_ = std::make_unique<ChessboardTarget>(board_setup(config_));
-    robot_ = std::make_unique<RobotTarget>(robot_setups(config_));
+  make_targets();
+}
+
+std::optional<Eigen::Isometry3d> Calibrator::placement_of(TaughtTarget target) const {
+  const auto taught = taught_.of(target);
+  if (!taught) return std::nullopt;
+  return placement(configured_place(config_, target).pose, taught->flange.pose, config_.run);
+}
+
+// With the sensor model and the taught poses in force: each target that has a taught pose.
+void Calibrator::make_targets() {
+  const auto circle = placement_of(TaughtTarget::circle);
+  assert(circle);  // target.taught_pose is required
+  circle_ = std::make_unique<CircleTarget>(circle_setup(config_, *circle));
+  verify_circle_ = std::make_unique<CircleTarget>(verify_setup(config_, *circle));
+  if (const auto board = placement_of(TaughtTarget::chessboard)) {
+    board_ = std::make_unique<ChessboardTarget>(board_setup(config_, *board));
+    robot_ = std::make_unique<RobotTarget>(
+        robot_setups(config_, *board, placement_of(TaughtTarget::chessboard_2)));
   }
-  if (config_.sphere.taught_pose) {
-    sphere_ = std::make_unique<SphereTarget>(sphere_setup(config_));
-    verify_sphere_ =
-        std::make_unique<SphereTarget>(sphere_setup(config_, kVerifyFirst, config_.run.verify_poses));
+  if (const auto sphere = placement_of(TaughtTarget::sphere)) {
+    sphere_ = std::make_unique<SphereTarget>(sphere_setup(config_, *sphere));
+    verify_sphere_ = std::make_unique<SphereTarget>(
+        sphere_setup(config_, *sphere, kVerifyFirst, config_.run.verify_poses));
   }
-  if (config_.sawtooth.taught_pose) gauge_ = std::make_unique<GaugeTarget>(gauge_setup(config_));
+  if (const auto gauge = placement_of(TaughtTarget::sawtooth))
+    gauge_ = std::make_unique<GaugeTarget>(gauge_setup(config_, *gauge));
 }
 
 // The one table of what plans, measures and judges a run: (run kind, target) -> target, evaluation. A
@@ -272,51 +279,37 @@ Result<void> Calibrator::resumable(const std::string& id, RunKind kind) {
   return {};
 }
 
-// The taught pose a run on `target` starts from, and its configuration key; nullopt: not configured.
-std::optional<std::pair<EpsonPose, std::string_view>> Calibrator::taught_pose_of(TargetKind target) const {
-  const auto with = [](const std::optional<EpsonPose>& p, std::string_view key) {
-    return p ? std::optional(std::pair{*p, key}) : std::nullopt;
-  };
-  switch (target) {
-    case TargetKind::chessboard:
-      return with(config_.chessboard.taught_pose, "chessboard.taught_pose");
-    case TargetKind::sphere:
-      return with(config_.sphere.taught_pose, "sphere.taught_pose");
-    case TargetKind::sawtooth:
-      return with(config_.sawtooth.taught_pose, "sawtooth.taught_pose");
-    case TargetKind::circle:
-      break;
-  }
-  return std::pair{config_.run.taught_pose, std::string_view("target.taught_pose")};
-}
-
-std::pair<EpsonPose, std::string_view> Calibrator::taught_pose_for(const EpsonPose& move) const {
-  if (current_->record().kind == RunKind::robot && robot_->board_of(move) == 2)
-    return {*config_.chessboard.taught_pose_2, "chessboard.taught_pose_2"};
-  const auto taught = taught_pose_of(current_->index().kind());
-  assert(taught);  // ready_to_run refused a run on a target without one
+TaughtPose Calibrator::taught_pose_for(const EpsonPose& move) const {
+  const TaughtTarget target = current_->record().kind == RunKind::robot && robot_->board_of(move) == 2
+                                  ? TaughtTarget::chessboard_2
+                                  : taught_target(current_->index().kind());
+  const auto taught = taught_.of(target);
+  assert(taught);  // ready_to_run refused a run on a target without one, and none is ever untaught
   return *taught;
 }
 
 Result<void> Calibrator::check_run_move(const EpsonPose& move) const {
-  const auto [taught, key] = taught_pose_for(move);
+  const TaughtPose taught = taught_pose_for(move);
   const RunConfig& r = config_.run;
   return check_move(
-      move, taught, r.nominal_X,
-      {.sensor_mm = r.max_approach_mm, .flange_mm = r.max_flange_mm, .tilt_deg = r.max_tilt_change_deg}, key);
+      move, taught.flange.pose, r.nominal_X,
+      {.sensor_mm = r.max_approach_mm, .flange_mm = r.max_flange_mm, .tilt_deg = r.max_tilt_change_deg},
+      taught.key);
 }
 
 Result<void> Calibrator::ready_to_run(RunKind kind, TargetKind target) {
-  const auto taught = taught_pose_of(target);
+  if (auto problem = taught_.problem()) return refuse_start(*problem);
+  const auto taught = taught_.of(taught_target(target));
   if (!taught || !target_of(kind, target))
     return refuse_start(
         {ErrorKind::not_found,
          target == TargetKind::chessboard
-             ? fmt::format("no chessboard in the configuration: {} needs chessboard.taught_pose (and "
-                           "the board's inner_corners and square_mm)",
-                           resume_command(kind))
+             ? fmt::format(
+                   "no chessboard taught: {} needs TEACH target=chessboard (or chessboard.taught_pose) "
+                   "and the board's inner_corners and square_mm",
+                   resume_command(kind))
          : taught ? fmt::format("a {} run has no {} target", to_string(kind), to_string(target))
-                  : fmt::format("no {0} in the configuration: a run on it needs {0}.taught_pose",
+                  : fmt::format("no {0} taught: a run on it needs TEACH target={0} (or {0}.taught_pose)",
                                 to_string(target))});
   if (kind == RunKind::verify && !store_.active_result())
     return refuse_start({ErrorKind::not_found,
@@ -326,7 +319,7 @@ Result<void> Calibrator::ready_to_run(RunKind kind, TargetKind target) {
   update([](CalibStatus& s) { s.pose.reset(); });  // POSE waits for this run's first reading
   auto here = pose();                              // connects
   if (!here) return refuse_start(here.error());
-  if (auto ok = check_approach(*here, taught->first, config_.run.max_approach_mm, taught->second,
+  if (auto ok = check_approach(*here, taught->flange.pose, config_.run.max_approach_mm, taught->key,
                                resume_command(kind));
       !ok)
     return refuse_start(ok.error());
@@ -596,6 +589,14 @@ Result<void> Calibrator::set_laser(bool on) {
 
 Result<EpsonPose> Calibrator::pose() {
   return engine_.pose();
+}
+
+Result<TaughtPose> Calibrator::teach(TaughtTarget target) {
+  auto here = engine_.flange();
+  if (!here) return std::unexpected(here.error());
+  auto taught = taught_.teach(target, *here);
+  if (taught) make_targets();  // the next run plans and checks its moves around it
+  return taught;
 }
 
 void Calibrator::keep_alive() {

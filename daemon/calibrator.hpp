@@ -26,6 +26,7 @@
 #include "daemon/evaluation.hpp"
 #include "daemon/run_engine.hpp"
 #include "daemon/run_store.hpp"
+#include "daemon/taught_poses.hpp"
 
 namespace handeye {
 
@@ -74,6 +75,11 @@ class Calibrator {
   Result<RunOutcome> solve_current();
   Result<void> set_laser(bool on);
   Result<EpsonPose> pose();
+  // TEACH: the flange's reading now (pose and joints) becomes `target`'s taught pose, in force for the
+  // next run.
+  Result<TaughtPose> teach(TaughtTarget target);
+  // Thread-safe, as TaughtPoses is.
+  const TaughtPoses& taught() const { return taught_; }
   // While nothing else is asked: keeps the devices' idle connections open (the controller's).
   void keep_alive();
 
@@ -85,10 +91,12 @@ class Calibrator {
   // is also STATUS's error.
   Result<void> ready_to_run(RunKind kind, TargetKind target);
   Result<void> have_robot_model();  // robot runs need the controller's nominal model
-  std::optional<std::pair<EpsonPose, std::string_view>> taught_pose_of(TargetKind target) const;
   // The taught pose a move of the current run is checked against: its target's, or for a robot run the
   // pose of the board the move views.
-  std::pair<EpsonPose, std::string_view> taught_pose_for(const EpsonPose& move) const;
+  TaughtPose taught_pose_for(const EpsonPose& move) const;
+  // Where `target` stands in the base frame by the taught pose in force; none when it has none.
+  std::optional<Eigen::Isometry3d> placement_of(TaughtTarget target) const;
+  void make_targets();
   // The engine's check of every move of the current run: near the taught pose of its target.
   Result<void> check_run_move(const EpsonPose& move) const;
   Dataset index_of(const RunTarget& target) const;
@@ -121,6 +129,7 @@ class Calibrator {
 
   DaemonConfig config_;
   RunStore& store_;
+  TaughtPoses taught_;
   RunEngine engine_;
   // Every target plans and measures with the active sensor model.
   std::unique_ptr<CircleTarget> circle_;

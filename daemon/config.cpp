@@ -261,13 +261,6 @@ void read_sawtooth(ConfigFile& f, DaemonConfig& c) {
   g.max_spacing_error_mm = f.number("validate.max_spacing_error_mm", g.max_spacing_error_mm, 0.0, kBig);
 }
 
-// The pose of a target under its taught pose: the sensor over its centre at the middle of the range,
-// x along the laser line, the target facing the sensor.
-Eigen::Isometry3d placement(const std::optional<EpsonPose>& configured, const EpsonPose& taught,
-                            const RunConfig& run) {
-  return target_placement(configured, taught, run.nominal_X, 0.5 * (run.plan.z_min_mm + run.plan.z_max_mm));
-}
-
 }  // namespace
 
 std::uintmax_t file_handles_needed(const DaemonConfig& c) {
@@ -323,24 +316,50 @@ Result<void> apply_daemon_section(const std::filesystem::path& file, DaemonConfi
   return {};
 }
 
-Eigen::Isometry3d target_pose(const RunConfig& run) {
-  return placement(run.target_pose, run.taught_pose, run);
+std::string_view to_string(TaughtTarget target) {
+  return proto::kTaughtTargets[static_cast<size_t>(target)];
 }
 
-Eigen::Isometry3d board_pose(const ChessboardConfig& chessboard, const RunConfig& run) {
-  return placement(chessboard.pose, *chessboard.taught_pose, run);
+std::optional<TaughtTarget> parse_taught_target(std::string_view name) {
+  for (const TaughtTarget t : kEveryTaughtTarget)
+    if (to_string(t) == name) return t;
+  return std::nullopt;
 }
 
-Eigen::Isometry3d board_2_pose(const ChessboardConfig& chessboard, const RunConfig& run) {
-  return placement(chessboard.pose_2, *chessboard.taught_pose_2, run);
+TaughtTarget taught_target(TargetKind kind) {
+  switch (kind) {
+    case TargetKind::sphere:
+      return TaughtTarget::sphere;
+    case TargetKind::sawtooth:
+      return TaughtTarget::sawtooth;
+    case TargetKind::chessboard:
+      return TaughtTarget::chessboard;
+    case TargetKind::circle:
+      break;
+  }
+  return TaughtTarget::circle;
 }
 
-Eigen::Isometry3d sphere_pose(const SphereConfig& sphere, const RunConfig& run) {
-  return placement(sphere.pose, *sphere.taught_pose, run);
+ConfiguredPlace configured_place(const DaemonConfig& c, TaughtTarget target) {
+  switch (target) {
+    case TaughtTarget::sphere:
+      return {c.sphere.taught_pose, "sphere.taught_pose", c.sphere.pose};
+    case TaughtTarget::sawtooth:
+      return {c.sawtooth.taught_pose, "sawtooth.taught_pose", c.sawtooth.pose};
+    case TaughtTarget::chessboard:
+      return {c.chessboard.taught_pose, "chessboard.taught_pose", c.chessboard.pose};
+    case TaughtTarget::chessboard_2:
+      return {c.chessboard.taught_pose_2, "chessboard.taught_pose_2", c.chessboard.pose_2};
+    case TaughtTarget::circle:
+      break;
+  }
+  return {c.run.taught_pose, "target.taught_pose", c.run.target_pose};
 }
 
-Eigen::Isometry3d gauge_pose(const GaugeConfig& gauge, const RunConfig& run) {
-  return placement(gauge.pose, *gauge.taught_pose, run);
+// The sensor over the target's centre at the middle of the range.
+Eigen::Isometry3d placement(const std::optional<EpsonPose>& pose, const EpsonPose& taught,
+                            const RunConfig& run) {
+  return target_placement(pose, taught, run.nominal_X, 0.5 * (run.plan.z_min_mm + run.plan.z_max_mm));
 }
 
 }  // namespace handeye

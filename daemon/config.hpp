@@ -4,6 +4,7 @@
 // Read once at start; every problem is reported with file, line, key and what was expected
 // (handeyed --check-config prints them and exits).
 
+#include <array>
 #include <chrono>
 #include <filesystem>
 #include <optional>
@@ -120,15 +121,30 @@ std::uintmax_t file_handles_needed(const DaemonConfig& config);
 // in it is an error.
 Result<void> apply_daemon_section(const std::filesystem::path& file, DaemonConfig& config);
 
-// The target's pose in the base frame: configured, or where the taught pose puts it under the nominal X
-// (the centre on the laser line at the middle of the range, the plate facing the sensor, x_G along the
-// line).
-Eigen::Isometry3d target_pose(const RunConfig& run);
-// The chessboard's, the sphere's and the gauge's, the same way from their own taught poses (which must be
-// set).
-Eigen::Isometry3d board_pose(const ChessboardConfig& chessboard, const RunConfig& run);
-Eigen::Isometry3d board_2_pose(const ChessboardConfig& chessboard, const RunConfig& run);
-Eigen::Isometry3d sphere_pose(const SphereConfig& sphere, const RunConfig& run);
-Eigen::Isometry3d gauge_pose(const GaugeConfig& gauge, const RunConfig& run);
+// The targets a pose is taught for (TEACH target=, DESIGN.md 14), in proto::kTaughtTargets' order: the
+// four targets, and the chessboard's second board (the robot run's).
+enum class TaughtTarget { circle, sphere, sawtooth, chessboard, chessboard_2 };
+inline constexpr std::array kEveryTaughtTarget = {TaughtTarget::circle, TaughtTarget::sphere,
+                                                  TaughtTarget::sawtooth, TaughtTarget::chessboard,
+                                                  TaughtTarget::chessboard_2};
+static_assert(kEveryTaughtTarget.size() == proto::kTaughtTargets.size());
+std::string_view to_string(TaughtTarget target);  // "circle", ..., "chessboard_2"
+std::optional<TaughtTarget> parse_taught_target(std::string_view name);
+TaughtTarget taught_target(TargetKind kind);  // a run's on `kind`: the chessboard's is its first board
+
+// What the configuration says of where a target is: its taught pose and that key, and its pose in the base
+// frame when known. Read through TaughtPoses (daemon/taught_poses.hpp), which knows what TEACH taught.
+struct ConfiguredPlace {
+  std::optional<EpsonPose> taught_pose;
+  std::string_view key;           // "target.taught_pose", ..., "chessboard.taught_pose_2"
+  std::optional<EpsonPose> pose;  // T_base_target (target.pose, sphere.pose, ...)
+};
+ConfiguredPlace configured_place(const DaemonConfig& config, TaughtTarget target);
+
+// A target's pose in the base frame: `pose` when configured, or where its taught pose puts it under the
+// nominal X (the centre on the laser line at the middle of the range, the target facing the sensor, x
+// along the line).
+Eigen::Isometry3d placement(const std::optional<EpsonPose>& pose, const EpsonPose& taught,
+                            const RunConfig& run);
 
 }  // namespace handeye

@@ -32,11 +32,17 @@ Result<void> RunEngine::connect() {
   return {};
 }
 
-Result<EpsonPose> RunEngine::pose() {
+Result<FlangeReading> RunEngine::flange() {
   if (auto ok = connect(); !ok) return std::unexpected(ok.error());
   auto reading = devices_.robot->flange_pose();
   if (!reading) return lost(reading.error(), "robot: ");
   hooks_.pose(reading->pose);
+  return reading;
+}
+
+Result<EpsonPose> RunEngine::pose() {
+  auto reading = flange();
+  if (!reading) return std::unexpected(reading.error());
   return reading->pose;
 }
 

@@ -64,7 +64,9 @@ class RunEngine {
   void set_hooks(EngineHooks hooks) { hooks_ = std::move(hooks); }
   // Connects robot and camera on first use, and again after any failure.
   Result<void> connect();
-  Result<EpsonPose> pose();
+  // The flange as the robot reports it now: the pose, and the joints where it reports them.
+  Result<FlangeReading> flange();
+  Result<EpsonPose> pose();  // flange()'s pose
   Result<void> set_laser(bool on);
   // The robot's keep_alive() once connected (an unconnected robot has nothing to keep).
   Result<void> keep_alive();

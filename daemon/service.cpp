@@ -86,6 +86,16 @@ proto::Reply capture_reply(const CaptureOutcome& c, int accepted) {
                              .add("accepted", m.accepted() ? "yes" : "no"));
 }
 
+// A target's taught pose, where it comes from ("-": it has none), and the joints TEACH read ("-": none).
+Fields taught_fields(TaughtTarget target, const std::optional<TaughtPose>& taught) {
+  const auto& joints = taught ? taught->flange.joints : std::nullopt;
+  return Fields()
+      .add("target", to_string(target))
+      .add("source", taught ? to_string(taught->source) : "-")
+      .add("pose", taught ? pose_text(taught->flange.pose) : "-")
+      .add("joints", joints ? proto::format_numbers(*joints, proto::kPoseDecimals) : "-");
+}
+
 proto::Reply solve_reply(const RunOutcome& o) {
   const SolveReport& r = *o.hand_eye;
   Fields f;
@@ -262,6 +272,24 @@ void Service::on(const proto::Pose&, Reply reply) {
       });
 }
 
+// The protocol parsed the name, so it is one of the taught targets.
+void Service::on(const proto::Teach& r, const Caller& caller, Reply reply) {
+  const TaughtTarget target = parse_taught_target(r.target).value();
+  on_devices(
+      caller,
+      [this, target] {
+        auto taught = calibrator_.teach(target);
+        if (!taught) return device_error("TEACH", taught.error());
+        spdlog::info("TEACH: {} taught at {}", to_string(target), pose_text(taught->flange.pose));
+        return proto::ok_reply(taught_fields(target, *taught));
+      },
+      reply);
+}
+
+void Service::on(const proto::Taught& r, Reply reply) {
+  reply(taught(r.target));
+}
+
 void Service::on(const proto::Capture& r, const Caller& caller, Reply reply) {
   on_devices(
       caller,
@@ -394,6 +422,22 @@ proto::Reply Service::result() const {
                              .add("std_r", proto::format_numbers(r->std_rotation_deg, proto::kFitDecimals))
                              .add("used", fmt::format("{}/{}", r->used, r->recorded))
                              .add("vs_sensor", vs_sensor(r->vs_sensor)));
+}
+
+// Where each target's taught pose comes from; with a target, that pose.
+proto::Reply Service::taught(const std::optional<std::string>& name) const {
+  const TaughtPoses& poses = calibrator_.taught();
+  if (auto problem = poses.problem()) return error_reply(*problem);
+  if (name) {
+    const TaughtTarget target = parse_taught_target(*name).value();
+    return proto::ok_reply(taught_fields(target, poses.of(target)));
+  }
+  Fields fields;
+  for (const TaughtTarget target : kEveryTaughtTarget) {
+    const auto taught = poses.of(target);
+    fields.add(to_string(target), taught ? to_string(taught->source) : "-");
+  }
+  return proto::ok_reply(std::move(fields));
 }
 
 // The newest verification run's result: the fixed point's scatter, or the gauge's spacings.

@@ -79,6 +79,8 @@ class Service {
   void on(const proto::Status&, Reply reply);
   void on(const proto::Laser& r, const Caller& caller, Reply reply);
   void on(const proto::Pose&, Reply reply);
+  void on(const proto::Teach& r, const Caller& caller, Reply reply);
+  void on(const proto::Taught& r, Reply reply);
   void on(const proto::Capture& r, const Caller& caller, Reply reply);
   void on(const proto::CalibStart& r, Reply reply);
   void on(const proto::CalibSolve&, const Caller& caller, Reply reply);
@@ -97,6 +99,7 @@ class Service {
 
   proto::Reply status() const;
   void run_pose(Reply reply, std::chrono::steady_clock::time_point deadline);
+  proto::Reply taught(const std::optional<std::string>& target) const;
   proto::Reply result() const;
   proto::Reply sensor_result() const;
   proto::Reply verify_result() const;

@@ -66,6 +66,25 @@ struct Pose {
   static constexpr std::string_view kName = "POSE";
   bool operator==(const Pose&) const = default;
 };
+// The targets a pose is taught for (DESIGN.md 14): the four targets, and the chessboard's second board
+// (chessboard.taught_pose_2, the robot run's). Modbus register 21 holds an index into this list.
+inline constexpr std::array<std::string_view, 5> kTaughtTargets = {"circle", "sphere", "sawtooth",
+                                                                   "chessboard", "chessboard_2"};
+inline constexpr std::array<std::string_view, 2> kCalibTargets = {"circle", "sphere"};  // CALIB START
+inline constexpr std::array<std::string_view, 3> kVerifyTargets = {"circle", "sphere",
+                                                                   "sawtooth"};  // VERIFY START
+// The flange's pose and joints as they are now become the target's taught pose (DATA_DIR/taught.json).
+struct Teach {
+  static constexpr std::string_view kName = "TEACH";
+  std::string target;  // one of kTaughtTargets, lower case
+  bool operator==(const Teach&) const = default;
+};
+// Where each target's taught pose comes from; with a target, that pose.
+struct Taught {
+  static constexpr std::string_view kName = "TAUGHT";
+  std::optional<std::string> target;  // one of kTaughtTargets, lower case
+  bool operator==(const Taught&) const = default;
+};
 struct Capture {
   static constexpr std::string_view kName = "CAPTURE";
   std::optional<std::string> id;  // valid_id(); the daemon numbers the capture when absent
@@ -146,14 +165,14 @@ struct Quit {
   bool operator==(const Quit&) const = default;
 };
 
-using Request = std::variant<Ping, Status, Laser, Pose, Capture, CalibStart, CalibSolve, CalibResult,
-                             CalibAbort, SensorStart, SensorResult, VerifyStart, VerifyResult, RobotStart,
-                             RobotResult, Runs, Auth, Help, Quit>;
+using Request = std::variant<Ping, Status, Laser, Pose, Teach, Taught, Capture, CalibStart, CalibSolve,
+                             CalibResult, CalibAbort, SensorStart, SensorResult, VerifyStart, VerifyResult,
+                             RobotStart, RobotResult, Runs, Auth, Help, Quit>;
 
 // The first words of the commands, in the order HELP lists them (`commands=PING,STATUS,...`).
-inline constexpr std::array<std::string_view, 13> kCommandNames = {
-    "PING",   "STATUS", "LASER", "POSE", "CAPTURE", "CALIB", "SENSOR",
-    "VERIFY", "ROBOT",  "RUNS",  "AUTH", "HELP",    "QUIT"};
+inline constexpr std::array<std::string_view, 15> kCommandNames = {
+    "PING",   "STATUS", "LASER", "POSE", "TEACH", "TAUGHT", "CAPTURE", "CALIB",
+    "SENSOR", "VERIFY", "ROBOT", "RUNS", "AUTH",  "HELP",   "QUIT"};
 
 // One request line without its LF (a trailing CR is stripped here too). Checks everything that does not
 // depend on the daemon's state: syntax, arity, keywords, parameter names, duplicates, ranges, ids.
@@ -162,9 +181,8 @@ inline constexpr std::array<std::string_view, 13> kCommandNames = {
 std::expected<Request, ProtoError> parse_request(std::string_view line);
 
 std::string_view name(const Request& request);  // Request::kName: "CALIB START"
-// The control commands (LASER, CAPTURE, CALIB START, CALIB SOLVE, SENSOR START, VERIFY START, ROBOT START),
-// which get ERR
-// 409 while a run is running or solving; all others are answered in every state.
+// The control commands (LASER, TEACH, CAPTURE, CALIB START, CALIB SOLVE, SENSOR START, VERIFY START,
+// ROBOT START), which get ERR 409 while a run is running or solving; all others are answered in every state.
 bool refused_while_busy(const Request& request);
 // The commands that move the robot, switch the laser, start, abort or write: the control commands above and
 // CALIB ABORT. Only clients in daemon.control_allow (and after AUTH, with daemon.token) may send them.

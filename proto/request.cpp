@@ -127,19 +127,26 @@ Parsed run_start(Args args) {
   return Start{.poses = start->poses, .resume = std::move(start->resume)};
 }
 
+// A target= value, lower case, one of `targets`.
+std::expected<std::optional<std::string>, ProtoError> target_value(
+    const std::optional<std::string>& value, std::span<const std::string_view> targets) {
+  if (!value) return std::nullopt;
+  std::string target = lower(*value);
+  if (std::ranges::find(targets, target) == targets.end())
+    return bad_request(fmt::format("target: expected {}, got \"{}\"", fmt::join(targets, ", "), *value));
+  return target;
+}
+
 // CALIB START and VERIFY START: a run start, and the target it runs on (one of `targets`).
 template <typename Start>
-Parsed targeted_start(Args args, std::initializer_list<std::string_view> targets) {
+Parsed targeted_start(Args args, std::span<const std::string_view> targets) {
   const auto values = parameters(Start::kName, args, {"poses", "resume", "target"});
   if (!values) return std::unexpected(values.error());
   auto start = start_values(*values);
   if (!start) return std::unexpected(start.error());
-  std::optional<std::string> target = (*values)[2];
-  if (target) target = lower(*target);
-  if (target && std::find(targets.begin(), targets.end(), *target) == targets.end())
-    return bad_request(
-        fmt::format("target: expected {}, got \"{}\"", fmt::join(targets, ", "), *(*values)[2]));
-  return Start{.poses = start->poses, .resume = std::move(start->resume), .target = std::move(target)};
+  auto target = target_value((*values)[2], targets);
+  if (!target) return std::unexpected(target.error());
+  return Start{.poses = start->poses, .resume = std::move(start->resume), .target = std::move(*target)};
 }
 
 // ROBOT START: a run start, or from=<id>, a sensor run's views calibrated again (nothing moves).
@@ -156,11 +163,30 @@ Parsed robot_start(Args args) {
 }
 
 Parsed calib_start(Args args) {
-  return targeted_start<CalibStart>(args, {"circle", "sphere"});
+  return targeted_start<CalibStart>(args, kCalibTargets);
 }
 
 Parsed verify_start(Args args) {
-  return targeted_start<VerifyStart>(args, {"circle", "sphere", "sawtooth"});
+  return targeted_start<VerifyStart>(args, kVerifyTargets);
+}
+
+// TEACH target=<t>: the target is required (a pose taught for the wrong one would misdirect its runs).
+Parsed teach(Args args) {
+  const auto values = parameters(Teach::kName, args, {"target"});
+  if (!values) return std::unexpected(values.error());
+  if (!(*values)[0])
+    return bad_request(fmt::format("TEACH: expected target={}", fmt::join(kTaughtTargets, "|")));
+  auto target = target_value((*values)[0], kTaughtTargets);
+  if (!target) return std::unexpected(target.error());
+  return Teach{.target = std::move(**target)};
+}
+
+Parsed taught(Args args) {
+  const auto values = parameters(Taught::kName, args, {"target"});
+  if (!values) return std::unexpected(values.error());
+  auto target = target_value((*values)[0], kTaughtTargets);
+  if (!target) return std::unexpected(target.error());
+  return Taught{.target = std::move(*target)};
 }
 
 // The token as written (its characters are checked against the configured one, not here).
@@ -189,6 +215,8 @@ constexpr Command kCommands[] = {
     {Status::kName, no_parameters<Status>},
     {Laser::kName, laser},
     {Pose::kName, no_parameters<Pose>},
+    {Teach::kName, teach},
+    {Taught::kName, taught},
     {Capture::kName, capture},
     {CalibStart::kName, calib_start},
     {CalibSolve::kName, no_parameters<CalibSolve>},
@@ -258,10 +286,10 @@ std::string_view name(const Request& request) {
 }
 
 bool refused_while_busy(const Request& request) {
-  return std::holds_alternative<Laser>(request) || std::holds_alternative<Capture>(request) ||
-         std::holds_alternative<CalibStart>(request) || std::holds_alternative<CalibSolve>(request) ||
-         std::holds_alternative<SensorStart>(request) || std::holds_alternative<VerifyStart>(request) ||
-         std::holds_alternative<RobotStart>(request);
+  return std::holds_alternative<Laser>(request) || std::holds_alternative<Teach>(request) ||
+         std::holds_alternative<Capture>(request) || std::holds_alternative<CalibStart>(request) ||
+         std::holds_alternative<CalibSolve>(request) || std::holds_alternative<SensorStart>(request) ||
+         std::holds_alternative<VerifyStart>(request) || std::holds_alternative<RobotStart>(request);
 }
 
 bool is_control(const Request& request) {

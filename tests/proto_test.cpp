@@ -84,6 +84,10 @@ TEST(ParseRequest, EveryCommandInAnyCase) {
       {"ROBOT START from=20261220-021626",
        RobotStart{.poses = std::nullopt, .resume = std::nullopt, .from = "20261220-021626"}},
       {"ROBOT RESULT", RobotResult{}},
+      {"TEACH target=circle", Teach{.target = "circle"}},
+      {"teach TARGET=Chessboard_2", Teach{.target = "chessboard_2"}},
+      {"TAUGHT", Taught{.target = std::nullopt}},
+      {"taught target=SAWTOOTH", Taught{.target = "sawtooth"}},
       {"RUNS", Runs{}},
       {"runs", Runs{}},
       {"HELP", Help{}},
@@ -97,12 +101,16 @@ TEST(ParseRequest, EveryCommandInAnyCase) {
 TEST(ParseRequest, NamesAndTheCommandsRefusedWhileBusy) {
   EXPECT_EQ(name(parsed("calib start")), "CALIB START");
   EXPECT_EQ(name(parsed("laser off")), "LASER");
-  for (const std::string_view line :
-       {"LASER ON", "CAPTURE", "CALIB START", "CALIB SOLVE", "SENSOR START", "ROBOT START"})
+  for (const std::string_view line : {"LASER ON", "TEACH target=sphere", "CAPTURE", "CALIB START",
+                                      "CALIB SOLVE", "SENSOR START", "ROBOT START"}) {
     EXPECT_TRUE(refused_while_busy(parsed(line))) << line;
-  for (const std::string_view line : {"PING", "STATUS", "POSE", "CALIB RESULT", "CALIB ABORT",
-                                      "SENSOR RESULT", "ROBOT RESULT", "RUNS", "HELP", "QUIT"})
+    EXPECT_TRUE(is_control(parsed(line))) << line;
+  }
+  for (const std::string_view line :
+       {"PING", "STATUS", "POSE", "TAUGHT", "TAUGHT target=circle", "CALIB RESULT", "CALIB ABORT",
+        "SENSOR RESULT", "ROBOT RESULT", "RUNS", "HELP", "QUIT"})
     EXPECT_FALSE(refused_while_busy(parsed(line))) << line;
+  EXPECT_FALSE(is_control(parsed("TAUGHT")));
 }
 
 TEST(ParseRequest, EveryNameHelpListsIsACommand) {
@@ -145,6 +153,14 @@ TEST(ParseRequest, ArityAndKeywords) {
   expect_bad("ROBOT START from=../etc", "from: ");
   expect_bad("ROBOT START target=circle",
              "ROBOT START: unknown parameter \"target\" (known: poses, resume, from)");
+  expect_bad("TEACH", "TEACH: expected target=circle|sphere|sawtooth|chessboard|chessboard_2");
+  expect_bad("TEACH target=cube",
+             "target: expected circle, sphere, sawtooth, chessboard, chessboard_2, got \"cube\"");
+  expect_bad("TEACH circle", "TEACH: unexpected \"circle\" (parameters are key=value; known: target)");
+  expect_bad("TEACH target=circle target=sphere", "target: given twice");
+  expect_bad("TEACH target=circle pose=1", "TEACH: unknown parameter \"pose\" (known: target)");
+  expect_bad("TAUGHT target=chessboard_3",
+             "target: expected circle, sphere, sawtooth, chessboard, chessboard_2");
   expect_bad("LASER", "LASER: expected ON or OFF");
   expect_bad("LASER BLINK", "LASER: expected ON or OFF, got \"BLINK\"");
   expect_bad("LASER on=1", "got \"on=1\"");

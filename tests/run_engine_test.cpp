@@ -244,13 +244,14 @@ TEST_F(RunEngineTest, AVerificationRunChecksTheActiveResultOnNewPoses) {
   EXPECT_LT((mean - cell_.world.T_base_target.translation()).norm(), 0.05);
   auto run_dir = store_.load(started_);
   ASSERT_TRUE(run_dir);
-  const std::vector<EpsonPose> calibration_plan = CircleTarget({config_.sensor,
-                                                                config_.target,
-                                                                config_.run.capture,
-                                                                config_.run.plan,
-                                                                target_pose(config_.run),
-                                                                {}})
-                                                      .plan(8);
+  const std::vector<EpsonPose> calibration_plan =
+      CircleTarget({config_.sensor,
+                    config_.target,
+                    config_.run.capture,
+                    config_.run.plan,
+                    placement(config_.run.target_pose, config_.run.taught_pose, config_.run),
+                    {}})
+          .plan(8);
   for (const EpsonPose& p : run_dir->record().plan)
     for (const EpsonPose& c : calibration_plan)
       EXPECT_GT((p.to_isometry().translation() - c.to_isometry().translation()).norm(), 0.1);

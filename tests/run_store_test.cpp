@@ -32,11 +32,14 @@ TEST(TargetPose, FollowsFromTheTaughtPoseUnderTheNominalX) {
   // Taught as the operator does: line along guide line 0 (phi = 0) through the centre at mid-range.
   run.taught_pose =
       EpsonPose::from_isometry(pose_for(w.T_base_target, w.T_flange_sensor, {0.0, 0.0, 80.0}, 0.0, 0.0, 0.0));
-  const Eigen::Isometry3d T = target_pose(run);
+  const Eigen::Isometry3d T = placement(run.target_pose, run.taught_pose, run);
   EXPECT_LT((T.translation() - w.T_base_target.translation()).norm(), 1e-9);
   EXPECT_LT((T.linear() - w.T_base_target.linear()).norm(), 1e-9);
   run.target_pose = EpsonPose{1.0, 2.0, 3.0, 4.0, 5.0, 6.0};  // configured: used as it is
-  EXPECT_LT((target_pose(run).matrix() - run.target_pose->to_isometry().matrix()).norm(), 1e-12);
+  EXPECT_LT(
+      (placement(run.target_pose, run.taught_pose, run).matrix() - run.target_pose->to_isometry().matrix())
+          .norm(),
+      1e-12);
 }
 
 class RunStoreTest : public ::testing::Test {
