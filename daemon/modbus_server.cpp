@@ -176,20 +176,22 @@ struct ModbusServer::Impl {
     }
   }
 
-  // The registers as they stand now; register 0 goes back to 0 once the command in it is answered.
+  // The registers as they stand now; register 0 goes back to 0 once the command in it is answered, and
+  // register 21 (the target) keeps what the PLC wrote.
   void refresh() {
     const CalibStatus s = parts.calibrator.status();
     refresh_result(s);
     refresh_error(s);
     const mb::Registers r = mb::encode({register_state(status_state(s.state)), s.progress, s.total,
                                         error_code, K_mm, tool, static_cast<std::uint16_t>(s.results)});
-    for (int i = 1; i < mb::kRegisterCount; ++i) map->tab_registers[i] = r[i];
+    for (int i = 1; i < mb::kTarget; ++i) map->tab_registers[i] = r[i];
     std::copy(map->tab_registers, map->tab_registers + mb::kRegisterCount, map->tab_input_registers);
   }
 
-  // Hands a command to the service on the io thread; its reply's code goes to register 4.
-  void take_command(const Caller& caller, std::uint16_t value) {
-    auto request = mb::command_request(value);
+  // Hands a command (on `target`, register 21) to the service on the io thread; its reply's code goes to
+  // register 4.
+  void take_command(const Caller& caller, std::uint16_t value, std::uint16_t target) {
+    auto request = mb::command_request(value, target);
     if (request && !*request) return;  // 0: no command
     const unsigned number = command_reply->next();
     if (!request) {
@@ -206,9 +208,10 @@ struct ModbusServer::Impl {
     });
   }
 
-  // One whole request frame of a client: registers 0..19 may be read; register 0 alone written, one value
-  // at a time, by a client that may command (Modbus cannot send AUTH: with a token set, none may). Other
-  // functions (mask write, write-and-read) are refused: they would write where a plain write may not.
+  // One whole request frame of a client: registers 0..21 may be read; registers 0 (the command) and 21 (its
+  // target) alone written, one value at a time, by a client that may command (Modbus cannot send AUTH: with
+  // a token set, none may). Other functions (mask write, write-and-read) are refused: they would write
+  // where a plain write may not.
   // False when the reply cannot be sent (the client does not read): it is dropped.
   bool answer(ModbusClient& client, const std::uint8_t* query, int n) {
     client.last_request = std::chrono::steady_clock::now();
@@ -223,7 +226,7 @@ struct ModbusServer::Impl {
     const bool writes =
         function == MODBUS_FC_WRITE_SINGLE_REGISTER || function == MODBUS_FC_WRITE_MULTIPLE_REGISTERS;
     if (!reads && !writes) return modbus_reply_exception(ctx, query, MODBUS_EXCEPTION_ILLEGAL_FUNCTION) >= 0;
-    if (writes && (address != mb::kCommand || count != 1))
+    if (writes && ((address != mb::kCommand && address != mb::kTarget) || count != 1))
       return modbus_reply_exception(ctx, query, MODBUS_EXCEPTION_ILLEGAL_DATA_ADDRESS) >= 0;
     if (writes && (!client.caller.may_control || !parts.service.access().token.empty())) {
       spdlog::warn("modbus: {}: command refused ({})", client.caller.peer,
@@ -233,8 +236,9 @@ struct ModbusServer::Impl {
     }
     refresh();
     if (modbus_reply(ctx, query, n, map) < 0) return false;
-    if (const std::uint16_t command = map->tab_registers[mb::kCommand]; writes && command != 0)
-      take_command(client.caller, command);  // register 0 keeps it until it is answered (refresh())
+    if (const std::uint16_t command = map->tab_registers[mb::kCommand];
+        writes && address == mb::kCommand && command != 0)  // register 0 keeps it until it is answered
+      take_command(client.caller, command, map->tab_registers[mb::kTarget]);
     return true;
   }
 

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <iterator>
 #include <limits>
+#include <span>
+#include <vector>
 
 namespace handeye::proto::modbus {
 namespace {
@@ -22,6 +24,18 @@ void put_int32(Registers& r, int at, std::int32_t value) {
   const auto u = static_cast<std::uint32_t>(value);
   r[at] = static_cast<std::uint16_t>(u >> 16);
   r[at + 1] = static_cast<std::uint16_t>(u & 0xffff);
+}
+
+// Register 21 as the name of one of `targets` (kTaughtTargets' names, in its order).
+std::expected<std::string, ProtoError> target_name(std::string_view command, std::uint16_t target,
+                                                   std::span<const std::string_view> targets) {
+  if (target < kTaughtTargets.size() && std::ranges::find(targets, kTaughtTargets[target]) != targets.end())
+    return std::string(kTaughtTargets[target]);
+  std::vector<std::string> known;
+  for (const std::string_view t : targets)
+    known.push_back(fmt::format("{} {}", std::ranges::find(kTaughtTargets, t) - kTaughtTargets.begin(), t));
+  return std::unexpected(ProtoError{Code::bad_request, fmt::format("register 21 (target) = {}: {} takes {}",
+                                                                   target, command, fmt::join(known, ", "))});
 }
 
 }  // namespace
@@ -43,7 +57,16 @@ Registers encode(const Snapshot& s) {
   return r;
 }
 
-std::expected<std::optional<Request>, ProtoError> command_request(std::uint16_t command) {
+std::expected<std::optional<Request>, ProtoError> command_request(std::uint16_t command,
+                                                                  std::uint16_t target) {
+  const auto on_target = [&]<typename Command>(Command, std::span<const std::string_view> targets)
+      -> std::expected<std::optional<Request>, ProtoError> {
+    auto name = target_name(Command::kName, target, targets);
+    if (!name) return std::unexpected(name.error());
+    Command c;
+    c.target = std::move(*name);
+    return Request{std::move(c)};
+  };
   switch (static_cast<Command>(command)) {
     case Command::none:
       return std::nullopt;
@@ -58,9 +81,11 @@ std::expected<std::optional<Request>, ProtoError> command_request(std::uint16_t 
     case Command::sensor_start:
       return Request{SensorStart{}};
     case Command::verify_start:
-      return Request{VerifyStart{}};
+      return on_target(VerifyStart{}, kVerifyTargets);
     case Command::robot_start:
       return Request{RobotStart{}};
+    case Command::teach:
+      return on_target(Teach{}, kTaughtTargets);
   }
   return std::unexpected(
       ProtoError{Code::bad_request, fmt::format("command {}: not in the register map", command)});

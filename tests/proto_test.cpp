@@ -634,16 +634,53 @@ TEST(ModbusMap, StatesAndAnUnknownResultAreZeroWhereTheyMustBe) {
 
 TEST(ModbusMap, CommandsAreTheLineProtocolsRequests) {
   namespace mb = modbus;
-  EXPECT_EQ(mb::command_request(0).value(), std::nullopt);
-  EXPECT_EQ(mb::command_request(1).value(), Request{CalibStart{}});
-  EXPECT_EQ(mb::command_request(2).value(), Request{CalibAbort{}});
-  EXPECT_EQ(mb::command_request(5).value(), Request{Laser{true}});
-  EXPECT_EQ(mb::command_request(6).value(), Request{Laser{false}});
-  EXPECT_EQ(mb::command_request(3).value(), Request{VerifyStart{}});
-  EXPECT_EQ(mb::command_request(4).value(), Request{SensorStart{}});
-  EXPECT_EQ(mb::command_request(7).value(), Request{RobotStart{}});
-  EXPECT_EQ(mb::command_request(8).error().code, Code::bad_request);
-  EXPECT_EQ(mb::command_request(0xFFFF).error().code, Code::bad_request);
+  EXPECT_EQ(mb::command_request(0, 0).value(), std::nullopt);
+  EXPECT_EQ(mb::command_request(1, 0).value(), Request{CalibStart{}});
+  EXPECT_EQ(mb::command_request(2, 0).value(), Request{CalibAbort{}});
+  EXPECT_EQ(mb::command_request(5, 0).value(), Request{Laser{true}});
+  EXPECT_EQ(mb::command_request(6, 0).value(), Request{Laser{false}});
+  EXPECT_EQ(mb::command_request(4, 0).value(), Request{SensorStart{}});
+  EXPECT_EQ(mb::command_request(7, 0).value(), Request{RobotStart{}});
+  EXPECT_EQ(mb::command_request(9, 0).error().code, Code::bad_request);  // CHECK START: not yet
+  EXPECT_EQ(mb::command_request(0xFFFF, 0).error().code, Code::bad_request);
+  // Register 21 is the target of commands 3 and 8; the others ignore it.
+  EXPECT_EQ(mb::command_request(1, 4).value(), Request{CalibStart{}});
+  EXPECT_EQ(mb::command_request(5, 99).value(), Request{Laser{true}});
+}
+
+// A PLC that never writes register 21 gets what command 3 always did: VERIFY START on the circle.
+TEST(ModbusMap, RegisterTwentyOneIsTheTargetOfVerifyStartAndTeach) {
+  namespace mb = modbus;
+  const auto verify = [](std::string t) {
+    return Request{VerifyStart{.poses = std::nullopt, .resume = std::nullopt, .target = std::move(t)}};
+  };
+  EXPECT_EQ(mb::command_request(3, 0).value(), verify("circle"));
+  EXPECT_EQ(mb::command_request(3, 1).value(), verify("sphere"));
+  EXPECT_EQ(mb::command_request(3, 2).value(), verify("sawtooth"));
+  const auto board = mb::command_request(3, 3);
+  ASSERT_FALSE(board);
+  EXPECT_EQ(board.error().code, Code::bad_request);
+  EXPECT_EQ(board.error().message,
+            "register 21 (target) = 3: VERIFY START takes 0 circle, 1 sphere, 2 sawtooth");
+  for (std::uint16_t t = 0; t < kTaughtTargets.size(); ++t)
+    EXPECT_EQ(mb::command_request(8, t).value(), Request{Teach{.target = std::string(kTaughtTargets[t])}});
+  EXPECT_EQ(mb::command_request(8, 4).value(), Request{Teach{.target = "chessboard_2"}});
+  const auto beyond = mb::command_request(8, 5);
+  ASSERT_FALSE(beyond);
+  EXPECT_EQ(beyond.error().message,
+            "register 21 (target) = 5: TEACH takes 0 circle, 1 sphere, 2 sawtooth, "
+            "3 chessboard, 4 chessboard_2");
+}
+
+TEST(ModbusMap, TheAlarmAndTargetRegistersAreZeroFromTheDaemon) {
+  namespace mb = modbus;
+  EXPECT_EQ(mb::kRegisterCount, 22);
+  mb::Snapshot done;
+  done.state = mb::State::done;
+  done.result_counter = 7;
+  const mb::Registers r = mb::encode(done);
+  EXPECT_EQ(r[mb::kAlarms], 0);  // no drift check sets them yet
+  EXPECT_EQ(r[mb::kTarget], 0);  // the PLC's
 }
 
 }  // namespace
