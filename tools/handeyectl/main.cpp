@@ -253,6 +253,19 @@ int main(int argc, char** argv) {
   auto* laser = app.add_subcommand("laser", "Switch the laser: on | off");
   laser->add_option("state", laser_state)->required()->check(CLI::IsMember({"on", "off"}, CLI::ignore_case));
   laser->callback([&] { code = one(o, "LASER " + laser_state); });
+  const std::vector<std::string> taught_targets(proto::kTaughtTargets.begin(), proto::kTaughtTargets.end());
+  std::string teach_target;
+  auto* teach = app.add_subcommand("teach", "Teach a target: the flange's pose now becomes its taught pose");
+  teach->add_option("target", teach_target, "circle, sphere, sawtooth, chessboard or chessboard_2")
+      ->required()
+      ->check(CLI::IsMember(taught_targets));
+  teach->callback([&] { code = one(o, "TEACH target=" + teach_target); });
+  std::string taught_target;
+  auto* taught = app.add_subcommand("taught", "Where each taught pose comes from; with a target, that pose");
+  taught->add_option("target", taught_target, "circle, sphere, sawtooth, chessboard or chessboard_2")
+      ->check(CLI::IsMember(taught_targets));
+  taught->callback(
+      [&] { code = one(o, taught_target.empty() ? "TAUGHT" : "TAUGHT target=" + taught_target); });
   std::string capture_id;
   auto* capture = app.add_subcommand("capture", "Capture at the current pose (manual calibration)");
   capture->add_option("--id", capture_id, "The capture's id (default: the next number)");
