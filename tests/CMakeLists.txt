@@ -98,6 +98,9 @@ handeye_test(sim_ports_test NETNS LIBS handeye_drivers handeye_proto handeye_sim
 # and a half under the sanitizers.
 handeye_test(daemon_test NETNS LIBS PkgConfig::MODBUS handeye_drivers handeye_proto handeye_io handeye_sim
              LOCK gvcp_127_0_0_1 COST 10)
+# TEACH and TAUGHT on the line protocol and Modbus, taught.json, and the runs after a TEACH.
+handeye_test(teach_test NETNS LIBS PkgConfig::MODBUS handeye_drivers handeye_proto handeye_io handeye_sim
+             LOCK gvcp_127_0_0_1 COST 10)
 # Access control and client limits (DESIGN.md 12): the daemon binary with a [daemon] section of the test's.
 handeye_test(access_test NETNS LIBS PkgConfig::MODBUS handeye_daemon handeye_drivers handeye_proto handeye_sim
              LOCK gvcp_127_0_0_1 COST 10)

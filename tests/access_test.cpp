@@ -242,13 +242,15 @@ TEST_F(Access, OutsideControlAllowAClientMayOnlyRead) {
   EXPECT_TRUE(plc.ask("STATUS").ok);
   const proto::Reply pose = plc.ask("POSE");
   EXPECT_TRUE(pose.ok) << pose.message;  // it failed once under ASan, unexplained: say why next time
-  for (const char* command :
-       {"LASER ON", "CAPTURE", "CALIB START", "CALIB ABORT", "SENSOR START", "CALIB SOLVE"}) {
+  for (const char* command : {"LASER ON", "TEACH target=circle", "CAPTURE", "CALIB START", "CALIB ABORT",
+                              "SENSOR START", "CALIB SOLVE"}) {
     const auto r = plc.ask(command);
     EXPECT_FALSE(r.ok) << command;
     EXPECT_EQ(r.code, proto::Code::forbidden) << command << ": " << r.message;
   }
-  EXPECT_EQ(plc.get("STATUS", "state"), "idle");  // nothing started
+  EXPECT_EQ(plc.get("STATUS", "state"), "idle");     // nothing started
+  EXPECT_EQ(plc.get("TAUGHT", "circle"), "config");  // nothing taught, and a reader may ask
+  EXPECT_FALSE(fs::exists(dir_ / "data" / "taught.json"));
   EXPECT_TRUE(log_has("may only read (daemon.control_allow)"));
 }
 
@@ -420,9 +422,11 @@ TEST_F(Access, ModbusCommandsFollowTheSameRules) {
   auto daemon = start("token = \"cell-7-secret-token\"\n", {"--modbus-port", std::to_string(modbus_port)});
   ModbusPlc registers(modbus_port);
   ASSERT_TRUE(registers.connect());
+  EXPECT_EQ(registers.write(proto::modbus::kTarget, 1), EMBXILFUN);   // the sphere, for TEACH
   EXPECT_EQ(registers.write(proto::modbus::kCommand, 5), EMBXILFUN);  // LASER ON
   const auto r = registers.read();
   EXPECT_EQ(r[proto::modbus::kCommand], 0);  // not taken: the PLC's own command, if any, stays there
+  EXPECT_EQ(r[proto::modbus::kTarget], 0);
   EXPECT_EQ(r[proto::modbus::kErrorCode], 0);
   EXPECT_EQ(r[proto::modbus::kState], 0);
 }

@@ -374,11 +374,12 @@ TEST_F(Daemon, RefusesControlWhileBusyAndAbortsOnRequest) {
   ASSERT_TRUE(plc.connect());
   ASSERT_TRUE(other.connect());
   ASSERT_TRUE(plc.ask("CALIB START poses=30").ok);
-  for (const char* control : {"LASER ON", "CAPTURE", "CALIB START", "CALIB SOLVE"}) {
+  for (const char* control : {"LASER ON", "TEACH target=circle", "CAPTURE", "CALIB START", "CALIB SOLVE"}) {
     const proto::Reply r = other.ask(control);
     EXPECT_FALSE(r.ok) << control;
     EXPECT_EQ(r.code, proto::Code::busy) << control;
   }
+  EXPECT_EQ(other.get("TAUGHT", "circle"), "config");  // a read, answered while the run holds the robot
   const proto::Reply pose = other.ask("POSE");
   EXPECT_TRUE(pose.ok) << pose.message;
   EXPECT_TRUE(other.ask("PING").ok);

@@ -87,6 +87,17 @@ TEST_F(Daemon, HandeyectlSpeaksTheProtocol) {
   std::tie(code, out) = handeyectl(port_, "send \"CALIB START poses=2\"");
   EXPECT_EQ(code, 1) << out;
   EXPECT_NE(out.find("poses"), std::string::npos) << out;
+  std::tie(code, out) = handeyectl(port_, "teach sawtooth");
+  EXPECT_EQ(code, 0) << out;
+  EXPECT_NE(out.find("target: sawtooth\nsource: file\npose: "), std::string::npos) << out;
+  std::tie(code, out) = handeyectl(port_, "taught");
+  EXPECT_EQ(code, 0) << out;
+  EXPECT_NE(out.find("circle: config\nsphere: config\nsawtooth: file\n"), std::string::npos) << out;
+  std::tie(code, out) = handeyectl(port_, "--json taught sawtooth");
+  EXPECT_EQ(nlohmann::json::parse(out, nullptr, false).value("source", ""), "file") << out;
+  std::tie(code, out) = handeyectl(port_, "teach cube");  // refused before anything is sent
+  EXPECT_NE(code, 0) << out;
+  EXPECT_EQ(plc.get("TAUGHT", "circle"), "config");
   daemon.reset();  // gone: unreachable is exit status 2
   std::tie(code, out) = handeyectl(port_, "ping");
   EXPECT_EQ(code, 2) << out;
@@ -267,26 +278,20 @@ TEST_F(Daemon, ModbusRegistersTakeCommandsAndRefuseWrites) {
   EXPECT_EQ(registers.write(proto::modbus::kState, 3), EMBXILADD);  // state is the daemon's
   EXPECT_EQ(registers.write(proto::modbus::kK + 1, 7), EMBXILADD);
   // Each command: written, answered (register 0 back to 0), its code in register 4.
-  auto command = [&](std::uint16_t c) {
-    EXPECT_EQ(registers.write(proto::modbus::kCommand, c), 0);
-    const auto r = registers.wait_for([](const auto& x) { return x[proto::modbus::kCommand] == 0; }, 10s);
-    EXPECT_EQ(r[proto::modbus::kCommand], 0) << "command " << c << " not answered";
-    return r[proto::modbus::kErrorCode];
-  };
-  EXPECT_EQ(command(5), 0);    // LASER ON
-  EXPECT_EQ(command(3), 404);  // VERIFY START: no result to verify yet
-  EXPECT_EQ(command(6), 0);    // LASER OFF: OK clears the error
+  EXPECT_EQ(registers.command(5), 0);    // LASER ON
+  EXPECT_EQ(registers.command(3), 404);  // VERIFY START: no result to verify yet
+  EXPECT_EQ(registers.command(6), 0);    // LASER OFF: OK clears the error
   auto r = registers.read();
   EXPECT_EQ(r[proto::modbus::kErrorCode], 0);
-  EXPECT_EQ(command(99), 400);  // not in the map
+  EXPECT_EQ(registers.command(99), 400);  // not in the map
   r = registers.read();
   EXPECT_EQ(r[proto::modbus::kErrorCode], 400);
-  EXPECT_EQ(command(4), 0);  // SENSOR START: answered once the run has started
+  EXPECT_EQ(registers.command(4), 0);  // SENSOR START: answered once the run has started
   r = registers.read();
   EXPECT_EQ(r[proto::modbus::kState], 1);
   EXPECT_EQ(r[proto::modbus::kProgressTotal], 20);
   EXPECT_NE(plc.get("RUNS", "runs").find(":running"), std::string::npos);
-  EXPECT_EQ(command(2), 0);  // CALIB ABORT stops it
+  EXPECT_EQ(registers.command(2), 0);  // CALIB ABORT stops it
   EXPECT_EQ(registers.read()[proto::modbus::kState], 5);
 }
 

@@ -49,6 +49,14 @@ class ModbusPlc {
   int write(int address, std::uint16_t value) {
     return modbus_write_register(ctx_, address, value) == 1 ? 0 : errno;
   }
+  // Writes a command to register 0 and waits until it is answered (register 0 back to 0): register 4, the
+  // answer's code.
+  int command(std::uint16_t c, std::chrono::seconds within = std::chrono::seconds(20)) {
+    EXPECT_EQ(write(proto::modbus::kCommand, c), 0);
+    const auto r = wait_for([](const auto& x) { return x[proto::modbus::kCommand] == 0; }, within);
+    EXPECT_EQ(r[proto::modbus::kCommand], 0) << "command " << c << " not answered";
+    return r[proto::modbus::kErrorCode];
+  }
   // Polls until register `r` satisfies `done`; the last registers read.
   template <typename Done>
   proto::modbus::Registers wait_for(Done done, std::chrono::seconds within) {
