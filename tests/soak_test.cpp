@@ -1,7 +1,7 @@
 // The soak test of DESIGN.md 12: several clients send a mix of every command (captures, runs started and
-// aborted, laser, polling, listings, garbage) while the daemon is killed with SIGKILL at random moments
-// and restarted on the same data directory. Every capture the daemon acknowledged must be on disk
-// afterwards, with both images; the daemon must come back up every time.
+// aborted, laser, teaching, polling, listings, garbage) while the daemon is killed with SIGKILL at random
+// moments and restarted on the same data directory. Every capture the daemon acknowledged must be on disk
+// afterwards, with both images; the daemon must come back up every time, with taught.json readable.
 //
 // HANDEYE_SOAK_S sets how long it runs (default 20 s); the figures are printed at the end.
 
@@ -58,8 +58,10 @@ void client(int number, std::uint16_t port, const std::atomic<bool>& done, Tally
       request = "CALIB START poses=6";
     } else if (pick < 90) {
       request = "CALIB ABORT";
-    } else if (pick < 95) {
+    } else if (pick < 93) {
       request = "VERIFY RESULT";
+    } else if (pick < 95) {
+      request = "TEACH target=sphere";
     } else {
       request = "FROB \x01 nonsense=\"";
     }
@@ -139,6 +141,8 @@ TEST_F(Soak, NoAcknowledgedCaptureIsLostOverRandomKills) {
     Plc up(port_);
     ASSERT_TRUE(up.connect(60s)) << "the daemon did not come back after kill " << kills;
     ASSERT_TRUE(up.ask("PING").ok);
+    const proto::Reply taught = up.ask("TAUGHT");  // taught.json is never left torn by a kill
+    ASSERT_TRUE(taught.ok) << "after kill " << kills << ": " << taught.message;
     restarts_ms_max =
         std::max(restarts_ms_max, static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(
                                                        std::chrono::steady_clock::now() - restarted)
