@@ -28,7 +28,9 @@ namespace handeye {
 
 struct RunConfig {
   PosePlanOptions plan;
-  EpsonPose taught_pose;  // flange pose with the line along guide line 0 through the centre
+  // The flange pose with the line along guide line 0 through the centre. The configuration's taught poses
+  // (here and in the targets' sections) are read through TaughtPoses: taught.json's take precedence.
+  EpsonPose taught_pose;
   Eigen::Isometry3d nominal_X = Eigen::Isometry3d::Identity();  // T_flange_sensor from the mounting drawing
   std::optional<EpsonPose> target_pose;           // T_base_target when known; else from the taught pose
   std::chrono::milliseconds settle{200};          // after a move, before the first frame
