@@ -290,6 +290,7 @@ CaptureMeasurement CapturePipeline::measure(const cv::Mat& laser_on, const cv::M
   }
   m.edge_points = conic->used;
   m.edge_rms_px = conic->rms_px;
+  m.conic = conic->C;
   const Eigen::Vector2d ellipse_centre = conic_centre(conic->C);
   m.ellipse_centre_px = sensor_.distort({ellipse_centre}).front();
 

@@ -74,8 +74,10 @@ struct CaptureMeasurement {
   Eigen::Vector3d p_sensor = Eigen::Vector3d::Constant(kNaN);           // the circle centre, sensor frame, mm
   Eigen::Vector2d centre_px = Eigen::Vector2d::Constant(kNaN);          // image of the true centre
   Eigen::Vector2d ellipse_centre_px = Eigen::Vector2d::Constant(kNaN);  // centre of the ellipse (not it)
-  Eigen::Vector3d ellipse_p_sensor = Eigen::Vector3d::Constant(kNaN);   // the naive answer: the ellipse
-                                                                        // centre's ray on the laser plane
+  // The circle's image: the conic fitted to its edge, x^T C x = 0 in undistorted normalised coordinates.
+  Eigen::Matrix3d conic = Eigen::Matrix3d::Constant(kNaN);
+  Eigen::Vector3d ellipse_p_sensor = Eigen::Vector3d::Constant(kNaN);  // the naive answer: the ellipse
+                                                                       // centre's ray on the laser plane
   double miss_mm = kNaN;        // distance of the centre from the laser plane, |y_L|
   double miss_px = kNaN;        // distance in the image from the centre to the stripe line
   double edge_rms_px = kNaN;    // RMS distance of the edge points used from the conic

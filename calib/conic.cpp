@@ -4,6 +4,7 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace handeye {
 
@@ -58,6 +59,26 @@ double sampson_distance(const Eigen::Matrix3d& C, const Eigen::Vector2d& p) {
 
 Eigen::Vector2d conic_centre(const Eigen::Matrix3d& C) {
   return -C.topLeftCorner<2, 2>().inverse() * C.block<2, 1>(0, 2);
+}
+
+// About its centre c the ellipse is (x - c)^T Q (x - c) = s, Q the quadratic part: along Q's eigenvectors
+// its semi-axes are sqrt(s / l_i).
+std::vector<Eigen::Vector2d> ellipse_points(const Eigen::Matrix3d& C, int n) {
+  if (!C.allFinite()) return {};
+  const Eigen::Matrix2d Q = C.topLeftCorner<2, 2>();
+  const Eigen::Vector2d c = conic_centre(C);
+  const double s = c.dot(Q * c) - C(2, 2);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(Q);
+  const Eigen::Vector2d l = eig.eigenvalues() / s;
+  if (!(l.minCoeff() > 0.0)) return {};
+  const Eigen::Vector2d axes = l.cwiseInverse().cwiseSqrt();
+  std::vector<Eigen::Vector2d> points;
+  for (int k = 0; k < n; ++k) {
+    const double t = 2.0 * std::numbers::pi * k / n;
+    points.push_back(c +
+                     eig.eigenvectors() * Eigen::Vector2d(axes.x() * std::cos(t), axes.y() * std::sin(t)));
+  }
+  return points;
 }
 
 Eigen::Vector2d pole(const Eigen::Matrix3d& C, const Eigen::Vector3d& line) {

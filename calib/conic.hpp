@@ -23,6 +23,10 @@ double sampson_distance(const Eigen::Matrix3d& C, const Eigen::Vector2d& p);
 // The conic's centre (of an ellipse).
 Eigen::Vector2d conic_centre(const Eigen::Matrix3d& C);
 
+// `n` points along an ellipse, evenly spaced in its parameter (none when C is not a real ellipse): the
+// conic drawn (the live view's overlay).
+std::vector<Eigen::Vector2d> ellipse_points(const Eigen::Matrix3d& C, int n);
+
 // Pole of a line with respect to the conic, dehomogenised.
 Eigen::Vector2d pole(const Eigen::Matrix3d& C, const Eigen::Vector3d& line);
 

@@ -94,9 +94,10 @@ std::optional<PlaneCircle> fit_plane_circle(const std::vector<Eigen::Vector2d>& 
     if (in1.size() < 3) break;
     std::tie(c, r, in) = std::tuple{c1, r1, std::move(in1)};  // it may gain the points near the cut-off
   }
-  PlaneCircle fit{c, r, 0.0, arc_span_deg(in, c), static_cast<int>(in.size())};
+  PlaneCircle fit{c, r, 0.0, arc_span_deg(in, c), static_cast<int>(in.size()), {}};
   for (const Eigen::Vector2d& p : in) fit.rms += std::pow((p - c).norm() - r, 2);
   fit.rms = std::sqrt(fit.rms / static_cast<double>(in.size()));
+  fit.points = std::move(in);
   return fit;
 }
 
@@ -120,16 +121,20 @@ std::optional<Eigen::Vector2d> SpherePipeline::silhouette_centre(const cv::Mat& 
   return Eigen::Vector2d(mo.m10 / mo.m00, mo.m01 / mo.m00);
 }
 
+std::optional<PlaneCircle> SpherePipeline::fit_arc(const cv::Mat& laser_on) const {
+  std::vector<Eigen::Vector2d> xz;
+  for (const Eigen::Vector3d& p : profiler_.points(profiler_.pixels(laser_on))) xz.emplace_back(p.x(), p.z());
+  // Points within 0.15 mm of the circle count: ten times the stripe's noise, a tenth of a lost arc's gap.
+  return fit_plane_circle(xz, sphere_.radius_mm(), 0.15);
+}
+
 CaptureMeasurement SpherePipeline::measure(const cv::Mat& laser_on, const cv::Mat& laser_off) const {
   CaptureMeasurement m;
   for (const cv::Mat* img : {&laser_on, &laser_off})
     if (auto ok = profiler_.check_image(*img); !ok) return m.reject(Rejection::bad_image, ok.error().message);
   const double R = sphere_.radius_mm();
 
-  std::vector<Eigen::Vector2d> xz;
-  for (const Eigen::Vector3d& p : profiler_.points(profiler_.pixels(laser_on))) xz.emplace_back(p.x(), p.z());
-  // Points within 0.15 mm of the circle count: ten times the stripe's noise, a tenth of a lost arc's gap.
-  const auto arc = fit_plane_circle(xz, R, 0.15);
+  const auto arc = fit_arc(laser_on);
   m.stripe_points = arc ? arc->inliers : 0;
   if (!arc || arc->inliers < options_.min_stripe_points)
     return m.reject(Rejection::few_stripe_points,

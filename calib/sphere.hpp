@@ -25,6 +25,7 @@ struct PlaneCircle {
   double rms = 0.0;      // RMS distance of the inliers from the circle
   double arc_deg = 0.0;  // the angle the inliers span (360 less the largest gap between them)
   int inliers = 0;
+  std::vector<Eigen::Vector2d> points;  // the inliers
 };
 
 // RANSAC over three-point circles no larger than max_radius (points within `tolerance` count), then a
@@ -37,6 +38,9 @@ class SpherePipeline final : public FixedPointPipeline {
   // Uses options.stripe, min_stripe_points (the fewest arc points), min_arc_deg and max_arc_rms_mm.
   SpherePipeline(const SensorModel& sensor, const SphereSpec& sphere, const CaptureOptions& options);
   CaptureMeasurement measure(const cv::Mat& laser_on, const cv::Mat& laser_off) const override;
+  // The stripe's arc: its points on the laser plane (x_L, z_L) fitted with a circle, as measure() fits it;
+  // nullopt when they admit none. laser_on must be a valid image (LaserProfiler::check_image).
+  std::optional<PlaneCircle> fit_arc(const cv::Mat& laser_on) const;
 
  private:
   std::optional<Eigen::Vector2d> silhouette_centre(const cv::Mat& laser_off) const;
