@@ -1,7 +1,7 @@
-// The run engine and the calibrator in-process, against a fake cell: a robot that stands where it is
-// told, a laser that is on or off, and a camera that renders the simulated world's view (the circle
-// target or the chessboard) at the robot's true pose and the laser's state at the grab. Truth is the
-// world's X; no sockets, no threads.
+// The run engine and the calibrator in-process, against a fake cell (tests/support/fake_cell): a robot
+// that stands where it is told, a laser that is on or off, and a camera that renders the simulated world's
+// view at the robot's true pose and the laser's state at the grab. Truth is the world's X; no sockets, no
+// threads.
 
 #include <gtest/gtest.h>
 
@@ -16,6 +16,7 @@
 #include "sim/scene_render.hpp"
 #include "sim/sim_devices.hpp"
 #include "sim/sim_world.hpp"
+#include "tests/support/fake_cell.hpp"
 #include "tests/support/result_document.hpp"
 
 namespace handeye {
@@ -23,106 +24,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// What the fake devices share: the world, where the robot stands, the laser, and the faults to inject.
-struct FakeCell {
-  SimWorld world = default_sim_world();
-  SceneRenderer renderer{world.sensor};
-  EpsonPose pose;
-  bool laser_on = false;
-  int moves = 0;
-  int grabs = 0;
-  int fail_move = -1;  // this move (0-based) fails, as an e-stop would
-  bool camera_times_out = false;
-  bool reports_joints = true;  // false: a pose server older than the joints
-  std::function<void()> on_grab = [] {};
-  std::mt19937_64 rng{7};
-};
-
-class FakeRobot final : public Robot {
- public:
-  explicit FakeRobot(FakeCell& cell) : cell_(cell) {}
-  Result<void> connect() override { return {}; }
-  Result<RobotStatus> status() override {
-    return RobotStatus{.ready = true, .running = true, .motors_on = true};
-  }
-  // As a real controller reports it: within its repeatability of where it stands, and the joints (J1 here
-  // the number of moves so far, to tell the readings apart).
-  Result<FlangeReading> flange_pose() override {
-    FlangeReading reading{EpsonPose::from_isometry(reported_pose(
-        cell_.pose.to_isometry(), cell_.world.robot_noise_mm, cell_.world.robot_noise_deg, cell_.rng))};
-    if (cell_.reports_joints) reading.joints = Joints{static_cast<double>(cell_.moves), -30, 60, 0, 45, 90};
-    return reading;
-  }
-  Result<void> move_to(const EpsonPose& target, std::chrono::milliseconds) override {
-    if (cell_.moves++ == cell_.fail_move) return fail(ErrorKind::device, "emergency stop");
-    cell_.pose = target;
-    return {};
-  }
-  Result<void> stop() override { return {}; }
-  Result<void> keep_alive() override { return {}; }
-
- private:
-  FakeCell& cell_;
-};
-
-class FakeLaser final : public Laser {
- public:
-  explicit FakeLaser(FakeCell& cell) : cell_(cell) {}
-  Result<void> set(bool on) override {
-    cell_.laser_on = on;
-    return {};
-  }
-  Result<bool> state() override { return cell_.laser_on; }
-  std::chrono::milliseconds settle_time() const override { return std::chrono::milliseconds(0); }
-
- private:
-  FakeCell& cell_;
-};
-
-class FakeCamera final : public Camera {
- public:
-  explicit FakeCamera(FakeCell& cell) : cell_(cell) {}
-  Result<void> open() override { return {}; }
-  Result<void> set_exposure_us(double) override { return {}; }
-  Result<void> set_gain(double) override { return {}; }
-  Result<Frame> grab(std::chrono::milliseconds) override {
-    cell_.on_grab();
-    if (cell_.camera_times_out) return fail(ErrorKind::timeout, "camera: no frame within 2000 ms");
-    Frame f;
-    f.image = render_view(cell_.world, cell_.renderer, cell_.pose.to_isometry(), cell_.laser_on,
-                          1000 + cell_.grabs++);
-    return f;
-  }
-  CameraInfo info() const override { return {}; }
-
- private:
-  FakeCell& cell_;
-};
-
-class RunEngineTest : public ::testing::Test {
+class RunEngineTest : public testing::FakeCellTest {
  protected:
-  static fs::path test_dir() {
-    return fs::temp_directory_path() / ("run_engine_" + std::to_string(::getpid()) +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-  }
-  void SetUp() override {
-    fs::remove_all(dir_);
-    ASSERT_TRUE(store_.open());
-    config_.sensor = cell_.world.sensor;
-    config_.target = cell_.world.target;
-    config_.run.taught_pose = SimDevices::taught_pose(cell_.world);
-    config_.run.nominal_X = cell_.world.T_flange_sensor;
-    config_.run.settle = std::chrono::milliseconds(0);
-    config_.run.plan.poses = 10;
-    config_.run.limits.min_used = 8;
-    cell_.pose = config_.run.taught_pose;
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  Devices devices() {
-    return {std::make_unique<FakeRobot>(cell_), std::make_unique<FakeLaser>(cell_),
-            std::make_unique<FakeCamera>(cell_)};
-  }
   Result<RunOutcome> run(Calibrator& calibrator, const std::optional<std::string>& resume = {},
                          RunKind kind = RunKind::automatic, std::optional<TargetKind> target = {}) {
     calibrator.arm();
@@ -142,10 +45,6 @@ class RunEngineTest : public ::testing::Test {
     return r ? r->record().state : RunState::error;
   }
 
-  FakeCell cell_;
-  fs::path dir_ = test_dir();
-  RunStore store_{dir_};
-  DaemonConfig config_;
   std::string started_;
 };
 
@@ -518,7 +417,7 @@ TEST_F(RunEngineTest, AMoveFarFromTheTaughtPoseIsRefusedBeforeItIsSent) {
             std::string::npos)
       << refused.error().message;
   EXPECT_EQ(cell_.moves, 0);
-  EXPECT_EQ(cell_.grabs, 0);
+  EXPECT_EQ(cell_.grabs.load(), 0);
   EXPECT_EQ(stored_state(started_), RunState::error);
 }
 
