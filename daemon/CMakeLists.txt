@@ -5,7 +5,7 @@ pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
 find_package(spdlog REQUIRED)
 
-add_library(handeye_daemon access.cpp config.cpp taught_poses.cpp run_store.cpp run_engine.cpp evaluation.cpp overlay.cpp calibrator.cpp devices.cpp service.cpp server.cpp
+add_library(handeye_daemon access.cpp config.cpp taught_poses.cpp run_store.cpp run_engine.cpp evaluation.cpp overlay.cpp live_view.cpp calibrator.cpp devices.cpp service.cpp server.cpp
             notify.cpp modbus_server.cpp)
 target_include_directories(handeye_daemon PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(handeye_daemon PRIVATE HANDEYE_VERSION="${PROJECT_VERSION}")

@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <cassert>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "calib/verify.hpp"
@@ -48,9 +49,13 @@ SphereTargetSetup sphere_setup(const DaemonConfig& c, const Eigen::Isometry3d& T
   return s;
 }
 
+// The gauge's profiles are the capture's stripe, cut into flanks as the crest options' defaults say.
+SawtoothOptions gauge_options(const DaemonConfig& c) {
+  return {c.run.capture.stripe, {}};
+}
+
 GaugeTargetSetup gauge_setup(const DaemonConfig& c, const Eigen::Isometry3d& T_base_gauge) {
-  return {c.sensor,        c.sawtooth.gauge, {c.run.capture.stripe, {}},
-          c.sawtooth.plan, T_base_gauge,     c.run.nominal_X};
+  return {c.sensor, c.sawtooth.gauge, gauge_options(c), c.sawtooth.plan, T_base_gauge, c.run.nominal_X};
 }
 
 ChessboardTargetSetup board_setup(const DaemonConfig& c, const Eigen::Isometry3d& T_base_board) {
@@ -66,6 +71,22 @@ std::vector<ChessboardTargetSetup> robot_setups(const DaemonConfig& c, const Eig
   const int n = static_cast<int>(boards.size());
   for (int b = 0; b < n; ++b) boards[b].plan.poses = board_share(c.robot_calib.poses, n, b);
   return boards;
+}
+
+// The target a pose is taught for: the chessboard's two boards are one kind.
+TargetKind kind_of(TaughtTarget target) {
+  switch (target) {
+    case TaughtTarget::sphere:
+      return TargetKind::sphere;
+    case TaughtTarget::sawtooth:
+      return TargetKind::sawtooth;
+    case TaughtTarget::chessboard:
+    case TaughtTarget::chessboard_2:
+      return TargetKind::chessboard;
+    case TaughtTarget::circle:
+      break;
+  }
+  return TargetKind::circle;
 }
 
 std::string run_of(const std::optional<nlohmann::json>& result) {
@@ -97,7 +118,7 @@ std::optional<Error> copy_views(const LoadedDataset& views, RunDir& run) {
 
 }  // namespace
 
-Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& store)
+Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& store, LiveView::Options live)
     : config_(config),
       store_(store),
       taught_(config, store.data_dir()),
@@ -105,10 +126,11 @@ Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& st
       hand_eye_(config.run.capture, config.run.limits),
       sensor_(config.chessboard.calib, config.chessboard.limits),
       verify_(config.run.capture, config.run.limits),
-      gauge_measurement_({config.run.capture.stripe, {}}, config.sawtooth.max_spacing_error_mm),
+      gauge_measurement_(gauge_options(config), config.sawtooth.max_spacing_error_mm),
       robot_calib_({.flange_noise_mm = config.chessboard.calib.robot_noise_mm,
                     .flange_noise_deg = config.chessboard.calib.robot_noise_deg},
-                   config.robot_calib.max_rms_px) {
+                   config.robot_calib.max_rms_px),
+      live_(live) {
   use_sensor(config_.sensor);
   if (const auto active = store_.active_result()) status_.result = active->run;
   if (auto problem = store_.active_result_problem()) status_.error = std::move(*problem);  // STATUS says it
@@ -118,7 +140,9 @@ Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& st
   engine_.set_hooks({.phase = [this](RunPhase p) { update([&](CalibStatus& s) { s.phase = p; }); },
                      .pose = [this](const EpsonPose& p) { update([&](CalibStatus& s) { s.pose = p; }); },
                      .stop = [this] { return stop_ != Stop::none; },
-                     .check_move = [this](const EpsonPose& p) { return check_run_move(p); }});
+                     .check_move = [this](const EpsonPose& p) { return check_run_move(p); },
+                     .taken = [this](const CaptureOutcome& c, const Frame& on,
+                                     const Frame& off) { show_take(c, on, off); }});
 }
 
 CalibStatus Calibrator::status() const {
@@ -168,6 +192,9 @@ void Calibrator::make_targets() {
   }
   if (const auto gauge = placement_of(TaughtTarget::sawtooth))
     gauge_ = std::make_unique<GaugeTarget>(gauge_setup(config_, *gauge));
+  overlay_ = std::make_shared<const OverlaySetup>(
+      OverlaySetup{config_.sensor, config_.target, config_.chessboard.board, config_.sphere.sphere,
+                   config_.sawtooth.gauge, config_.run.capture, gauge_options(config_)});
 }
 
 // The one table of what plans, measures and judges a run: (run kind, target) -> target, evaluation. A
@@ -602,6 +629,49 @@ Result<TaughtPose> Calibrator::teach(TaughtTarget target) {
 void Calibrator::keep_alive() {
   if (auto ok = engine_.keep_alive(); !ok)
     spdlog::warn("keeping the robot's connection: {}", ok.error().message);
+}
+
+TargetKind Calibrator::live_target() const {
+  const CalibStatus now = status();
+  const TargetKind fallback = current_ ? current_->index().kind() : TargetKind::circle;
+  if (!now.pose) return fallback;
+  const Eigen::Vector3d here = now.pose->to_isometry().translation();
+  std::optional<TargetKind> nearest;
+  double nearest_mm = std::numeric_limits<double>::infinity();
+  for (const TaughtTarget target : kEveryTaughtTarget) {
+    const auto taught = taught_.of(target);
+    if (!taught) continue;
+    const double mm = (taught->flange.pose.to_isometry().translation() - here).norm();
+    if (mm < nearest_mm) std::tie(nearest, nearest_mm) = std::pair{kind_of(target), mm};
+  }
+  return nearest.value_or(fallback);
+}
+
+void Calibrator::grab_live() {
+  if (!live_.watched()) return;
+  LiveFrame frame{
+      .setup = overlay_, .target = live_target(), .state = std::string(status_word(status().state))};
+  if (auto grabbed = engine_.grab_live(live_.options().grab_timeout)) {
+    frame.laser_on = frame.laser_off = grabbed->image;
+    frame.frame_id = grabbed->frame_id;
+    frame.timestamp = grabbed->timestamp;
+  } else {
+    frame.error = grabbed.error();
+  }
+  live_.show(std::move(frame));
+}
+
+// A run's take, for the live view: measured for the run's target, with the run's measurement.
+void Calibrator::show_take(const CaptureOutcome& take, const Frame& laser_on, const Frame& laser_off) {
+  live_.show({.laser_on = laser_on.image,
+              .laser_off = laser_off.image,
+              .measured = take.measurement,
+              .setup = overlay_,
+              .target = current_ ? current_->index().kind() : TargetKind::circle,
+              .capture = take.id,
+              .state = std::string(status_word(status().state)),
+              .frame_id = laser_on.frame_id,
+              .timestamp = laser_on.timestamp});
 }
 
 }  // namespace handeye

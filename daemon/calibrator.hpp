@@ -9,9 +9,11 @@
 // chessboard views at one or two boards and the robot calibration, whose accepted model maps the flange
 // poses of the later runs (DESIGN.md 13).
 //
-// Threading: every member except status(), request_abort(), request_stop() and resumable() is called on
-// one thread (the daemon's device worker); they block on the devices, each call with its timeout. Those
-// four are safe from any thread.
+// The live view (daemon/live_view) is fed here: each take of a run, and live grabs between commands.
+//
+// Threading: every member except status(), request_abort(), request_stop(), resumable() and live() is
+// called on one thread (the daemon's device worker); they block on the devices, each call with its
+// timeout. Those five are safe from any thread (the live view is thread-safe).
 
 #include <atomic>
 #include <functional>
@@ -24,6 +26,7 @@
 #include "calib/run_target.hpp"
 #include "daemon/config.hpp"
 #include "daemon/evaluation.hpp"
+#include "daemon/live_view.hpp"
 #include "daemon/run_engine.hpp"
 #include "daemon/run_store.hpp"
 #include "daemon/taught_poses.hpp"
@@ -47,7 +50,7 @@ struct CalibStatus {
 
 class Calibrator {
  public:
-  Calibrator(const DaemonConfig& config, Devices devices, RunStore& store);
+  Calibrator(const DaemonConfig& config, Devices devices, RunStore& store, LiveView::Options live = {});
 
   CalibStatus status() const;
   // Before a run is queued (arm), and from any thread while it runs: the run stops before its next move,
@@ -82,6 +85,10 @@ class Calibrator {
   const TaughtPoses& taught() const { return taught_; }
   // While nothing else is asked: keeps the devices' idle connections open (the controller's).
   void keep_alive();
+  // While nothing else is asked and a page watches the live view: one frame with the laser as it is, to
+  // the live view, measured for the target the flange is at (live_target()).
+  void grab_live();
+  LiveView& live() { return live_; }
 
  private:
   enum class Stop { none, abort, shutdown };
@@ -97,6 +104,10 @@ class Calibrator {
   // Where `target` stands in the base frame by the taught pose in force; none when it has none.
   std::optional<Eigen::Isometry3d> placement_of(TaughtTarget target) const;
   void make_targets();
+  // The target a live grab is measured for: the one whose taught pose is nearest the flange's last reading
+  // (an operator jogging to a target sees its overlays), else the current run's, else the circle.
+  TargetKind live_target() const;
+  void show_take(const CaptureOutcome& take, const Frame& laser_on, const Frame& laser_off);
   // The engine's check of every move of the current run: near the taught pose of its target.
   Result<void> check_run_move(const EpsonPose& move) const;
   Dataset index_of(const RunTarget& target) const;
@@ -139,6 +150,7 @@ class Calibrator {
   std::unique_ptr<SphereTarget> verify_sphere_;  // new poses, as verify_circle_
   std::unique_ptr<GaugeTarget> gauge_;           // when the gauge has a taught pose
   std::unique_ptr<RobotTarget> robot_;           // when the chessboard has a taught pose
+  std::shared_ptr<const OverlaySetup> overlay_;  // what the live view measures with
   HandEyeEvaluation hand_eye_;
   SensorEvaluation sensor_;
   VerifyEvaluation verify_;
@@ -149,6 +161,7 @@ class Calibrator {
   std::atomic<Stop> stop_{Stop::none};
   mutable std::mutex mutex_;  // guards status_
   CalibStatus status_;
+  LiveView live_;
 };
 
 }  // namespace handeye

@@ -16,20 +16,35 @@ std::string RunEngine::plan_capture_id(size_t i) {
 
 // Whatever failed, connect again before the next command.
 std::unexpected<Error> RunEngine::lost(const Error& error, std::string_view context) {
-  connected_ = false;
+  connected_ = camera_open_ = false;
   return fail(error, context);
 }
 
 Result<void> RunEngine::connect() {
-  if (connected_) return {};
-  if (auto ok = devices_.robot->connect(); !ok) return fail(ok.error(), "robot: ");
+  if (!connected_) {
+    if (auto ok = devices_.robot->connect(); !ok) return fail(ok.error(), "robot: ");
+    connected_ = true;
+  }
+  return open_camera();
+}
+
+Result<void> RunEngine::open_camera() {
+  if (camera_open_) return {};
   if (auto ok = devices_.camera->open(); !ok) return std::unexpected(ok.error());
   // Aravis applies them at open; a V4L2 device gets them here, or says it has no such control.
   for (auto ok :
        {devices_.camera->set_exposure_us(settings_.exposure_us), devices_.camera->set_gain(settings_.gain)})
     if (!ok) spdlog::warn("{}", ok.error().message);
-  connected_ = true;
+  camera_open_ = true;
   return {};
+}
+
+Result<Frame> RunEngine::grab_live(std::chrono::milliseconds timeout) {
+  if (auto ok = open_camera(); !ok) return std::unexpected(ok.error());
+  auto frame = devices_.camera->grab(timeout);
+  // Opened again by the next grab or command; the robot's connection, still kept alive, is not the camera's.
+  if (!frame) camera_open_ = false;
+  return frame;
 }
 
 Result<FlangeReading> RunEngine::flange() {
@@ -79,7 +94,9 @@ Result<RunEngine::Take> RunEngine::take(const std::string& id, const RunTarget& 
   hooks_.pose(reading->pose);
   hooks_.phase(RunPhase::processing);
   auto measurement = keeping_alive([&] { return target.measure(frames->first.image, frames->second.image); });
-  return Take{{id, *reading, std::move(measurement)}, std::move(frames->first), std::move(frames->second)};
+  Take taken{{id, *reading, std::move(measurement)}, std::move(frames->first), std::move(frames->second)};
+  hooks_.taken(taken.outcome, taken.laser_on, taken.laser_off);
+  return taken;
 }
 
 Result<CaptureOutcome> RunEngine::record(RunDir& run, const Take& take) {

@@ -39,6 +39,8 @@ struct EngineSettings {
   double gain = 0.0;
 };
 
+struct CaptureOutcome;
+
 // What the engine tells while it works (on its own thread) and asks before each move.
 struct EngineHooks {
   std::function<void(RunPhase)> phase = [](RunPhase) {};
@@ -48,6 +50,9 @@ struct EngineHooks {
   std::function<Result<void>(const EpsonPose&)> check_move = [](const EpsonPose&) -> Result<void> {
     return {};
   };
+  // Every take once measured, retakes too, before it is recorded: its frames (the live view shows them).
+  std::function<void(const CaptureOutcome&, const Frame& laser_on, const Frame& laser_off)> taken =
+      [](const CaptureOutcome&, const Frame&, const Frame&) {};
 };
 
 struct CaptureOutcome {
@@ -64,6 +69,9 @@ class RunEngine {
   void set_hooks(EngineHooks hooks) { hooks_ = std::move(hooks); }
   // Connects robot and camera on first use, and again after any failure.
   Result<void> connect();
+  // One frame with the laser as it is (the live view): the camera opened if need be, not the robot, so
+  // that the live image shows while the robot is unreachable; the laser is never switched.
+  Result<Frame> grab_live(std::chrono::milliseconds timeout);
   // The flange as the robot reports it now: the pose, and the joints where it reports them.
   Result<FlangeReading> flange();
   Result<EpsonPose> pose();  // flange()'s pose
@@ -106,11 +114,13 @@ class RunEngine {
   Result<CaptureOutcome> record(RunDir& run, const Take& take);
   Result<std::pair<Frame, Frame>> grab_pair();
   std::unexpected<Error> lost(const Error& error, std::string_view context = "");
+  Result<void> open_camera();
 
   Devices devices_;
   EngineSettings settings_;
   EngineHooks hooks_;
-  bool connected_ = false;
+  bool connected_ = false;    // the robot
+  bool camera_open_ = false;  // the camera, by connect() or grab_live()
 };
 
 }  // namespace handeye

@@ -109,6 +109,10 @@ proto::Reply solve_reply(const RunOutcome& o) {
   return proto::ok_reply(f);
 }
 
+// The live view's grabs come at this pace while a page watches: four a second, at least the two of
+// DESIGN.md 14 between commands. The robot's keep-alive is its driver's to pace (a no-op when not due).
+constexpr std::chrono::milliseconds kIdleInterval{250};
+
 }  // namespace
 
 Worker::Worker(std::function<void()> on_idle, std::chrono::milliseconds interval)
@@ -134,9 +138,11 @@ void Worker::post(std::function<void()> job) {
 
 void Worker::loop() {
   std::unique_lock lock(mutex_);
+  auto due = std::chrono::steady_clock::now() + interval_;
   while (true) {
-    if (!wake_.wait_for(lock, interval_, [this] { return stopping_ || !jobs_.empty(); })) {
+    if (!wake_.wait_until(lock, due, [this] { return stopping_ || !jobs_.empty(); })) {
       lock.unlock();
+      due = std::chrono::steady_clock::now() + interval_;
       on_idle_();
       lock.lock();
       continue;
@@ -154,8 +160,13 @@ Service::Service(asio::io_context& io, Calibrator& calibrator, RunStore& store, 
     : io_(io),
       calibrator_(calibrator),
       store_(store),
-      worker_(std::make_unique<Worker>([this] { calibrator_.keep_alive(); }, std::chrono::seconds(1))),
+      worker_(std::make_unique<Worker>([this] { idle(); }, kIdleInterval)),
       access_(std::move(access)) {}
+
+void Service::idle() {
+  calibrator_.keep_alive();
+  calibrator_.grab_live();
+}
 
 Service::~Service() = default;
 

@@ -21,8 +21,9 @@
 
 namespace handeye {
 
-// One thread that runs jobs in the order posted; after `interval` with none, on_idle() (which does not
-// count as a job: a command posted meanwhile waits for it, it is not refused).
+// One thread that runs jobs in the order posted, and on_idle() every `interval` (from the start of the last)
+// whenever no job waits: jobs come first, however many are posted, and on_idle() runs only between them.
+// It does not count as a job: a command posted meanwhile waits for it, it is not refused.
 class Worker {
  public:
   Worker(std::function<void()> on_idle, std::chrono::milliseconds interval);
@@ -54,6 +55,8 @@ class Service {
   std::string status_line() const;  // the systemd STATUS= text
 
  private:
+  // Between commands: the robot's keep-alive, and while a page watches the live view, its next frame.
+  void idle();
   proto::Reply device_error(std::string_view command, const Error& e);
   bool busy() const;
   static proto::Reply guarded(const std::function<proto::Reply()>& job);

@@ -116,8 +116,10 @@ handeye_test(run_policy_test)
 handeye_test(run_store_test LIBS handeye_daemon)
 # The run engine and the calibrator in-process against a fake cell that renders the simulated world.
 handeye_test(run_engine_test LIBS handeye_daemon handeye_sim COST 10)
-# The live image's overlays (DESIGN.md 14) on rendered frames against the world's truth.
+# The live image (DESIGN.md 14): its overlays on rendered frames against the world's truth, and the live
+# view's grabs on the fake cell through the service's worker.
 handeye_test(overlay_test LIBS handeye_daemon COST 10)
+handeye_test(live_view_test LIBS handeye_daemon handeye_sim COST 15)
 handeye_test(daemon_run_test NETNS LIBS PkgConfig::MODBUS handeye_drivers handeye_proto handeye_io handeye_sim
              LOCK gvcp_127_0_0_1 COST 70)
 # The V4L2 driver against an in-memory fake device behind its system-call seam.
