@@ -161,6 +161,16 @@ inline constexpr std::array<std::string_view, 13> kCommandNames = {
 // (unknown command). A blank line is bad_request; LineSplitter never hands one out.
 std::expected<Request, ProtoError> parse_request(std::string_view line);
 
+// A request of `command` (a kName: "CALIB START") with key=value parameters that came apart from a line
+// (the HTTP API's JSON members): the same checks and messages as parse_request. A command that is no
+// kName is the caller's mistake (asserted).
+struct Parameter {
+  std::string key;
+  std::string value;
+};
+std::expected<Request, ProtoError> make_request(std::string_view command,
+                                                std::span<const Parameter> parameters);
+
 std::string_view name(const Request& request);  // Request::kName: "CALIB START"
 // The control commands (LASER, CAPTURE, CALIB START, CALIB SOLVE, SENSOR START, VERIFY START, ROBOT START),
 // which get ERR

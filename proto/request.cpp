@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cassert>
 #include <initializer_list>
 
 #include "core/parse_number.hpp"
@@ -216,6 +217,11 @@ constexpr Family kFamilies[] = {{"CALIB", "START, SOLVE, RESULT or ABORT"},
                                 {"VERIFY", "START or RESULT"},
                                 {"ROBOT", "START or RESULT"}};
 
+const Command* find_command(std::string_view name) {
+  const auto* command = std::ranges::find(kCommands, name, &Command::name);
+  return command == std::end(kCommands) ? nullptr : command;
+}
+
 Parsed dispatch(Args tokens) {
   const Token& first = tokens[0];
   if (first.value)
@@ -231,14 +237,27 @@ Parsed dispatch(Args tokens) {
     written += " " + args[0].key;
     args = args.subspan(1);
   }
-  const auto* command = std::ranges::find(kCommands, name, &Command::name);
-  if (command == std::end(kCommands))
+  const Command* command = find_command(name);
+  if (!command)
     return std::unexpected(
         ProtoError{Code::not_found, fmt::format("unknown command \"{}\" (try HELP)", written)});
   return command->parse(args);
 }
 
 }  // namespace
+
+Parsed make_request(std::string_view command, std::span<const Parameter> parameters) {
+  const Command* found = find_command(command);
+  assert(found && "make_request: not a command's kName");
+  std::vector<std::string> texts;  // what each token's text views, for the messages
+  texts.reserve(parameters.size());
+  std::vector<Token> tokens;
+  for (const Parameter& p : parameters) {
+    texts.push_back(fmt::format("{}={}", p.key, p.value));
+    tokens.push_back({.text = texts.back(), .key = p.key, .value = p.value});
+  }
+  return found->parse(tokens);
+}
 
 Parsed parse_request(std::string_view line) {
   if (line.ends_with('\r')) line.remove_suffix(1);

@@ -290,6 +290,32 @@ TEST(RoundTrip, FormattedFieldsParseBackEqual) {
   EXPECT_FALSE(r.fields.has_word("state"));
 }
 
+// Parameters that came apart from a line (the HTTP API's JSON members) get the line's checks and messages.
+TEST(MakeRequest, ChecksParametersAsTheLineDoes) {
+  const std::vector<Parameter> sphere = {{"target", "Sphere"}, {"poses", "12"}};
+  const auto start = make_request("CALIB START", sphere);
+  ASSERT_TRUE(start);
+  EXPECT_EQ(*start, *parse_request("CALIB START target=Sphere poses=12"));
+  for (const auto& [command, key, value] :
+       {std::tuple{"SENSOR START", "poses", "3"}, std::tuple{"SENSOR START", "target", "circle"},
+        std::tuple{"VERIFY START", "target", "cube"}, std::tuple{"CALIB ABORT", "now", "1"},
+        std::tuple{"ROBOT START", "from", "../x"}}) {
+    const std::vector<Parameter> given = {{key, value}};
+    const auto made = make_request(command, given);
+    ASSERT_FALSE(made) << command << " " << key;
+    const auto line = parse_request(fmt::format("{} {}={}", command, key, value));
+    EXPECT_EQ(made.error().code, line.error().code);
+    EXPECT_EQ(made.error().message, line.error().message);
+  }
+  // No tokenizing: a value with a space is one value, and refused as the parameter's value.
+  const std::vector<Parameter> spaced = {{"resume", "20250101-000000 poses=6"}};
+  const auto resumed = make_request("CALIB START", spaced);
+  ASSERT_FALSE(resumed);
+  EXPECT_TRUE(resumed.error().message.starts_with("resume: expected 1..64 characters"))
+      << resumed.error().message;
+  EXPECT_EQ(*make_request("CALIB ABORT", {}), Request(CalibAbort{}));
+}
+
 TEST(RoundTrip, EveryPrintableCharacterInAValue) {
   for (char c = ' '; c <= '~'; ++c)
     for (const std::string& value : {std::string(1, c), "x" + std::string(1, c) + "y", std::string(2, c)}) {
