@@ -123,10 +123,12 @@ Calibrator::Calibrator(const DaemonConfig& config, Devices devices, RunStore& st
   if (auto problem = store_.active_result_problem()) status_.error = std::move(*problem);  // STATUS says it
   if (auto active = store_.active_sensor(); active && *active) status_.sensor = (*active)->run;
   if (auto active = store_.active_robot(); active && *active) status_.robot = (*active)->run;
-  engine_.set_hooks({.phase = [this](RunPhase p) { update([&](CalibStatus& s) { s.phase = p; }); },
-                     .pose = [this](const EpsonPose& p) { update([&](CalibStatus& s) { s.pose = p; }); },
-                     .stop = [this] { return stop_ != Stop::none; },
-                     .check_move = [this](const EpsonPose& p) { return check_run_move(p); }});
+  engine_.set_hooks(
+      {.phase = [this](RunPhase p) { update([&](CalibStatus& s) { s.phase = p; }); },
+       .pose = [this](const EpsonPose& p) { update([&](CalibStatus& s) { s.pose = p; }); },
+       .stop = [this] { return stop_ != Stop::none; },
+       .check_move = [this](const EpsonPose& p) { return check_run_move(p); },
+       .device_error = [this](const Error&) { update([](CalibStatus& s) { ++s.device_errors; }); }});
 }
 
 CalibStatus Calibrator::status() const {
@@ -216,8 +218,13 @@ void Calibrator::begin(RunDir run, int total) {
   current_ = std::move(run);
   const RunRecord& r = current_->record();
   update([&](CalibStatus& s) {
-    s = {r.state,  RunPhase::idle, 0,        total,   r.id,         static_cast<int>(accepted_.size()),
-         s.result, s.results,      s.sensor, s.robot, std::nullopt, s.pose};
+    s.state = r.state;
+    s.phase = RunPhase::idle;
+    s.progress = 0;
+    s.total = total;
+    s.run = r.id;
+    s.captures = static_cast<int>(accepted_.size());
+    s.error.reset();
   });
 }
 
@@ -241,7 +248,11 @@ void Calibrator::count(const CaptureOutcome& c) {
     accepted_.insert(c.id);
   else
     accepted_.erase(c.id);
-  update([&](CalibStatus& s) { s.captures = static_cast<int>(accepted_.size()); });
+  update([&](CalibStatus& s) {
+    s.captures = static_cast<int>(accepted_.size());
+    ++s.captures_taken;
+    s.capture_s_total += c.capture_s;
+  });
 }
 
 // A run that could not begin: nothing was moved; the state stays, the error is said.

@@ -41,6 +41,11 @@ struct CalibStatus {
   std::string robot;              // run id of the accepted robot model, empty: the controller's poses
   std::optional<Error> error;     // the last error
   std::optional<EpsonPose> pose;  // the last flange pose read
+  // Since the daemon started: failed calls of the robot, the laser or the camera, and the captures taken
+  // with the time their takes took in all (both frames, the flange reading, the measurement; s).
+  int device_errors = 0;
+  int captures_taken = 0;
+  double capture_s_total = 0.0;
   bool busy() const { return state == RunState::running || state == RunState::solving; }
 };
 

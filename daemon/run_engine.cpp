@@ -14,16 +14,22 @@ std::string RunEngine::plan_capture_id(size_t i) {
   return fmt::format("{:04d}", i + 1);
 }
 
+// A device's failure, counted.
+std::unexpected<Error> RunEngine::failed(const Error& error, std::string_view context) {
+  hooks_.device_error(error);
+  return fail(error, context);
+}
+
 // Whatever failed, connect again before the next command.
 std::unexpected<Error> RunEngine::lost(const Error& error, std::string_view context) {
   connected_ = false;
-  return fail(error, context);
+  return failed(error, context);
 }
 
 Result<void> RunEngine::connect() {
   if (connected_) return {};
-  if (auto ok = devices_.robot->connect(); !ok) return fail(ok.error(), "robot: ");
-  if (auto ok = devices_.camera->open(); !ok) return std::unexpected(ok.error());
+  if (auto ok = devices_.robot->connect(); !ok) return failed(ok.error(), "robot: ");
+  if (auto ok = devices_.camera->open(); !ok) return failed(ok.error());
   // Aravis applies them at open; a V4L2 device gets them here, or says it has no such control.
   for (auto ok :
        {devices_.camera->set_exposure_us(settings_.exposure_us), devices_.camera->set_gain(settings_.gain)})
@@ -47,7 +53,8 @@ Result<void> RunEngine::keep_alive() {
 }
 
 Result<void> RunEngine::set_laser(bool on) {
-  return devices_.laser->set(on);
+  if (auto ok = devices_.laser->set(on); !ok) return failed(ok.error());
+  return {};
 }
 
 Result<std::pair<Frame, Frame>> RunEngine::grab_pair() {
@@ -65,6 +72,7 @@ Result<std::pair<Frame, Frame>> RunEngine::grab_pair() {
 Result<RunEngine::Take> RunEngine::take(const std::string& id, const RunTarget& target) {
   if (auto ok = connect(); !ok) return std::unexpected(ok.error());
   hooks_.phase(RunPhase::grabbing);
+  const auto started = std::chrono::steady_clock::now();
   auto frames = grab_pair();
   (void)devices_.laser->set(false);  // whatever happened, the laser is not left on
   if (!frames) return lost(frames.error());
@@ -73,7 +81,11 @@ Result<RunEngine::Take> RunEngine::take(const std::string& id, const RunTarget& 
   hooks_.pose(reading->pose);
   hooks_.phase(RunPhase::processing);
   auto measurement = keeping_alive([&] { return target.measure(frames->first.image, frames->second.image); });
-  return Take{{id, *reading, std::move(measurement)}, std::move(frames->first), std::move(frames->second)};
+  const std::chrono::duration<double> took = std::chrono::steady_clock::now() - started;
+  return Take{
+      {.id = id, .flange = *reading, .measurement = std::move(measurement), .capture_s = took.count()},
+      std::move(frames->first),
+      std::move(frames->second)};
 }
 
 Result<CaptureOutcome> RunEngine::record(RunDir& run, const Take& take) {

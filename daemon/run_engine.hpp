@@ -48,6 +48,8 @@ struct EngineHooks {
   std::function<Result<void>(const EpsonPose&)> check_move = [](const EpsonPose&) -> Result<void> {
     return {};
   };
+  // Every failed call of the robot, the laser or the camera (for the metrics' count of device errors).
+  std::function<void(const Error&)> device_error = [](const Error&) {};
 };
 
 struct CaptureOutcome {
@@ -55,6 +57,7 @@ struct CaptureOutcome {
   FlangeReading flange;  // the pose, and the joints where the robot reports them, read with the frames
   CaptureMeasurement measurement;
   std::optional<int> board = std::nullopt;  // which board it shows, when the target has two
+  double capture_s = 0.0;  // how long its take took: both frames, the flange reading, the measurement
 };
 
 class RunEngine {
@@ -103,6 +106,7 @@ class RunEngine {
   Result<Take> take(const std::string& id, const RunTarget& target);
   Result<CaptureOutcome> record(RunDir& run, const Take& take);
   Result<std::pair<Frame, Frame>> grab_pair();
+  std::unexpected<Error> failed(const Error& error, std::string_view context = "");
   std::unexpected<Error> lost(const Error& error, std::string_view context = "");
 
   Devices devices_;

@@ -94,6 +94,11 @@ bool finished(RunState state) {
   }
 }
 
+// An outcome of the metrics' count (outcomes()): a finished run, or one the daemon's stop interrupted.
+bool ended(RunState state) {
+  return finished(state) || state == RunState::interrupted;
+}
+
 bool digits(std::string_view text) {
   return !text.empty() && std::ranges::all_of(text, [](char c) { return c >= '0' && c <= '9'; });
 }
@@ -238,6 +243,12 @@ Result<void> RunStore::open() {
     broken.state = RunState::broken;
     broken.problem = ok.error().message;
     spdlog::warn("run {} is broken: {}", r.id, broken.problem);
+  }
+  {
+    std::lock_guard lock(mutex_);
+    outcomes_.clear();
+    for (const auto& [id, e] : index_)
+      if (ended(e.record.state) || e.record.state == RunState::broken) ++outcomes_[e.record.state];
   }
   load_active_result();
   // Not a reason to stay down (DESIGN.md 12), nor one to keep quiet: the PLC would find no result.
@@ -389,8 +400,14 @@ RunStore::Page RunStore::list(size_t from, size_t max) const {
 void RunStore::written_record(const RunRecord& record) const {
   std::lock_guard lock(mutex_);
   Entry& e = index_[record.id];
+  if (ended(record.state) && e.record.state != record.state) ++outcomes_[record.state];
   e.record = record;
   e.bytes.reset();
+}
+
+std::map<RunState, std::uint64_t> RunStore::outcomes() const {
+  std::lock_guard lock(mutex_);
+  return outcomes_;
 }
 
 // A run's files changed: its size is to be measured again.

@@ -157,6 +157,11 @@ class RunStore {
   // Const as the writes of a loaded RunDir are: it keeps the runs on disk to the limits, as they grow.
   Result<void> make_room(const std::string& current) const;
 
+  // How many runs ended in each outcome (done, failed, error, aborted, interrupted, broken): those on disk
+  // when open() read them, and each end since (a resumed run that ends again counts again). A counter:
+  // deleting a run does not lower it.
+  std::map<RunState, std::uint64_t> outcomes() const;
+
   const std::filesystem::path& data_dir() const { return data_dir_; }
 
  private:
@@ -180,8 +185,9 @@ class RunStore {
   std::filesystem::path data_dir_;
   Retention retention_;
   void load_active_result();
-  mutable std::mutex mutex_;                    // guards index_ and the active result
+  mutable std::mutex mutex_;                    // guards index_, outcomes_ and the active result
   mutable std::map<std::string, Entry> index_;  // what is on disk, kept by every write through the store
+  mutable std::map<RunState, std::uint64_t> outcomes_;
   std::shared_ptr<const ResultSummary> active_result_;
   std::optional<Error> active_result_problem_;
 };
