@@ -1,16 +1,21 @@
 # handeyed: the service. It wires the pure parts (calib/, proto/) to the drivers: configuration, the run
-# store, the calibrator (device worker), the PLC server and systemd notification.
+# store, the calibrator (device worker), the PLC server, the Modbus and HTTP interfaces and systemd
+# notification.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
 find_package(spdlog REQUIRED)
+# The operator console's HTTP server (Debian's libcivetweb-dev; its CMake package also wants the civetweb
+# program, which handeyed does not need).
+find_path(CIVETWEB_INCLUDE_DIR civetweb.h REQUIRED)
+find_library(CIVETWEB_LIBRARY civetweb REQUIRED)
 
 add_library(handeye_daemon access.cpp config.cpp run_store.cpp run_engine.cpp evaluation.cpp calibrator.cpp devices.cpp service.cpp server.cpp
-            notify.cpp modbus_server.cpp)
-target_include_directories(handeye_daemon PUBLIC ${PROJECT_SOURCE_DIR})
+            notify.cpp modbus_server.cpp http_api.cpp http_server.cpp metrics.cpp)
+target_include_directories(handeye_daemon PUBLIC ${PROJECT_SOURCE_DIR} PRIVATE ${CIVETWEB_INCLUDE_DIR})
 target_compile_definitions(handeye_daemon PRIVATE HANDEYE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(handeye_daemon PUBLIC handeye_calib handeye_drivers handeye_proto handeye_io spdlog::spdlog
-                      PRIVATE PkgConfig::SYSTEMD PkgConfig::MODBUS handeye_warnings)
+                      PRIVATE PkgConfig::SYSTEMD PkgConfig::MODBUS ${CIVETWEB_LIBRARY} handeye_warnings)
 
 add_executable(handeyed main.cpp)
 # The simulated cell (--sim) is linked into the daemon's program only, never into its library.

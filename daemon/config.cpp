@@ -52,7 +52,13 @@ void read_token(ConfigFile& f, AccessPolicy& access) {
     f.reject("daemon.token", "expected 12..256 printable ASCII characters without spaces or quotes");
 }
 
-// The clients of both interfaces must leave a run the handles it needs, under the hard limit this process
+// The interfaces that take clients: the line protocol's, and Modbus and HTTP when on (HTTP holds twice
+// max_clients: as many waiting for a worker as served, http_server.hpp).
+int interfaces(const DaemonConfig& c) {
+  return 1 + (c.modbus_port ? 1 : 0) + (c.http_port ? 2 : 0);
+}
+
+// The clients of the interfaces must leave a run the handles it needs, under the hard limit this process
 // has (the unit's LimitNOFILE when the service checks, the shell's under handeyed --check-config).
 void check_file_limit(ConfigFile& f, const DaemonConfig& c) {
   rlimit limit{};
@@ -62,7 +68,7 @@ void check_file_limit(ConfigFile& f, const DaemonConfig& c) {
     f.reject("daemon.max_clients",
              fmt::format("{} clients on {} interface(s) and a run need {} file handles, but this process may "
                          "open only {} (LimitNOFILE): lower daemon.max_clients or raise the limit",
-                         c.limits.max_clients, c.modbus_port ? 2 : 1, needed, limit.rlim_max));
+                         c.limits.max_clients, interfaces(c), needed, limit.rlim_max));
 }
 
 // The [daemon] section: where the PLC interfaces listen, who may use them, how much a client may take.
@@ -75,6 +81,7 @@ void read_daemon(ConfigFile& f, DaemonConfig& c) {
              fmt::format("expected a numeric address (127.0.0.1, 0.0.0.0, ::), got \"{}\"", c.listen));
   c.port = port(f, "daemon.port", c.port);
   c.modbus_port = static_cast<std::uint16_t>(f.integer("daemon.modbus_port", c.modbus_port, 0, 65535));
+  c.http_port = static_cast<std::uint16_t>(f.integer("daemon.http_port", c.http_port, 0, 65535));
   if (!ec && c.modbus_port != 0 && !asio::ip::make_address(c.listen, ec).is_v4())
     f.reject("daemon.listen",
              "the Modbus interface (daemon.modbus_port) listens on IPv4 only: an IPv4 "
@@ -272,7 +279,7 @@ Eigen::Isometry3d placement(const std::optional<EpsonPose>& configured, const Ep
 
 std::uintmax_t file_handles_needed(const DaemonConfig& c) {
   constexpr std::uintmax_t kRunNeeds = 64;  // images, the run's files, the device sockets, the log
-  return static_cast<std::uintmax_t>(c.limits.max_clients) * (c.modbus_port ? 2 : 1) + kRunNeeds;
+  return static_cast<std::uintmax_t>(c.limits.max_clients) * interfaces(c) + kRunNeeds;
 }
 
 Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file) {

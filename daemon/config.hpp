@@ -91,6 +91,7 @@ struct DaemonConfig {
   std::string listen = "127.0.0.1";  // numeric; the cell network's address once set
   std::uint16_t port = 5020;
   std::uint16_t modbus_port = 5021;                // the Modbus TCP interface for PLCs; 0: off
+  std::uint16_t http_port = 8080;                  // the operator's console and its JSON API; 0: off
   proto::LineEnd line_end = proto::LineEnd::any;   // how the PLC ends its request lines
   proto::Framing framing = proto::Framing::lines;  // or one request per S7 STRING (Siemens TSEND)
   std::filesystem::path data_dir = "/var/lib/handeyed";
@@ -113,7 +114,7 @@ struct DaemonConfig {
 };
 
 Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file);
-// The file handles the configured clients of both interfaces and a run need at most.
+// The file handles the configured clients of the interfaces and a run need at most.
 std::uintmax_t file_handles_needed(const DaemonConfig& config);
 // Only the [daemon] and [validate] sections of `file` over `config` (handeyed --sim --config FILE): where
 // the interfaces listen and who may use them, and what a run must meet to be accepted; any other section

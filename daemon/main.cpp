@@ -18,6 +18,7 @@
 #include "daemon/calibrator.hpp"
 #include "daemon/config.hpp"
 #include "daemon/devices.hpp"
+#include "daemon/http_server.hpp"
 #include "daemon/modbus_server.hpp"
 #include "daemon/notify.hpp"
 #include "daemon/server.hpp"
@@ -41,6 +42,7 @@ struct Args {
   std::string data_dir;
   int port = -1;
   int modbus_port = -1;
+  int http_port = -1;
   std::string listen;
   std::string log_level;
 };
@@ -82,8 +84,12 @@ Result<DaemonConfig> start_sim(const Args& args, std::unique_ptr<SimDevices>& si
 Result<DaemonConfig> configure(const Args& args, std::unique_ptr<SimDevices>& sim) {
   auto config = args.sim ? start_sim(args, sim) : load_daemon_config(args.config);
   if (!config) return config;
+  // The simulated cell serves HTTP only when asked (FILE of --config, or --http-port): two of them must not
+  // contend for 8080.
+  if (args.sim) config->http_port = 0;
   if (args.sim && args.config_given)
     if (auto ok = apply_daemon_section(args.config, *config); !ok) return std::unexpected(ok.error());
+  if (args.http_port >= 0) config->http_port = static_cast<std::uint16_t>(args.http_port);
   if (!args.data_dir.empty()) config->data_dir = args.data_dir;
   if (args.port >= 0) config->port = static_cast<std::uint16_t>(args.port);
   // The simulated cell serves Modbus only when asked: two of them must not contend for 5021.
@@ -188,6 +194,17 @@ int serve(const DaemonConfig& config) {
     modbus = std::move(*started);
     spdlog::info("Modbus TCP on {}:{}", config.listen, modbus->port());
   }
+  std::unique_ptr<HttpServer> http;
+  if (config.http_port != 0) {
+    auto started =
+        HttpServer::start({io, service, calibrator, store}, {config.listen, config.http_port, config.limits});
+    if (!started) {
+      spdlog::critical("{}", started.error().message);
+      return 1;
+    }
+    http = std::move(*started);
+    spdlog::info("HTTP on {}:{}", config.listen, http->port());
+  }
   asio::signal_set signals(io, SIGINT, SIGTERM);
   signals.async_wait([&](const asio::error_code&, int signal) {
     spdlog::info("signal {}: stopping", signal);
@@ -223,6 +240,10 @@ int main(int argc, char** argv) {
   app.add_option(
          "--modbus-port", args.modbus_port,
          "Modbus TCP port for PLCs (overrides daemon.modbus_port; 0: off; with --sim off unless given)")
+      ->check(CLI::Range(0, 65535));
+  app.add_option("--http-port", args.http_port,
+                 "HTTP port of the operator's console and JSON API (overrides daemon.http_port; 0: off; with "
+                 "--sim off unless given here or in FILE of --config)")
       ->check(CLI::Range(0, 65535));
   app.add_option("--listen", args.listen, "PLC address to listen on (overrides daemon.listen)");
   app.add_option("--log-level", args.log_level, "trace, debug, info, warn or error")

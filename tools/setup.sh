@@ -13,11 +13,14 @@ packages=(
   cmake ninja-build g++ pkg-config ccache systemd
   libeigen3-dev libceres-dev libfmt-dev libspdlog-dev libcli11-dev nlohmann-json3-dev libtomlplusplus-dev
   libopencv-dev libasio-dev libmodbus-dev libgpiod-dev libsystemd-dev libaravis-dev libusb-1.0-0-dev
+  libcivetweb-dev  # the operator console's HTTP server
 )
 # What only the tests need.
 test_packages=(
   libgtest-dev libgmock-dev libbenchmark-dev clang-format iproute2 util-linux
   mbpoll    # an independent Modbus master against the daemon's register map
+  curl      # an independent HTTP client against the daemon's JSON API
+  python3-prometheus-client  # its parser checks GET /metrics
   chromium  # report_test renders handeye report's HTML headless
   dpkg-dev  # systemd_deb: dpkg-shlibdeps fills the package's Depends
   clang-16 libclang-rt-16-dev  # the parsers' libFuzzer fuzzers (clang 14 cannot build std::expected)

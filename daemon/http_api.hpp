@@ -1,0 +1,71 @@
+#pragma once
+// The HTTP API's JSON (proto/HTTP.md), apart from the server: what each route makes of a request's body
+// (the line protocol's typed request, with its checks and messages) and of the service's reply, the rules
+// a control request's headers must meet, and the replies themselves. Pure: no sockets, no threads.
+
+#include <nlohmann/json.hpp>
+
+#include <expected>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "daemon/run_store.hpp"
+#include "proto/protocol.hpp"
+
+namespace handeye::http {
+
+// What goes back to the client: the status, the body and its type, and any other headers.
+struct Response {
+  int status = 200;
+  std::string content_type = "application/json";
+  std::string body;
+  std::vector<std::pair<std::string, std::string>> headers;
+};
+
+// Statuses of HTTP's own, beside the line protocol's codes (proto::Code), which are HTTP statuses too.
+inline constexpr int kMethodNotAllowed = 405;
+inline constexpr int kPayloadTooLarge = 413;
+inline constexpr int kUnsupportedMediaType = 415;
+inline constexpr size_t kMaxBodyBytes = 4096;  // of a control request's JSON
+
+// Our replies keep their members in the order proto/HTTP.md gives (a document of the store's, the
+// order it has).
+using Json = nlohmann::ordered_json;
+Response json_response(const Json& body, int status = 200);
+// {"code", "message"}, the code as the status.
+Response error_response(int code, std::string_view message);
+Response error_response(const proto::Reply& err);
+
+// A control request's headers (DESIGN.md 14): why they are refused (the response), or nothing. The body
+// must be JSON; an Origin, when there is one, must name the daemon itself (http://<Host>), so that no
+// other page in the operator's browser can move the robot.
+std::optional<Response> refused_content_type(const char* content_type);
+std::optional<Response> refused_origin(const char* origin, const char* host);
+// The token of `Authorization: Bearer <token>`; nullopt for another scheme or none.
+std::optional<std::string> bearer_token(const char* authorization);
+
+// A control request's body: a JSON object (an empty body is {}); the message names what is wrong.
+std::expected<nlohmann::json, proto::ProtoError> parse_body(std::string_view body);
+
+// Each control route's request from its body, checked as the line protocol checks it.
+using Built = std::expected<proto::Request, proto::ProtoError>;
+Built laser_request(const nlohmann::json& body);  // {"on": true|false}: LASER ON|OFF
+// {"kind": "calib"|"sensor"|"verify"|"robot", and START's parameters: "target", "poses", "resume",
+// "from"}: CALIB START, SENSOR START, ...
+Built runs_request(const nlohmann::json& body);
+Built abort_request(const nlohmann::json& body);  // {}: CALIB ABORT
+
+// The OK replies as JSON. STATUS: {"state", "run", "progress": [done, total], "phase", "captures",
+// "result", "error"}, "-" as null.
+Json status_json(const proto::Fields& fields);
+Json pose_json(const proto::Fields& fields);         // {"pose": [X, Y, Z, U, V, W]}
+Json laser_json(const proto::Fields& fields);        // {"on": true|false}
+Json run_started_json(const proto::Fields& fields);  // {"run", "poses"}
+Json state_json(const proto::Fields& fields);        // CALIB ABORT: {"state"}
+// {"runs": [{"id", "kind", "state"[, "problem"]}, ...]}, oldest first; kind as run.json has it.
+Json runs_json(const std::vector<RunRecord>& runs);
+
+}  // namespace handeye::http

@@ -1,0 +1,24 @@
+#pragma once
+// GET /metrics: the daemon's figures in the Prometheus text exposition format (version 0.0.4), each name
+// prefixed handeyed_ and documented in proto/HTTP.md. Pure: it formats what it is given.
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+
+#include "calib/run_state.hpp"
+#include "daemon/calibrator.hpp"
+
+namespace handeye {
+
+inline constexpr const char* kMetricsContentType = "text/plain; version=0.0.4; charset=utf-8";
+
+struct MetricsInput {
+  CalibStatus status;
+  std::map<RunState, std::uint64_t> outcomes;  // RunStore::outcomes()
+  std::optional<double> K_mm;                  // of the active result, if any
+};
+std::string metrics_text(const MetricsInput& in);
+
+}  // namespace handeye
