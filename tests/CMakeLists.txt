@@ -101,6 +101,10 @@ handeye_test(daemon_test NETNS LIBS PkgConfig::MODBUS handeye_drivers handeye_pr
 # Access control and client limits (DESIGN.md 12): the daemon binary with a [daemon] section of the test's.
 handeye_test(access_test NETNS LIBS PkgConfig::MODBUS handeye_daemon handeye_drivers handeye_proto handeye_sim
              LOCK gvcp_127_0_0_1 COST 10)
+# The operator console's HTTP API (DESIGN.md 14): the daemon binary with --http-port, curl as the client,
+# prometheus_client's parser on /metrics; one test makes a short run (half a minute).
+handeye_test(http_test NETNS LIBS PkgConfig::MODBUS handeye_daemon handeye_drivers handeye_proto handeye_sim
+             LOCK gvcp_127_0_0_1 COST 30)
 # handeyed starting on a data directory of runs it cannot read.
 handeye_test(daemon_start_test NETNS LIBS handeye_drivers handeye_proto handeye_io handeye_sim
              LOCK gvcp_127_0_0_1)
