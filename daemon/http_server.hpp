@@ -23,12 +23,7 @@ namespace handeye {
 
 class HttpServer {
  public:
-  struct Parts {
-    asio::io_context& io;
-    Service& service;
-    const Calibrator& calibrator;
-    const RunStore& store;
-  };
+  using Parts = InterfaceParts;
   struct Options {
     std::string address;        // numeric
     std::uint16_t port = 8080;  // 0: any free one

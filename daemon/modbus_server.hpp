@@ -21,12 +21,7 @@ namespace handeye {
 
 class ModbusServer {
  public:
-  struct Parts {
-    asio::io_context& io;
-    Service& service;
-    const Calibrator& calibrator;
-    const RunStore& store;
-  };
+  using Parts = InterfaceParts;
   struct Options {
     std::string address;     // numeric IPv4
     std::uint16_t port = 0;  // 0: any free one

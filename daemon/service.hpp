@@ -120,4 +120,14 @@ class Service {
   LogThrottle device_log_;           // device failures of manual commands (worker only)
 };
 
+// What an interface of the service beside the line protocol's (Modbus, HTTP) is given: the io thread its
+// requests are posted to, the service, and what it reads itself from its own threads (Calibrator::status()
+// and the RunStore, both thread-safe).
+struct InterfaceParts {
+  asio::io_context& io;
+  Service& service;
+  const Calibrator& calibrator;
+  const RunStore& store;
+};
+
 }  // namespace handeye
