@@ -49,10 +49,12 @@ void send(mg_connection* conn, const http::Response& r) {
   mg_write(conn, r.body.data(), r.body.size());
 }
 
-// A control request's body, or nothing when it is over http::kMaxBodyBytes (or the client stopped).
+// A control request's body, or nothing when it is over http::kMaxBodyBytes.
 std::optional<std::string> read_body(mg_connection* conn) {
-  if (mg_get_request_info(conn)->content_length > static_cast<long long>(http::kMaxBodyBytes))
-    return std::nullopt;
+  const long long length = mg_get_request_info(conn)->content_length;
+  if (length > static_cast<long long>(http::kMaxBodyBytes)) return std::nullopt;
+  // Neither a length nor chunks: no body (HTTP/1.1), where civetweb would read to the connection's end.
+  if (length < 0 && !mg_get_header(conn, "Transfer-Encoding")) return std::string();
   std::string body;
   char buffer[1024];
   for (int n; (n = mg_read(conn, buffer, sizeof buffer)) > 0;) {
@@ -205,12 +207,16 @@ struct HttpServer::Impl {
     return r;
   }
 
-  void refused(const std::string& host, const std::string& peer, std::string_view why) {
+  // A few lines a source and period (LogThrottle): a host retrying in a loop must not flood the journal.
+  void warn(const std::string& source, const std::string& text, std::string_view more) {
     std::lock_guard lock(log_mutex);
     int suppressed = 0;
-    if (log.allow(host, std::chrono::steady_clock::now(), suppressed))
-      spdlog::warn("HTTP port: refused {} ({}){}", peer, why,
-                   suppressed ? fmt::format(" ({} more refusals of this host not logged)", suppressed) : "");
+    if (log.allow(source, std::chrono::steady_clock::now(), suppressed))
+      spdlog::warn("{}{}", text, suppressed ? fmt::format(" ({} more {} not logged)", suppressed, more) : "");
+  }
+
+  void refused(const std::string& host, const std::string& peer, std::string_view why) {
+    warn(host, fmt::format("HTTP port: refused {} ({})", peer, why), "refusals of this host");
   }
 
   // Outside daemon.allow: 403, logged as the PLC ports log it. Then the route, if the path has one for the
@@ -249,8 +255,13 @@ struct HttpServer::Impl {
     return r.status;
   }
 
-  static int log_message(const mg_connection*, const char* message) {
-    spdlog::warn("HTTP: {}", message);
+  // civetweb's own complaints (a request it cannot parse, a client that timed out), which any client can
+  // provoke: throttled as refusals are.
+  static int log_message(const mg_connection* conn, const char* message) {
+    if (auto* self = conn ? static_cast<Impl*>(mg_get_user_data(mg_get_context(conn))) : nullptr)
+      self->warn("civetweb", fmt::format("HTTP: {}", message), "messages of the HTTP server");
+    else
+      spdlog::warn("HTTP: {}", message);
     return 1;  // logged here, not by civetweb
   }
 };

@@ -5,8 +5,6 @@
 #include <fmt/format.h>
 #include <modbus.h>
 
-#include <regex>
-
 #include "daemon/http_api.hpp"
 #include "tests/support/daemon_fixture.hpp"
 #include "tests/support/http_client.hpp"
@@ -75,20 +73,24 @@ class Http : public Daemon {
     std::ifstream in(dir_ / "handeyed.log");
     return std::string((std::istreambuf_iterator<char>(in)), {}).find(text) != std::string::npos;
   }
-  // The simulated laser's state, read from it as a second Modbus master (it is a gateway).
+  // The simulated laser's state, read from it as a second Modbus master (it is a gateway) where the
+  // generated configuration says it is.
   bool laser_on() {
     std::ifstream in(dir_ / "data" / "sim" / "handeyed.toml");
     const std::string text((std::istreambuf_iterator<char>(in)), {});
-    std::smatch m;
-    EXPECT_TRUE(std::regex_search(
-        text, m, std::regex(R"(\[laser\][^\[]*\nport = (\d+)\naddress = (\d+)\nunit_id = (\d+))")));
-    modbus_t* ctx = modbus_new_tcp("127.0.0.1", std::stoi(m[1]));
+    const size_t laser = text.find("\n[laser]\n");
+    const auto value = [&](const std::string& key) {
+      const size_t at = text.find("\n" + key + " = ", laser);
+      EXPECT_NE(at, std::string::npos) << key;
+      return at == std::string::npos ? 0 : std::stoi(text.substr(at + key.size() + 4));
+    };
+    modbus_t* ctx = modbus_new_tcp("127.0.0.1", value("port"));
+    modbus_set_slave(ctx, value("unit_id"));  // the unit behind the gateway
     std::uint8_t coil = 0;
     std::uint16_t word = 0;
-    modbus_set_slave(ctx, std::stoi(m[3]));  // the unit behind the gateway
     EXPECT_EQ(modbus_connect(ctx), 0);
-    modbus_read_bits(ctx, std::stoi(m[2]), 1, &coil);
-    modbus_read_registers(ctx, std::stoi(m[2]), 1, &word);
+    modbus_read_bits(ctx, value("address"), 1, &coil);
+    modbus_read_registers(ctx, value("address"), 1, &word);
     modbus_close(ctx);
     modbus_free(ctx);
     return coil || word == 1;
@@ -210,6 +212,12 @@ TEST_F(Http, BadBodiesAndRoutesAreRefusedWithTheirCode) {
   }
   EXPECT_EQ(http.get("/api/v1/status").json()["state"], "idle");
   EXPECT_EQ(http.get("/api/v1/runs").json()["runs"].size(), 0u);  // nothing started
+  // No body, and no length to say so, is {}: answered at once, not when the read times out.
+  const auto before = std::chrono::steady_clock::now();
+  const HttpReply abort =
+      http.send({.method = "POST", .path = "/api/v1/abort", .headers = {"Content-Type: application/json"}});
+  EXPECT_EQ(abort.json(), json::parse(R"({"state": "idle"})")) << abort.body;
+  EXPECT_LT(std::chrono::steady_clock::now() - before, 5s);
 }
 
 // POST /api/v1/runs starts a real run, which the line protocol sees; it completes, and GET result is the
