@@ -107,26 +107,28 @@ Response error_response(const proto::Reply& err) {
   return error_response(static_cast<int>(err.code), err.message);
 }
 
-std::optional<Response> refused_content_type(const char* content_type) {
-  const std::string_view given = content_type ? content_type : "";
-  if (lower(trimmed(given.substr(0, given.find(';')))) == "application/json") return std::nullopt;
+std::optional<Response> refused_content_type(const Header& content_type) {
+  const std::string given = content_type.value_or("");
+  if (lower(trimmed(std::string_view(given).substr(0, given.find(';')))) == "application/json")
+    return std::nullopt;
   return error_response(kUnsupportedMediaType,
                         fmt::format("a control request's body is JSON: expected Content-Type: "
                                     "application/json, got {}",
                                     content_type ? fmt::format("\"{}\"", given) : "none"));
 }
 
-std::optional<Response> refused_origin(const char* origin, const char* host) {
+std::optional<Response> refused_origin(const Header& origin, const Header& host) {
   if (!origin) return std::nullopt;  // not from a browser's page: the token and control_allow decide
-  if (host && lower(origin) == lower(fmt::format("http://{}", host))) return std::nullopt;
+  if (host && lower(*origin) == lower(fmt::format("http://{}", *host))) return std::nullopt;
   return error_response(static_cast<int>(proto::Code::forbidden),
                         fmt::format("Origin \"{}\" is not this daemon (http://{}): a control request "
                                     "comes from the daemon's own page",
-                                    origin, host ? host : "<no Host>"));
+                                    *origin, host.value_or("<no Host>")));
 }
 
-std::optional<std::string> bearer_token(const char* authorization) {
-  const std::string_view given = trimmed(authorization ? authorization : "");
+std::optional<std::string> bearer_token(const Header& authorization) {
+  const std::string whole = authorization.value_or("");
+  const std::string_view given = trimmed(whole);
   const auto space = given.find(' ');
   if (space == std::string_view::npos || lower(given.substr(0, space)) != "bearer") return std::nullopt;
   return std::string(trimmed(given.substr(space)));

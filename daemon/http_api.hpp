@@ -25,6 +25,18 @@ struct Response {
   std::vector<std::pair<std::string, std::string>> headers;
 };
 
+// A request as the routes see it, taken whole from the server's connection: its line, the headers the
+// rules read, and a POST's body.
+using Header = std::optional<std::string>;  // absent, or its value
+struct Request {
+  std::string method;  // "GET", "POST", ...
+  std::string path;    // without the query
+  std::string peer_address;
+  int peer_port = 0;
+  Header content_type, origin, host, authorization;
+  std::optional<std::string> body;  // a POST's; nothing when it is over kMaxBodyBytes
+};
+
 // Statuses of HTTP's own, beside the line protocol's codes (proto::Code), which are HTTP statuses too.
 inline constexpr int kMethodNotAllowed = 405;
 inline constexpr int kPayloadTooLarge = 413;
@@ -42,10 +54,10 @@ Response error_response(const proto::Reply& err);
 // A control request's headers (DESIGN.md 14): why they are refused (the response), or nothing. The body
 // must be JSON; an Origin, when there is one, must name the daemon itself (http://<Host>), so that no
 // other page in the operator's browser can move the robot.
-std::optional<Response> refused_content_type(const char* content_type);
-std::optional<Response> refused_origin(const char* origin, const char* host);
+std::optional<Response> refused_content_type(const Header& content_type);
+std::optional<Response> refused_origin(const Header& origin, const Header& host);
 // The token of `Authorization: Bearer <token>`; nullopt for another scheme or none.
-std::optional<std::string> bearer_token(const char* authorization);
+std::optional<std::string> bearer_token(const Header& authorization);
 
 // A control request's body: a JSON object (an empty body is {}); the message names what is wrong.
 std::expected<nlohmann::json, proto::ProtoError> parse_body(std::string_view body);

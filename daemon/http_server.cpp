@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <condition_variable>
+#include <future>
 #include <mutex>
 #include <optional>
 #include <span>
@@ -49,7 +50,7 @@ void send(mg_connection* conn, const http::Response& r) {
   mg_write(conn, r.body.data(), r.body.size());
 }
 
-// A control request's body, or nothing when it is over http::kMaxBodyBytes.
+// A POST's body, or nothing when it is over http::kMaxBodyBytes.
 std::optional<std::string> read_body(mg_connection* conn) {
   const long long length = mg_get_request_info(conn)->content_length;
   if (length > static_cast<long long>(http::kMaxBodyBytes)) return std::nullopt;
@@ -62,6 +63,27 @@ std::optional<std::string> read_body(mg_connection* conn) {
     if (body.size() > http::kMaxBodyBytes) return std::nullopt;
   }
   return body;
+}
+
+http::Header header(mg_connection* conn, const char* name) {
+  const char* value = mg_get_header(conn, name);
+  return value ? http::Header(value) : std::nullopt;
+}
+
+// The request whole, on civetweb's worker.
+http::Request incoming(mg_connection* conn) {
+  const mg_request_info* info = mg_get_request_info(conn);
+  http::Request r{.method = info->request_method,
+                  .path = info->local_uri ? info->local_uri : "",
+                  .peer_address = info->remote_addr,
+                  .peer_port = info->remote_port,
+                  .content_type = header(conn, "Content-Type"),
+                  .origin = header(conn, "Origin"),
+                  .host = header(conn, "Host"),
+                  .authorization = header(conn, "Authorization"),
+                  .body = std::nullopt};
+  if (r.method == "POST") r.body = read_body(conn);
+  return r;
 }
 
 // "0.0.0.0:8080", "[::]:8080": civetweb's listening_ports.
@@ -165,20 +187,18 @@ struct HttpServer::Impl {
 
   // A control request: a JSON body from the daemon's own page (or a client that is no browser), the token
   // where one is set, then the service's rules.
-  http::Response control(mg_connection* conn, const Control& route, Caller caller) {
-    if (auto refused = http::refused_content_type(mg_get_header(conn, "Content-Type"))) return *refused;
-    if (auto refused = http::refused_origin(mg_get_header(conn, "Origin"), mg_get_header(conn, "Host")))
-      return *refused;
-    const auto text = read_body(conn);
-    if (!text)
+  http::Response control(const http::Request& in, const Control& route, Caller caller) {
+    if (auto refused = http::refused_content_type(in.content_type)) return *refused;
+    if (auto refused = http::refused_origin(in.origin, in.host)) return *refused;
+    if (!in.body)
       return http::error_response(http::kPayloadTooLarge,
                                   fmt::format("the body is over {} bytes", http::kMaxBodyBytes));
-    auto body = http::parse_body(*text);
+    auto body = http::parse_body(*in.body);
     auto request = body ? route.request(*body) : std::unexpected(body.error());
     if (!request)
       return http::error_response(static_cast<int>(request.error().code), request.error().message);
-    if (const char* authorization = mg_get_header(conn, "Authorization")) {
-      const auto token = http::bearer_token(authorization);
+    if (in.authorization) {
+      const auto token = http::bearer_token(in.authorization);
       if (!token) return unauthorized("Authorization: expected Bearer <token>");
       const proto::Reply auth = ask(caller, proto::Auth{.token = *token});  // a wrong one costs a second
       if (!auth.ok) return unauthorized(auth.message);
@@ -221,48 +241,63 @@ struct HttpServer::Impl {
 
   // Outside daemon.allow: 403, logged as the PLC ports log it. Then the route, if the path has one for the
   // method.
-  http::Response serve(mg_connection* conn) {
-    const mg_request_info* info = mg_get_request_info(conn);
-    const std::string peer = fmt::format("{}:{}", info->remote_addr, info->remote_port);
+  http::Response serve(const http::Request& in) {
+    const std::string peer = fmt::format("{}:{}", in.peer_address, in.peer_port);
     asio::error_code ec;
-    const auto address = asio::ip::make_address(info->remote_addr, ec);
+    const auto address = asio::ip::make_address(in.peer_address, ec);
     const AccessPolicy& access = parts.service.access();
     if (ec || !access.may_connect(address)) {
-      refused(info->remote_addr, peer, "not in daemon.allow");
+      refused(in.peer_address, peer, "not in daemon.allow");
       return http::error_response(static_cast<int>(proto::Code::forbidden),
-                                  fmt::format("{} may not connect (daemon.allow)", info->remote_addr));
+                                  fmt::format("{} may not connect (daemon.allow)", in.peer_address));
     }
-    const std::string_view method = info->request_method, path = info->local_uri ? info->local_uri : "";
-    spdlog::debug("HTTP {}: {} {}", peer, method, path);  // the path only: no query, no headers
+    spdlog::debug("HTTP {}: {} {}", peer, in.method, in.path);  // the path only: no query, no headers
     const Caller caller{.id = new_caller_id(), .peer = peer, .may_control = access.may_control(address)};
-    if (const Read* r = method == "GET" ? route(reads(), path) : nullptr) return (this->*r->serve)(caller);
-    if (const Control* r = method == "POST" ? route(controls(), path) : nullptr)
-      return control(conn, *r, caller);
-    return unrouted(path);
+    if (const Read* r = in.method == "GET" ? route(reads(), in.path) : nullptr)
+      return (this->*r->serve)(caller);
+    if (const Control* r = in.method == "POST" ? route(controls(), in.path) : nullptr)
+      return control(in, *r, caller);
+    return unrouted(in.path);
   }
 
-  // civetweb's handler of every path: one route table, one place that answers.
-  static int handle(mg_connection* conn, void* self) {
-    http::Response r;
+  // A bug or an unexpected system error in one request must not end the service: 500, logged.
+  http::Response guarded(const http::Request& in) {
     try {
-      r = static_cast<Impl*>(self)->serve(conn);
+      return serve(in);
     } catch (const std::exception& e) {
       spdlog::error("HTTP: internal error: {}", e.what());
-      r = http::error_response(static_cast<int>(proto::Code::internal),
-                               fmt::format("internal error: {} (see the daemon's log)", e.what()));
+      return http::error_response(static_cast<int>(proto::Code::internal),
+                                  fmt::format("internal error: {} (see the daemon's log)", e.what()));
     }
-    send(conn, r);
-    return r.status;
+  }
+
+  // civetweb's handler of every path. The request is read, answered and its response sent on a thread of
+  // ordinary stack while civetweb's worker waits for it: Debian's civetweb gives its workers 100 KiB,
+  // too little for JSON, fmt and the log (and, under the sanitizers, for its own formatting). There are
+  // max_clients workers, so these threads are bounded too.
+  static int handle(mg_connection* conn, void* self) {
+    try {
+      return std::async(std::launch::async,
+                        [conn, self] {
+                          const http::Response r = static_cast<Impl*>(self)->guarded(incoming(conn));
+                          send(conn, r);
+                          return r.status;
+                        })
+          .get();
+    } catch (const std::system_error&) {  // no thread to be had: closed without a reply
+      return 503;
+    }
   }
 
   // civetweb's own complaints (a request it cannot parse, a client that timed out), which any client can
-  // provoke: throttled as refusals are.
+  // provoke: throttled as refusals are, and logged on the io thread (civetweb's has little stack).
   static int log_message(const mg_connection* conn, const char* message) {
-    if (auto* self = conn ? static_cast<Impl*>(mg_get_user_data(mg_get_context(conn))) : nullptr)
-      self->warn("civetweb", fmt::format("HTTP: {}", message), "messages of the HTTP server");
-    else
-      spdlog::warn("HTTP: {}", message);
-    return 1;  // logged here, not by civetweb
+    auto* self = conn ? static_cast<Impl*>(mg_get_user_data(mg_get_context(conn))) : nullptr;
+    if (!self) return 0;  // civetweb's own log (stderr), before the server is up
+    asio::post(self->parts.io, [self, text = std::string(message)] {
+      self->warn("civetweb", fmt::format("HTTP: {}", text), "messages of the HTTP server");
+    });
+    return 1;
   }
 };
 

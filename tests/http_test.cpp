@@ -19,13 +19,13 @@ TEST(HttpRules, AControlRequestIsJsonFromTheDaemonsOwnPage) {
   EXPECT_FALSE(http::refused_content_type("Application/JSON; charset=utf-8"));
   for (const char* other : {"text/plain", "application/x-www-form-urlencoded", "application/jsonx", ""})
     EXPECT_EQ(http::refused_content_type(other)->status, 415) << other;
-  EXPECT_EQ(http::refused_content_type(nullptr)->status, 415);
-  EXPECT_FALSE(http::refused_origin(nullptr, "10.0.0.5:8080"));  // no browser page: the token decides
+  EXPECT_EQ(http::refused_content_type(std::nullopt)->status, 415);
+  EXPECT_FALSE(http::refused_origin(std::nullopt, "10.0.0.5:8080"));  // no browser page: the token decides
   EXPECT_FALSE(http::refused_origin("http://10.0.0.5:8080", "10.0.0.5:8080"));
   for (const char* foreign : {"http://10.0.0.6:8080", "http://10.0.0.5:8081", "https://10.0.0.5:8080", "null",
                               "http://10.0.0.5:8080.evil.example"})
     EXPECT_EQ(http::refused_origin(foreign, "10.0.0.5:8080")->status, 403) << foreign;
-  EXPECT_EQ(http::refused_origin("http://10.0.0.5:8080", nullptr)->status, 403);
+  EXPECT_EQ(http::refused_origin("http://10.0.0.5:8080", std::nullopt)->status, 403);
   EXPECT_EQ(http::bearer_token("Bearer abc.def"), "abc.def");
   EXPECT_EQ(http::bearer_token("bearer   abc"), "abc");
   EXPECT_FALSE(http::bearer_token("Basic YWJjOmRlZg=="));

@@ -54,7 +54,7 @@ class HttpClient {
       args.insert(args.end(), {"--data-binary", "@" + sent.string()});
     }
     args.push_back("http://127.0.0.1:" + std::to_string(port_) + r.path);
-    ChildProcess curl(std::move(args));
+    ChildProcess curl(std::move(args), (scratch_ / "curl.err").string());  // not while the daemon starts
     HttpReply reply;
     if (const auto code = curl.read_line(std::chrono::seconds(130))) reply.status = std::atoi(code->c_str());
     curl.wait(std::chrono::seconds(10));
