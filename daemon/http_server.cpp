@@ -22,7 +22,7 @@ namespace {
 using nlohmann::json;
 
 // A reply the service owes takes at most this long: CALIB ABORT waits for the move in hand, a START for
-// the devices to answer. Past it the worker answers 504 rather than hold its place.
+// the devices to answer. Past it the request is answered 504 rather than hold its worker.
 constexpr auto kReplyWithin = std::chrono::seconds(90);
 
 // The service's replies on their way from the io thread to the workers waiting for them. Shared with the
@@ -70,7 +70,7 @@ http::Header header(mg_connection* conn, const char* name) {
   return value ? http::Header(value) : std::nullopt;
 }
 
-// The request whole, on civetweb's worker.
+// The request whole: its line, the headers the rules read, a POST's body.
 http::Request incoming(mg_connection* conn) {
   const mg_request_info* info = mg_get_request_info(conn);
   http::Request r{.method = info->request_method,
@@ -97,10 +97,9 @@ std::string listening_port(const std::string& address, std::uint16_t port) {
 
 struct HttpServer::Impl {
   Parts parts;
-  Options options;
   mg_context* ctx = nullptr;
   std::shared_ptr<Exchange> exchange = std::make_shared<Exchange>();
-  std::mutex log_mutex;  // guards log: the workers log refusals at once
+  std::mutex log_mutex;  // guards log: requests log refusals at once, and the io thread civetweb's messages
   LogThrottle log;
 
   // The routes. A read (GET) answers from the service or the store; a control request (POST, a JSON
@@ -123,7 +122,7 @@ struct HttpServer::Impl {
     return it == routes.end() ? nullptr : &*it;
   }
 
-  Impl(Parts p, Options o) : parts(p), options(std::move(o)) {}
+  explicit Impl(Parts p) : parts(p) {}
 
   ~Impl() {
     {
@@ -319,7 +318,7 @@ std::span<const HttpServer::Impl::Control> HttpServer::Impl::controls() {
 }
 
 Result<std::unique_ptr<HttpServer>> HttpServer::start(Parts parts, const Options& options) {
-  auto impl = std::make_unique<Impl>(parts, options);
+  auto impl = std::make_unique<Impl>(parts);
   const std::string ports = listening_port(options.address, options.port);
   const std::string threads = std::to_string(options.limits.max_clients);
   const std::string timeout_ms = std::to_string(options.limits.request_timeout.count() * 1000);
