@@ -7,6 +7,7 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 #include <asio/io_context.hpp>
+#include <asio/ip/tcp.hpp>
 #include <asio/signal_set.hpp>
 #include <asio/steady_timer.hpp>
 
@@ -53,6 +54,27 @@ void setup_logging(const std::string& level) {
   spdlog::set_default_logger(logger);
 }
 
+// The daemon's own ports, bound (not listening) while the simulated devices take free ports: a free port
+// the kernel hands out may be the one the daemon was given and has not bound yet (a test's, found free
+// a moment before), and the daemon's robot would then connect to the daemon itself. A port that cannot be
+// held is left to the daemon's own bind to report.
+std::vector<asio::ip::tcp::acceptor> hold_ports(asio::io_context& io, const std::string& listen,
+                                                std::initializer_list<int> ports) {
+  std::vector<asio::ip::tcp::acceptor> held;
+  asio::error_code ec;
+  const auto address = asio::ip::make_address(listen, ec);
+  if (ec) return held;
+  for (const int port : ports) {
+    if (port <= 0) continue;
+    asio::ip::tcp::acceptor a(io);
+    const asio::ip::tcp::endpoint at(address, static_cast<std::uint16_t>(port));
+    a.open(at.protocol(), ec);
+    if (!ec) a.bind(at, ec);
+    if (!ec) held.push_back(std::move(a));
+  }
+  return held;
+}
+
 // The simulated cell, its truth in data_dir/sim-truth.json, and a configuration for it (read back through
 // the same loader as a real one).
 Result<DaemonConfig> start_sim(const Args& args, std::unique_ptr<SimDevices>& sim) {
@@ -66,6 +88,8 @@ Result<DaemonConfig> start_sim(const Args& args, std::unique_ptr<SimDevices>& si
   const std::string listen = args.listen.empty() ? "127.0.0.1" : args.listen;
   if (auto free = check_sim_ports(*options, {{"PLC", listen, port}}); !free)
     return std::unexpected(free.error());
+  asio::io_context io;
+  const auto held = hold_ports(io, listen, {port, args.modbus_port});
   auto started = SimDevices::start(*options);
   if (!started) return std::unexpected(started.error());
   sim = std::move(*started);

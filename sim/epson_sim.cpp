@@ -28,6 +28,8 @@ namespace {
 
 using asio::ip::tcp;
 using std::chrono::milliseconds;
+// Several sockets on one port (Linux): the held reservation and the listening acceptor.
+using reuse_port = asio::detail::socket_option::boolean<SOL_SOCKET, SO_REUSEPORT>;
 
 std::string lower(std::string_view s) {
   std::string out(s);
@@ -141,6 +143,10 @@ struct EpsonSim::Impl {
   asio::io_context io;
   tcp::acceptor remote_acceptor{io};
   tcp::acceptor server_acceptor{io};
+  // The pose server's port, held (bound, never listening) while the program does not run: a controller's
+  // port is its own, but a free port the sim let go of could become another socket's on this host (the
+  // daemon's own listener, or a connection's local port), and the daemon's robot would then reach that.
+  tcp::acceptor server_port_held{io};
   std::uint16_t server_port = 0;
   std::set<std::shared_ptr<tcp::socket>> sockets;  // to drop them on request
   std::shared_ptr<tcp::socket> remote_client;      // the one Remote Ethernet client
@@ -176,9 +182,10 @@ struct EpsonSim::Impl {
         delay(options.reply_delay) {
     const auto loopback = asio::ip::make_address("127.0.0.1");
     remote_acceptor = tcp::acceptor(io, {loopback, options.remote_port});
-    server_acceptor = tcp::acceptor(io, {loopback, options.server_port});
-    server_port = server_acceptor.local_endpoint().port();
-    server_acceptor.close();  // open only while the program runs, as on the controller
+    server_port_held.open(tcp::v4());
+    server_port_held.set_option(reuse_port(true));
+    server_port_held.bind({loopback, options.server_port});
+    server_port = server_port_held.local_endpoint().port();  // the acceptor opens only while the program runs
     accept_remote();
     thread = std::thread([this] { io.run(); });
   }
@@ -552,6 +559,7 @@ struct EpsonSim::Impl {
     asio::error_code ec;
     server_acceptor.open(tcp::v4(), ec);
     server_acceptor.set_option(tcp::acceptor::reuse_address(true), ec);
+    server_acceptor.set_option(reuse_port(true), ec);  // beside server_port_held
     server_acceptor.bind({asio::ip::make_address("127.0.0.1"), server_port}, ec);
     server_acceptor.listen(1, ec);
     set_listening(true);

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <asio.hpp>
 #include <future>
 #include <memory>
 #include <sstream>
@@ -279,6 +280,26 @@ TEST(Epson, ThePoseServerServesOneClientAndAcceptsAgain) {
     ASSERT_TRUE(pose) << pose.error().message;
   }
   EXPECT_EQ(sim.server_clients(), 4);
+}
+
+// The pose server's port stays the controller's while its program does not run (an unexplained CI failure:
+// the daemon took the port the sim had let go of, and its robot asked the daemon itself for the pose): no
+// other socket on the host can bind it, a client is refused, and once the program runs it is served, also
+// again after the client went.
+TEST(EpsonSim, ThePoseServersPortIsHeldWhileTheProgramDoesNotRun) {
+  EpsonSim sim(sim_options());
+  asio::io_context io;
+  asio::ip::tcp::acceptor other(io);
+  const asio::ip::tcp::endpoint at(asio::ip::make_address("127.0.0.1"), sim.server_port());
+  other.open(at.protocol());
+  other.set_option(asio::ip::tcp::acceptor::reuse_address(true));
+  asio::error_code ec;
+  other.bind(at, ec);
+  EXPECT_EQ(ec, asio::error::address_in_use) << ec.message();
+  LineClient early("127.0.0.1", sim.server_port());
+  EXPECT_FALSE(early.connect(300ms)) << "the port listens before the program runs";
+  PoseServerClient c(sim);
+  EXPECT_EQ(c.ask("POSE").substr(0, 5), "POSE ");
 }
 
 // A safeguard opened during a move pauses the program; the GO is never answered (it times out). While
