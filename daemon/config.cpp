@@ -169,11 +169,6 @@ void read_run(ConfigFile& f, DaemonConfig& c) {
   r.capture.stripe.sigma_px = f.number("capture.stripe_sigma_px", r.capture.stripe.sigma_px, 0.3, 20.0);
   r.capture.stripe.min_contrast = f.number("capture.min_contrast", r.capture.stripe.min_contrast, 0.0, 255.0);
   r.verify_poses = f.integer("verify.poses", r.verify_poses, 6, 500);
-  ValidationLimits& v = r.limits;
-  v.min_used = f.integer("validate.min_used", v.min_used, 3, 500);
-  v.max_K_mm = f.number("validate.max_K_mm", v.max_K_mm, 0.0, kBig);
-  v.max_std_mm = f.number("validate.max_std_mm", v.max_std_mm, 0.0, kBig);
-  v.max_std_deg = f.number("validate.max_std_deg", v.max_std_deg, 0.0, 180.0);
 }
 
 // A target's taught pose and pose (keys suffixed `suffix`: a second board's "_2"); a pose without the
@@ -215,24 +210,14 @@ void read_chessboard(ConfigFile& f, DaemonConfig& c) {
   p.z_min_mm = c.run.plan.z_min_mm;
   p.z_max_mm = c.run.plan.z_max_mm;
   if (auto ok = p.validate(); !ok) f.reject("chessboard", ok.error().message);
-  SensorLimits& v = b.limits;
-  v.min_used = f.integer("validate.sensor_min_views", v.min_used, 6, 500);
-  v.max_rms_px = f.number("validate.sensor_max_rms_px", v.max_rms_px, 0.0, 100.0);
-  v.max_plane_rms_mm = f.number("validate.sensor_max_plane_rms_mm", v.max_plane_rms_mm, 0.0, 100.0);
-  if (p.poses < v.min_used)
-    f.reject("chessboard.poses",
-             fmt::format("{} views can never make validate.sensor_min_views = {}", p.poses, v.min_used));
   b.calib.stripe = c.run.capture.stripe;
   b.calib.robot_noise_mm = f.number("robot.repeatability_mm", b.calib.robot_noise_mm, 1e-4, 10.0);
   b.calib.robot_noise_deg = f.number("robot.repeatability_deg", b.calib.robot_noise_deg, 1e-5, 10.0);
-  b.calib.min_views = std::min(b.calib.min_views, v.min_used);
 }
 
-// The robot run (ROBOT START, DESIGN.md 13): its views, and the corrected model's limit.
+// The robot run's views (ROBOT START, DESIGN.md 13).
 void read_robot_calib(ConfigFile& f, DaemonConfig& c) {
-  RobotCalibConfig& r = c.robot_calib;
-  r.poses = f.integer("robot.poses", r.poses, 10, 1000);
-  r.max_rms_px = f.number("validate.robot_max_rms_px", r.max_rms_px, 0.0, 100.0);
+  c.robot_calib.poses = f.integer("robot.poses", c.robot_calib.poses, 10, 1000);
 }
 
 void read_sphere(ConfigFile& f, DaemonConfig& c) {
@@ -258,7 +243,27 @@ void read_sawtooth(ConfigFile& f, DaemonConfig& c) {
   p.z_min_mm = f.number("sawtooth.z_min_mm", p.z_min_mm, 0.0, kBig);
   p.z_max_mm = f.number("sawtooth.z_max_mm", p.z_max_mm, 0.0, kBig);
   if (auto ok = p.validate(); !ok) f.reject("sawtooth", ok.error().message);
-  g.max_spacing_error_mm = f.number("validate.max_spacing_error_mm", g.max_spacing_error_mm, 0.0, kBig);
+}
+
+// [validate]: what each kind of run's result must meet to be accepted. The sensor run's views must be able
+// to meet its limit: `culprit` is the key refused when they cannot (the one the file at hand sets).
+void read_validate(ConfigFile& f, DaemonConfig& c, std::string_view culprit) {
+  ValidationLimits& v = c.run.limits;
+  v.min_used = f.integer("validate.min_used", v.min_used, 3, 500);
+  v.max_K_mm = f.number("validate.max_K_mm", v.max_K_mm, 0.0, kBig);
+  v.max_std_mm = f.number("validate.max_std_mm", v.max_std_mm, 0.0, kBig);
+  v.max_std_deg = f.number("validate.max_std_deg", v.max_std_deg, 0.0, 180.0);
+  SensorLimits& s = c.chessboard.limits;
+  s.min_used = f.integer("validate.sensor_min_views", s.min_used, 6, 500);
+  s.max_rms_px = f.number("validate.sensor_max_rms_px", s.max_rms_px, 0.0, 100.0);
+  s.max_plane_rms_mm = f.number("validate.sensor_max_plane_rms_mm", s.max_plane_rms_mm, 0.0, 100.0);
+  if (c.chessboard.plan.poses < s.min_used)
+    f.reject(culprit, fmt::format("{} views (chessboard.poses) can never make validate.sensor_min_views = {}",
+                                  c.chessboard.plan.poses, s.min_used));
+  c.chessboard.calib.min_views = std::min(c.chessboard.calib.min_views, s.min_used);
+  c.robot_calib.max_rms_px = f.number("validate.robot_max_rms_px", c.robot_calib.max_rms_px, 0.0, 100.0);
+  c.sawtooth.max_spacing_error_mm =
+      f.number("validate.max_spacing_error_mm", c.sawtooth.max_spacing_error_mm, 0.0, kBig);
 }
 
 }  // namespace
@@ -283,6 +288,7 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file) {
   read_robot_calib(*f, c);
   read_sphere(*f, c);
   read_sawtooth(*f, c);
+  read_validate(*f, c, "chessboard.poses");
   if (auto ok = f->finish(); !ok) return std::unexpected(ok.error());
   return c;
 }
@@ -291,24 +297,7 @@ Result<void> apply_daemon_section(const std::filesystem::path& file, DaemonConfi
   auto f = ConfigFile::load(file);
   if (!f) return std::unexpected(f.error());
   read_daemon(*f, config);
-  // [validate] as read_run, read_chessboard, read_robot_calib and read_sawtooth read it (same bounds).
-  ValidationLimits& v = config.run.limits;
-  v.min_used = f->integer("validate.min_used", v.min_used, 3, 500);
-  v.max_K_mm = f->number("validate.max_K_mm", v.max_K_mm, 0.0, kBig);
-  v.max_std_mm = f->number("validate.max_std_mm", v.max_std_mm, 0.0, kBig);
-  v.max_std_deg = f->number("validate.max_std_deg", v.max_std_deg, 0.0, 180.0);
-  SensorLimits& s = config.chessboard.limits;
-  s.min_used = f->integer("validate.sensor_min_views", s.min_used, 6, 500);
-  s.max_rms_px = f->number("validate.sensor_max_rms_px", s.max_rms_px, 0.0, 100.0);
-  s.max_plane_rms_mm = f->number("validate.sensor_max_plane_rms_mm", s.max_plane_rms_mm, 0.0, 100.0);
-  if (config.chessboard.plan.poses < s.min_used)
-    f->reject("validate.sensor_min_views", fmt::format("{} views (chessboard.poses) can never make {}",
-                                                       config.chessboard.plan.poses, s.min_used));
-  config.chessboard.calib.min_views = std::min(config.chessboard.calib.min_views, s.min_used);
-  config.robot_calib.max_rms_px =
-      f->number("validate.robot_max_rms_px", config.robot_calib.max_rms_px, 0.0, 100.0);
-  config.sawtooth.max_spacing_error_mm =
-      f->number("validate.max_spacing_error_mm", config.sawtooth.max_spacing_error_mm, 0.0, kBig);
+  read_validate(*f, config, "validate.sensor_min_views");
   if (auto ok = f->finish(); !ok)
     return fail(
         ErrorKind::invalid,
