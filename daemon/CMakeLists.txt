@@ -10,7 +10,7 @@ find_package(spdlog REQUIRED)
 find_path(CIVETWEB_INCLUDE_DIR civetweb.h REQUIRED)
 find_library(CIVETWEB_LIBRARY civetweb REQUIRED)
 
-add_library(handeye_daemon access.cpp config.cpp run_store.cpp run_engine.cpp evaluation.cpp calibrator.cpp devices.cpp service.cpp server.cpp
+add_library(handeye_daemon access.cpp config.cpp taught_poses.cpp run_store.cpp run_engine.cpp evaluation.cpp calibrator.cpp devices.cpp service.cpp server.cpp
             notify.cpp modbus_server.cpp http_api.cpp http_server.cpp metrics.cpp)
 target_include_directories(handeye_daemon PUBLIC ${PROJECT_SOURCE_DIR} PRIVATE ${CIVETWEB_INCLUDE_DIR})
 target_compile_definitions(handeye_daemon PRIVATE HANDEYE_VERSION="${PROJECT_VERSION}")

@@ -62,9 +62,17 @@ class Http : public Daemon {
     Daemon::SetUp();
     http_port_ = static_cast<std::uint16_t>(free_tcp_port());
   }
-  std::unique_ptr<ChildProcess> start(const std::string& config = "", const std::string& world = "") {
-    std::ofstream(dir_ / "handeyed.toml") << "[daemon]\nhttp_port = " << http_port_ << "\n" << config;
+  // The port by --http-port (the daemon holds it while the simulated devices take free ports), or by the
+  // [daemon] section of --config FILE.
+  enum class PortFrom { option, file };
+  std::unique_ptr<ChildProcess> start(const std::string& config = "", const std::string& world = "",
+                                      PortFrom port = PortFrom::option) {
+    std::ofstream file(dir_ / "handeyed.toml");
+    file << "[daemon]\n"
+         << (port == PortFrom::file ? fmt::format("http_port = {}\n", http_port_) : "") << config;
+    file.close();
     std::vector<std::string> args = {"--config", (dir_ / "handeyed.toml").string()};
+    if (port == PortFrom::option) args.insert(args.end(), {"--http-port", std::to_string(http_port_)});
     if (!world.empty()) return start_sim_daemon_in(world, args);
     return start_sim_daemon({}, args);
   }
@@ -333,7 +341,8 @@ TEST_F(Http, AControlRequestNeedsTheTokenJsonAndTheDaemonsOwnOrigin) {
 // The PLC ports' address lists: outside allow, 403 to anything, and logged; outside control_allow, reading
 // only (the Service's 403).
 TEST_F(Http, TheAddressListsOfThePlcPortsApply) {
-  auto daemon = start("allow = [\"127.0.0.1\", \"127.0.0.2\"]\ncontrol_allow = [\"127.0.0.1\"]\n");
+  auto daemon =
+      start("allow = [\"127.0.0.1\", \"127.0.0.2\"]\ncontrol_allow = [\"127.0.0.1\"]\n", "", PortFrom::file);
   const HttpClient http = client();
   ASSERT_TRUE(http.connect());
   EXPECT_EQ(http.get("/api/v1/status", "127.0.0.2").status, 200);
