@@ -10,8 +10,14 @@ find_package(spdlog REQUIRED)
 find_path(CIVETWEB_INCLUDE_DIR civetweb.h REQUIRED)
 find_library(CIVETWEB_LIBRARY civetweb REQUIRED)
 
+# The console page, built in: its text as a raw string (a change to the page reconfigures).
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS web/index.html)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/web/index.html CONSOLE_PAGE)
+configure_file(web/console_page.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/console_page.cpp @ONLY)
+
 add_library(handeye_daemon access.cpp config.cpp taught_poses.cpp run_store.cpp run_engine.cpp evaluation.cpp calibrator.cpp devices.cpp service.cpp server.cpp
-            notify.cpp modbus_server.cpp http_api.cpp http_server.cpp metrics.cpp)
+            notify.cpp modbus_server.cpp http_api.cpp http_server.cpp metrics.cpp
+            ${CMAKE_CURRENT_BINARY_DIR}/console_page.cpp)
 target_include_directories(handeye_daemon PUBLIC ${PROJECT_SOURCE_DIR} PRIVATE ${CIVETWEB_INCLUDE_DIR})
 target_compile_definitions(handeye_daemon PRIVATE HANDEYE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(handeye_daemon PUBLIC handeye_calib handeye_drivers handeye_proto handeye_io spdlog::spdlog

@@ -181,6 +181,12 @@ Built abort_request(const json& body) {
   return proto::make_request(proto::CalibAbort::kName, *given);
 }
 
+Built teach_request(const json& body) {
+  const auto given = parameters(body);
+  if (!given) return std::unexpected(given.error());
+  return proto::make_request(proto::Teach::kName, *given);
+}
+
 Json status_json(const proto::Fields& fields) {
   return {{"state", text_or_null(fields, "state")},
           {"run", text_or_null(fields, "run")},
@@ -193,6 +199,16 @@ Json status_json(const proto::Fields& fields) {
 
 Json pose_json(const proto::Fields& fields) {
   return {{"pose", numbers(fields.get("pose").value_or(""))}};
+}
+
+Json taught_json(const proto::Fields& fields) {
+  const auto listed = [&](std::string_view key) {
+    return fields.get(key).value_or("-") == "-" ? Json(nullptr) : numbers(*fields.get(key));
+  };
+  return {{"target", text_or_null(fields, "target")},
+          {"source", text_or_null(fields, "source")},
+          {"pose", listed("pose")},
+          {"joints", listed("joints")}};
 }
 
 Json laser_json(const proto::Fields& fields) {

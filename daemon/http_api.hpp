@@ -69,11 +69,15 @@ Built laser_request(const nlohmann::json& body);  // {"on": true|false}: LASER O
 // "from"}: CALIB START, SENSOR START, ...
 Built runs_request(const nlohmann::json& body);
 Built abort_request(const nlohmann::json& body);  // {}: CALIB ABORT
+Built teach_request(const nlohmann::json& body);  // {"target"}: TEACH target=
 
 // The OK replies as JSON. STATUS: {"state", "run", "progress": [done, total], "phase", "captures",
 // "result", "error"}, "-" as null.
 Json status_json(const proto::Fields& fields);
-Json pose_json(const proto::Fields& fields);         // {"pose": [X, Y, Z, U, V, W]}
+Json pose_json(const proto::Fields& fields);  // {"pose": [X, Y, Z, U, V, W]}
+// TEACH's and TAUGHT target='s: {"target", "source": "file"|"config"|null, "pose": [6]|null, "joints":
+// [6]|null}.
+Json taught_json(const proto::Fields& fields);
 Json laser_json(const proto::Fields& fields);        // {"on": true|false}
 Json run_started_json(const proto::Fields& fields);  // {"run", "poses"}
 Json state_json(const proto::Fields& fields);        // CALIB ABORT: {"state"}

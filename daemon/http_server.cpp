@@ -15,6 +15,7 @@
 
 #include "daemon/http_api.hpp"
 #include "daemon/metrics.hpp"
+#include "daemon/web/console_page.hpp"
 
 namespace handeye {
 namespace {
@@ -166,6 +167,29 @@ struct HttpServer::Impl {
   http::Response pose(const Caller& caller) { return answered(caller, proto::Pose{}, http::pose_json); }
   http::Response runs(const Caller&) { return http::json_response(http::runs_json(parts.store.list())); }
 
+  // {"targets": [TAUGHT target= of each, as taught_json]}.
+  http::Response taught(const Caller& caller) {
+    http::Json targets = http::Json::array();
+    for (const std::string_view target : proto::kTaughtTargets) {
+      const proto::Reply reply = ask(caller, proto::Taught{.target = std::string(target)});
+      if (!reply.ok) return http::error_response(reply);
+      targets.push_back(http::taught_json(reply.fields));
+    }
+    return http::json_response({{"targets", targets}});
+  }
+
+  // The operator's console (daemon/web/index.html, built in). No other site may frame it: a page that
+  // did could trick the operator's clicks into moving the robot.
+  http::Response page(const Caller&) {
+    return {.status = 200,
+            .content_type = "text/html; charset=utf-8",
+            .body = std::string(http::kConsolePage),
+            .headers = {{"X-Frame-Options", "DENY"},
+                        {"Content-Security-Policy",
+                         "default-src 'self'; script-src 'self' 'unsafe-inline'; style-src 'self' "
+                         "'unsafe-inline'; img-src 'self'; frame-ancestors 'none'"}}};
+  }
+
   // The active handeye-result/1 itself; the service says when there is none (CALIB RESULT's 404).
   http::Response result(const Caller& caller) {
     const proto::Reply reply = ask(caller, proto::CalibResult{});
@@ -302,8 +326,13 @@ struct HttpServer::Impl {
 
 std::span<const HttpServer::Impl::Read> HttpServer::Impl::reads() {
   static constexpr Read kReads[] = {
-      {"/api/v1/status", &Impl::status}, {"/api/v1/pose", &Impl::pose}, {"/api/v1/runs", &Impl::runs},
-      {"/api/v1/result", &Impl::result}, {"/metrics", &Impl::metrics},
+      {"/", &Impl::page},
+      {"/api/v1/status", &Impl::status},
+      {"/api/v1/pose", &Impl::pose},
+      {"/api/v1/runs", &Impl::runs},
+      {"/api/v1/result", &Impl::result},
+      {"/api/v1/taught", &Impl::taught},
+      {"/metrics", &Impl::metrics},
   };
   return kReads;
 }
@@ -313,6 +342,7 @@ std::span<const HttpServer::Impl::Control> HttpServer::Impl::controls() {
       {"/api/v1/laser", http::laser_request, http::laser_json},
       {"/api/v1/runs", http::runs_request, http::run_started_json},
       {"/api/v1/abort", http::abort_request, http::state_json},
+      {"/api/v1/teach", http::teach_request, http::taught_json},
   };
   return kControls;
 }

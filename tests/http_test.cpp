@@ -194,6 +194,35 @@ TEST_F(Http, ReadsAgreeWithTheLineProtocolAndAGetSwitchesNothing) {
   EXPECT_EQ(idle.at("handeyed_device_errors_total{}"), 0.0);
 }
 
+// The console page is the daemon's own, framed by no other site; TAUGHT and TEACH as JSON: the flange's
+// pose becomes the sphere's taught pose, from the file, and no reader may teach.
+TEST_F(Http, ThePageAndTeachingAPose) {
+  auto daemon = start("control_allow = [\"127.0.0.1\"]\n");
+  const HttpClient http = client();
+  ASSERT_TRUE(http.connect());
+  const HttpReply page = http.get("/");
+  EXPECT_EQ(page.status, 200);
+  EXPECT_EQ(page.header("content-type"), "text/html; charset=utf-8");
+  EXPECT_EQ(page.header("x-frame-options"), "DENY");
+  EXPECT_NE(page.header("content-security-policy").find("frame-ancestors 'none'"), std::string::npos);
+  EXPECT_NE(page.body.find("<title>handeyed</title>"), std::string::npos);
+  EXPECT_EQ(page.body.find("http://"), std::string::npos) << "the page loads nothing from elsewhere";
+
+  const json before = http.get("/api/v1/taught").json();
+  ASSERT_EQ(before["targets"].size(), 5u) << before;
+  EXPECT_EQ(before["targets"][1], json::parse(R"({"target": "sphere", "source": "config", "pose": )" +
+                                              before["targets"][1]["pose"].dump() + R"(, "joints": null})"));
+  EXPECT_EQ(http.post("/api/v1/teach", R"({"target": "sphere"})", "", "127.0.0.2").status, 403);
+  const json taught = http.post("/api/v1/teach", R"({"target": "sphere"})").json();
+  const json pose = http.get("/api/v1/pose").json();
+  EXPECT_EQ(taught["source"], "file") << taught;
+  ASSERT_EQ(taught["joints"].size(), 6u) << taught;
+  for (size_t i = 0; i < 6; ++i)
+    EXPECT_NEAR(taught["pose"][i].get<double>(), pose["pose"][i].get<double>(), 1e-3);
+  EXPECT_EQ(http.get("/api/v1/taught").json()["targets"][1], taught);
+  EXPECT_EQ(http.post("/api/v1/teach", R"({"target": "cube"})").status, 400);
+}
+
 // A bad body is refused before anything happens: 400 naming the field; an unknown route is 404.
 TEST_F(Http, BadBodiesAndRoutesAreRefusedWithTheirCode) {
   auto daemon = start();
