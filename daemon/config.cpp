@@ -52,7 +52,13 @@ void read_token(ConfigFile& f, AccessPolicy& access) {
     f.reject("daemon.token", "expected 12..256 printable ASCII characters without spaces or quotes");
 }
 
-// The clients of both interfaces must leave a run the handles it needs, under the hard limit this process
+// The interfaces that take clients: the line protocol's, and Modbus and HTTP when on (HTTP holds twice
+// max_clients: as many waiting for a worker as served, http_server.hpp).
+int interfaces(const DaemonConfig& c) {
+  return 1 + (c.modbus_port ? 1 : 0) + (c.http_port ? 2 : 0);
+}
+
+// The clients of the interfaces must leave a run the handles it needs, under the hard limit this process
 // has (the unit's LimitNOFILE when the service checks, the shell's under handeyed --check-config).
 void check_file_limit(ConfigFile& f, const DaemonConfig& c) {
   rlimit limit{};
@@ -62,7 +68,7 @@ void check_file_limit(ConfigFile& f, const DaemonConfig& c) {
     f.reject("daemon.max_clients",
              fmt::format("{} clients on {} interface(s) and a run need {} file handles, but this process may "
                          "open only {} (LimitNOFILE): lower daemon.max_clients or raise the limit",
-                         c.limits.max_clients, c.modbus_port ? 2 : 1, needed, limit.rlim_max));
+                         c.limits.max_clients, interfaces(c), needed, limit.rlim_max));
 }
 
 // The [daemon] section: where the PLC interfaces listen, who may use them, how much a client may take.
@@ -75,6 +81,7 @@ void read_daemon(ConfigFile& f, DaemonConfig& c) {
              fmt::format("expected a numeric address (127.0.0.1, 0.0.0.0, ::), got \"{}\"", c.listen));
   c.port = port(f, "daemon.port", c.port);
   c.modbus_port = static_cast<std::uint16_t>(f.integer("daemon.modbus_port", c.modbus_port, 0, 65535));
+  c.http_port = static_cast<std::uint16_t>(f.integer("daemon.http_port", c.http_port, 0, 65535));
   if (!ec && c.modbus_port != 0 && !asio::ip::make_address(c.listen, ec).is_v4())
     f.reject("daemon.listen",
              "the Modbus interface (daemon.modbus_port) listens on IPv4 only: an IPv4 "
@@ -169,11 +176,6 @@ void read_run(ConfigFile& f, DaemonConfig& c) {
   r.capture.stripe.sigma_px = f.number("capture.stripe_sigma_px", r.capture.stripe.sigma_px, 0.3, 20.0);
   r.capture.stripe.min_contrast = f.number("capture.min_contrast", r.capture.stripe.min_contrast, 0.0, 255.0);
   r.verify_poses = f.integer("verify.poses", r.verify_poses, 6, 500);
-  ValidationLimits& v = r.limits;
-  v.min_used = f.integer("validate.min_used", v.min_used, 3, 500);
-  v.max_K_mm = f.number("validate.max_K_mm", v.max_K_mm, 0.0, kBig);
-  v.max_std_mm = f.number("validate.max_std_mm", v.max_std_mm, 0.0, kBig);
-  v.max_std_deg = f.number("validate.max_std_deg", v.max_std_deg, 0.0, 180.0);
 }
 
 // A target's taught pose and pose (keys suffixed `suffix`: a second board's "_2"); a pose without the
@@ -215,24 +217,14 @@ void read_chessboard(ConfigFile& f, DaemonConfig& c) {
   p.z_min_mm = c.run.plan.z_min_mm;
   p.z_max_mm = c.run.plan.z_max_mm;
   if (auto ok = p.validate(); !ok) f.reject("chessboard", ok.error().message);
-  SensorLimits& v = b.limits;
-  v.min_used = f.integer("validate.sensor_min_views", v.min_used, 6, 500);
-  v.max_rms_px = f.number("validate.sensor_max_rms_px", v.max_rms_px, 0.0, 100.0);
-  v.max_plane_rms_mm = f.number("validate.sensor_max_plane_rms_mm", v.max_plane_rms_mm, 0.0, 100.0);
-  if (p.poses < v.min_used)
-    f.reject("chessboard.poses",
-             fmt::format("{} views can never make validate.sensor_min_views = {}", p.poses, v.min_used));
   b.calib.stripe = c.run.capture.stripe;
   b.calib.robot_noise_mm = f.number("robot.repeatability_mm", b.calib.robot_noise_mm, 1e-4, 10.0);
   b.calib.robot_noise_deg = f.number("robot.repeatability_deg", b.calib.robot_noise_deg, 1e-5, 10.0);
-  b.calib.min_views = std::min(b.calib.min_views, v.min_used);
 }
 
-// The robot run (ROBOT START, DESIGN.md 13): its views, and the corrected model's limit.
+// The robot run's views (ROBOT START, DESIGN.md 13).
 void read_robot_calib(ConfigFile& f, DaemonConfig& c) {
-  RobotCalibConfig& r = c.robot_calib;
-  r.poses = f.integer("robot.poses", r.poses, 10, 1000);
-  r.max_rms_px = f.number("validate.robot_max_rms_px", r.max_rms_px, 0.0, 100.0);
+  c.robot_calib.poses = f.integer("robot.poses", c.robot_calib.poses, 10, 1000);
 }
 
 void read_sphere(ConfigFile& f, DaemonConfig& c) {
@@ -258,14 +250,34 @@ void read_sawtooth(ConfigFile& f, DaemonConfig& c) {
   p.z_min_mm = f.number("sawtooth.z_min_mm", p.z_min_mm, 0.0, kBig);
   p.z_max_mm = f.number("sawtooth.z_max_mm", p.z_max_mm, 0.0, kBig);
   if (auto ok = p.validate(); !ok) f.reject("sawtooth", ok.error().message);
-  g.max_spacing_error_mm = f.number("validate.max_spacing_error_mm", g.max_spacing_error_mm, 0.0, kBig);
+}
+
+// [validate]: what each kind of run's result must meet to be accepted. The sensor run's views must be able
+// to meet its limit: `culprit` is the key refused when they cannot (the one the file at hand sets).
+void read_validate(ConfigFile& f, DaemonConfig& c, std::string_view culprit) {
+  ValidationLimits& v = c.run.limits;
+  v.min_used = f.integer("validate.min_used", v.min_used, 3, 500);
+  v.max_K_mm = f.number("validate.max_K_mm", v.max_K_mm, 0.0, kBig);
+  v.max_std_mm = f.number("validate.max_std_mm", v.max_std_mm, 0.0, kBig);
+  v.max_std_deg = f.number("validate.max_std_deg", v.max_std_deg, 0.0, 180.0);
+  SensorLimits& s = c.chessboard.limits;
+  s.min_used = f.integer("validate.sensor_min_views", s.min_used, 6, 500);
+  s.max_rms_px = f.number("validate.sensor_max_rms_px", s.max_rms_px, 0.0, 100.0);
+  s.max_plane_rms_mm = f.number("validate.sensor_max_plane_rms_mm", s.max_plane_rms_mm, 0.0, 100.0);
+  if (c.chessboard.plan.poses < s.min_used)
+    f.reject(culprit, fmt::format("{} views (chessboard.poses) can never make validate.sensor_min_views = {}",
+                                  c.chessboard.plan.poses, s.min_used));
+  c.chessboard.calib.min_views = std::min(c.chessboard.calib.min_views, s.min_used);
+  c.robot_calib.max_rms_px = f.number("validate.robot_max_rms_px", c.robot_calib.max_rms_px, 0.0, 100.0);
+  c.sawtooth.max_spacing_error_mm =
+      f.number("validate.max_spacing_error_mm", c.sawtooth.max_spacing_error_mm, 0.0, kBig);
 }
 
 }  // namespace
 
 std::uintmax_t file_handles_needed(const DaemonConfig& c) {
   constexpr std::uintmax_t kRunNeeds = 64;  // images, the run's files, the device sockets, the log
-  return static_cast<std::uintmax_t>(c.limits.max_clients) * (c.modbus_port ? 2 : 1) + kRunNeeds;
+  return static_cast<std::uintmax_t>(c.limits.max_clients) * interfaces(c) + kRunNeeds;
 }
 
 Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file) {
@@ -283,6 +295,7 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file) {
   read_robot_calib(*f, c);
   read_sphere(*f, c);
   read_sawtooth(*f, c);
+  read_validate(*f, c, "chessboard.poses");
   if (auto ok = f->finish(); !ok) return std::unexpected(ok.error());
   return c;
 }
@@ -291,24 +304,7 @@ Result<void> apply_daemon_section(const std::filesystem::path& file, DaemonConfi
   auto f = ConfigFile::load(file);
   if (!f) return std::unexpected(f.error());
   read_daemon(*f, config);
-  // [validate] as read_run, read_chessboard, read_robot_calib and read_sawtooth read it (same bounds).
-  ValidationLimits& v = config.run.limits;
-  v.min_used = f->integer("validate.min_used", v.min_used, 3, 500);
-  v.max_K_mm = f->number("validate.max_K_mm", v.max_K_mm, 0.0, kBig);
-  v.max_std_mm = f->number("validate.max_std_mm", v.max_std_mm, 0.0, kBig);
-  v.max_std_deg = f->number("validate.max_std_deg", v.max_std_deg, 0.0, 180.0);
-  SensorLimits& s = config.chessboard.limits;
-  s.min_used = f->integer("validate.sensor_min_views", s.min_used, 6, 500);
-  s.max_rms_px = f->number("validate.sensor_max_rms_px", s.max_rms_px, 0.0, 100.0);
-  s.max_plane_rms_mm = f->number("validate.sensor_max_plane_rms_mm", s.max_plane_rms_mm, 0.0, 100.0);
-  if (config.chessboard.plan.poses < s.min_used)
-    f->reject("validate.sensor_min_views", fmt::format("{} views (chessboard.poses) can never make {}",
-                                                       config.chessboard.plan.poses, s.min_used));
-  config.chessboard.calib.min_views = std::min(config.chessboard.calib.min_views, s.min_used);
-  config.robot_calib.max_rms_px =
-      f->number("validate.robot_max_rms_px", config.robot_calib.max_rms_px, 0.0, 100.0);
-  config.sawtooth.max_spacing_error_mm =
-      f->number("validate.max_spacing_error_mm", config.sawtooth.max_spacing_error_mm, 0.0, kBig);
+  read_validate(*f, config, "validate.sensor_min_views");
   if (auto ok = f->finish(); !ok)
     return fail(
         ErrorKind::invalid,

@@ -50,6 +50,8 @@ struct EngineHooks {
   std::function<Result<void>(const EpsonPose&)> check_move = [](const EpsonPose&) -> Result<void> {
     return {};
   };
+  // Every failed call of the robot, the laser or the camera (for the metrics' count of device errors).
+  std::function<void(const Error&)> device_error = [](const Error&) {};
   // Every take once measured, retakes too, before it is recorded: its frames (the live view shows them).
   std::function<void(const CaptureOutcome&, const Frame& laser_on, const Frame& laser_off)> taken =
       [](const CaptureOutcome&, const Frame&, const Frame&) {};
@@ -60,6 +62,7 @@ struct CaptureOutcome {
   FlangeReading flange;  // the pose, and the joints where the robot reports them, read with the frames
   CaptureMeasurement measurement;
   std::optional<int> board = std::nullopt;  // which board it shows, when the target has two
+  double capture_s = 0.0;  // how long its take took: both frames, the flange reading, the measurement
 };
 
 class RunEngine {
@@ -113,6 +116,7 @@ class RunEngine {
   Result<Take> take(const std::string& id, const RunTarget& target);
   Result<CaptureOutcome> record(RunDir& run, const Take& take);
   Result<std::pair<Frame, Frame>> grab_pair();
+  std::unexpected<Error> failed(const Error& error, std::string_view context = "");
   std::unexpected<Error> lost(const Error& error, std::string_view context = "");
   Result<void> open_camera();
 
