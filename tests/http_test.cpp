@@ -239,7 +239,7 @@ TEST_F(Http, BadBodiesAndRoutesAreRefusedWithTheirCode) {
       {"/api/v1/runs", R"({"kind": "verify", "target": "cube"})", 400, "target: expected circle"},
       {"/api/v1/laser", R"({"on": 1})", 400, "on: expected true or false"},
       {"/api/v1/laser", std::string(5000, ' '), 413, "over 4096 bytes"},
-      {"/api/v1/teach", R"({"target": "circle"})", 404, "no such resource"},
+      {"/api/v1/home", R"({"target": "circle"})", 404, "no such resource"},
   };
   for (const auto& c : cases) {
     const HttpReply r = http.post(c.path, c.body);
