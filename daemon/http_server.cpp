@@ -178,6 +178,15 @@ struct HttpServer::Impl {
     return http::json_response({{"targets", targets}});
   }
 
+  // The camera's newest frame with its overlays (daemon/live_view.hpp); asking keeps live grabs going a
+  // few seconds. Answered here, never waiting on a device: 503 until the first frame.
+  http::Response live(const Caller&) {
+    parts.live.watch();
+    const auto image = parts.live.latest();
+    if (!image) return http::error_response(static_cast<int>(proto::Code::unavailable), "no frame yet");
+    return {.status = 200, .content_type = "image/jpeg", .body = image->jpeg, .headers = {}};
+  }
+
   // The operator's console (daemon/web/index.html, built in). No other site may frame it: a page that
   // did could trick the operator's clicks into moving the robot.
   http::Response page(const Caller&) {
@@ -332,6 +341,7 @@ std::span<const HttpServer::Impl::Read> HttpServer::Impl::reads() {
       {"/api/v1/runs", &Impl::runs},
       {"/api/v1/result", &Impl::result},
       {"/api/v1/taught", &Impl::taught},
+      {"/api/v1/live.jpg", &Impl::live},
       {"/metrics", &Impl::metrics},
   };
   return kReads;

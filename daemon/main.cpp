@@ -209,7 +209,7 @@ int serve(const DaemonConfig& config) {
   spdlog::info("listening on {}:{}, data in {}", config.listen, (*server)->port(), config.data_dir.string());
   std::unique_ptr<ModbusServer> modbus;
   if (config.modbus_port != 0) {
-    auto started = ModbusServer::start({io, service, calibrator, store},
+    auto started = ModbusServer::start({io, service, calibrator, store, calibrator.live()},
                                        {config.listen, config.modbus_port, config.limits});
     if (!started) {
       spdlog::critical("{}", started.error().message);
@@ -220,8 +220,8 @@ int serve(const DaemonConfig& config) {
   }
   std::unique_ptr<HttpServer> http;
   if (config.http_port != 0) {
-    auto started =
-        HttpServer::start({io, service, calibrator, store}, {config.listen, config.http_port, config.limits});
+    auto started = HttpServer::start({io, service, calibrator, store, calibrator.live()},
+                                     {config.listen, config.http_port, config.limits});
     if (!started) {
       spdlog::critical("{}", started.error().message);
       return 1;

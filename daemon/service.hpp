@@ -134,6 +134,7 @@ struct InterfaceParts {
   Service& service;
   const Calibrator& calibrator;
   const RunStore& store;
+  LiveView& live;  // the camera's image for the console (HTTP's live.jpg)
 };
 
 }  // namespace handeye

@@ -207,6 +207,15 @@ TEST_F(Http, ThePageAndTeachingAPose) {
   EXPECT_NE(page.header("content-security-policy").find("frame-ancestors 'none'"), std::string::npos);
   EXPECT_NE(page.body.find("<title>handeyed</title>"), std::string::npos);
   EXPECT_EQ(page.body.find("http://"), std::string::npos) << "the page loads nothing from elsewhere";
+  // The live image: asking starts the grabs, a JPEG follows.
+  HttpReply live = http.get("/api/v1/live.jpg");
+  for (int i = 0; i < 100 && live.status != 200; ++i) {
+    std::this_thread::sleep_for(100ms);
+    live = http.get("/api/v1/live.jpg");
+  }
+  EXPECT_EQ(live.status, 200) << live.body;
+  EXPECT_EQ(live.header("content-type"), "image/jpeg");
+  EXPECT_EQ(live.body.substr(0, 2), "\xff\xd8") << "a JPEG starts with its SOI marker";
 
   const json before = http.get("/api/v1/taught").json();
   ASSERT_EQ(before["targets"].size(), 5u) << before;
