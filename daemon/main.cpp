@@ -90,8 +90,13 @@ Result<DaemonConfig> start_sim(const Args& args, std::unique_ptr<SimDevices>& si
   const std::string listen = args.listen.empty() ? "127.0.0.1" : args.listen;
   if (auto free = check_sim_ports(*options, {{"PLC", listen, port}}); !free)
     return std::unexpected(free.error());
+  // The ports of --config FILE's [daemon] section too (what is wrong in it is reported when it is applied).
+  DaemonConfig section;
+  section.modbus_port = section.http_port = 0;
+  if (args.config_given) (void)apply_daemon_section(args.config, section);
   asio::io_context io;
-  const auto held = hold_ports(io, listen, {port, args.modbus_port, args.http_port});
+  const auto held = hold_ports(
+      io, listen, {port, args.modbus_port, args.http_port, section.modbus_port, section.http_port});
   auto started = SimDevices::start(*options);
   if (!started) return std::unexpected(started.error());
   sim = std::move(*started);
