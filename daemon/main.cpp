@@ -83,7 +83,6 @@ Result<DaemonConfig> start_sim(const Args& args, std::unique_ptr<SimDevices>& si
   auto options = load_sim_options(args.world);
   if (!options) return std::unexpected(options.error());
   options->robot.remote_port = options->robot.server_port = options->laser_port = 0;  // free ports
-  options->robot.speed_mm_s = 2000.0;
   const std::uint16_t port = args.port >= 0 ? static_cast<std::uint16_t>(args.port) : proto::kDefaultPort;
   // Another cell on this machine: refuse rather than share its camera (the PLC listens where the generated
   // configuration says, 127.0.0.1, unless --listen).

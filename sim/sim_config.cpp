@@ -66,6 +66,9 @@ SimDevicesOptions default_sim_options() {
   o.robot.remote_port = 5000;
   o.robot.server_port = 2001;
   o.laser_port = 1502;
+  // The arm at full speed, as a cell runs its calibration (an Epson C4's joints turn at 450 to 720 deg/s).
+  o.robot.speed_mm_s = 2000.0;
+  o.robot.speed_deg_s = 720.0;
   return o;
 }
 

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <future>
 #include <numbers>
 #include <stdexcept>
 
@@ -44,12 +45,16 @@ Result<std::unique_ptr<SimDevices>> SimDevices::start(SimDevicesOptions options)
   return sim;
 }
 
-// Runs on the controller's thread, before the move is acknowledged.
+// Runs on the controller's thread, before the move is acknowledged. The two views render side by side:
+// a move's acknowledgement waits for both, and the daemon waits for it.
 void SimDevices::render_view(const Eigen::Isometry3d& T) {
   const int n = renders_++;
   const std::uint64_t seed = options_.seed * 100003 + n;
-  camera_->set_frames(handeye::render_view(options_.world, renderer_, T, true, seed),
-                      handeye::render_view(options_.world, renderer_, T, false, seed + 1));
+  auto laser_off = std::async(std::launch::async, [&] {
+    return handeye::render_view(options_.world, renderer_, T, false, seed + 1);
+  });
+  cv::Mat laser_on = handeye::render_view(options_.world, renderer_, T, true, seed);
+  camera_->set_frames(laser_on, laser_off.get());
 }
 
 namespace {
