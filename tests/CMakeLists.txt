@@ -108,6 +108,10 @@ handeye_test(access_test NETNS LIBS PkgConfig::MODBUS handeye_daemon handeye_dri
 # prometheus_client's parser on /metrics; one test makes a short run (half a minute).
 handeye_test(http_test NETNS LIBS PkgConfig::MODBUS handeye_daemon handeye_drivers handeye_proto handeye_sim
              LOCK gvcp_127_0_0_1 COST 30)
+# The console page as a person uses it: headless Chromium over the DevTools protocol (support/cdp.hpp).
+handeye_test(console_test NETNS LIBS PkgConfig::MODBUS handeye_daemon handeye_drivers handeye_proto handeye_sim
+             LOCK gvcp_127_0_0_1 COST 60)
+target_sources(console_test PRIVATE support/cdp.cpp)
 # handeyed starting on a data directory of runs it cannot read.
 handeye_test(daemon_start_test NETNS LIBS handeye_drivers handeye_proto handeye_io handeye_sim
              LOCK gvcp_127_0_0_1)
