@@ -68,8 +68,15 @@ Result<ResultSummary> read_result_summary(nlohmann::json document, std::string_v
   s.recorded =
       field("captures_recorded").is_number_integer() ? field("captures_recorded").get<int>() : s.used;
   s.vs_sensor = hand_eye_check_of(document);
+  if (const auto method = document.find("method"); method != document.end() && method->is_string())
+    s.method = method->get<std::string>();
   s.document = std::move(document);
   return s;
+}
+
+EpsonPose ResultSummary::tool() const {
+  const auto& t = tool_xyzuvw;
+  return {t[0], t[1], t[2], t[3], t[4], t[5]};
 }
 
 nlohmann::json result_json(const SolveReport& r) {
@@ -114,9 +121,10 @@ nlohmann::json result_json(const SolveReport& r) {
   return j;
 }
 
-std::string ros_yaml(const SolveReport& r, std::string_view parent_frame, std::string_view child_frame) {
-  const Eigen::Vector3d t = r.T_flange_sensor_rigid.translation() / 1000.0;
-  const Eigen::Quaterniond q = r.quaternion();
+std::string ros_yaml(std::string_view method, const Eigen::Isometry3d& X, std::string_view parent_frame,
+                     std::string_view child_frame) {
+  const Eigen::Vector3d t = X.translation() / 1000.0;
+  const Eigen::Quaterniond q(X.linear());
   return fmt::format(
       "# hand-eye result ({}), T_{}_{}: maps {} points into the {} frame\n"
       "parent_frame: {}\nchild_frame: {}\n"
@@ -124,12 +132,11 @@ std::string ros_yaml(const SolveReport& r, std::string_view parent_frame, std::s
       "  translation:  # metres\n    x: {:.9f}\n    y: {:.9f}\n    z: {:.9f}\n"
       "  rotation:  # unit quaternion, elements named\n    x: {:.9f}\n    y: {:.9f}\n    z: {:.9f}\n    w: "
       "{:.9f}\n",
-      to_string(r.method), parent_frame, child_frame, child_frame, parent_frame, parent_frame, child_frame,
-      t.x(), t.y(), t.z(), q.x(), q.y(), q.z(), q.w());
+      method, parent_frame, child_frame, child_frame, parent_frame, parent_frame, child_frame, t.x(), t.y(),
+      t.z(), q.x(), q.y(), q.z(), q.w());
 }
 
-std::string tlset_line(const SolveReport& r, int tool_number) {
-  const EpsonPose& t = r.tool;
+std::string tlset_line(const EpsonPose& t, int tool_number) {
   return fmt::format("TLSet {}, XY({:.4f}, {:.4f}, {:.4f}, {:.4f}, {:.4f}, {:.4f})", tool_number, t.x_mm,
                      t.y_mm, t.z_mm, t.u_deg, t.v_deg, t.w_deg);
 }

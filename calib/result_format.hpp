@@ -28,7 +28,10 @@ struct ResultSummary {
   std::array<double, 3> std_translation_mm{}, std_rotation_deg{};  // NaN where not estimated (null)
   int used = 0, recorded = 0;                                      // captures used, of those recorded
   std::optional<std::array<double, 2>> vs_sensor;                  // hand_eye_check: mm, deg
+  std::string method;                                              // the solve's (ml, linear, paper)
   nlohmann::json document;                                         // the handeye-result/1 itself
+
+  EpsonPose tool() const;  // tool_xyzuvw
 };
 // Fails (invalid) naming `source` and the field when `document` lacks what the summary needs.
 Result<ResultSummary> read_result_summary(nlohmann::json document, std::string_view source);
@@ -36,12 +39,12 @@ Result<ResultSummary> read_result_summary(nlohmann::json document, std::string_v
 // when the document has it.
 std::optional<std::array<double, 2>> hand_eye_check_of(const nlohmann::json& document);
 
-// ROS-style (tf2 / easy_handeye) YAML of X: parent flange, child sensor, translation in metres,
-// rotation as a quaternion with named elements.
-std::string ros_yaml(const SolveReport& report, std::string_view parent_frame = "flange",
-                     std::string_view child_frame = "sensor");
+// ROS-style (tf2 / easy_handeye) YAML of X (rigid, as a solve of `method` gave it): parent flange, child
+// sensor, translation in metres, rotation as a quaternion with named elements.
+std::string ros_yaml(std::string_view method, const Eigen::Isometry3d& X,
+                     std::string_view parent_frame = "flange", std::string_view child_frame = "sensor");
 
 // "TLSet 1, XY(x, y, z, u, v, w)" for the given tool number (1..15).
-std::string tlset_line(const SolveReport& report, int tool_number);
+std::string tlset_line(const EpsonPose& tool, int tool_number);
 
 }  // namespace handeye

@@ -16,11 +16,11 @@ file(READ ${CMAKE_CURRENT_SOURCE_DIR}/web/index.html CONSOLE_PAGE)
 configure_file(web/console_page.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/console_page.cpp @ONLY)
 
 add_library(handeye_daemon access.cpp config.cpp taught_poses.cpp run_store.cpp run_engine.cpp evaluation.cpp overlay.cpp live_view.cpp calibrator.cpp devices.cpp service.cpp server.cpp
-            notify.cpp modbus_server.cpp http_api.cpp http_server.cpp metrics.cpp
+            notify.cpp modbus_server.cpp http_api.cpp http_server.cpp run_downloads.cpp metrics.cpp
             ${CMAKE_CURRENT_BINARY_DIR}/console_page.cpp)
 target_include_directories(handeye_daemon PUBLIC ${PROJECT_SOURCE_DIR} PRIVATE ${CIVETWEB_INCLUDE_DIR})
 target_compile_definitions(handeye_daemon PRIVATE HANDEYE_VERSION="${PROJECT_VERSION}")
-target_link_libraries(handeye_daemon PUBLIC handeye_calib handeye_drivers handeye_proto handeye_io spdlog::spdlog
+target_link_libraries(handeye_daemon PUBLIC handeye_calib handeye_drivers handeye_proto handeye_io handeye_report spdlog::spdlog
                       PRIVATE PkgConfig::SYSTEMD PkgConfig::MODBUS ${CIVETWEB_LIBRARY} handeye_warnings)
 
 add_executable(handeyed main.cpp)

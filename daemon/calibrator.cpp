@@ -660,8 +660,10 @@ TargetKind Calibrator::live_target() const {
 
 void Calibrator::grab_live() {
   if (!live_.watched()) return;
-  LiveFrame frame{
-      .setup = overlay_, .target = live_target(), .state = std::string(status_word(status().state))};
+  LiveFrame frame{.setup = overlay_,
+                  .target = live_target(),
+                  .state = std::string(status_word(status().state)),
+                  .laser = engine_.laser()};
   if (auto grabbed = engine_.grab_live(live_.options().grab_timeout)) {
     frame.laser_on = frame.laser_off = grabbed->image;
     frame.frame_id = grabbed->frame_id;

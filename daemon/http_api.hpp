@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include <expected>
+#include <functional>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -13,16 +14,20 @@
 #include <vector>
 
 #include "daemon/run_store.hpp"
+#include "io/tar_archive.hpp"
 #include "proto/protocol.hpp"
 
 namespace handeye::http {
 
-// What goes back to the client: the status, the body and its type, and any other headers.
+// What goes back to the client: the status, the body and its type, and any other headers. A body too big
+// to hold (a run directory as a tar) is a stream instead, sent chunked piece by piece as it writes them;
+// what goes wrong once it has begun can only cut it short (the client sees no last chunk).
 struct Response {
   int status = 200;
   std::string content_type = "application/json";
   std::string body;
   std::vector<std::pair<std::string, std::string>> headers;
+  std::function<Result<void>(const ByteSink&)> stream = nullptr;
 };
 
 // A request as the routes see it, taken whole from the server's connection: its line, the headers the

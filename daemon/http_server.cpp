@@ -15,6 +15,7 @@
 
 #include "daemon/http_api.hpp"
 #include "daemon/metrics.hpp"
+#include "daemon/run_downloads.hpp"
 #include "daemon/web/console_page.hpp"
 
 namespace handeye {
@@ -44,11 +45,24 @@ void send(mg_connection* conn, const http::Response& r) {
   const std::string length = std::to_string(r.body.size());
   mg_response_header_start(conn, r.status);
   mg_response_header_add(conn, "Content-Type", r.content_type.c_str(), -1);
-  mg_response_header_add(conn, "Content-Length", length.c_str(), -1);
+  if (r.stream)
+    mg_response_header_add(conn, "Transfer-Encoding", "chunked", -1);
+  else
+    mg_response_header_add(conn, "Content-Length", length.c_str(), -1);
   mg_response_header_add(conn, "Cache-Control", "no-store", -1);  // the state of a moving cell
   for (const auto& [name, value] : r.headers) mg_response_header_add(conn, name.c_str(), value.c_str(), -1);
   mg_response_header_send(conn);
-  mg_write(conn, r.body.data(), r.body.size());
+  if (!r.stream) {
+    mg_write(conn, r.body.data(), r.body.size());
+    return;
+  }
+  const auto ok = r.stream([conn](std::string_view piece) {
+    return mg_send_chunk(conn, piece.data(), static_cast<unsigned>(piece.size())) > 0;
+  });
+  if (ok)
+    mg_send_chunk(conn, "", 0);  // the last chunk: the body is whole
+  else
+    spdlog::warn("HTTP: a download cut short: {}", ok.error().message);
 }
 
 // A POST's body, or nothing when it is over http::kMaxBodyBytes.
@@ -247,7 +261,7 @@ struct HttpServer::Impl {
   // No route of this method: 405 naming the methods the path has, else 404.
   static http::Response unrouted(std::string_view path) {
     std::vector<std::string_view> methods;
-    if (route(reads(), path)) methods.push_back("GET");
+    if (route(reads(), path) || http::parse_run_item(path)) methods.push_back("GET");
     if (route(controls(), path)) methods.push_back("POST");
     if (methods.empty())
       return http::error_response(static_cast<int>(proto::Code::not_found),
@@ -289,6 +303,8 @@ struct HttpServer::Impl {
       return (this->*r->serve)(caller);
     if (const Control* r = in.method == "POST" ? route(controls(), in.path) : nullptr)
       return control(in, *r, caller);
+    if (const auto item = in.method == "GET" ? http::parse_run_item(in.path) : std::nullopt)
+      return http::run_item(parts.store, *item);
     return unrouted(in.path);
   }
 

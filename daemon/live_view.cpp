@@ -9,6 +9,16 @@
 #include "calib/dataset.hpp"
 
 namespace handeye {
+namespace {
+
+// A stripe the laser cannot show is no finding: the operator is told why it is missing.
+std::string caption(const LiveFrame& frame, const FrameMeasurement& m) {
+  const bool lit = frame.target != TargetKind::chessboard;
+  if (frame.laser == false && lit) return "laser off: the laser buttons switch it on to show the stripe";
+  return findings(m);
+}
+
+}  // namespace
 
 LiveView::LiveView(Options options) : options_(options) {}
 
@@ -53,6 +63,7 @@ std::shared_ptr<const LiveImage> LiveView::latest() {
 // The caption: what the cell does and what the frame is, then what was measured on it or why nothing was.
 // A picture must never take the daemon down: what the drawing throws (OpenCV on an image it cannot take)
 // is said on a frame without the image.
+
 LiveImage LiveView::draw(const LiveFrame& frame, std::uint64_t sequence) const {
   LiveImage image{.sequence = sequence,
                   .frame_id = frame.frame_id,
@@ -67,7 +78,7 @@ LiveImage LiveView::draw(const LiveFrame& frame, std::uint64_t sequence) const {
     m.target = frame.target;
     if (!frame.error)
       m = measure_frame(*frame.setup, frame.target, frame.laser_on, frame.laser_off, frame.measured);
-    image.caption.push_back(frame.error ? frame.error->message : findings(m));
+    image.caption.push_back(frame.error ? frame.error->message : caption(frame, m));
     image.jpeg = render_overlay(frame.laser_on, sensor, m, image.caption, options_.jpeg_quality);
   } catch (const std::exception& e) {
     spdlog::error("live view: cannot draw the frame: {}", e.what());

@@ -43,6 +43,7 @@ struct LiveFrame {
   std::optional<Error> error = std::nullopt;                  // why there is no frame (a failed grab)
   std::uint64_t frame_id = 0;                                 // the camera's frame counter, where it has one
   std::chrono::system_clock::time_point timestamp = {};       // when the driver received it
+  std::optional<bool> laser = std::nullopt;  // a live grab's: the laser as last switched, where known
 };
 
 // What live.jpg returns.

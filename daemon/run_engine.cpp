@@ -74,14 +74,18 @@ Result<void> RunEngine::keep_alive() {
 }
 
 Result<void> RunEngine::set_laser(bool on) {
+  laser_.reset();
   if (auto ok = devices_.laser->set(on); !ok) return failed(ok.error());
+  laser_ = on;
   return {};
 }
 
 Result<std::pair<Frame, Frame>> RunEngine::grab_pair() {
   std::pair<Frame, Frame> frames;
   for (const bool on : {true, false}) {
+    laser_.reset();
     if (auto ok = devices_.laser->set(on); !ok) return std::unexpected(ok.error());
+    laser_ = on;
     std::this_thread::sleep_for(devices_.laser->settle_time());
     auto frame = devices_.camera->grab(settings_.grab_timeout);
     if (!frame) return std::unexpected(frame.error());
@@ -95,7 +99,7 @@ Result<RunEngine::Take> RunEngine::take(const std::string& id, const RunTarget& 
   hooks_.phase(RunPhase::grabbing);
   const auto started = std::chrono::steady_clock::now();
   auto frames = grab_pair();
-  (void)devices_.laser->set(false);  // whatever happened, the laser is not left on
+  (void)set_laser(false);  // whatever happened, the laser is not left on
   if (!frames) return lost(frames.error());
   auto reading = devices_.robot->flange_pose();
   if (!reading) return lost(reading.error(), "robot: ");

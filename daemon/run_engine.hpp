@@ -79,6 +79,8 @@ class RunEngine {
   Result<FlangeReading> flange();
   Result<EpsonPose> pose();  // flange()'s pose
   Result<void> set_laser(bool on);
+  // The laser as last switched through the engine; nullopt before the first switch, or after one failed.
+  std::optional<bool> laser() const { return laser_; }
   // The robot's keep_alive() once connected (an unconnected robot has nothing to keep).
   Result<void> keep_alive();
   // f() on a thread of its own while this one keeps the robot alive (keep_alive() every second): work that
@@ -125,6 +127,7 @@ class RunEngine {
   EngineHooks hooks_;
   bool connected_ = false;    // the robot
   bool camera_open_ = false;  // the camera, by connect() or grab_live()
+  std::optional<bool> laser_;
 };
 
 }  // namespace handeye

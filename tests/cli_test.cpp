@@ -12,26 +12,18 @@
 #include <sstream>
 
 #include "core/epson_pose.hpp"
+#include "tests/support/process.hpp"
 #include "tests/support/test_paths.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-struct CliRun {
-  int exit_code;
-  std::string output;  // stdout and stderr
-};
+using CliRun = handeye::testing::CommandRun;
 
+// Its exit code, and stdout and stderr.
 CliRun handeye(const std::string& args) {
-  const std::string cmd = handeye::testing::kBin + "/handeye " + args + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  EXPECT_NE(pipe, nullptr);
-  std::string out;
-  std::array<char, 4096> buf;
-  while (size_t n = fread(buf.data(), 1, buf.size(), pipe)) out.append(buf.data(), n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+  return handeye::testing::run_command(handeye::testing::kBin + "/handeye " + args + " 2>&1");
 }
 
 class HandeyeCli : public ::testing::Test {

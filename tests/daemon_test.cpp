@@ -60,13 +60,9 @@ TEST_F(Daemon, ARobotFarFromTheTaughtPoseDoesNotStartARun) {
 
 // handeyectl as a user runs it: human and JSON output, exit status 0 / 1 / 2.
 std::pair<int, std::string> handeyectl(std::uint16_t port, const std::string& args) {
-  const std::string cmd = kBin + "/handeyectl --port " + std::to_string(port) + " " + args + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof buf, pipe)) out.append(buf, n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+  const CommandRun run =
+      run_command(kBin + "/handeyectl --port " + std::to_string(port) + " " + args + " 2>&1");
+  return {run.exit_code, run.output};
 }
 
 TEST_F(Daemon, HandeyectlSpeaksTheProtocol) {

@@ -6,6 +6,7 @@
 #include <modbus.h>
 
 #include "daemon/http_api.hpp"
+#include "io/files.hpp"
 #include "tests/support/daemon_fixture.hpp"
 #include "tests/support/http_client.hpp"
 
@@ -102,6 +103,53 @@ class Http : public Daemon {
     modbus_close(ctx);
     modbus_free(ctx);
     return coil || word == 1;
+  }
+
+  // The run's report and downloads (GET /api/v1/runs/<id>/<item>) against its directory and its result.
+  void expect_the_runs_downloads(const HttpClient& http, const std::string& run, const json& result) {
+    const fs::path run_dir = dir_ / "data" / "runs" / run;
+    const HttpReply report = http.get("/api/v1/runs/" + run + "/report");
+    EXPECT_EQ(report.status, 200) << report.body;
+    EXPECT_TRUE(report.header("content-type").starts_with("text/html"));
+    EXPECT_NE(report.body.find("Hand-eye calibration report"), std::string::npos);
+    EXPECT_NE(report.body.find(fmt::format("{:.4f}", result["K_mm"].get<double>())), std::string::npos)
+        << "the report's K";
+
+    const HttpReply file = http.get("/api/v1/runs/" + run + "/result.json");
+    EXPECT_EQ(file.body, file_bytes(run_dir / "result.json"));
+    EXPECT_EQ(file.header("content-disposition"), "attachment; filename=\"" + run + "-result.json\"");
+
+    // TLSet and the ROS YAML say the tool of the result: its six numbers, its translation in metres.
+    const json& t = result["tool_xyzuvw"];
+    EXPECT_EQ(http.get("/api/v1/runs/" + run + "/tlset.txt").body,
+              fmt::format("TLSet 1, XY({:.4f}, {:.4f}, {:.4f}, {:.4f}, {:.4f}, {:.4f})\n", t[0].get<double>(),
+                          t[1].get<double>(), t[2].get<double>(), t[3].get<double>(), t[4].get<double>(),
+                          t[5].get<double>()));
+    const std::string yaml = http.get("/api/v1/runs/" + run + "/ros.yaml").body;
+    EXPECT_NE(yaml.find(fmt::format("    z: {:.9f}\n", t[2].get<double>() / 1000.0)), std::string::npos)
+        << yaml;
+
+    // The tar holds the directory under the run's name, file for file, byte for byte.
+    const HttpReply tar = http.get("/api/v1/runs/" + run + "/run.tar");
+    ASSERT_EQ(tar.status, 200);
+    EXPECT_EQ(tar.header("transfer-encoding"), "chunked");
+    std::ofstream(dir_ / "run.tar", std::ios::binary) << tar.body;
+    std::vector<std::string> expected{run + "/"};
+    for (const auto& e : fs::recursive_directory_iterator(run_dir))
+      expected.push_back(run + "/" + e.path().lexically_relative(run_dir).string() +
+                         (e.is_directory() ? "/" : ""));
+    std::ranges::sort(expected);
+    std::vector<std::string> listed;
+    std::istringstream listing(run_command("tar -tf " + (dir_ / "run.tar").string()).output);
+    for (std::string line; std::getline(listing, line);) listed.push_back(line);
+    std::ranges::sort(listed);
+    EXPECT_EQ(listed, expected);
+    EXPECT_EQ(
+        run_command("tar -xOf " + (dir_ / "run.tar").string() + " " + run + "/images/0001-on.png").output,
+        file_bytes(run_dir / "images" / "0001-on.png"));
+  }
+  static std::string file_bytes(const fs::path& file) {
+    return handeye::read_file(file, 1 << 30).value_or("");
   }
 
   std::uint16_t http_port_ = 0;
@@ -264,6 +312,17 @@ TEST_F(Http, BadBodiesAndRoutesAreRefusedWithTheirCode) {
       http.send({.method = "POST", .path = "/api/v1/abort", .headers = {"Content-Type: application/json"}});
   EXPECT_EQ(abort.json(), json::parse(R"({"state": "idle"})")) << abort.body;
   EXPECT_LT(std::chrono::steady_clock::now() - before, 5s);
+
+  // A run's items: GET only, of runs the store has (an id is no path).
+  for (const std::string path :
+       {"/api/v1/runs/20261220-081430/report", "/api/v1/runs/../../active-result.json/report",
+        "/api/v1/runs/20261220-081430/dataset.json"}) {
+    const HttpReply r = http.get(path);
+    EXPECT_EQ(r.status, 404) << path << ": " << r.body;
+  }
+  const HttpReply posted = http.post("/api/v1/runs/20261220-081430/run.tar", "{}");
+  EXPECT_EQ(posted.status, 405) << posted.body;
+  EXPECT_EQ(posted.header("allow"), "GET");
 }
 
 // POST /api/v1/runs starts a real run, which the line protocol sees; it completes, and GET result is the
@@ -320,6 +379,7 @@ TEST_F(Http, ARunStartedOverHttpCompletesWithTheResultCalibResultReports) {
   EXPECT_EQ(metrics.at("handeyed_capture_seconds_count{}"), 6.0);
   EXPECT_GT(metrics.at("handeyed_capture_seconds_sum{}"), 0.0);
   EXPECT_EQ(metrics.at("handeyed_device_errors_total{}"), 0.0);
+  expect_the_runs_downloads(http, run, result);
 }
 
 // With a token: a control request carries it as a Bearer token (401 with WWW-Authenticate without it, and

@@ -138,6 +138,25 @@ TEST(LiveViewAlone, DrawsTheNewestFrameOnceWhenFirstAskedAndSaysWhatItIs) {
             (std::vector<std::string>{"running | capture 0003 | circle", "as the run measured it"}));
 }
 
+// A live grab with the laser known to be off says so rather than that no stripe was found; the
+// chessboard needs no laser.
+TEST(LiveViewAlone, ALiveGrabWithTheLaserOffSaysSo) {
+  LiveView view;
+  const cv::Mat grey(48, 64, CV_8UC1, cv::Scalar(90));
+  const auto setup = tiny_setup();
+  view.show({.laser_on = grey, .laser_off = grey, .setup = setup, .state = "idle", .laser = false});
+  EXPECT_EQ(view.latest()->caption.at(1), "laser off: the laser buttons switch it on to show the stripe");
+  view.show({.laser_on = grey, .laser_off = grey, .setup = setup, .state = "idle", .laser = true});
+  EXPECT_EQ(view.latest()->caption.at(1), "no circle found in the laser-off image");
+  view.show({.laser_on = grey,
+             .laser_off = grey,
+             .setup = setup,
+             .target = TargetKind::chessboard,
+             .state = "idle",
+             .laser = false});
+  EXPECT_EQ(view.latest()->caption.at(1).find("laser off"), std::string::npos);
+}
+
 // The daemon's core on the fake cell: the calibrator and the service's worker, whose idle ticks grab.
 class LiveViewTest : public testing::FakeCellTest {
  protected:

@@ -14,6 +14,7 @@ packages=(
   libeigen3-dev libceres-dev libfmt-dev libspdlog-dev libcli11-dev nlohmann-json3-dev libtomlplusplus-dev
   libopencv-dev libasio-dev libmodbus-dev libgpiod-dev libsystemd-dev libaravis-dev libusb-1.0-0-dev
   libcivetweb-dev  # the operator console's HTTP server
+  libarchive-dev   # its download of a run directory as a tar
 )
 # What only the tests need.
 test_packages=(

@@ -43,7 +43,7 @@ check() {  # check WHAT COMMAND...
 # Control: the libraries from dpkg-shlibdeps and systemd; the conffile; the maintainer scripts.
 depends=$(dpkg-deb -f "$deb" Depends)
 echo "Depends: $depends"
-for dep in systemd libsystemd0 libopencv-core libmodbus libaravis libcivetweb; do
+for dep in systemd libsystemd0 libopencv-core libmodbus libaravis libcivetweb libarchive; do
   check "Depends names $dep" grep -qE "(^|, )${dep}" <<<"$depends"
 done
 dpkg-deb -e "$deb" "$work/control"

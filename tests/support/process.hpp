@@ -38,6 +38,14 @@ class ChildProcess {
   std::optional<int> status_;
 };
 
+// A shell command run to its end: its exit status (-1 when it did not exit) and standard output (standard
+// error too where the command says 2>&1).
+struct CommandRun {
+  int exit_code = -1;
+  std::string output;
+};
+CommandRun run_command(const std::string& command);
+
 // A free TCP port on 127.0.0.1 (bound, read back and released; good enough for tests run in turn).
 int free_tcp_port();
 

@@ -124,7 +124,9 @@ Result<void> write_outputs(const SolveArgs& args, const Input& in, const SolveRe
     if (!in.captures.empty()) j["measurements"] = measurements_json(in);
     if (auto ok = write_file_atomic(args.json_path, j.dump(2) + "\n"); !ok) return ok;
   }
-  if (!args.yaml_path.empty()) return write_file_atomic(args.yaml_path, ros_yaml(report));
+  if (!args.yaml_path.empty())
+    return write_file_atomic(args.yaml_path,
+                             ros_yaml(to_string(report.method), report.T_flange_sensor_rigid));
   return {};
 }
 
@@ -159,7 +161,7 @@ int run(const SolveArgs& args) {
     return 1;
   }
   if (!args.quiet) fmt::print("{}{}", report->full(), compare_with_truth(args.input, *report));
-  if (args.tlset_tool > 0) fmt::print("{}\n", tlset_line(*report, args.tlset_tool));
+  if (args.tlset_tool > 0) fmt::print("{}\n", tlset_line(report->tool, args.tlset_tool));
   if (auto ok = write_outputs(args, *in, *report); !ok) {
     fmt::print(stderr, "handeye solve: error: {}\n", ok.error().message);
     return 1;
