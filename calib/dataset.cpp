@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <set>
@@ -60,6 +61,36 @@ std::optional<int> int_value(const json& v) {
   return std::in_range<int>(i) ? std::optional(static_cast<int>(i)) : std::nullopt;
 }
 
+// The parts of a capture's "timing_ms", in the order they happen.
+constexpr std::array<std::pair<const char*, double CaptureTiming::*>, 6> kTimingParts{{
+    {"move", &CaptureTiming::move},
+    {"settle", &CaptureTiming::settle},
+    {"laser", &CaptureTiming::laser},
+    {"grab", &CaptureTiming::grab},
+    {"measure", &CaptureTiming::measure},
+    {"write", &CaptureTiming::write},
+}};
+
+Result<CaptureTiming> parse_timing(const json& j, const std::string& where) {
+  CaptureTiming t;
+  for (const auto& [name, part] : kTimingParts) {
+    const auto it = j.is_object() ? j.find(name) : j.end();
+    if (it == j.end() || !it->is_number() || !(it->get<double>() >= 0.0))
+      return fail(ErrorKind::invalid,
+                  fmt::format("{}: field 'timing_ms' must be {{\"move\", \"settle\", \"laser\", \"grab\", "
+                              "\"measure\", \"write\"}} (milliseconds, each >= 0); '{}' is {}",
+                              where, name, it == j.end() ? "missing" : it->dump()));
+    t.*part = it->get<double>();
+  }
+  return t;
+}
+
+json timing_json(const CaptureTiming& t) {
+  json j = json::object();
+  for (const auto& [name, part] : kTimingParts) j[name] = std::round(t.*part * 10.0) / 10.0;
+  return j;
+}
+
 // A capture's "joints": six finite numbers, degrees.
 Result<Joints> parse_joints(const json& j, const std::string& where) {
   if (!j.is_array() || j.size() != 6)
@@ -103,6 +134,11 @@ Result<DatasetCapture> parse_capture(const json& c, const std::string& where) {
       return fail(ErrorKind::invalid, fmt::format("{} (capture '{}'): field 'board' must be 1 or 2, got {}",
                                                   where, out.id, b.dump()));
     out.board = b.get<int>();
+  }
+  if (c.contains("timing_ms")) {
+    auto timing = parse_timing(c["timing_ms"], fmt::format("{} (capture '{}')", where, out.id));
+    if (!timing) return std::unexpected(timing.error());
+    out.timing = *timing;
   }
   auto on = string_field(c, "laser_on", where);
   if (!on) return std::unexpected(on.error());
@@ -326,6 +362,7 @@ std::string dataset_json(const Dataset& ds) {
                     {"laser_off", c.laser_off}};
     if (c.joints) capture["joints"] = *c.joints;
     if (c.board) capture["board"] = *c.board;
+    if (c.timing) capture["timing_ms"] = timing_json(*c.timing);
     captures.push_back(std::move(capture));
   }
   json root = {{"format", kDatasetFormat}, {"robot", {{"convention", "epson-xyzuvw"}}}};
@@ -334,6 +371,11 @@ std::string dataset_json(const Dataset& ds) {
   root["target"] = target_json(ds);
   root["captures"] = captures;
   return root.dump(2) + "\n";
+}
+
+CaptureTiming& CaptureTiming::operator+=(const CaptureTiming& o) {
+  for (const auto& [name, part] : kTimingParts) this->*part += o.*part;
+  return *this;
 }
 
 }  // namespace handeye

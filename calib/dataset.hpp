@@ -18,6 +18,16 @@ namespace handeye {
 
 inline constexpr std::string_view kDatasetFormat = "handeye-dataset/1";
 
+// "timing_ms": where a recorded capture's time went (DESIGN.md 15), milliseconds, each retake's time
+// included: the robot's (the moves, and the flange readings after them and after the frames), the settle
+// after a move, the laser's switching and settling, the camera's grabs, the image pipeline's measurement,
+// and the writing of the two images. The daemon's runs record it; an offline dataset has none.
+struct CaptureTiming {
+  double move = 0.0, settle = 0.0, laser = 0.0, grab = 0.0, measure = 0.0, write = 0.0;
+  double total() const { return move + settle + laser + grab + measure + write; }
+  CaptureTiming& operator+=(const CaptureTiming& o);
+};
+
 struct DatasetCapture {
   std::string id;
   EpsonPose pose;  // T_base_flange as the controller reported it
@@ -29,6 +39,7 @@ struct DatasetCapture {
   // "board": which of a robot run's two chessboards the view shows (1 or 2, DESIGN.md 13); none: the
   // dataset's only board.
   std::optional<int> board = std::nullopt;
+  std::optional<CaptureTiming> timing = std::nullopt;
 };
 
 struct Dataset {

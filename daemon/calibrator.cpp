@@ -285,7 +285,8 @@ void Calibrator::count(const CaptureOutcome& c) {
   update([&](CalibStatus& s) {
     s.captures = static_cast<int>(accepted_.size());
     ++s.captures_taken;
-    s.capture_s_total += c.capture_s;
+    s.capture_ms = c.timing.total();
+    s.capture_s_total += s.capture_ms / 1000.0;
   });
 }
 

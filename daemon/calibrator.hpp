@@ -46,10 +46,12 @@ struct CalibStatus {
   std::optional<Error> error;     // the last error
   std::optional<EpsonPose> pose;  // the last flange pose read
   // Since the daemon started: failed calls of the robot, the laser or the camera, and the captures taken
-  // with the time their takes took in all (both frames, the flange reading, the measurement; s).
+  // with the time they took in all (s; timing_ms's total: the moves to their poses to the writing of their
+  // images); the last one's (ms).
   int device_errors = 0;
   int captures_taken = 0;
   double capture_s_total = 0.0;
+  double capture_ms = 0.0;
   bool busy() const { return state == RunState::running || state == RunState::solving; }
 };
 

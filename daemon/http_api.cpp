@@ -194,7 +194,8 @@ Json status_json(const proto::Fields& fields) {
           {"phase", text_or_null(fields, "phase")},
           {"captures", integer(fields, "captures")},
           {"result", text_or_null(fields, "result")},
-          {"error", text_or_null(fields, "error")}};
+          {"error", text_or_null(fields, "error")},
+          {"capture_ms", integer(fields, "capture_ms")}};
 }
 
 Json pose_json(const proto::Fields& fields) {

@@ -77,7 +77,7 @@ Built abort_request(const nlohmann::json& body);  // {}: CALIB ABORT
 Built teach_request(const nlohmann::json& body);  // {"target"}: TEACH target=
 
 // The OK replies as JSON. STATUS: {"state", "run", "progress": [done, total], "phase", "captures",
-// "result", "error"}, "-" as null.
+// "result", "error", "capture_ms"}, "-" as null.
 Json status_json(const proto::Fields& fields);
 Json pose_json(const proto::Fields& fields);  // {"pose": [X, Y, Z, U, V, W]}
 // TEACH's and TAUGHT target='s: {"target", "source": "file"|"config"|null, "pose": [6]|null, "joints":

@@ -39,8 +39,9 @@ std::string metrics_text(const MetricsInput& in) {
          "K of the active result (CALIB RESULT K=), mm; NaN without one.");
   out += fmt::format("handeyed_result_k_mm {}\n", value(in.K_mm.value_or(std::nan(""))));
 
-  family(out, "handeyed_capture_seconds", "summary",
-         "Each capture's take: both frames, the flange reading, the measurement (since the daemon started).");
+  family(
+      out, "handeyed_capture_seconds", "summary",
+      "Each recorded capture, from the move to its pose to its images written (since the daemon started).");
   out += fmt::format("handeyed_capture_seconds_sum {}\nhandeyed_capture_seconds_count {}\n",
                      value(in.status.capture_s_total), in.status.captures_taken);
 

@@ -6,6 +6,23 @@
 #include <thread>
 
 namespace handeye {
+namespace {
+
+// The milliseconds since it was made or last called: a capture's parts, timed one after another.
+class Lap {
+ public:
+  double operator()() {
+    const auto now = std::chrono::steady_clock::now();
+    const double ms = std::chrono::duration<double, std::milli>(now - from_).count();
+    from_ = now;
+    return ms;
+  }
+
+ private:
+  std::chrono::steady_clock::time_point from_ = std::chrono::steady_clock::now();
+};
+
+}  // namespace
 
 RunEngine::RunEngine(Devices devices, EngineSettings settings)
     : devices_(std::move(devices)), settings_(settings) {}
@@ -80,14 +97,17 @@ Result<void> RunEngine::set_laser(bool on) {
   return {};
 }
 
-Result<std::pair<Frame, Frame>> RunEngine::grab_pair() {
+Result<std::pair<Frame, Frame>> RunEngine::grab_pair(CaptureTiming& timing) {
   std::pair<Frame, Frame> frames;
+  Lap lap;
   for (const bool on : {true, false}) {
     laser_.reset();
     if (auto ok = devices_.laser->set(on); !ok) return std::unexpected(ok.error());
     laser_ = on;
     std::this_thread::sleep_for(devices_.laser->settle_time());
+    timing.laser += lap();
     auto frame = devices_.camera->grab(settings_.grab_timeout);
+    timing.grab += lap();
     if (!frame) return std::unexpected(frame.error());
     (on ? frames.first : frames.second) = std::move(*frame);
   }
@@ -97,17 +117,20 @@ Result<std::pair<Frame, Frame>> RunEngine::grab_pair() {
 Result<RunEngine::Take> RunEngine::take(const std::string& id, const RunTarget& target) {
   if (auto ok = connect(); !ok) return std::unexpected(ok.error());
   hooks_.phase(RunPhase::grabbing);
-  const auto started = std::chrono::steady_clock::now();
-  auto frames = grab_pair();
+  CaptureTiming timing;
+  auto frames = grab_pair(timing);
+  Lap lap;
   (void)set_laser(false);  // whatever happened, the laser is not left on
+  timing.laser += lap();
   if (!frames) return lost(frames.error());
   auto reading = devices_.robot->flange_pose();
+  timing.move += lap();
   if (!reading) return lost(reading.error(), "robot: ");
   hooks_.pose(reading->pose);
   hooks_.phase(RunPhase::processing);
   auto measurement = keeping_alive([&] { return target.measure(frames->first.image, frames->second.image); });
-  const std::chrono::duration<double> took = std::chrono::steady_clock::now() - started;
-  Take taken{{.id = id, .flange = *reading, .measurement = std::move(measurement), .capture_s = took.count()},
+  timing.measure += lap();
+  Take taken{{.id = id, .flange = *reading, .measurement = std::move(measurement), .timing = timing},
              std::move(frames->first),
              std::move(frames->second)};
   hooks_.taken(taken.outcome, taken.laser_on, taken.laser_off);
@@ -117,10 +140,14 @@ Result<RunEngine::Take> RunEngine::take(const std::string& id, const RunTarget& 
 Result<CaptureOutcome> RunEngine::record(RunDir& run, const Take& take) {
   auto added = keeping_alive([&] {
     return run.add_capture(take.outcome.id, take.outcome.flange, take.laser_on, take.laser_off,
-                           take.outcome.board);
+                           take.outcome.board, take.outcome.timing);
   });
   if (!added) return std::unexpected(added.error());
-  return take.outcome;
+  CaptureOutcome recorded = take.outcome;
+  const auto& captures = run.index().captures;
+  const auto it = std::ranges::find(captures, recorded.id, &DatasetCapture::id);
+  if (it != captures.end() && it->timing) recorded.timing = *it->timing;  // with the images' writing
+  return recorded;
 }
 
 Result<CaptureOutcome> RunEngine::capture_here(RunDir& run, const std::string& id, const RunTarget& target) {
@@ -131,18 +158,24 @@ Result<CaptureOutcome> RunEngine::capture_here(RunDir& run, const std::string& i
 
 Result<CaptureOutcome> RunEngine::capture_at(RunDir& run, const std::string& id, EpsonPose planned,
                                              const RunTarget& target) {
+  CaptureTiming timing;  // of every take of the pose
   for (int attempt = 0;; ++attempt) {
     if (hooks_.stop()) return fail(ErrorKind::refused, "stopped by request");
     if (auto ok = hooks_.check_move(planned); !ok) return std::unexpected(ok.error());
     if (auto ok = connect(); !ok) return std::unexpected(ok.error());
     hooks_.phase(RunPhase::moving);
+    Lap lap;
     if (auto ok = devices_.robot->move_to(planned, settings_.move_timeout); !ok)
       return lost(ok.error(), "robot: ");
     if (auto p = pose(); !p) return std::unexpected(p.error());  // for POSE while the run holds the robot
+    timing.move += lap();
     hooks_.phase(RunPhase::settling);
     std::this_thread::sleep_for(settings_.settle);
+    timing.settle += lap();
     auto here = take(id, target);
     if (!here) return std::unexpected(here.error());
+    timing += here->outcome.timing;
+    here->outcome.timing = timing;
     auto again = target.retake(planned, here->outcome.measurement, attempt);
     here->outcome.board = target.board_of(planned);
     if (!again) return record(run, *here);

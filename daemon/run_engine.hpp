@@ -62,7 +62,7 @@ struct CaptureOutcome {
   FlangeReading flange;  // the pose, and the joints where the robot reports them, read with the frames
   CaptureMeasurement measurement;
   std::optional<int> board = std::nullopt;  // which board it shows, when the target has two
-  double capture_s = 0.0;  // how long its take took: both frames, the flange reading, the measurement
+  CaptureTiming timing;                     // where its time went, retakes included (dataset.json timing_ms)
 };
 
 class RunEngine {
@@ -117,7 +117,7 @@ class RunEngine {
   };
   Result<Take> take(const std::string& id, const RunTarget& target);
   Result<CaptureOutcome> record(RunDir& run, const Take& take);
-  Result<std::pair<Frame, Frame>> grab_pair();
+  Result<std::pair<Frame, Frame>> grab_pair(CaptureTiming& timing);
   std::unexpected<Error> failed(const Error& error, std::string_view context = "");
   std::unexpected<Error> lost(const Error& error, std::string_view context = "");
   Result<void> open_camera();

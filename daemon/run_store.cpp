@@ -154,11 +154,13 @@ std::string RunDir::image_stem(const std::string& id) const {
 }
 
 Result<void> RunDir::add_capture(const std::string& id, const FlangeReading& flange, const Frame& laser_on,
-                                 const Frame& laser_off, std::optional<int> board) {
+                                 const Frame& laser_off, std::optional<int> board,
+                                 std::optional<CaptureTiming> timing) {
   if (store_)
     if (auto room = store_->make_room(record_.id); !room) return room;
   const std::string stem = image_stem(id);
-  DatasetCapture c{id, flange.pose, stem + "-on.png", stem + "-off.png", flange.joints, board};
+  DatasetCapture c{id, flange.pose, stem + "-on.png", stem + "-off.png", flange.joints, board, timing};
+  const auto started = std::chrono::steady_clock::now();
   std::error_code ec;
   const auto remove_pair = [&](const DatasetCapture& pair) {
     fs::remove(dir_ / pair.laser_on, ec);
@@ -170,6 +172,9 @@ Result<void> RunDir::add_capture(const std::string& id, const FlangeReading& fla
     remove_pair(c);  // named by no index: the space back, on a full disk too
     return written;
   }
+  if (c.timing)
+    c.timing->write =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
   Dataset next = index_;
   std::vector<DatasetCapture> replaced;
   std::erase_if(next.captures, [&](const DatasetCapture& old) {

@@ -59,10 +59,12 @@ class RunDir {
   // Writes both images, then the index that names them: on return the capture is on disk for good. An id
   // already in the run is replaced (its old images are removed once the new index names the new ones).
   // On failure (a full disk, the store's max_bytes reached) the run is as it was, in memory and on disk.
-  // The index records the flange's pose, its joints where the reading has them, and the board it shows
-  // where the run has two.
+  // The index records the flange's pose, its joints where the reading has them, the board it shows
+  // where the run has two, and where the capture's time went when given (its `write` measured here: the
+  // images' writing).
   Result<void> add_capture(const std::string& id, const FlangeReading& flange, const Frame& laser_on,
-                           const Frame& laser_off, std::optional<int> board = std::nullopt);
+                           const Frame& laser_off, std::optional<int> board = std::nullopt,
+                           std::optional<CaptureTiming> timing = std::nullopt);
   // Applies the event to the run's state and writes it; an event the state does not allow is refused.
   Result<void> apply(RunEvent event);
   Result<void> write_result(const nlohmann::json& result);

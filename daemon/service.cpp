@@ -407,7 +407,8 @@ proto::Reply Service::status() const {
                       .add("phase", to_string(s.phase))
                       .add("captures", s.captures)
                       .add("result", s.result.empty() ? "-" : s.result)
-                      .add("error", s.error ? s.error->message : "-");
+                      .add("error", s.error ? s.error->message : "-")
+                      .add("capture_ms", fmt::format("{:.0f}", s.capture_ms));
   proto::shorten_to_fit(fields, "error");
   return proto::ok_reply(std::move(fields));
 }

@@ -377,6 +377,7 @@ std::string html_page(const Report& report, bool each) {
   out += html_header(report);
   if (wants_summary(report)) out += html_summary(report);
   if (!report.robot_runs.empty()) out += html_table(robot_runs_table(report));
+  if (!report.timings.empty()) out += html_table(timing_table(report));
   if (!each)
     return out + fmt::format(
                      "<p class=\"none\">Per-calibration tables and plots left out for {} calibrations: "

@@ -334,10 +334,13 @@ struct ReportPending {
   bool verification;
 };
 
-Result<void> report_read_dir(const fs::path& dir, Report& report, std::vector<ReportPending>& pending) {
+// The directory's result into the report (a verification or measurement into `pending`); its "run".
+Result<std::string> report_read_dir(const fs::path& dir, Report& report,
+                                    std::vector<ReportPending>& pending) {
   const fs::path file = dir / "result.json";
   auto doc = report_read_json(file);
   if (!doc) return std::unexpected(doc.error());
+  std::string run = report_string(*doc, "run");
   const std::string format = report_string(*doc, "format");
   if (format == kResultFormat) {
     auto c = report_calibration(dir, *doc, file);
@@ -354,7 +357,7 @@ Result<void> report_read_dir(const fs::path& dir, Report& report, std::vector<Re
                     "{} (a sawtooth measurement) or {} (a robot calibration)",
                     file.string(), format, kResultFormat, kVerifyFormat, kMeasureFormat, kRobotCalibFormat));
   }
-  return {};
+  return run;
 }
 
 Result<void> report_tie_pending(const ReportPending& p, Report& report) {
@@ -416,12 +419,31 @@ Eigen::Vector3d per_axis_std(const std::vector<Eigen::Vector3d>& points) {
   return (sum_sq / static_cast<double>(points.size() - 1)).cwiseSqrt();
 }
 
+// The run's captures' timing_ms summed, when its dataset.json has any (a daemon run's).
+std::optional<RunTiming> report_timing(const fs::path& dir, const std::string& run) {
+  auto text = read_text_file(dir / "dataset.json");
+  auto dataset =
+      text ? parse_dataset_json(*text, (dir / "dataset.json").string()) : std::unexpected(text.error());
+  if (!dataset) return std::nullopt;  // a calibration's dataset.json is read (and its errors said) elsewhere
+  RunTiming t{dir, run, 0, {}};
+  for (const DatasetCapture& c : dataset->captures)
+    if (c.timing) {
+      ++t.captures;
+      t.sum += *c.timing;
+    }
+  if (t.captures == 0) return std::nullopt;
+  return t;
+}
+
 Result<Report> load_report(const std::vector<fs::path>& dirs) {
   if (auto ok = report_check_distinct(dirs); !ok) return std::unexpected(ok.error());
   Report report;
   std::vector<ReportPending> pending;
-  for (const fs::path& dir : dirs)
-    if (auto ok = report_read_dir(dir, report, pending); !ok) return std::unexpected(ok.error());
+  for (const fs::path& dir : dirs) {
+    auto run = report_read_dir(dir, report, pending);
+    if (!run) return std::unexpected(run.error());
+    if (auto timing = report_timing(dir, *run)) report.timings.push_back(*timing);
+  }
   for (const ReportPending& p : pending)
     if (auto ok = report_tie_pending(p, report); !ok) return std::unexpected(ok.error());
   return report;

@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "calib/dataset.hpp"
 #include "core/error.hpp"
 
 namespace handeye::report {
@@ -136,11 +137,20 @@ struct Truth {
   std::optional<Eigen::Vector3d> sphere;                // T_base_sphere's translation, mm
 };
 
+// Where a daemon run's time went (dataset.json timing_ms, DESIGN.md 15): its captures' parts summed.
+struct RunTiming {
+  std::filesystem::path dir;
+  std::string run;
+  int captures = 0;   // those with timing_ms
+  CaptureTiming sum;  // ms
+};
+
 struct Report {
   std::vector<Calibration> calibrations;
   std::vector<RobotRun> robot_runs;
   std::vector<Verification> verifications;
   std::vector<Measurement> measurements;
+  std::vector<RunTiming> timings;  // the directories whose captures record their time, in the order given
   std::optional<Truth> truth;
 };
 

@@ -220,6 +220,29 @@ Table robot_runs_table(const Report& report) {
   return t;
 }
 
+Table timing_table(const Report& report) {
+  Table t;
+  t.title = "Where the time went (per capture, ms, and its share; retakes included)";
+  t.header = {table_row("", {"run", "captures", "move", "settle", "laser", "grab", "measure", "write",
+                             "per capture", "in all (s)"})};
+  t.left_aligned = {true, true, false, false, false, false, false, false, false, false, false};
+  for (const RunTiming& r : report.timings) {
+    const CaptureTiming& s = r.sum;
+    const double total = s.total();
+    const auto part = [&](double ms) {
+      return fmt::format("{:.0f} ({:.0f} %)", ms / r.captures, total > 0.0 ? 100.0 * ms / total : 0.0);
+    };
+    t.rows.push_back(table_row(
+        "", {r.run.empty() ? r.dir.filename().string() : r.run, table_count(r.captures), part(s.move),
+             part(s.settle), part(s.laser), part(s.grab), part(s.measure), part(s.write),
+             fmt::format("{:.0f}", total / r.captures), fmt::format("{:.1f}", total / 1000.0)}));
+  }
+  t.notes.push_back(
+      "move: the robot's moves and flange readings; laser: its switching and settling; grab: the camera's "
+      "two frames; measure: the image pipeline; write: the two images to disk");
+  return t;
+}
+
 Table table3(const Report& report) {
   Table t;
   t.title = "Table 3: repeatability: one fixed point measured from new poses, in the base frame (mm)";

@@ -40,6 +40,7 @@ struct Table {
 
 Table calibrations_table(const Report& report);
 Table robot_runs_table(const Report& report);  // one row per robot run
+Table timing_table(const Report& report);      // where each daemon run's time went, one row per run
 Table table3(const Report& report);            // one column pair (ours, paper) per verification
 Table table4(const Report& report);            // one column group per measurement
 

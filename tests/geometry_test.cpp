@@ -218,6 +218,49 @@ TEST(DatasetJson, TheBoardOfACaptureRoundTripsAndIsOneOrTwo) {
   }
 }
 
+// A capture's timing_ms (DESIGN.md 15) round-trips to a tenth of a millisecond; a part missing, negative
+// or no number is an error naming it.
+TEST(DatasetJson, TheTimingOfACaptureRoundTripsAndHasEveryPart) {
+  Dataset ds;
+  ds.captures.push_back(
+      {"0001", EpsonPose{}, "a", "b", std::nullopt, std::nullopt,
+       CaptureTiming{
+           .move = 412.34, .settle = 20, .laser = 61.06, .grab = 98.5, .measure = 33.3, .write = 75}});
+  ds.captures.push_back({"0002", EpsonPose{}, "c", "d"});
+  const std::string text = dataset_json(ds);
+  EXPECT_EQ(
+      nlohmann::json::parse(text)["captures"][0]["timing_ms"],
+      nlohmann::json::parse(
+          R"({"move": 412.3, "settle": 20.0, "laser": 61.1, "grab": 98.5, "measure": 33.3, "write": 75.0})"));
+  EXPECT_FALSE(nlohmann::json::parse(text)["captures"][1].contains("timing_ms"));
+  auto back = parse_dataset_json(text, "dataset.json");
+  ASSERT_TRUE(back) << back.error().message;
+  ASSERT_TRUE(back->captures[0].timing);
+  EXPECT_DOUBLE_EQ(back->captures[0].timing->total(), 412.3 + 20.0 + 61.1 + 98.5 + 33.3 + 75.0);
+  EXPECT_FALSE(back->captures[1].timing);
+  const struct {
+    const char* part;
+    const char* value;
+    const char* said;
+  } bad[] = {{"grab", nullptr, "'grab' is missing"},
+             {"write", "-1", "'write' is -1"},
+             {"move", "\"5\"", "'move' is \"5\""}};
+  for (const auto& b : bad) {
+    nlohmann::json doc = nlohmann::json::parse(text);
+    if (b.value)
+      doc["captures"][0]["timing_ms"][b.part] = nlohmann::json::parse(b.value);
+    else
+      doc["captures"][0]["timing_ms"].erase(b.part);
+    auto r = parse_dataset_json(doc.dump(), "runs/r/dataset.json");
+    ASSERT_FALSE(r) << b.part;
+    EXPECT_NE(r.error().message.find(
+                  "runs/r/dataset.json: captures[0] (capture '0001'): field 'timing_ms' must be"),
+              std::string::npos)
+        << r.error().message;
+    EXPECT_NE(r.error().message.find(b.said), std::string::npos) << r.error().message;
+  }
+}
+
 // The dataset names the controller's nominal model (DESIGN.md 13), and a model that does not give the
 // reported poses from the joints is not the controller's.
 TEST(DatasetJson, TheRobotModelRoundTripsAndMustGiveTheReportedPoses) {

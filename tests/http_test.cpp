@@ -202,7 +202,7 @@ TEST_F(Http, ReadsAgreeWithTheLineProtocolAndAGetSwitchesNothing) {
   EXPECT_EQ(status.header("content-type"), "application/json");
   const proto::Reply line_status = plc.ask("STATUS");
   EXPECT_EQ(status.json(), json::parse(R"({"state": "idle", "run": null, "progress": [0, 0], "phase": "idle",
-                                            "captures": 0, "result": null, "error": null})"))
+                                            "captures": 0, "result": null, "error": null, "capture_ms": 0})"))
       << status.body;
   EXPECT_EQ(line_status.get("state"), "idle");
 

@@ -425,6 +425,22 @@ TEST_F(ReportCli, Table3SideBySideWithThePaper) {
   EXPECT_NE(out_.find("[2] sphere: ver-sphere"), std::string::npos) << out_;
 }
 
+// A daemon run's captures record where their time went (timing_ms): the report sums them per run.
+TEST_F(ReportCli, WhereEachRunsTimeWent) {
+  json doc = json::parse(slurp(root_ / "cal-planar" / "dataset.json"));
+  for (json& c : doc["captures"])
+    c["timing_ms"] = {{"move", 400.0}, {"settle", 20.0},  {"laser", 60.0},
+                      {"grab", 100.0}, {"measure", 20.0}, {"write", 0.0}};
+  doc["captures"][0]["timing_ms"]["move"] = 900.0;  // a retake's second move: the mean is 500 ms
+  write_json(root_ / "cal-planar" / "dataset.json", doc);
+  ASSERT_EQ(run("report" + dirs()), 0) << err_;
+  // 5 captures of 1100, 600, 600, 600, 600 ms: 3.5 s, of which the moves 2500 ms, the grabs 500 ms.
+  const Words expected{"5",   "500", "(71", "%)", "20", "(3", "%)", "60", "(9",  "%)", "100",
+                       "(14", "%)",  "20",  "(3", "%)", "0",  "(0", "%)", "700", "3.5"};
+  EXPECT_EQ(row("run-0001"), expected);
+  EXPECT_EQ(out_.find("ver-planar  "), std::string::npos) << "an offline directory records no time";
+}
+
 TEST_F(ReportCli, Table4SideBySideWithThePaper) {
   ASSERT_EQ(run("report" + dirs()), 0) << err_;
   // nominal, measured, RMSE, n (ours), measured, RMSE (paper); planar target, then sphere.

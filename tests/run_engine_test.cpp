@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <functional>
 #include <limits>
@@ -23,6 +25,7 @@ namespace handeye {
 namespace {
 
 namespace fs = std::filesystem;
+using namespace std::chrono_literals;
 
 class RunEngineTest : public testing::FakeCellTest {
  protected:
@@ -94,6 +97,46 @@ TEST_F(RunEngineTest, EveryCaptureRecordsTheJointsReadWithItsPose) {
   const auto without = store_.load(started_);
   ASSERT_TRUE(without) << without.error().message;
   for (const DatasetCapture& c : without->index().captures) EXPECT_FALSE(c.joints) << c.id;
+}
+
+// Each capture records where its time went (dataset.json timing_ms), each part where it was spent: moves,
+// settles and laser switches that take known times here are found in their parts, retakes included.
+TEST_F(RunEngineTest, EachCaptureRecordsWhereItsTimeWent) {
+  cell_.move_time = 60ms;
+  cell_.laser_settle = 10ms;
+  config_.run.settle = 25ms;
+  const auto before = std::chrono::steady_clock::now();
+  {
+    Calibrator calibrator(config_, devices(), store_);
+    ASSERT_TRUE(run(calibrator));
+    const double last_ms = calibrator.status().capture_ms;
+    const std::vector<DatasetCapture> captures = store_.load(started_)->index().captures;
+    ASSERT_TRUE(captures.back().timing);
+    EXPECT_NEAR(last_ms, captures.back().timing->total(), 0.5) << "STATUS capture_ms";
+  }
+  const double run_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - before).count();
+  const std::vector<DatasetCapture> captures = store_.load(started_)->index().captures;
+  ASSERT_EQ(captures.size(), 10u);
+  double total_ms = 0.0;
+  for (const DatasetCapture& c : captures) {
+    ASSERT_TRUE(c.timing) << c.id;
+    const CaptureTiming& t = *c.timing;
+    // One move (planned with the true X: no re-centring), one settle, three laser switches (on, off, and
+    // off after the frames), two of them settling.
+    EXPECT_GE(t.move, 60.0) << c.id;
+    EXPECT_LT(t.move, 60.0 + 50.0) << c.id;
+    EXPECT_GE(t.settle, 25.0) << c.id;
+    EXPECT_LT(t.settle, 25.0 + 50.0) << c.id;
+    EXPECT_GE(t.laser, 20.0) << c.id;
+    EXPECT_LT(t.laser, 20.0 + 50.0) << c.id;
+    EXPECT_GT(t.grab, 0.0) << c.id;  // the fake camera renders each view
+    EXPECT_GT(t.measure, 0.0) << c.id;
+    EXPECT_GT(t.write, 0.0) << c.id;  // two PNGs
+    total_ms += t.total();
+  }
+  EXPECT_LT(total_ms, run_ms) << "the captures' parts are parts of the run's time";
+  EXPECT_EQ(cell_.moves, 10);
 }
 
 // A run whose image was cut short on disk (a crash, a full disk, a copy): CALIB SOLVE leaves that capture
@@ -210,6 +253,7 @@ TEST_F(RunEngineTest, ALaserThatMissesTheCentreIsReCentredOnIt) {
   config_.run.target_pose = EpsonPose::from_isometry(cell_.world.T_base_target);
   config_.run.plan.poses = 3;
   config_.run.limits.min_used = 3;
+  cell_.move_time = 40ms;
   Calibrator calibrator(config_, devices(), store_);
   (void)run(calibrator);  // three captures do not make an accepted result; the captures are the point
   auto run_dir = store_.load(started_);
@@ -218,6 +262,11 @@ TEST_F(RunEngineTest, ALaserThatMissesTheCentreIsReCentredOnIt) {
   EXPECT_GT(cell_.moves, 3);  // at least one re-centring move
   EXPECT_LE(cell_.moves, 3 * (1 + config_.run.nudges));
   EXPECT_EQ(calibrator.status().captures, 3);  // each pose ends accepted
+  // A capture's time is that of all its takes: the recorded captures' moves are every move made.
+  double move_ms = 0.0;
+  for (const DatasetCapture& c : run_dir->index().captures) move_ms += c.timing ? c.timing->move : 0.0;
+  EXPECT_GE(move_ms, 40.0 * cell_.moves);
+  EXPECT_LT(move_ms, (40.0 + 50.0) * cell_.moves);
 }
 
 // A pose is done when its last take is recorded: a stop or an abort while the laser is re-centred on a

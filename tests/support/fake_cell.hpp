@@ -13,6 +13,7 @@
 #include <optional>
 #include <random>
 #include <string>
+#include <thread>
 
 #include "daemon/config.hpp"
 #include "daemon/run_engine.hpp"
@@ -38,6 +39,8 @@ struct FakeCell {
   // The camera renders a view once and gives it again while the pose and the laser stay, as the simulated
   // camera does (it renders on the robot's arrival): frames come as fast as they are asked for.
   bool reuse_views = false;
+  // How long a move takes, and the laser's settle time after a switch (both none by default).
+  std::chrono::milliseconds move_time{0}, laser_settle{0};
   std::function<void()> on_grab = [] {};
   std::mt19937_64 rng{7};
 };
@@ -59,6 +62,7 @@ class FakeRobot final : public Robot {
   }
   Result<void> move_to(const EpsonPose& target, std::chrono::milliseconds) override {
     if (cell_.moves++ == cell_.fail_move) return fail(ErrorKind::device, "emergency stop");
+    std::this_thread::sleep_for(cell_.move_time);
     cell_.pose = target;
     return {};
   }
@@ -78,7 +82,7 @@ class FakeLaser final : public Laser {
     return {};
   }
   Result<bool> state() override { return cell_.laser_on.load(); }
-  std::chrono::milliseconds settle_time() const override { return std::chrono::milliseconds(0); }
+  std::chrono::milliseconds settle_time() const override { return cell_.laser_settle; }
 
  private:
   FakeCell& cell_;

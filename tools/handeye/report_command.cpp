@@ -42,6 +42,7 @@ std::string report_text(const report::Report& r, bool each) {
     out += "\n";
   }
   if (!r.robot_runs.empty()) out += report::robot_runs_table(r).text() + "\n";
+  if (!r.timings.empty()) out += report::timing_table(r).text() + "\n";
   if (!each)
     return out + fmt::format("Per-calibration tables left out for {} calibrations: --each shows them.\n",
                              r.calibrations.size());
