@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include <expected>
+#include <functional>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -13,16 +14,20 @@
 #include <vector>
 
 #include "daemon/run_store.hpp"
+#include "io/tar_archive.hpp"
 #include "proto/protocol.hpp"
 
 namespace handeye::http {
 
-// What goes back to the client: the status, the body and its type, and any other headers.
+// What goes back to the client: the status, the body and its type, and any other headers. A body too big
+// to hold (a run directory as a tar) is a stream instead, sent chunked piece by piece as it writes them;
+// what goes wrong once it has begun can only cut it short (the client sees no last chunk).
 struct Response {
   int status = 200;
   std::string content_type = "application/json";
   std::string body;
   std::vector<std::pair<std::string, std::string>> headers;
+  std::function<Result<void>(const ByteSink&)> stream = nullptr;
 };
 
 // A request as the routes see it, taken whole from the server's connection: its line, the headers the
@@ -72,7 +77,7 @@ Built abort_request(const nlohmann::json& body);  // {}: CALIB ABORT
 Built teach_request(const nlohmann::json& body);  // {"target"}: TEACH target=
 
 // The OK replies as JSON. STATUS: {"state", "run", "progress": [done, total], "phase", "captures",
-// "result", "error"}, "-" as null.
+// "result", "error", "capture_ms"}, "-" as null.
 Json status_json(const proto::Fields& fields);
 Json pose_json(const proto::Fields& fields);  // {"pose": [X, Y, Z, U, V, W]}
 // TEACH's and TAUGHT target='s: {"target", "source": "file"|"config"|null, "pose": [6]|null, "joints":

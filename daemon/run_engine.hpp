@@ -62,7 +62,7 @@ struct CaptureOutcome {
   FlangeReading flange;  // the pose, and the joints where the robot reports them, read with the frames
   CaptureMeasurement measurement;
   std::optional<int> board = std::nullopt;  // which board it shows, when the target has two
-  double capture_s = 0.0;  // how long its take took: both frames, the flange reading, the measurement
+  CaptureTiming timing;                     // where its time went, retakes included (dataset.json timing_ms)
 };
 
 class RunEngine {
@@ -79,6 +79,8 @@ class RunEngine {
   Result<FlangeReading> flange();
   Result<EpsonPose> pose();  // flange()'s pose
   Result<void> set_laser(bool on);
+  // The laser as last switched through the engine; nullopt before the first switch, or after one failed.
+  std::optional<bool> laser() const { return laser_; }
   // The robot's keep_alive() once connected (an unconnected robot has nothing to keep).
   Result<void> keep_alive();
   // f() on a thread of its own while this one keeps the robot alive (keep_alive() every second): work that
@@ -115,7 +117,7 @@ class RunEngine {
   };
   Result<Take> take(const std::string& id, const RunTarget& target);
   Result<CaptureOutcome> record(RunDir& run, const Take& take);
-  Result<std::pair<Frame, Frame>> grab_pair();
+  Result<std::pair<Frame, Frame>> grab_pair(CaptureTiming& timing);
   std::unexpected<Error> failed(const Error& error, std::string_view context = "");
   std::unexpected<Error> lost(const Error& error, std::string_view context = "");
   Result<void> open_camera();
@@ -125,6 +127,7 @@ class RunEngine {
   EngineHooks hooks_;
   bool connected_ = false;    // the robot
   bool camera_open_ = false;  // the camera, by connect() or grab_live()
+  std::optional<bool> laser_;
 };
 
 }  // namespace handeye
