@@ -16,8 +16,8 @@ namespace {
 using nlohmann::json;
 
 constexpr int kWidth = 1366, kHeight = 768;
-// What a person at the cell must see without scrolling.
-constexpr const char* kPanels[] = {"#live", "#robot", "#teach", "#control"};
+// What a person at the cell must see without scrolling (proto/HTTP.md: one screen holds it all).
+constexpr const char* kPanels[] = {"#live", "#robot", "#teach", "#control", "#runs-section"};
 // Six poses are enough for the path under test, not for the shipped limits (as in http_test).
 constexpr const char* kShortRuns = "[validate]\nmin_used = 6\nmax_std_mm = 5\nmax_std_deg = 5\n";
 const std::string kToken = "cell-7-console-token";
@@ -228,6 +228,9 @@ TEST_F(Console, LoadsWithoutErrorsAndShowsItsPanels) {
   page().run_for(3s);  // what the page does on its own: status, pose, runs, taught poses, live frames
   for (const std::string& complaint : complaints(page().events())) ADD_FAILURE() << complaint;
   for (const char* panel : kPanels) EXPECT_TRUE(seen(panel)) << panel << ": " << box(panel);
+  EXPECT_EQ(page().evaluate("[document.documentElement.scrollWidth, document.documentElement.scrollHeight]"),
+            json::array({kWidth, kHeight}))
+      << "the page scrolls";
   EXPECT_EQ(text("#state"), "idle");
 }
 
