@@ -26,6 +26,8 @@ using nlohmann::json;
 // A reply the service owes takes at most this long: CALIB ABORT waits for the move in hand, a START for
 // the devices to answer. Past it the request is answered 504 rather than hold its worker.
 constexpr auto kReplyWithin = std::chrono::seconds(90);
+// The live view's first frame comes within an idle tick and a grab (live_view.hpp), a camera opened first.
+constexpr auto kFirstFrameWithin = std::chrono::seconds(3);
 
 // The service's replies on their way from the io thread to the workers waiting for them. Shared with the
 // handlers posted to the io thread, which may outlive the server.
@@ -193,9 +195,11 @@ struct HttpServer::Impl {
   }
 
   // The camera's newest frame with its overlays (daemon/live_view.hpp); asking keeps live grabs going a
-  // few seconds. Answered here, never waiting on a device: 503 until the first frame.
+  // few seconds. Answered here, never waiting on a device; the first request waits a little for the first
+  // frame (a page that loads gets its image, not an error); 503 while there is none.
   http::Response live(const Caller&) {
     parts.live.watch();
+    parts.live.wait_for_first(kFirstFrameWithin);
     const auto image = parts.live.latest();
     if (!image) return http::error_response(static_cast<int>(proto::Code::unavailable), "no frame yet");
     return {.status = 200, .content_type = "image/jpeg", .body = image->jpeg, .headers = {}};
@@ -211,6 +215,11 @@ struct HttpServer::Impl {
                         {"Content-Security-Policy",
                          "default-src 'self'; script-src 'self' 'unsafe-inline'; style-src 'self' "
                          "'unsafe-inline'; img-src 'self'; frame-ancestors 'none'"}}};
+  }
+
+  // A browser asks for it with every page: no icon, and no error in the page's console.
+  http::Response no_icon(const Caller&) {
+    return {.status = 204, .content_type = "image/x-icon", .body = {}, .headers = {}};
   }
 
   // The active handeye-result/1 itself; the service says when there is none (CALIB RESULT's 404).
@@ -352,6 +361,7 @@ struct HttpServer::Impl {
 std::span<const HttpServer::Impl::Read> HttpServer::Impl::reads() {
   static constexpr Read kReads[] = {
       {"/", &Impl::page},
+      {"/favicon.ico", &Impl::no_icon},
       {"/api/v1/status", &Impl::status},
       {"/api/v1/pose", &Impl::pose},
       {"/api/v1/runs", &Impl::runs},
@@ -380,21 +390,14 @@ Result<std::unique_ptr<HttpServer>> HttpServer::start(Parts parts, const Options
   const std::string timeout_ms = std::to_string(options.limits.request_timeout.count() * 1000);
   // No document_root: nothing but the routes is served. One request per connection: an idle keep-alive
   // connection would hold a worker.
-  const char* settings[] = {"listening_ports",
-                            ports.c_str(),
-                            "num_threads",
-                            threads.c_str(),
-                            "connection_queue",
-                            threads.c_str(),
-                            "listen_backlog",
-                            threads.c_str(),
-                            "request_timeout_ms",
-                            timeout_ms.c_str(),
-                            "enable_keep_alive",
-                            "no",
-                            "max_request_size",
-                            "16384",
-                            nullptr};
+  const char* settings[] = {"listening_ports", ports.c_str(), "num_threads", threads.c_str(),
+                            "connection_queue", threads.c_str(), "listen_backlog", threads.c_str(),
+                            "request_timeout_ms", timeout_ms.c_str(), "enable_keep_alive", "no",
+                            "max_request_size", "16384",
+                            // civetweb grants every CORS preflight by default: no page of another origin
+                            // may send the console's JSON requests (an OPTIONS gets the route's 405).
+                            "access_control_allow_origin", "", "access_control_allow_methods", "",
+                            "access_control_allow_headers", "", nullptr};
   mg_callbacks callbacks{};
   callbacks.log_message = &Impl::log_message;
   char why[256] = "";

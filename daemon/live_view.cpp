@@ -39,9 +39,17 @@ void LiveView::show(LiveFrame frame) {
     spdlog::warn("live view: {}{}", frame.error->message,
                  suppressed ? fmt::format(" ({} more failed grabs not logged)", suppressed) : "");
   auto shown = std::make_shared<const LiveFrame>(std::move(frame));
-  std::lock_guard lock(mutex_);
-  pending_ = std::move(shown);
-  ++shown_;
+  {
+    std::lock_guard lock(mutex_);
+    pending_ = std::move(shown);
+    ++shown_;
+  }
+  first_.notify_all();
+}
+
+void LiveView::wait_for_first(std::chrono::milliseconds within) {
+  std::unique_lock lock(mutex_);
+  first_.wait_for(lock, within, [&] { return shown_ > 0; });
 }
 
 std::shared_ptr<const LiveImage> LiveView::latest() {

@@ -16,6 +16,7 @@
 // device worker.
 
 #include <chrono>
+#include <condition_variable>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -74,6 +75,9 @@ class LiveView {
   // The newest frame as a JPEG with its overlays; null before the first frame. Measured and drawn now when
   // no request has drawn it yet (tens of milliseconds on this thread), never waiting on a device.
   std::shared_ptr<const LiveImage> latest();
+  // Waits at most `within` for the first frame ever given (none waits once there is one): a page's first
+  // request wakes the live grabs, whose first frame comes a tick and a grab later.
+  void wait_for_first(std::chrono::milliseconds within);
 
   // The device worker's: whether a page watches (a watch() within watch_for), and a new frame. A failed
   // grab is shown (its caption says why) and logged, at most once a minute.
@@ -85,7 +89,8 @@ class LiveView {
   LiveImage draw(const LiveFrame& frame, std::uint64_t sequence) const;
 
   Options options_;
-  mutable std::mutex mutex_;  // guards watched_until_, shown_, pending_ and image_
+  mutable std::mutex mutex_;       // guards watched_until_, shown_, pending_ and image_
+  std::condition_variable first_;  // shown_ left 0
   Clock::time_point watched_until_{};
   std::uint64_t shown_ = 0;                   // frames given
   std::shared_ptr<const LiveFrame> pending_;  // the newest, when not yet drawn

@@ -64,6 +64,10 @@ Result<void> RunEngine::open_camera() {
 
 Result<Frame> RunEngine::grab_live(std::chrono::milliseconds timeout) {
   if (auto ok = open_camera(); !ok) return std::unexpected(ok.error());
+  if (!laser_ && !laser_asked_) {  // once: a laser that cannot say must not slow every live grab
+    laser_asked_ = true;
+    if (auto on = devices_.laser->state()) laser_ = *on;
+  }
   auto frame = devices_.camera->grab(timeout);
   if (frame) return frame;
   camera_open_ = false;  // opened again by the next grab or command; the robot's connection stays kept alive

@@ -79,7 +79,8 @@ class RunEngine {
   Result<FlangeReading> flange();
   Result<EpsonPose> pose();  // flange()'s pose
   Result<void> set_laser(bool on);
-  // The laser as last switched through the engine; nullopt before the first switch, or after one failed.
+  // The laser as last switched through the engine, or as it said when the first live grab asked it;
+  // nullopt before, or after a switch that failed.
   std::optional<bool> laser() const { return laser_; }
   // The robot's keep_alive() once connected (an unconnected robot has nothing to keep).
   Result<void> keep_alive();
@@ -128,6 +129,7 @@ class RunEngine {
   bool connected_ = false;    // the robot
   bool camera_open_ = false;  // the camera, by connect() or grab_live()
   std::optional<bool> laser_;
+  bool laser_asked_ = false;  // grab_live asked the laser its state
 };
 
 }  // namespace handeye

@@ -272,6 +272,16 @@ TEST_F(Http, BadBodiesAndRoutesAreRefusedWithTheirCode) {
     const HttpReply r = http.get(path);
     EXPECT_EQ(r.status, 404) << path << ": " << r.body;
   }
+  // No CORS preflight is granted (civetweb's own default would grant every one), and no icon is missing.
+  const HttpReply preflight =
+      http.send({.method = "OPTIONS",
+                 .path = "/api/v1/laser",
+                 .headers = {"Origin: http://elsewhere.example", "Access-Control-Request-Method: POST",
+                             "Access-Control-Request-Headers: content-type"}});
+  EXPECT_EQ(preflight.status, 405) << preflight.body;
+  EXPECT_EQ(preflight.header("access-control-allow-origin"), "");
+  EXPECT_EQ(preflight.header("access-control-allow-methods"), "");
+  EXPECT_EQ(http.get("/favicon.ico").status, 204);
   const HttpReply posted = http.post("/api/v1/runs/20261220-081430/run.tar", "{}");
   EXPECT_EQ(posted.status, 405) << posted.body;
   EXPECT_EQ(posted.header("allow"), "GET");
