@@ -152,6 +152,16 @@ CalibStatus Calibrator::status() const {
   return status_;
 }
 
+void Calibrator::set_listener(StatusListener listener) {
+  listener_ = std::move(listener);
+}
+
+void Calibrator::raise(std::string_view kind, std::string message) {
+  if (!listener_.on_alarm) return;
+  std::lock_guard in_order(listener_mutex_);
+  listener_.on_alarm({std::chrono::system_clock::now(), std::string(kind), std::move(message)});
+}
+
 void Calibrator::arm() {
   stop_ = Stop::none;
 }
@@ -237,8 +247,15 @@ Result<const Evaluation*> Calibrator::evaluation_of(RunKind kind, TargetKind tar
 
 template <typename F>
 void Calibrator::update(F&& f) {
-  std::lock_guard lock(mutex_);
+  std::unique_lock lock(mutex_);
   f(status_);
+  if (!listener_.on_change) return;
+  const CalibStatus now = status_;
+  // Taken before the status lock is let go, so that the listener sees the changes in their order, and
+  // released after it, so that no reader of status() waits on the listener.
+  std::lock_guard in_order(listener_mutex_);
+  lock.unlock();
+  listener_.on_change(now);
 }
 
 // The current run's state moves, on disk and in STATUS.
@@ -310,7 +327,15 @@ std::unexpected<Error> Calibrator::stop_run(const Error& error) {
     s.phase = RunPhase::idle;
     s.error = said;
   });
+  alarm_if_failed();
   return std::unexpected(said);
+}
+
+// A run that failed or ended in error (not one aborted or stopped with the daemon) is an alarm.
+void Calibrator::alarm_if_failed() {
+  const CalibStatus s = status();
+  if (s.state == RunState::failed || s.state == RunState::error)
+    raise(kRunFailed, s.error ? s.error->message : std::string("(no error given)"));
 }
 
 Result<void> Calibrator::resumable(const std::string& id, RunKind kind) {
@@ -618,6 +643,7 @@ Result<RunOutcome> Calibrator::solve_run() {
       s.error = Error{ErrorKind::invalid,
                       fmt::format("result not accepted: {}", fmt::join(outcome->problems, "; "))};
   });
+  alarm_if_failed();
   if (!written) return std::unexpected(written.error());
   return outcome;
 }

@@ -16,6 +16,7 @@
 // timeout. Those five are safe from any thread (the live view is thread-safe).
 
 #include <atomic>
+#include <chrono>
 #include <functional>
 #include <mutex>
 #include <optional>
@@ -55,11 +56,33 @@ struct CalibStatus {
   bool busy() const { return state == RunState::running || state == RunState::solving; }
 };
 
+// What the cell is told of unasked (MQTT <prefix>/alarm, proto/MQTT.md): a run that failed or ended in
+// error; the drift check's alarms are to come the same way.
+struct Alarm {
+  std::chrono::system_clock::time_point time;
+  std::string kind;  // kRunFailed, ...
+  std::string message;
+};
+inline constexpr std::string_view kRunFailed = "run_failed";  // the message: the run's error
+
+// Who is told of the calibrator's changes beyond the clients that ask (the MQTT reporter): every change of
+// the status, and every alarm. Called one at a time, in the order of the changes, on the thread that made
+// them (the device worker; the io thread's resumable()), without the status lock: status() may be read,
+// but neither may block or change the calibrator.
+struct StatusListener {
+  std::function<void(const CalibStatus&)> on_change;
+  std::function<void(const Alarm&)> on_alarm;
+};
+
 class Calibrator {
  public:
   Calibrator(const DaemonConfig& config, Devices devices, RunStore& store, LiveView::Options live = {});
 
   CalibStatus status() const;
+  // Before the first command (before the Service that calls it is made); once.
+  void set_listener(StatusListener listener);
+  // An alarm to the listener, if any, now (thread-safe).
+  void raise(std::string_view kind, std::string message);
   // Before a run is queued (arm), and from any thread while it runs: the run stops before its next move,
   // aborted (request_abort: CALIB ABORT) or interrupted and resumable (request_stop: the daemon stops).
   void arm();
@@ -140,6 +163,7 @@ class Calibrator {
   Result<void> apply(RunEvent event);
   std::unexpected<Error> refuse_start(const Error& error);
   std::unexpected<Error> stop_run(const Error& error);
+  void alarm_if_failed();
   Result<RunOutcome> solve_run();
   Result<void> keep(const RunOutcome& outcome);
   template <typename F>
@@ -168,6 +192,8 @@ class Calibrator {
   std::atomic<Stop> stop_{Stop::none};
   mutable std::mutex mutex_;  // guards status_
   CalibStatus status_;
+  StatusListener listener_;
+  std::mutex listener_mutex_;  // one call of the listener at a time
   LiveView live_;
 };
 

@@ -1,13 +1,16 @@
 #include "daemon/config.hpp"
 
 #include <sys/resource.h>
+#include <sys/stat.h>
 
 #include <fmt/format.h>
 
 #include <asio/ip/address.hpp>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 
 #include "io/config_file.hpp"
 #include "io/dataset_io.hpp"
@@ -116,14 +119,18 @@ void read_camera(ConfigFile& f, DaemonConfig& c) {
   cam.height = c.sensor.image_height;
 }
 
+// A file a key names, relative to the configuration's directory.
+std::filesystem::path beside(ConfigFile& f, std::string_view key) {
+  return std::filesystem::path(f.source()).parent_path() / f.string(key, "");
+}
+
 void read_sensor(ConfigFile& f, DaemonConfig& c) {
   if (!f.has("sensor.file")) {
     f.reject("sensor.file",
              "missing: the sensor model (sensor.yaml: camera matrix, distortion, laser plane)");
     return;
   }
-  const std::filesystem::path path =
-      std::filesystem::path(c.source).parent_path() / f.string("sensor.file", "");
+  const std::filesystem::path path = beside(f, "sensor.file");
   auto text = read_text_file(path);
   auto sensor = text ? SensorModel::parse_yaml(*text, path.string()) : std::unexpected(text.error());
   if (!sensor) return f.reject("sensor.file", sensor.error().message);
@@ -134,7 +141,7 @@ void read_sensor(ConfigFile& f, DaemonConfig& c) {
 // with the joints it puts the robot's kinematic error into X's uncertainty.
 void read_robot_section_model(ConfigFile& f, DaemonConfig& c) {
   if (!f.has("robot.model")) return;
-  auto model = read_robot_model(std::filesystem::path(c.source).parent_path() / f.string("robot.model", ""));
+  auto model = read_robot_model(beside(f, "robot.model"));
   if (!model) return f.reject("robot.model", model.error().message);
   c.robot_model = *model;
 }
@@ -273,6 +280,73 @@ void read_validate(ConfigFile& f, DaemonConfig& c, std::string_view culprit) {
       f.number("validate.max_spacing_error_mm", c.sawtooth.max_spacing_error_mm, 0.0, kBig);
 }
 
+// A name in topics: a cell's, a prefix's levels. MQTT's wildcards and NUL would make it another filter,
+// and spaces or control characters a topic nobody can type.
+bool topic_text(std::string_view text, bool levels) {
+  return !text.empty() && text.size() <= 128 &&
+         std::ranges::all_of(
+             text,
+             [&](char c) { return c > ' ' && c < 127 && c != '+' && c != '#' && (levels || c != '/'); }) &&
+         text.front() != '/' && text.back() != '/';
+}
+
+// The password in plain text, so only its owner may read the file (mode 0600, as ssh wants of a key).
+void read_password(ConfigFile& f, MqttConfig& m) {
+  if (!f.has("mqtt.password_file")) return;
+  const std::filesystem::path path = beside(f, "mqtt.password_file");
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0)
+    return f.reject("mqtt.password_file",
+                    fmt::format("cannot read {}: {}", path.string(), std::strerror(errno)));
+  if ((st.st_mode & 077) != 0)
+    return f.reject("mqtt.password_file",
+                    fmt::format("{} may be read by others (mode {:04o}): expected mode 0600 (chmod 600 it)",
+                                path.string(), st.st_mode & 07777));
+  auto text = read_text_file(path);
+  if (!text) return f.reject("mqtt.password_file", text.error().message);
+  m.password = text->substr(0, text->find_first_of("\r\n"));
+  if (m.password.empty()) f.reject("mqtt.password_file", fmt::format("{} holds no password", path.string()));
+  if (m.username.empty())
+    f.reject("mqtt.password_file", "needs mqtt.username too (MQTT sends a password with one)");
+}
+
+// [mqtt] (DESIGN.md 15): the plant's broker; every other key only matters once host is set.
+void read_mqtt(ConfigFile& f, DaemonConfig& c) {
+  MqttConfig& m = c.mqtt;
+  m.host = f.string("mqtt.host", m.host);
+  m.port = port(f, "mqtt.port", m.port);
+  m.cell = f.string("mqtt.cell", m.cell);
+  if (f.has("mqtt.cell") && !topic_text(m.cell, false))
+    f.reject("mqtt.cell", fmt::format("expected a name of 1..128 printable characters without spaces, '/', "
+                                      "'+' or '#', got \"{}\"",
+                                      m.cell));
+  m.topic_prefix = f.string("mqtt.topic_prefix", m.topic_prefix);
+  if (f.has("mqtt.topic_prefix") && !topic_text(m.topic_prefix, true))
+    f.reject("mqtt.topic_prefix", fmt::format("expected topic levels without spaces, '+', '#' or a '/' at "
+                                              "either end, got \"{}\"",
+                                              m.topic_prefix));
+  m.username = f.string("mqtt.username", m.username);
+  read_password(f, m);
+  if (f.has("mqtt.ca_file")) {
+    m.ca_file = beside(f, "mqtt.ca_file");
+    if (auto ca = read_text_file(m.ca_file); !ca) f.reject("mqtt.ca_file", ca.error().message);
+  }
+  m.qos = f.integer("mqtt.qos", m.qos, 0, 2);
+  if (!m.host.empty() && m.cell.empty())
+    f.reject("mqtt.host", "needs mqtt.cell too (the cell's name: its client id and topics handeyed/<cell>)");
+}
+
+// The sections handeyed --sim takes from --config FILE (DESIGN.md 15), each with its reader.
+struct SimSection {
+  std::string_view name;
+  void (*read)(ConfigFile&, DaemonConfig&);
+};
+constexpr SimSection kSimSections[] = {
+    {"daemon", read_daemon},
+    {"validate", [](ConfigFile& f, DaemonConfig& c) { read_validate(f, c, "validate.sensor_min_views"); }},
+    {"mqtt", read_mqtt},
+};
+
 }  // namespace
 
 std::uintmax_t file_handles_needed(const DaemonConfig& c) {
@@ -296,19 +370,22 @@ Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file) {
   read_sphere(*f, c);
   read_sawtooth(*f, c);
   read_validate(*f, c, "chessboard.poses");
+  read_mqtt(*f, c);
   if (auto ok = f->finish(); !ok) return std::unexpected(ok.error());
   return c;
 }
 
-Result<void> apply_daemon_section(const std::filesystem::path& file, DaemonConfig& config) {
+Result<void> apply_sim_sections(const std::filesystem::path& file, DaemonConfig& config) {
   auto f = ConfigFile::load(file);
   if (!f) return std::unexpected(f.error());
-  read_daemon(*f, config);
-  read_validate(*f, config, "validate.sensor_min_views");
+  std::vector<std::string> names;
+  for (const SimSection& section : kSimSections) {
+    section.read(*f, config);
+    names.push_back(fmt::format("[{}]", section.name));
+  }
   if (auto ok = f->finish(); !ok)
-    return fail(
-        ErrorKind::invalid,
-        fmt::format("{}\n(with --sim only [daemon] and [validate] are read from it)", ok.error().message));
+    return fail(ErrorKind::invalid, fmt::format("{}\n(with --sim only {} are read from it)",
+                                                ok.error().message, fmt::join(names, ", ")));
   return {};
 }
 

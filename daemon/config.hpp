@@ -89,6 +89,20 @@ struct GaugeConfig {
   double max_spacing_error_mm = 0.2;     // a measurement passes when every spacing is this near nominal
 };
 
+// [mqtt] (DESIGN.md 15): the plant's broker, which the daemon publishes the cell's state, results and
+// alarms to (proto/MQTT.md). Off while host is empty.
+struct MqttConfig {
+  std::string host;  // name or address of the broker; empty: no MQTT
+  std::uint16_t port = 1883;
+  std::string cell;          // the cell's name: the client id handeyed-<cell> and the default prefix
+  std::string topic_prefix;  // as set; empty: handeyed/<cell>
+  std::string prefix() const { return topic_prefix.empty() ? "handeyed/" + cell : topic_prefix; }
+  std::string username;           // none: the broker's anonymous access
+  std::string password;           // read from mqtt.password_file (which only its owner may read)
+  std::filesystem::path ca_file;  // set: TLS, the broker's certificate checked against it and the host
+  int qos = 1;                    // of every message, 0..2
+};
+
 struct DaemonConfig {
   std::string source;                // the file it came from
   std::string listen = "127.0.0.1";  // numeric; the cell network's address once set
@@ -114,15 +128,16 @@ struct DaemonConfig {
   RobotCalibConfig robot_calib;
   SphereConfig sphere;
   GaugeConfig sawtooth;
+  MqttConfig mqtt;
 };
 
 Result<DaemonConfig> load_daemon_config(const std::filesystem::path& file);
 // The file handles the configured clients of the interfaces and a run need at most.
 std::uintmax_t file_handles_needed(const DaemonConfig& config);
-// Only the [daemon] and [validate] sections of `file` over `config` (handeyed --sim --config FILE): where
-// the interfaces listen and who may use them, and what a run must meet to be accepted; any other section
-// in it is an error.
-Result<void> apply_daemon_section(const std::filesystem::path& file, DaemonConfig& config);
+// Only the sections of `file` that handeyed --sim --config FILE takes, over `config`: [daemon] (where the
+// interfaces listen and who may use them), [validate] (what a run must meet to be accepted) and [mqtt]
+// (the plant's broker); any other section in it is an error.
+Result<void> apply_sim_sections(const std::filesystem::path& file, DaemonConfig& config);
 
 // The targets a pose is taught for (TEACH target=, DESIGN.md 14), in proto::kTaughtTargets' order: the
 // four targets, and the chessboard's second board (the robot run's).

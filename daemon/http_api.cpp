@@ -62,6 +62,18 @@ Json numbers(std::string_view text) {
   return out;
 }
 
+// A number of a reply ("-" or "nan", not measured, as null).
+Json number(const proto::Fields& fields, std::string_view key) {
+  const auto value = parse_number<double>(fields.get(key).value_or(""));
+  return value && std::isfinite(*value) ? Json(*value) : Json(nullptr);
+}
+
+// A list of numbers of a reply, "-" (none) as null.
+Json numbers_or_null(const proto::Fields& fields, std::string_view key) {
+  const auto value = fields.get(key);
+  return !value || *value == "-" ? Json(nullptr) : numbers(*value);
+}
+
 int integer(const proto::Fields& fields, std::string_view key) {
   return parse_number<int>(fields.get(key).value_or("")).value_or(0);
 }
@@ -203,13 +215,10 @@ Json pose_json(const proto::Fields& fields) {
 }
 
 Json taught_json(const proto::Fields& fields) {
-  const auto listed = [&](std::string_view key) {
-    return fields.get(key).value_or("-") == "-" ? Json(nullptr) : numbers(*fields.get(key));
-  };
   return {{"target", text_or_null(fields, "target")},
           {"source", text_or_null(fields, "source")},
-          {"pose", listed("pose")},
-          {"joints", listed("joints")}};
+          {"pose", numbers_or_null(fields, "pose")},
+          {"joints", numbers_or_null(fields, "joints")}};
 }
 
 Json laser_json(const proto::Fields& fields) {
@@ -218,6 +227,23 @@ Json laser_json(const proto::Fields& fields) {
 
 Json run_started_json(const proto::Fields& fields) {
   return {{"run", text_or_null(fields, "run")}, {"poses", integer(fields, "poses")}};
+}
+
+Json sensor_result_json(const proto::Fields& fields) {
+  return {{"run", text_or_null(fields, "run")},
+          {"rms_px", number(fields, "rms_px")},
+          {"plane_rms_mm", number(fields, "plane_rms_mm")},
+          {"tool", numbers_or_null(fields, "tool")},
+          {"views", fraction(fields.get("views").value_or(""))}};
+}
+
+Json robot_result_json(const proto::Fields& fields) {
+  return {{"run", text_or_null(fields, "run")},
+          {"rms_px", number(fields, "rms_px")},
+          {"rms_px_nominal", number(fields, "rms_px_nominal")},
+          {"identified", integer(fields, "identified")},
+          {"tool", numbers_or_null(fields, "tool")},
+          {"views", fraction(fields.get("views").value_or(""))}};
 }
 
 Json state_json(const proto::Fields& fields) {

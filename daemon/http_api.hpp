@@ -86,6 +86,10 @@ Json taught_json(const proto::Fields& fields);
 Json laser_json(const proto::Fields& fields);        // {"on": true|false}
 Json run_started_json(const proto::Fields& fields);  // {"run", "poses"}
 Json state_json(const proto::Fields& fields);        // CALIB ABORT: {"state"}
+// SENSOR RESULT: {"run", "rms_px", "plane_rms_mm", "tool": [6]|null, "views": [used, recorded]}.
+Json sensor_result_json(const proto::Fields& fields);
+// ROBOT RESULT: {"run", "rms_px", "rms_px_nominal", "identified", "tool": [6], "views": [used, recorded]}.
+Json robot_result_json(const proto::Fields& fields);
 // {"runs": [{"id", "kind", "state"[, "problem"]}, ...]}, oldest first; kind as run.json has it.
 Json runs_json(const std::vector<RunRecord>& runs);
 

@@ -21,6 +21,7 @@
 #include "daemon/devices.hpp"
 #include "daemon/http_server.hpp"
 #include "daemon/modbus_server.hpp"
+#include "daemon/mqtt_publisher.hpp"
 #include "daemon/notify.hpp"
 #include "daemon/server.hpp"
 #include "daemon/service.hpp"
@@ -36,7 +37,7 @@ namespace fs = std::filesystem;
 
 struct Args {
   std::string config = "/etc/handeyed/handeyed.toml";
-  bool config_given = false;  // with --sim: its [daemon] section applies
+  bool config_given = false;  // with --sim: its [daemon], [validate] and [mqtt] sections apply
   bool check_config = false;
   bool sim = false;
   std::string world;
@@ -92,7 +93,7 @@ Result<DaemonConfig> start_sim(const Args& args, std::unique_ptr<SimDevices>& si
   // The ports of --config FILE's [daemon] section too (what is wrong in it is reported when it is applied).
   DaemonConfig section;
   section.modbus_port = section.http_port = 0;
-  if (args.config_given) (void)apply_daemon_section(args.config, section);
+  if (args.config_given) (void)apply_sim_sections(args.config, section);
   asio::io_context io;
   const auto held = hold_ports(
       io, listen, {port, args.modbus_port, args.http_port, section.modbus_port, section.http_port});
@@ -116,7 +117,7 @@ Result<DaemonConfig> configure(const Args& args, std::unique_ptr<SimDevices>& si
   // contend for 8080.
   if (args.sim) config->http_port = 0;
   if (args.sim && args.config_given)
-    if (auto ok = apply_daemon_section(args.config, *config); !ok) return std::unexpected(ok.error());
+    if (auto ok = apply_sim_sections(args.config, *config); !ok) return std::unexpected(ok.error());
   if (args.http_port >= 0) config->http_port = static_cast<std::uint16_t>(args.http_port);
   if (!args.data_dir.empty()) config->data_dir = args.data_dir;
   if (args.port >= 0) config->port = static_cast<std::uint16_t>(args.port);
@@ -202,6 +203,17 @@ int serve(const DaemonConfig& config) {
     return 1;
   }
   Calibrator calibrator(active, std::move(*devices), store);
+  // Before the service, whose worker changes the calibrator, and stopped after it.
+  std::unique_ptr<MqttReporter> mqtt;
+  if (!config.mqtt.host.empty()) {
+    auto started = MqttReporter::start(config.mqtt, calibrator, store);
+    if (!started) {
+      spdlog::critical("{}", started.error().message);
+      return 1;
+    }
+    mqtt = std::move(*started);
+    spdlog::info("MQTT to {}:{} under {}", config.mqtt.host, config.mqtt.port, config.mqtt.prefix());
+  }
   asio::io_context io;
   Service service(io, calibrator, store, config.access);
   auto server = Server::start(io, service,
@@ -256,7 +268,8 @@ int main(int argc, char** argv) {
   using namespace handeye;
   CLI::App app{"handeyed: hand-eye calibration service for a robot-mounted line structured-light sensor"};
   Args args;
-  app.add_option("--config", args.config, "Configuration file (TOML); with --sim, its [daemon] section")
+  app.add_option("--config", args.config,
+                 "Configuration file (TOML); with --sim, its [daemon], [validate] and [mqtt] sections")
       ->capture_default_str();
   app.add_flag("--check-config", args.check_config, "Check the configuration, print what is wrong, and exit");
   app.add_flag("--sim", args.sim, "Run against the simulated cell (devices in-process on loopback)");

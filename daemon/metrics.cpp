@@ -48,7 +48,16 @@ std::string metrics_text(const MetricsInput& in) {
   family(out, "handeyed_device_errors_total", "counter",
          "Failed calls of the robot, the laser or the camera since the daemon started.");
   out += fmt::format("handeyed_device_errors_total {}\n", in.status.device_errors);
+
+  family(out, "handeyed_mqtt_dropped_total", "counter",
+         "MQTT events (alarms) dropped from the publisher's full outbox since the daemon started.");
+  out += fmt::format("handeyed_mqtt_dropped_total {}\n", mqtt_dropped_total().load());
   return out;
+}
+
+std::atomic<std::uint64_t>& mqtt_dropped_total() {
+  static std::atomic<std::uint64_t> dropped{0};
+  return dropped;
 }
 
 }  // namespace handeye

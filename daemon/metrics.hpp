@@ -2,6 +2,7 @@
 // GET /metrics: the daemon's figures in the Prometheus text exposition format (version 0.0.4), each name
 // prefixed handeyed_ and documented in proto/HTTP.md. Pure: it formats what it is given.
 
+#include <atomic>
 #include <cstdint>
 #include <map>
 #include <optional>
@@ -20,5 +21,9 @@ struct MetricsInput {
   std::optional<double> K_mm;                  // of the active result, if any
 };
 std::string metrics_text(const MetricsInput& in);
+
+// Events the MQTT publisher dropped from its full outbox (handeyed_mqtt_dropped_total): counted where they
+// are dropped, read by metrics_text, so that the HTTP server needs no handle on the publisher.
+std::atomic<std::uint64_t>& mqtt_dropped_total();
 
 }  // namespace handeye

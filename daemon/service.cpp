@@ -109,6 +109,19 @@ proto::Reply solve_reply(const RunOutcome& o) {
   return proto::ok_reply(f);
 }
 
+// A RESULT reply of a run's result.json; a file without the fields it needs is an internal error naming it.
+proto::Reply result_reply(const RunStore& store, const nlohmann::json& result,
+                          const std::function<Fields(const nlohmann::json&)>& fields) {
+  try {
+    return proto::ok_reply(fields(result));
+  } catch (const nlohmann::json::exception& e) {
+    return proto::err_reply(
+        Code::internal,
+        fmt::format("{}: {}", (store.data_dir() / "runs" / result.value("run", "?") / "result.json").string(),
+                    e.what()));
+  }
+}
+
 // The live view's grabs come at this pace while a page watches: four a second, at least the two of
 // DESIGN.md 14 between commands. The robot's keep-alive is its driver's to pace (a no-op when not due).
 constexpr std::chrono::milliseconds kIdleInterval{250};
@@ -320,7 +333,7 @@ void Service::on(const proto::SensorStart& r, Reply reply) {
 }
 
 void Service::on(const proto::SensorResult&, Reply reply) {
-  reply(sensor_result());
+  reply(sensor_result_reply(store_));
 }
 
 void Service::on(const proto::VerifyStart& r, Reply reply) {
@@ -336,7 +349,7 @@ void Service::on(const proto::RobotStart& r, Reply reply) {
 }
 
 void Service::on(const proto::RobotResult&, Reply reply) {
-  reply(robot_result());
+  reply(robot_result_reply(store_));
 }
 
 void Service::on(const proto::CalibSolve&, const Caller& caller, Reply reply) {
@@ -398,8 +411,7 @@ void Service::run_pose(Reply reply, std::chrono::steady_clock::time_point deadli
 }
 
 // The error text is cut to what the line has room for.
-proto::Reply Service::status() const {
-  const CalibStatus s = calibrator_.status();
+proto::Fields status_fields(const CalibStatus& s) {
   Fields fields = Fields()
                       .add("state", status_word(s.state))
                       .add("progress", fmt::format("{}/{}", s.progress, s.total))
@@ -410,7 +422,11 @@ proto::Reply Service::status() const {
                       .add("error", s.error ? s.error->message : "-")
                       .add("capture_ms", fmt::format("{:.0f}", s.capture_ms));
   proto::shorten_to_fit(fields, "error");
-  return proto::ok_reply(std::move(fields));
+  return fields;
+}
+
+proto::Reply Service::status() const {
+  return proto::ok_reply(status_fields(calibrator_.status()));
 }
 
 std::string Service::status_line() const {
@@ -463,7 +479,7 @@ proto::Reply Service::verify_result() const {
         fmt::format(
             "verification {} is {} and has no result{}", run.id, status_word(run.state),
             run.state == RunState::running || run.state == RunState::solving ? " yet" : " (STATUS: why)"));
-  return result_reply(*latest->result, [](const nlohmann::json& r) {
+  return result_reply(store_, *latest->result, [](const nlohmann::json& r) {
     Fields fields;
     fields.add("run", r.value("run", "-")).add("target", r.value("target", "circle"));
     if (r.value("format", "") == kMeasureFormat)
@@ -475,13 +491,13 @@ proto::Reply Service::verify_result() const {
   });
 }
 
-proto::Reply Service::sensor_result() const {
-  const auto r = store_.active_sensor_result();
+proto::Reply sensor_result_reply(const RunStore& store) {
+  const auto r = store.active_sensor_result();
   if (!r)
     return proto::err_reply(Code::not_found,
                             "no accepted sensor calibration yet: run SENSOR START (the configured "
                             "sensor.yaml is in use)");
-  return result_reply(*r, [](const nlohmann::json& doc) {
+  return result_reply(store, *r, [](const nlohmann::json& doc) {
     int used = 0;
     for (const auto& v : doc.at("views")) used += v.value("used", false) ? 1 : 0;
     const auto tool = doc.contains("hand_eye")
@@ -499,13 +515,13 @@ proto::Reply Service::sensor_result() const {
 
 // The active robot model's run (DESIGN.md 13): the corrected and nominal reprojection RMS, the kinematic
 // parameters identified, X relative to the corrected flange, the views used.
-proto::Reply Service::robot_result() const {
-  const auto r = store_.active_robot_result();
+proto::Reply robot_result_reply(const RunStore& store) {
+  const auto r = store.active_robot_result();
   if (!r)
     return proto::err_reply(Code::not_found,
                             "no accepted robot calibration yet: run ROBOT START (the controller's poses are "
                             "in use)");
-  return result_reply(*r, [](const nlohmann::json& doc) {
+  return result_reply(store, *r, [](const nlohmann::json& doc) {
     const auto& rms = doc.at("reprojection_rms_px");
     const int views = static_cast<int>(doc.at("views").size());
     return Fields()
@@ -516,20 +532,6 @@ proto::Reply Service::robot_result() const {
         .add("tool", json_numbers(doc.at("tool_xyzuvw"), proto::kPoseDecimals))
         .add("views", fmt::format("{}/{}", views, doc.value("captures_recorded", views)));
   });
-}
-
-// A RESULT reply of a run's result.json; a file without the fields it needs is an internal error naming it.
-proto::Reply Service::result_reply(const nlohmann::json& result,
-                                   const std::function<Fields(const nlohmann::json&)>& fields) const {
-  try {
-    return proto::ok_reply(fields(result));
-  } catch (const nlohmann::json::exception& e) {
-    return proto::err_reply(
-        Code::internal,
-        fmt::format("{}: {}",
-                    (store_.data_dir() / "runs" / result.value("run", "?") / "result.json").string(),
-                    e.what()));
-  }
 }
 
 // As many runs from `from` on as fit in one reply line; next= says where the next page starts. Only the

@@ -104,11 +104,7 @@ class Service {
   void run_pose(Reply reply, std::chrono::steady_clock::time_point deadline);
   proto::Reply taught(const std::optional<std::string>& target) const;
   proto::Reply result() const;
-  proto::Reply sensor_result() const;
   proto::Reply verify_result() const;
-  proto::Reply robot_result() const;
-  proto::Reply result_reply(const nlohmann::json& result,
-                            const std::function<proto::Fields(const nlohmann::json&)>& fields) const;
   proto::Reply runs(int from) const;
   void start(const Start& start, Reply reply);
   void abort(Reply reply);
@@ -125,6 +121,11 @@ class Service {
   std::vector<Reply> pose_waiting_;  // POSE replies waiting on the one reading in hand (io thread only)
   LogThrottle device_log_;           // device failures of manual commands (worker only)
 };
+
+// The replies of the read commands whose values other interfaces publish too (MQTT), made here alone.
+proto::Fields status_fields(const CalibStatus& status);   // STATUS's
+proto::Reply sensor_result_reply(const RunStore& store);  // SENSOR RESULT: ERR 404 without a sensor run
+proto::Reply robot_result_reply(const RunStore& store);   // ROBOT RESULT: ERR 404 without a robot run
 
 // What an interface of the service beside the line protocol's (Modbus, HTTP) is given: the io thread its
 // requests are posted to, the service, and what it reads itself from its own threads (Calibrator::status()

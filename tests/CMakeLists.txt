@@ -108,6 +108,11 @@ handeye_test(access_test NETNS LIBS PkgConfig::MODBUS handeye_daemon handeye_dri
 # prometheus_client's parser on /metrics; one test makes a short run (half a minute).
 handeye_test(http_test NETNS LIBS PkgConfig::MODBUS handeye_daemon handeye_drivers handeye_proto handeye_sim
              LOCK gvcp_127_0_0_1 COST 30)
+# MQTT to the plant's broker (DESIGN.md 15): the [mqtt] reader, the messages and the outbox, then the daemon
+# binary against Debian's mosquitto broker (plain, and TLS with passwords), mosquitto_sub as the reader;
+# five short runs (under two minutes; one test a minute).
+handeye_test(mqtt_test NETNS LIBS handeye_daemon handeye_drivers handeye_proto handeye_sim
+             LOCK gvcp_127_0_0_1 COST 60)
 # handeyed starting on a data directory of runs it cannot read.
 handeye_test(daemon_start_test NETNS LIBS handeye_drivers handeye_proto handeye_io handeye_sim
              LOCK gvcp_127_0_0_1)

@@ -156,7 +156,7 @@ class DaemonSection : public ::testing::Test {
     const fs::path file =
         fs::temp_directory_path() / ("daemon_section_" + std::to_string(::getpid()) + ".toml");
     std::ofstream(file) << toml;
-    auto ok = apply_daemon_section(file, config_);
+    auto ok = apply_sim_sections(file, config_);
     fs::remove(file);
     return ok;
   }

@@ -15,12 +15,14 @@ packages=(
   libopencv-dev libasio-dev libmodbus-dev libgpiod-dev libsystemd-dev libaravis-dev libusb-1.0-0-dev
   libcivetweb-dev  # the operator console's HTTP server
   libarchive-dev   # its download of a run directory as a tar
+  libmosquitto-dev # MQTT to the plant's broker
 )
 # What only the tests need.
 test_packages=(
   libgtest-dev libgmock-dev libbenchmark-dev clang-format iproute2 util-linux
   mbpoll    # an independent Modbus master against the daemon's register map
   curl      # an independent HTTP client against the daemon's JSON API
+  mosquitto mosquitto-clients  # a real broker for mqtt_test, and mosquitto_sub to read what arrives
   python3-prometheus-client  # its parser checks GET /metrics
   chromium  # report_test renders handeye report's HTML headless
   dpkg-dev  # systemd_deb: dpkg-shlibdeps fills the package's Depends
