@@ -11,9 +11,13 @@
 //
 // The live view (daemon/live_view) is fed here: each take of a run, and live grabs between commands.
 //
-// Threading: every member except status(), request_abort(), request_stop(), resumable() and live() is
-// called on one thread (the daemon's device worker); they block on the devices, each call with its
-// timeout. Those five are safe from any thread (the live view is thread-safe).
+// Whoever reports the cell beyond its clients (MQTT) is told of every change of the status and of every
+// alarm (StatusListener).
+//
+// Threading: every member except status(), raise(), request_abort(), request_stop(), resumable() and
+// live() is called on one thread (the daemon's device worker); they block on the devices, each call with
+// its timeout. Those six are safe from any thread (the live view is thread-safe); set_listener() comes
+// before any of them.
 
 #include <atomic>
 #include <chrono>

@@ -149,7 +149,7 @@ TEST(Auth, TheTokenIsOneWordAsWritten) {
   EXPECT_FALSE(proto::parse_request("AUTH one two"));
 }
 
-// The [daemon] and [validate] sections alone, as handeyed --sim --config reads them.
+// The sections handeyed --sim --config reads ([daemon], [validate], [mqtt]), alone.
 class DaemonSection : public ::testing::Test {
  protected:
   Result<void> apply(const std::string& toml) {
@@ -201,7 +201,8 @@ TEST_F(DaemonSection, ReadsTheValidationLimitsToo) {
   const auto ok = apply("[validate]\nmax_std_mm = -1\n[sensor]\nfile = \"x.yaml\"\n");
   ASSERT_FALSE(ok);
   EXPECT_NE(ok.error().message.find("validate.max_std_mm"), std::string::npos) << ok.error().message;
-  EXPECT_NE(ok.error().message.find("only [daemon] and [validate]"), std::string::npos) << ok.error().message;
+  EXPECT_NE(ok.error().message.find("only [daemon], [validate], [mqtt]"), std::string::npos)
+      << ok.error().message;
   config_.chessboard.plan.poses = 8;
   EXPECT_FALSE(apply("[validate]\nsensor_min_views = 10\n"));
 }

@@ -19,33 +19,19 @@ namespace {
 
 using nlohmann::json;
 
-// A directory of the test's own, removed when it passes.
-class TestDir : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("mqtt_" + std::to_string(::getpid()) +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    if (!HasFailure()) fs::remove_all(dir_);
-  }
-  fs::path write(const std::string& name, const std::string& text, mode_t mode = 0600) {
-    const fs::path file = dir_ / name;
-    std::ofstream(file) << text;
-    ::chmod(file.c_str(), mode);
-    return file;
-  }
-  fs::path dir_;
-};
+// A file of the test's, readable as `mode` says.
+fs::path write_file(const fs::path& file, const std::string& text, mode_t mode = 0600) {
+  std::ofstream(file) << text;
+  ::chmod(file.c_str(), mode);
+  return file;
+}
 
-class MqttSection : public TestDir {
+class MqttSection : public Daemon {
  protected:
   // Over a configuration of defaults each time.
   Result<void> apply(const std::string& toml) {
     config_ = {};
-    return apply_sim_sections(write("cell.toml", toml), config_);
+    return apply_sim_sections(write_file(dir_ / "cell.toml", toml), config_);
   }
   static constexpr const char* kSimOnly = "\n(with --sim only [daemon], [validate], [mqtt] are read from it)";
   std::string error(const std::string& toml) {
@@ -58,8 +44,8 @@ class MqttSection : public TestDir {
 TEST_F(MqttSection, OffUnlessAHostIsSetAndEveryKeyRead) {
   ASSERT_TRUE(apply("[daemon]\n"));
   EXPECT_TRUE(config_.mqtt.host.empty());
-  write("password", "s3cret pass\n");
-  write("ca.pem", "-----BEGIN CERTIFICATE-----\n");
+  write_file(dir_ / "password", "s3cret pass\n");
+  write_file(dir_ / "ca.pem", "-----BEGIN CERTIFICATE-----\n");
   ASSERT_TRUE(
       apply("[mqtt]\nhost = \"broker.plant\"\nport = 8883\ncell = \"cell-7\"\nusername = \"cell7\"\n"
             "password_file = \"password\"\nca_file = \"ca.pem\"\nqos = 2\n"));
@@ -111,7 +97,7 @@ TEST_F(MqttSection, ErrorsAreLocated) {
 
 // The password is in plain text: a file others may read is refused, and says its mode.
 TEST_F(MqttSection, APasswordFileOnlyItsOwnerMayRead) {
-  const fs::path password = write("password", "s3cret\n", 0640);
+  const fs::path password = write_file(dir_ / "password", "s3cret\n", 0640);
   const std::string file = (dir_ / "cell.toml").string();
   const std::string toml =
       "[mqtt]\nhost = \"b\"\ncell = \"c\"\nusername = \"u\"\npassword_file = \"password\"\n";
@@ -127,7 +113,7 @@ TEST_F(MqttSection, APasswordFileOnlyItsOwnerMayRead) {
   EXPECT_NE(error("[mqtt]\nhost = \"b\"\ncell = \"c\"\npassword_file = \"password\"\n")
                 .find(":4:17: mqtt.password_file: needs mqtt.username too"),
             std::string::npos);
-  write("empty", "\n");
+  write_file(dir_ / "empty", "\n");
   EXPECT_NE(error("[mqtt]\nhost = \"b\"\ncell = \"c\"\nusername = \"u\"\npassword_file = \"empty\"\n")
                 .find("holds no password"),
             std::string::npos);
@@ -165,7 +151,9 @@ TEST(MqttOutbox, RetainedKeepTheirLatestAndEventsDropTheOldest) {
 
 // The state's four values of GET /api/v1/status, published when one of them changes (not a pose read or
 // a phase); a model's topic when another is accepted, from the store; nothing to say: an empty payload.
-TEST_F(TestDir, StatusTopicsFollowTheStatusAndTheStore) {
+class MqttTopics : public Daemon {};  // a directory of the test's for the store
+
+TEST_F(MqttTopics, FollowTheStatusAndTheStore) {
   RunStore store(dir_ / "data");
   ASSERT_TRUE(store.open());
   StatusTopics topics("handeyed/c7", store);
@@ -271,6 +259,11 @@ class Broker {
 
 constexpr const char* kPrefix = "handeyed/cell7";
 
+// A payload as JSON; what is no JSON (nothing, say) as a discarded value that equals no other.
+json parsed(const std::string& payload) {
+  return json::parse(payload, nullptr, false);
+}
+
 class Mqtt : public Daemon {
  protected:
   // The daemon on the simulated cell with [mqtt] (and `more`, other sections of --config FILE).
@@ -297,7 +290,7 @@ class Mqtt : public Daemon {
         topics[line.substr(0, space)] = line.substr(space + 1);
     return topics;
   }
-  // Until the retained topic says `payload` (within `within`): the last retained messages.
+  // Until the retained topic says `payload`, as JSON (within `within`): the last retained messages.
   std::map<std::string, std::string> retained_until(const Broker& broker, const std::string& topic,
                                                     const std::string& payload, std::chrono::seconds within,
                                                     const std::string& options = "") {
@@ -305,7 +298,7 @@ class Mqtt : public Daemon {
     std::map<std::string, std::string> now;
     do {
       now = retained(broker, options);
-      if (now[topic] == payload) break;
+      if (parsed(now[topic]) == parsed(payload)) break;
     } while (std::chrono::steady_clock::now() < deadline);
     return now;
   }
@@ -390,6 +383,11 @@ TEST_F(Mqtt, StateResultAndOnlineArriveRetainedAndAgreeWithTheLineProtocol) {
   EXPECT_EQ(states_of_run, (std::vector<std::string>{"running", "solving", "done"})) << json(seen).dump();
   ASSERT_FALSE(seen.empty());
   EXPECT_EQ(seen.back(), state_of(status));
+
+  // A daemon that stops says so itself.
+  daemon->signal(SIGTERM);
+  EXPECT_TRUE(daemon->wait(20s));
+  EXPECT_EQ(retained(broker)[topic("online")], "false");
 }
 
 // (b) A broker killed during a run and brought back: the run takes as long as one with no broker at all,
@@ -422,13 +420,20 @@ TEST_F(Mqtt, ABrokerKilledDuringARunDelaysNothingAndGetsTheLatestAgain) {
   std::cout << fmt::format("a run alone {:.1f} s, with the broker killed and back {:.1f} s\n", alone.count(),
                            took.count());
   EXPECT_LT(took.count(), alone.count() * 1.1 + 1.0);
-  // The broker came back empty (no persistence): everything it has, the daemon sent again.
   const proto::Reply status = plc.ask("STATUS");
-  const auto after = retained_until(broker, topic("state"), state_of(status).dump(), 30s);
-  EXPECT_EQ(json::parse(after.at(topic("state"))), state_of(status));
-  EXPECT_EQ(json::parse(after.at(topic("result"))), read_json(dir_ / "data" / "runs" / id / "result.json"));
-  EXPECT_EQ(after.at(topic("online")), "true");
+  const auto expect_the_latest = [&] {
+    auto after = retained_until(broker, topic("state"), state_of(status).dump(), 30s);
+    EXPECT_EQ(parsed(after[topic("state")]), state_of(status));
+    EXPECT_EQ(parsed(after[topic("result")]), read_json(dir_ / "data" / "runs" / id / "result.json"));
+    EXPECT_EQ(after[topic("online")], "true");
+  };
+  expect_the_latest();
   EXPECT_TRUE(log_has("MQTT: lost the broker"));
+  // Once more with nothing changing meanwhile: the broker comes back empty (no persistence), and what it
+  // holds again is what the daemon sent again on reconnecting.
+  broker.kill();
+  broker.start();
+  expect_the_latest();
 
   auto online = subscribe(broker, topic("online"));
   EXPECT_EQ(online->read_line(5s), topic("online") + " true");
@@ -455,10 +460,8 @@ TEST_F(Mqtt, TlsAndAPasswordWorkAndAWrongOneHarmsNothing) {
                 Broker::Tls{dir_ / "ca.pem", dir_ / "broker.pem", dir_ / "broker.key", dir_ / "passwords"});
   broker.start();
   const std::string reader = "-u reader -P reader-password";
-  std::ofstream(dir_ / "wrong") << "wrong-password\n";
-  std::ofstream(dir_ / "right") << "right-password\n";
-  ::chmod((dir_ / "wrong").c_str(), 0600);
-  ::chmod((dir_ / "right").c_str(), 0600);
+  write_file(dir_ / "wrong", "wrong-password\n");
+  write_file(dir_ / "right", "right-password\n");
   const std::string tls = mqtt_to(broker) + "ca_file = \"ca.pem\"\nusername = \"cell7\"\n";
   {
     auto daemon = start(tls + "password_file = \"wrong\"\n");

@@ -16,6 +16,10 @@ trap '[ $? -ne 0 ] || rm -rf "$dir"' EXIT
 cp "$config" "$dir/handeyed.toml"
 cp "$sensor" "$dir/sensor.yaml"
 cp "$(dirname "$0")/robot.json" "$dir/robot.json"  # the controller's model robot.model names, when set
+# What mqtt.password_file and mqtt.ca_file name, when set: the password only its owner may read, and a CA
+# file (--check-config only reads it).
+printf 'secret\n' >"$dir/mqtt-password" && chmod 600 "$dir/mqtt-password"
+printf -- '-----BEGIN CERTIFICATE-----\n' >"$dir/plant-ca.pem"
 
 case $mode in
   default)
